@@ -1,0 +1,35 @@
+cmake_minimum_required(VERSION 3.20)
+project(herdlab VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(HERDLAB_BUILD_TESTS "Build the tests" ON)
+option(HERDLAB_BUILD_BENCHMARKS "Build the benchmarks" ON)
+
+# warnings for our own targets only
+add_library(herdlab_warnings INTERFACE)
+target_compile_options(herdlab_warnings INTERFACE -Wall -Wextra)
+
+find_package(box2d REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+add_subdirectory(simcore)
+add_subdirectory(jobs)
+add_subdirectory(server)
+
+if(HERDLAB_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(HERDLAB_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,149 @@
+#include "herdlab/jobs/world_json.h"
+
+#include <vector>
+
+#include "herdlab/jobs/json_reader.h"
+
+namespace herdlab::jobs {
+namespace {
+
+// The one list of world fields, SPEC 7's names: visited to read, to write and to look up
+// a field by path. V provides num(key, double&), shape(key, RegionShape&) and
+// group(key, fn).
+template <class V>
+void visitWorld(WorldConfig& w, V& v) {
+  v.num("physics_dt", w.physics_dt_s);
+  v.num("control_dt", w.control_dt_s);
+  v.group("goal", [&] {
+    v.num("x", w.goal.x_cm);
+    v.num("y", w.goal.y_cm);
+    v.num("radius", w.goal.radius_cm);
+  });
+  v.num("goal_region_radius", w.goal_region_radius_cm);
+  v.group("body", [&] {
+    v.num("radius", w.body.radius_cm);
+    v.num("mass", w.body.mass_g);
+  });
+  v.num("wheel_base", w.wheel_base_cm);
+  v.num("max_wheel_speed", w.max_wheel_speed_cm_s);
+  v.num("motor_noise", w.motor_noise);
+  v.num("sensor_half_angle", w.sensor_half_angle_deg);
+  v.group("sensor_noise", [&] {
+    v.num("goal_fp", w.sensor_noise.goal_fp);
+    v.num("goal_fn", w.sensor_noise.goal_fn);
+    v.num("element_fp", w.sensor_noise.element_fp);
+    v.num("element_fn", w.sensor_noise.element_fn);
+  });
+  v.group("active", [&] {
+    v.num("k_el", w.active.k_el);
+    v.num("k_sh", w.active.k_sh);
+    v.num("d_el", w.active.d_el_cm);
+    v.num("d_sh", w.active.d_sh_cm);
+    v.num("c1", w.active.c1);
+    v.num("c2", w.active.c2);
+    v.num("wheel_noise_std", w.active.wheel_noise_std_cm_s);
+    v.num("speed", w.active.speed);
+  });
+  v.group("passive", [&] {
+    v.num("mu", w.passive.mu);
+    v.num("viscous", w.passive.viscous_per_s);
+  });
+  v.group("restitution", [&] {
+    v.num("mobile", w.restitution.mobile);
+    v.num("goal", w.restitution.goal);
+  });
+  v.group("init_region", [&] {
+    v.shape("shape", w.init_region.shape);
+    v.num("side", w.init_region.side_cm);
+    v.num("radius", w.init_region.radius_cm);
+    v.group("center", [&] {
+      v.num("x", w.init_region.center_cm.x);
+      v.num("y", w.init_region.center_cm.y);
+    });
+  });
+}
+
+const char* shapeName(RegionShape s) { return s == RegionShape::kSquare ? "square" : "disk"; }
+
+struct Writer {
+  std::vector<nlohmann::json*> stack;
+  void num(const char* k, double& x) { (*stack.back())[k] = x; }
+  void shape(const char* k, RegionShape& s) { (*stack.back())[k] = shapeName(s); }
+  template <class F>
+  void group(const char* k, F&& f) {
+    nlohmann::json& sub = (*stack.back())[k] = nlohmann::json::object();
+    stack.push_back(&sub);
+    f();
+    stack.pop_back();
+  }
+};
+
+struct Reader {
+  std::vector<ObjectReader*> stack;
+  void num(const char* k, double& x) { stack.back()->number(k, x); }
+  void shape(const char* k, RegionShape& s) {
+    std::string name;
+    if (!stack.back()->string(k, name)) return;
+    if (name == "square") s = RegionShape::kSquare;
+    else if (name == "disk") s = RegionShape::kDisk;
+    else stack.back()->problem(stack.back()->pointerOf(k), "must be \"square\" or \"disk\", got \"" + name + "\"");
+  }
+  template <class F>
+  void group(const char* k, F&& f) {
+    stack.back()->object(k, [&](ObjectReader& sub) {
+      stack.push_back(&sub);
+      f();
+      stack.pop_back();
+    });
+  }
+};
+
+// Finds the numeric field at a dotted path.
+struct Finder {
+  std::string target, prefix;
+  double* found = nullptr;
+  void num(const char* k, double& x) {
+    if (prefix + k == target) found = &x;
+  }
+  void shape(const char*, RegionShape&) {}
+  template <class F>
+  void group(const char* k, F&& f) {
+    const std::string saved = prefix;
+    prefix += std::string(k) + ".";
+    f();
+    prefix = saved;
+  }
+};
+
+}  // namespace
+
+nlohmann::json worldToJson(const WorldConfig& world) {
+  WorldConfig copy = world;
+  nlohmann::json j = nlohmann::json::object();
+  Writer w{{&j}};
+  visitWorld(copy, w);
+  return j;
+}
+
+void applyWorldJson(const nlohmann::json& j, WorldConfig& world, const std::string& pointer,
+                    Problems& problems) {
+  ObjectReader top(j, pointer, problems);
+  if (!top.ok()) return;
+  Reader r{{&top}};
+  visitWorld(world, r);
+}
+
+void validateWorld(const WorldConfig& world, const std::string& pointer, Problems& problems) {
+  for (const FieldError& e : world.validate())
+    problems.push_back({pointerFromDotted(pointer, e.field), e.problem});
+}
+
+bool setWorldNumber(WorldConfig& world, const std::string& path, double value) {
+  Finder f{path, "", nullptr};
+  visitWorld(world, f);
+  if (!f.found) return false;
+  *f.found = value;
+  return true;
+}
+
+}  // namespace herdlab::jobs

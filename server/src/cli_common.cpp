@@ -1,0 +1,25 @@
+#include "cli_common.h"
+
+#include <iostream>
+
+namespace herdlab::cli {
+
+void printProblems(const std::string& command, const jobs::Problems& problems, const FlagMap& flags) {
+  for (const jobs::Problem& p : problems) {
+    // the longest pointer prefix that a flag sets names the flag
+    std::string name = p.pointer.empty() ? "input" : p.pointer;
+    std::size_t best = 0;
+    for (const auto& [prefix, flag] : flags) {
+      const bool match = p.pointer == prefix ||
+                         (p.pointer.rfind(prefix, 0) == 0 && p.pointer.size() > prefix.size() &&
+                          p.pointer[prefix.size()] == '/');
+      if (match && prefix.size() > best) {
+        best = prefix.size();
+        name = flag;
+      }
+    }
+    std::cerr << "herdlab " << command << ": " << name << ": " << p.problem << "\n";
+  }
+}
+
+}  // namespace herdlab::cli

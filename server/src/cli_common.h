@@ -1,0 +1,22 @@
+// What every `herdlab` subcommand shares: exit codes and turning validation problems
+// (JSON pointers) into messages that name the command-line flag.
+#pragma once
+
+#include <map>
+#include <string>
+
+#include "herdlab/jobs/problems.h"
+
+namespace herdlab::cli {
+
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailure = 1;  // a run failed (I/O, simulation)
+inline constexpr int kExitUsage = 2;    // bad flag or value
+
+// Maps a pointer prefix ("/world/active/speed") to the flag that sets it.
+using FlagMap = std::map<std::string, std::string>;
+
+// Prints "herdlab CMD: FLAG: problem" for each problem to stderr.
+void printProblems(const std::string& command, const jobs::Problems& problems, const FlagMap& flags);
+
+}  // namespace herdlab::cli

@@ -1,0 +1,145 @@
+#include "cli_simulate.h"
+
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <sstream>
+
+#include "cli_common.h"
+#include "herdlab/jobs/simulate.h"
+
+namespace herdlab::cli {
+namespace {
+
+struct SimulateFlags {
+  std::string controller = "A+P";
+  int shepherds = 3, active = 5, passive = 5, trials = 1, threads = 1, every = 10;
+  double duration = 1500;
+  std::uint64_t seed = 1;
+  std::optional<double> active_speed, sensor_half_angle, init_side;
+  std::string noise, trajectory;
+};
+
+const FlagMap kFlags = {
+    {"/controller", "--controller"},
+    {"/shepherds", "--shepherds"},
+    {"/active", "--active"},
+    {"/passive", "--passive"},
+    {"/duration", "--duration"},
+    {"/seed", "--seed"},
+    {"/trials", "--trials"},
+    {"/world/active/speed", "--active-speed"},
+    {"/world/sensor_half_angle", "--sensor-half-angle"},
+    {"/world/sensor_noise", "--noise"},
+    {"/world/init_region", "--init-side"},
+    {"/trajectory/every", "--every"},
+};
+
+// --noise goal-fp=P,goal-fn=P,element-fp=P,element-fn=P (any subset)
+bool parseNoise(const std::string& text, nlohmann::json& out, jobs::Problems& problems) {
+  std::stringstream ss(text);
+  std::string item;
+  bool ok = true;
+  while (std::getline(ss, item, ',')) {
+    const auto eq = item.find('=');
+    const std::string key = item.substr(0, eq);
+    std::string field;
+    if (key == "goal-fp") field = "goal_fp";
+    else if (key == "goal-fn") field = "goal_fn";
+    else if (key == "element-fp") field = "element_fp";
+    else if (key == "element-fn") field = "element_fn";
+    if (field.empty() || eq == std::string::npos) {
+      problems.push_back({"/world/sensor_noise", "expected goal-fp=P, goal-fn=P, element-fp=P or element-fn=P, got \"" + item + "\""});
+      ok = false;
+      continue;
+    }
+    try {
+      std::size_t used = 0;
+      const std::string value = item.substr(eq + 1);
+      const double p = std::stod(value, &used);
+      if (used != value.size()) throw std::invalid_argument(value);
+      out[field] = p;
+    } catch (...) {
+      problems.push_back({"/world/sensor_noise/" + field, "expected a probability, got \"" + item.substr(eq + 1) + "\""});
+      ok = false;
+    }
+  }
+  return ok;
+}
+
+int runSimulate(const SimulateFlags& f) {
+  jobs::Problems problems;
+  nlohmann::json req = {
+      {"controller", f.controller}, {"shepherds", f.shepherds}, {"active", f.active},
+      {"passive", f.passive},       {"duration", f.duration},   {"seed", f.seed},
+      {"trials", f.trials},
+  };
+  nlohmann::json world = nlohmann::json::object();
+  if (f.active_speed) world["active"]["speed"] = *f.active_speed;
+  if (f.sensor_half_angle) world["sensor_half_angle"] = *f.sensor_half_angle;
+  if (f.init_side) world["init_region"]["side"] = *f.init_side;
+  if (!f.noise.empty()) {
+    nlohmann::json noise = nlohmann::json::object();
+    parseNoise(f.noise, noise, problems);
+    world["sensor_noise"] = noise;
+  }
+  req["world"] = world;
+  if (!f.trajectory.empty()) req["trajectory"] = {{"every", f.every}};
+  if (f.threads < 1 || f.threads > 1024) problems.push_back({"--threads", "must be an integer in [1, 1024]"});
+
+  std::optional<jobs::SimulateRequest> parsed;
+  try {
+    parsed = jobs::parseSimulateRequest(req);
+  } catch (const jobs::ValidationError& e) {
+    problems.insert(problems.end(), e.problems().begin(), e.problems().end());
+  }
+  if (!problems.empty()) {
+    printProblems("simulate", problems, kFlags);
+    return kExitUsage;
+  }
+  jobs::SimulateResult result;
+  try {
+    result = jobs::simulate(*parsed, f.threads);
+  } catch (const std::exception& e) {
+    std::cerr << "herdlab simulate: " << e.what() << "\n";
+    return kExitFailure;
+  }
+  if (!f.trajectory.empty() && result.trajectory) {
+    std::ofstream out(f.trajectory, std::ios::binary);
+    out << jobs::trajectoryToJson(*result.trajectory, parsed->world).dump() << "\n";
+    if (!out) {
+      std::cerr << "herdlab simulate: --trajectory: cannot write " << f.trajectory << "\n";
+      return kExitFailure;
+    }
+  }
+  std::cout << result.summary.dump(2) << "\n";
+  return kExitOk;
+}
+
+}  // namespace
+
+std::function<int()> addSimulateCommand(CLI::App& app) {
+  auto f = std::make_shared<SimulateFlags>();
+  CLI::App* cmd = app.add_subcommand("simulate", "Run trials of one setup and print their outcomes as JSON");
+  cmd->add_option("--controller", f->controller, "Preset name (A, P, A+P) or 8 comma-separated values vl0,vr0,...,vl3,vr3")
+      ->capture_default_str();
+  cmd->add_option("--shepherds", f->shepherds, "Number of shepherds m")->capture_default_str();
+  cmd->add_option("--active", f->active, "Number of active elements n_a")->capture_default_str();
+  cmd->add_option("--passive", f->passive, "Number of passive elements n_p")->capture_default_str();
+  cmd->add_option("--duration", f->duration, "Simulated seconds per trial")->capture_default_str();
+  cmd->add_option("--seed", f->seed, "Seed; trial i uses a seed derived from (seed, 0, i)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--trials", f->trials, "Number of trials")->capture_default_str();
+  cmd->add_option("--threads", f->threads, "Threads to run trials on (same output for any count)")->capture_default_str();
+  cmd->add_option("--active-speed", f->active_speed, "Active elements' speed limit as a fraction of a shepherd's (default 0.5)");
+  cmd->add_option("--sensor-half-angle", f->sensor_half_angle, "Sensor half-width in degrees; 0 = ideal ray (default 2.5)");
+  cmd->add_option("--noise", f->noise, "Sensor noise: goal-fp=P,goal-fn=P,element-fp=P,element-fn=P (any subset)");
+  cmd->add_option("--init-side", f->init_side, "Side of the square initialisation region in cm (default 300)");
+  cmd->add_option("--trajectory", f->trajectory, "Write trial 0's trajectory (JSON) to this file");
+  cmd->add_option("--every", f->every, "Control steps between trajectory frames")->capture_default_str();
+  return [f] { return runSimulate(*f); };
+}
+
+}  // namespace herdlab::cli

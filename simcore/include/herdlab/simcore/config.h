@@ -1,0 +1,118 @@
+// World and trial configuration: every parameter of SPEC.md sections 1-4, with the
+// published default and its unit. Units everywhere: centimetres, seconds, grams.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace herdlab {
+
+// One problem found by a validate(): `field` is a dotted path relative to the struct
+// validated ("active.speed", "sensor_noise.goal_fp"), `problem` says what is allowed.
+struct FieldError {
+  std::string field;
+  std::string problem;
+};
+using FieldErrors = std::vector<FieldError>;
+
+struct Vec2d {
+  double x = 0.0;
+  double y = 0.0;
+};
+
+// SPEC 1: the static goal cylinder.
+struct GoalConfig {
+  double x_cm = 0.0;         // centre x
+  double y_cm = 0.0;         // centre y
+  double radius_cm = 12.5;   // radius of the goal object
+};
+
+// SPEC 1: every mobile body is the same cylinder (an e-puck).
+struct BodyConfig {
+  double radius_cm = 3.7;  // r
+  double mass_g = 152.0;   // mass
+};
+
+// SPEC 2: sensor noise, each bit separately, independently at every control step.
+struct SensorNoiseConfig {
+  double goal_fp = 0.0;     // P(goal bit reads 1 | true 0)
+  double goal_fn = 0.0;     // P(goal bit reads 0 | true 1)
+  double element_fp = 0.0;  // P(element bit reads 1 | true 0)
+  double element_fn = 0.0;  // P(element bit reads 0 | true 1)
+  bool any() const { return goal_fp > 0 || goal_fn > 0 || element_fp > 0 || element_fn > 0; }
+};
+
+// SPEC 3: active elements' flight rule.
+struct ActiveConfig {
+  double k_el = 100.0;               // repulsion gain from other elements (cm^2 units)
+  double k_sh = 500.0;               // repulsion gain from shepherds
+  double d_el_cm = 10.0;             // element neighbourhood radius (centre distance)
+  double d_sh_cm = 50.0;             // shepherd neighbourhood radius (centre distance)
+  double c1 = 2.0;                   // forward gain: cm/s per unit of force
+  double c2 = 1.3;                   // turning gain: cm/s per unit of force
+  double wheel_noise_std_cm_s = 1.0; // std of the N(0, sigma) random walk on each wheel
+  double speed = 0.5;                // wheel speed limit as a fraction of max_wheel_speed
+};
+
+// SPEC 3: passive elements' ground friction (Enki's model).
+struct PassiveConfig {
+  double mu = 2.5;               // friction coefficient; deceleration mu * 9.81 cm/s^2
+  double viscous_per_s = 0.01;   // viscous damping, linear and angular, 1/s
+};
+
+// SPEC 1: contact restitution (Box2D combines with max()).
+struct RestitutionConfig {
+  double mobile = 0.81;  // mobile fixtures
+  double goal = 0.9;     // the goal object
+};
+
+enum class RegionShape { kSquare, kDisk };
+
+// SPEC 4: where bodies start.
+struct InitRegionConfig {
+  RegionShape shape = RegionShape::kSquare;
+  double side_cm = 300.0;    // side of the square (shape = square)
+  double radius_cm = 150.0;  // radius of the disk (shape = disk)
+  Vec2d center_cm{};         // centre of the region
+  double area_cm2() const;
+};
+
+// Box2D solver settings. Not part of the published model: they only control how exactly
+// Box2D resolves contacts. Not exposed in specs.
+struct SolverConfig {
+  int velocity_iterations = 8;
+  int position_iterations = 3;
+  bool allow_sleeping = true;  // sleeping leaves results unchanged (bodies at rest)
+};
+
+// SPEC 1-3: the whole world. Read-only during a trial.
+struct WorldConfig {
+  double physics_dt_s = 0.01;          // physics step
+  double control_dt_s = 0.1;           // sensing / control / actuation period
+  GoalConfig goal{};
+  double goal_region_radius_cm = 50.0; // evaluation-only disk around the goal
+  BodyConfig body{};
+  double wheel_base_cm = 5.1;          // L
+  double max_wheel_speed_cm_s = 12.8;  // s
+  double motor_noise = 0.05;           // wheel factor ~ U[1 - x, 1 + x] per control step
+  double sensor_half_angle_deg = 2.5;  // angular half-width of both sensors
+  SensorNoiseConfig sensor_noise{};
+  ActiveConfig active{};
+  PassiveConfig passive{};
+  RestitutionConfig restitution{};
+  InitRegionConfig init_region{};
+  SolverConfig solver{};
+
+  // Physics steps per control step (control_dt / physics_dt, an integer when valid).
+  int stepsPerControl() const;
+  FieldErrors validate() const;
+};
+
+// Earth's gravity in Enki's own length unit (SPEC 3: mu * 9.81 with lengths in cm).
+inline constexpr double kEnkiGravity = 9.81;
+// Box2D restitution threshold: "near 0 so that slow contacts still bounce" (SPEC 1), cm/s.
+inline constexpr double kRestitutionThresholdCmS = 0.01;
+
+}  // namespace herdlab

@@ -1,0 +1,99 @@
+// SPEC 1-3: the shepherding world in Box2D 2.4, in centimetres.
+//
+// Bodies are indexed shepherds first, then active elements, then passive elements. The
+// world owns one Box2D world and the per-trial random streams (SPEC 8); it reads its
+// WorldConfig and never changes it.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "herdlab/simcore/config.h"
+#include "herdlab/simcore/controller.h"
+#include "herdlab/simcore/rng.h"
+#include "herdlab/simcore/sensors.h"
+
+class b2World;
+class b2Body;
+
+namespace herdlab {
+
+struct Pose {
+  double x = 0, y = 0;   // cm
+  double heading = 0;    // rad, counter-clockwise from +x
+};
+
+struct WheelSpeeds {
+  double left_cm_s = 0, right_cm_s = 0;
+};
+
+class World {
+ public:
+  // The goal object, and m + n_a + n_p bodies parked far apart (call placeRandomly() or
+  // setPose()). `trial_seed` seeds the four streams of SPEC 8.
+  World(const WorldConfig& config, int shepherds, int active, int passive,
+        std::uint64_t trial_seed);
+  ~World();
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  // SPEC 4: every body uniformly at random in the initialisation region, overlapping
+  // nothing, with a uniform heading; from the initial-state stream. False if some body
+  // could not be placed (the region is too crowded).
+  bool placeRandomly();
+  void setPose(int body, Pose p);
+  // Sets a body's velocity (a passive element's, to test friction; a robot's is
+  // overwritten at every physics step).
+  void setVelocity(int body, double vx_cm_s, double vy_cm_s, double omega_rad_s = 0);
+
+  // One control tick, in SPEC 2's order: read the sensors, pick the wheel speeds, draw
+  // the motor noise. The new speeds drive the very next physics step.
+  void controlTick(const Controller& controller);
+  // One physics step: robots' velocities set from their wheels (no slip), Box2D steps.
+  void physicsStep();
+
+  int bodyCount() const { return static_cast<int>(kinds_.size()); }
+  int shepherdCount() const { return shepherds_; }
+  int activeCount() const { return active_; }
+  int passiveCount() const { return passive_; }
+  int elementCount() const { return active_ + passive_; }
+  BodyKind kind(int body) const { return kinds_[body]; }
+  const WorldConfig& config() const { return config_; }
+
+  Pose pose(int body) const;
+  Vec2d velocity(int body) const;
+  double angularVelocity(int body) const;
+  // Element positions, in body order (active then passive).
+  void elementPositions(std::vector<Vec2d>& out) const;
+  // The true reading of a shepherd's sensors in the current state.
+  Reading trueReading(int shepherd) const;
+  // The (noisy) readings of the last control tick, one per shepherd.
+  const std::vector<Reading>& readings() const { return readings_; }
+  // The wheel speeds chosen at the last control tick (robots only; cm/s).
+  WheelSpeeds wheels(int body) const { return drive_[body].wheels; }
+
+ private:
+  struct Drive {
+    WheelSpeeds wheels;
+    double forward_cm_s = 0, omega_rad_s = 0;
+    double cos_half = 1, sin_half = 0;  // rotation by omega * dt / 2 (mid-step heading)
+  };
+  void refreshDisks() const;
+  void setWheels(int body, double wl, double wr);
+  b2Body* createBody(BodyKind kind);
+
+  const WorldConfig& config_;
+  int shepherds_, active_, passive_;
+  std::unique_ptr<b2World> world_;
+  b2Body* ground_ = nullptr;
+  std::vector<b2Body*> bodies_;
+  std::vector<BodyKind> kinds_;
+  std::vector<Drive> drive_;
+  std::vector<Reading> readings_;
+  mutable std::vector<Disk> disks_;  // bodies then the goal, as the sensors see them
+  SensorGeometry sensors_;
+  Rng init_rng_, motor_rng_, element_rng_, sensor_rng_;
+};
+
+}  // namespace herdlab

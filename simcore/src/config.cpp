@@ -1,0 +1,109 @@
+#include "herdlab/simcore/config.h"
+
+#include <cmath>
+#include <sstream>
+
+namespace herdlab {
+namespace {
+
+// Collects field errors with the JSON names of SPEC.md section 7.
+class Checker {
+ public:
+  explicit Checker(FieldErrors& out) : out_(out) {}
+
+  void finite(const char* field, double v) {
+    if (!std::isfinite(v)) add(field, "must be a finite number");
+  }
+  void positive(const char* field, double v) {
+    if (!(std::isfinite(v) && v > 0)) add(field, "must be a finite number > 0, got " + num(v));
+  }
+  void nonNegative(const char* field, double v) {
+    if (!(std::isfinite(v) && v >= 0)) add(field, "must be a finite number >= 0, got " + num(v));
+  }
+  void range(const char* field, double v, double lo, double hi) {
+    if (!(v >= lo && v <= hi))
+      add(field, "must lie in [" + num(lo) + ", " + num(hi) + "], got " + num(v));
+  }
+  void add(std::string field, std::string problem) {
+    out_.push_back({std::move(field), std::move(problem)});
+  }
+  static std::string num(double v) {
+    std::ostringstream s;
+    s << v;
+    return s.str();
+  }
+
+ private:
+  FieldErrors& out_;
+};
+
+// Whether x is an integer multiple of unit, to within rounding.
+bool isMultiple(double x, double unit) {
+  const double k = std::round(x / unit);
+  return k >= 1 && std::abs(k * unit - x) <= 1e-9 * std::max(1.0, std::abs(x));
+}
+
+}  // namespace
+
+double InitRegionConfig::area_cm2() const {
+  if (shape == RegionShape::kSquare) return side_cm * side_cm;
+  return M_PI * radius_cm * radius_cm;
+}
+
+int WorldConfig::stepsPerControl() const {
+  return static_cast<int>(std::lround(control_dt_s / physics_dt_s));
+}
+
+FieldErrors WorldConfig::validate() const {
+  FieldErrors errors;
+  Checker c(errors);
+  // time steps: a body moves at most 2 cm per Box2D step (b2_maxTranslation)
+  c.range("physics_dt", physics_dt_s, 1e-4, 0.05);
+  c.range("control_dt", control_dt_s, 1e-3, 10.0);
+  if (std::isfinite(physics_dt_s) && std::isfinite(control_dt_s) && physics_dt_s > 0 &&
+      control_dt_s > 0 && !isMultiple(control_dt_s, physics_dt_s))
+    c.add("control_dt", "must be a whole multiple of physics_dt (" + Checker::num(physics_dt_s) +
+                            "), got " + Checker::num(control_dt_s));
+  c.finite("goal.x", goal.x_cm);
+  c.finite("goal.y", goal.y_cm);
+  c.range("goal.radius", goal.radius_cm, 0.1, 1000.0);
+  c.range("goal_region_radius", goal_region_radius_cm, 0.1, 1e5);
+  c.range("body.radius", body.radius_cm, 0.5, 100.0);
+  c.range("body.mass", body.mass_g, 1e-3, 1e6);
+  c.range("wheel_base", wheel_base_cm, 0.1, 100.0);
+  c.range("max_wheel_speed", max_wheel_speed_cm_s, 0.0, 100.0);
+  c.range("motor_noise", motor_noise, 0.0, 1.0);
+  c.range("sensor_half_angle", sensor_half_angle_deg, 0.0, 89.0);
+  c.range("sensor_noise.goal_fp", sensor_noise.goal_fp, 0.0, 1.0);
+  c.range("sensor_noise.goal_fn", sensor_noise.goal_fn, 0.0, 1.0);
+  c.range("sensor_noise.element_fp", sensor_noise.element_fp, 0.0, 1.0);
+  c.range("sensor_noise.element_fn", sensor_noise.element_fn, 0.0, 1.0);
+  c.nonNegative("active.k_el", active.k_el);
+  c.nonNegative("active.k_sh", active.k_sh);
+  c.nonNegative("active.d_el", active.d_el_cm);
+  c.nonNegative("active.d_sh", active.d_sh_cm);
+  c.finite("active.c1", active.c1);
+  c.finite("active.c2", active.c2);
+  c.range("active.wheel_noise_std", active.wheel_noise_std_cm_s, 0.0, 100.0);
+  c.range("active.speed", active.speed, 0.0, 10.0);
+  c.range("passive.mu", passive.mu, 0.0, 100.0);
+  c.range("passive.viscous", passive.viscous_per_s, 0.0, 100.0);
+  c.range("restitution.mobile", restitution.mobile, 0.0, 1.0);
+  c.range("restitution.goal", restitution.goal, 0.0, 1.0);
+  if (init_region.shape == RegionShape::kSquare)
+    c.range("init_region.side", init_region.side_cm, 1.0, 1e5);
+  else
+    c.range("init_region.radius", init_region.radius_cm, 0.5, 1e5);
+  c.finite("init_region.center.x", init_region.center_cm.x);
+  c.finite("init_region.center.y", init_region.center_cm.y);
+  // the fastest body must not outrun Box2D's 2 cm per step translation limit
+  const double fastest = max_wheel_speed_cm_s * std::max(1.0, active.speed) * (1.0 + motor_noise);
+  if (std::isfinite(fastest) && std::isfinite(physics_dt_s) && fastest * physics_dt_s > 1.0)
+    c.add("physics_dt", "too large for the wheel speeds: a body would move " +
+                            Checker::num(fastest * physics_dt_s) + " cm per step (at most 1)");
+  if (solver.velocity_iterations < 1 || solver.position_iterations < 0)
+    c.add("solver", "iterations must be positive");
+  return errors;
+}
+
+}  // namespace herdlab

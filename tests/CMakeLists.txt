@@ -1,0 +1,24 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+function(herdlab_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main herdlab_warnings)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+herdlab_test(simcore_tests
+  SOURCES simcore/sensors_test.cpp simcore/world_test.cpp simcore/metrics_test.cpp
+          simcore/rng_test.cpp simcore/config_test.cpp simcore/trial_test.cpp
+  LIBS simcore)
+
+herdlab_test(jobs_tests
+  SOURCES jobs/stats_test.cpp jobs/simulate_test.cpp jobs/world_json_test.cpp
+  LIBS jobs)
+
+herdlab_test(cli_tests
+  SOURCES cli/simulate_cli_test.cpp cli/run_process.cpp
+  LIBS nlohmann_json::nlohmann_json)
+target_compile_definitions(cli_tests PRIVATE HERDLAB_BIN="$<TARGET_FILE:herdlab>")
+add_dependencies(cli_tests herdlab)

@@ -1,0 +1,21 @@
+// Runs a program and collects its exit code, stdout and stderr (tests only).
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace herdlab::testing {
+
+struct ProcessResult {
+  int exit_code = -1;  // 128 + signal if killed
+  std::string out, err;
+};
+
+ProcessResult runProcess(const std::vector<std::string>& argv);
+
+// A fresh empty directory under the system's temporary directory.
+std::string makeTempDir();
+
+std::string readFile(const std::string& path);
+
+}  // namespace herdlab::testing

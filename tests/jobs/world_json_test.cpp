@@ -1,0 +1,67 @@
+#include "herdlab/jobs/world_json.h"
+
+#include <gtest/gtest.h>
+
+namespace herdlab::jobs {
+namespace {
+
+using nlohmann::json;
+
+bool hasPointer(const Problems& ps, const std::string& p) {
+  for (const auto& x : ps)
+    if (x.pointer == p) return true;
+  return false;
+}
+
+TEST(WorldJson, RoundTripOfEveryField) {
+  WorldConfig w;
+  w.active.speed = 1.25;
+  w.init_region.shape = RegionShape::kDisk;
+  w.init_region.center_cm = {3, -4};
+  const json j = worldToJson(w);
+  WorldConfig back;
+  Problems ps;
+  applyWorldJson(j, back, "/world", ps);
+  EXPECT_TRUE(ps.empty());
+  EXPECT_EQ(worldToJson(back), j);
+  EXPECT_EQ(j["init_region"]["center"]["y"], -4.0);
+  EXPECT_EQ(j["active"]["speed"], 1.25);
+}
+
+TEST(WorldJson, PartialOverridesKeepDefaults) {
+  WorldConfig w;
+  Problems ps;
+  applyWorldJson(json{{"sensor_noise", {{"goal_fp", 0.2}}}}, w, "/world", ps);
+  EXPECT_TRUE(ps.empty());
+  EXPECT_EQ(w.sensor_noise.goal_fp, 0.2);
+  EXPECT_EQ(w.sensor_noise.goal_fn, 0.0);
+  EXPECT_EQ(w.motor_noise, 0.05);
+}
+
+TEST(WorldJson, UnknownFieldsWrongTypesAndRangesAllReported) {
+  WorldConfig w;
+  Problems ps;
+  applyWorldJson(json{{"gravity", 1}, {"active", {{"speed", "fast"}, {"spead", 1}}},
+                      {"init_region", {{"shape", "hexagon"}}}, {"motor_noise", 3}},
+                 w, "/world", ps);
+  validateWorld(w, "/world", ps);
+  EXPECT_TRUE(hasPointer(ps, "/world/gravity"));
+  EXPECT_TRUE(hasPointer(ps, "/world/active/speed"));
+  EXPECT_TRUE(hasPointer(ps, "/world/active/spead"));
+  EXPECT_TRUE(hasPointer(ps, "/world/init_region/shape"));
+  EXPECT_TRUE(hasPointer(ps, "/world/motor_noise"));
+  EXPECT_EQ(ps.size(), 5u);
+}
+
+TEST(WorldJson, SetByPath) {
+  WorldConfig w;
+  EXPECT_TRUE(setWorldNumber(w, "init_region.side", 100));
+  EXPECT_TRUE(setWorldNumber(w, "sensor_half_angle", 1));
+  EXPECT_FALSE(setWorldNumber(w, "init_region.shape", 1));
+  EXPECT_FALSE(setWorldNumber(w, "nope", 1));
+  EXPECT_EQ(w.init_region.side_cm, 100);
+  EXPECT_EQ(w.sensor_half_angle_deg, 1);
+}
+
+}  // namespace
+}  // namespace herdlab::jobs

@@ -1,0 +1,211 @@
+// SPEC 2-3 dynamics: differential drive, active elements' flight, passive friction.
+#include "herdlab/simcore/world.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace herdlab {
+namespace {
+
+Controller uniform(double vl, double vr) { return {vl, vr, vl, vr, vl, vr, vl, vr}; }
+
+// Runs `seconds` of control ticks and physics steps.
+void run(World& w, const Controller& c, double seconds) {
+  const int ticks = static_cast<int>(std::lround(seconds / w.config().control_dt_s));
+  for (int k = 0; k < ticks; ++k) {
+    w.controlTick(c);
+    for (int s = 0; s < w.config().stepsPerControl(); ++s) w.physicsStep();
+  }
+}
+
+WorldConfig quietWorld() {
+  WorldConfig cfg;
+  cfg.motor_noise = 0;
+  cfg.goal.x_cm = 5000;  // out of the way
+  return cfg;
+}
+
+double dist(Pose a, Pose b) { return std::hypot(a.x - b.x, a.y - b.y); }
+
+TEST(Drive, StraightCovers128cmIn10s) {
+  const WorldConfig cfg = quietWorld();
+  World w(cfg, 1, 0, 0, 1);
+  w.setPose(0, {0, 0, 0.3});
+  run(w, uniform(1, 1), 10);
+  const Pose p = w.pose(0);
+  EXPECT_NEAR(std::hypot(p.x, p.y), 128.0, 1.28);
+  EXPECT_NEAR(p.heading, 0.3, 1e-5);
+}
+
+TEST(Drive, SpinTurnsAtTwiceSpeedOverWheelBase) {
+  const WorldConfig cfg = quietWorld();
+  World w(cfg, 1, 0, 0, 1);
+  w.setPose(0, {0, 0, 0});
+  run(w, uniform(1, -1), 1);
+  const double expected = 2 * 12.8 / 5.1;  // rad/s, clockwise: left wheel forward
+  EXPECT_NEAR(-w.pose(0).heading, expected, 0.01 * expected);
+  EXPECT_NEAR(std::hypot(w.pose(0).x, w.pose(0).y), 0.0, 1e-3);  // spins in place
+}
+
+TEST(Drive, MotorNoiseKeepsWheelsWithinBounds) {
+  WorldConfig cfg = quietWorld();
+  cfg.motor_noise = 0.05;
+  World w(cfg, 1, 0, 0, 3);
+  w.setPose(0, {0, 0, 0});
+  bool varied = false;
+  for (int k = 0; k < 200; ++k) {
+    w.controlTick(uniform(0.5, 1.0));
+    const WheelSpeeds s = w.wheels(0);
+    EXPECT_GE(s.left_cm_s, 0.5 * 12.8 * 0.95 - 1e-9);
+    EXPECT_LE(s.left_cm_s, 0.5 * 12.8 * 1.05 + 1e-9);
+    EXPECT_LE(s.right_cm_s, 12.8);  // clamped to [-s, s]
+    varied |= std::abs(s.left_cm_s - 6.4) > 1e-3;
+  }
+  EXPECT_TRUE(varied);
+}
+
+// an active element alone with a stationary shepherd 15 cm away flees
+class ActiveFlees : public ::testing::TestWithParam<int> {};
+
+TEST_P(ActiveFlees, EndsFartherThan20cmAndRespectsSpeedLimit) {
+  WorldConfig cfg;  // default noise: random walk and motor noise on
+  cfg.goal.x_cm = 5000;
+  World w(cfg, 1, 1, 0, 11 + GetParam());
+  const Pose offsets[4] = {{0, 15, 0}, {0, -15, 0}, {15, 0, 0}, {-15, 0, 0}};  // left, right, front, back
+  w.setPose(1, {0, 0, 0});
+  w.setPose(0, offsets[GetParam()]);
+  const double limit = cfg.active.speed * cfg.max_wheel_speed_cm_s;
+  const Controller still{};
+  for (int k = 0; k < 50; ++k) {  // 5 s
+    w.controlTick(still);
+    EXPECT_LE(std::abs(w.wheels(1).left_cm_s), limit + 1e-12);
+    EXPECT_LE(std::abs(w.wheels(1).right_cm_s), limit + 1e-12);
+    for (int s = 0; s < 10; ++s) w.physicsStep();
+  }
+  EXPECT_GT(dist(w.pose(0), w.pose(1)), 20.0);
+}
+INSTANTIATE_TEST_SUITE_P(LeftRightFrontBack, ActiveFlees, ::testing::Values(0, 1, 2, 3));
+
+TEST(Active, TurnsTowardsTheForce) {
+  // a shepherd on the element's right pushes it left: the left turn shows as wr > wl
+  WorldConfig cfg = quietWorld();
+  cfg.active.wheel_noise_std_cm_s = 0;
+  World w(cfg, 1, 1, 0, 5);
+  w.setPose(1, {0, 0, 0});
+  w.setPose(0, {0, -15, 0});
+  w.controlTick(Controller{});
+  const double f = 500.0 / (15 * 15);  // k_sh / d^2, along +y (the element's left)
+  EXPECT_NEAR(w.wheels(1).left_cm_s, -1.3 * f, 1e-9);
+  EXPECT_NEAR(w.wheels(1).right_cm_s, 1.3 * f, 1e-9);
+}
+
+TEST(Active, ZeroSpeedNeverMoves) {
+  WorldConfig cfg;
+  cfg.active.speed = 0;
+  cfg.goal.x_cm = 5000;
+  World w(cfg, 1, 2, 0, 9);
+  w.setPose(0, {0, 100, 0});
+  w.setPose(1, {0, 0, 0});
+  w.setPose(2, {8, 0, 1});
+  run(w, Controller{}, 5);
+  EXPECT_EQ(w.pose(1).x, 0.0);
+  EXPECT_EQ(w.pose(2).x, 8.0);
+}
+
+TEST(Passive, PushedAtAtLeast90PercentOfShepherdSpeed) {
+  const WorldConfig cfg = quietWorld();
+  World w(cfg, 1, 0, 1, 2);
+  w.setPose(0, {0, 0, 0});
+  w.setPose(1, {8, 0, 0});
+  run(w, uniform(1, 1), 1);  // contact established
+  const Pose start = w.pose(1);
+  run(w, uniform(1, 1), 4);
+  const double speed = (w.pose(1).x - start.x) / 4.0;
+  EXPECT_GE(speed, 0.9 * 12.8);
+  EXPECT_LE(speed, 12.8 * 1.01);
+  EXPECT_GT(w.pose(1).x, w.pose(0).x);  // still in front
+}
+
+TEST(Passive, ReleasedAt10cmPerSecondStopsAfter041s) {
+  const WorldConfig cfg = quietWorld();
+  World w(cfg, 0, 0, 1, 2);
+  w.setPose(0, {0, 0, 0});
+  w.setVelocity(0, 10, 0);
+  int steps = 0;
+  while (w.velocity(0).x > 1e-9 && steps < 1000) {
+    w.physicsStep();
+    ++steps;
+  }
+  EXPECT_NEAR(steps * cfg.physics_dt_s, 0.41, 0.05);
+  EXPECT_NEAR(w.pose(0).x, 2.0, 0.3);
+  EXPECT_LT(std::abs(w.velocity(0).x), 1e-9);  // snaps to zero (to rounding), never reverses
+  const double x = w.pose(0).x;
+  for (int s = 0; s < 100; ++s) w.physicsStep();
+  EXPECT_NEAR(w.pose(0).x, x, 1e-6);
+}
+
+TEST(Passive, SpinningStopsAt24_5RadPerSecondSquared) {
+  const WorldConfig cfg = quietWorld();
+  World w(cfg, 0, 0, 1, 2);
+  w.setPose(0, {0, 0, 0});
+  w.setVelocity(0, 0, 0, 4.9);
+  int steps = 0;
+  while (w.angularVelocity(0) > 1e-9 && steps < 1000) {
+    w.physicsStep();
+    ++steps;
+  }
+  EXPECT_NEAR(steps * cfg.physics_dt_s, 4.9 / 24.525, 0.03);
+}
+
+TEST(Passive, UntouchedNeverMoves) {
+  const WorldConfig cfg = quietWorld();
+  World w(cfg, 1, 0, 3, 4);
+  w.setPose(0, {0, -300, 0});
+  w.setPose(1, {0, 0, 0.5});
+  w.setPose(2, {20, 0, 1.0});
+  w.setPose(3, {-7.4, 0, 0});  // touching nothing but close to a neighbour
+  run(w, uniform(0, 0), 10);
+  EXPECT_EQ(w.pose(1).x, 0.0);
+  EXPECT_EQ(w.pose(1).y, 0.0);
+  EXPECT_EQ(w.pose(2).x, 20.0);
+  EXPECT_FLOAT_EQ(w.pose(3).x, -7.4f);
+}
+
+TEST(Placement, NoOverlapInsideRegion) {
+  WorldConfig cfg;
+  World w(cfg, 25, 50, 50, 123);
+  ASSERT_TRUE(w.placeRandomly());
+  const double r = cfg.body.radius_cm;
+  for (int i = 0; i < w.bodyCount(); ++i) {
+    const Pose p = w.pose(i);
+    EXPECT_LE(std::abs(p.x), 150.0);
+    EXPECT_LE(std::abs(p.y), 150.0);
+    EXPECT_GE(std::hypot(p.x, p.y), cfg.goal.radius_cm + r);
+    for (int j = 0; j < i; ++j) EXPECT_GE(dist(p, w.pose(j)), 2 * r - 1e-4);
+  }
+}
+
+TEST(Placement, DiskRegion) {
+  WorldConfig cfg;
+  cfg.init_region.shape = RegionShape::kDisk;
+  cfg.init_region.radius_cm = 80;
+  cfg.init_region.center_cm = {200, 0};
+  World w(cfg, 5, 5, 5, 3);
+  ASSERT_TRUE(w.placeRandomly());
+  for (int i = 0; i < w.bodyCount(); ++i) EXPECT_LE(std::hypot(w.pose(i).x - 200, w.pose(i).y), 80.0);
+}
+
+TEST(Placement, SameSeedSameStartOtherSeedOtherStart) {
+  WorldConfig cfg;
+  World a(cfg, 3, 5, 5, 99), b(cfg, 3, 5, 5, 99), c(cfg, 3, 5, 5, 100);
+  a.placeRandomly();
+  b.placeRandomly();
+  c.placeRandomly();
+  EXPECT_EQ(a.pose(4).x, b.pose(4).x);
+  EXPECT_EQ(a.pose(4).heading, b.pose(4).heading);
+  EXPECT_NE(a.pose(4).x, c.pose(4).x);
+}
+
+}  // namespace
+}  // namespace herdlab
