@@ -1,6 +1,7 @@
 # simcore: the science. Box2D world, sensors, controllers, element dynamics, metrics,
 # CMA-ES. No JSON, SQLite, HTTP or threads here.
 add_library(simcore STATIC
+  src/box2d_timer.cpp
   src/config.cpp
   src/controller.cpp
   src/metrics.cpp

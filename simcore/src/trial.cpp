@@ -53,6 +53,11 @@ void recordFrame(const World& w, double t, Trajectory& traj) {
   traj.frames.push_back(std::move(f));
 }
 
+// The time of control step k, rounded to a microsecond so that 3092 * 0.1 reads 309.2.
+double tickTime(long k, double control_dt) {
+  return std::round(static_cast<double>(k) * control_dt * 1e6) / 1e6;
+}
+
 bool allFinite(const std::vector<Vec2d>& ps) {
   for (const Vec2d& p : ps)
     if (!std::isfinite(p.x) || !std::isfinite(p.y)) return false;
@@ -88,14 +93,14 @@ TrialResult runTrial(const WorldConfig& config, const TrialSetup& setup,
   world.elementPositions(elements);
   metrics.observe(0.0, elements);
   for (long k = 0; k < ticks; ++k) {
-    const double t = static_cast<double>(k) * config.control_dt_s;
+    const double t = tickTime(k, config.control_dt_s);
     // sense, decide, actuate; then the physics steps of this control period
     world.controlTick(setup.controller);
     if (result.trajectory && k % setup.trajectory_every == 0) recordFrame(world, t, *result.trajectory);
     for (int s = 0; s < steps_per_control; ++s) world.physicsStep();
 
     world.elementPositions(elements);
-    metrics.observe(static_cast<double>(k + 1) * config.control_dt_s, elements);
+    metrics.observe(tickTime(k + 1, config.control_dt_s), elements);
     if ((k + 1) % per_second == 0) {
       if (!allFinite(elements)) {
         result.warning = "simulation diverged (non-finite position) at t = " + std::to_string(t) + " s";

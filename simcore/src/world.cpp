@@ -6,8 +6,12 @@
 #include <cmath>
 
 namespace herdlab {
+namespace detail {
+int box2dTimerDisabled();  // box2d_timer.cpp
+}
 namespace {
 constexpr int kPlacementAttempts = 100000;
+[[maybe_unused]] const int kTimerLinked = detail::box2dTimerDisabled();
 }
 
 World::World(const WorldConfig& config, int shepherds, int active, int passive,
