@@ -1,5 +1,8 @@
 # jobs: experiment specs -> trial tasks on worker threads, aggregates, storage. No HTTP.
 add_library(jobs STATIC
+  src/cmaes_json.cpp
+  src/evolution.cpp
+  src/evolution_json.cpp
   src/json_reader.cpp
   src/parallel.cpp
   src/problems.cpp

@@ -3,7 +3,9 @@
 add_executable(herdlab
   src/main.cpp
   src/cli_common.cpp
+  src/cli_evolve.cpp
   src/cli_simulate.cpp
+  src/progress.cpp
 )
-target_link_libraries(herdlab PRIVATE jobs CLI11::CLI11 herdlab_warnings)
+target_link_libraries(herdlab PRIVATE jobs CLI11::CLI11 Threads::Threads herdlab_warnings)
 set_target_properties(herdlab PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -2,6 +2,7 @@
 # CMA-ES. No JSON, SQLite, HTTP or threads here.
 add_library(simcore STATIC
   src/box2d_timer.cpp
+  src/cmaes.cpp
   src/config.cpp
   src/controller.cpp
   src/metrics.cpp
@@ -10,4 +11,4 @@ add_library(simcore STATIC
   src/trial.cpp
 )
 target_include_directories(simcore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(simcore PRIVATE box2d::box2d herdlab_warnings)
+target_link_libraries(simcore PUBLIC Eigen3::Eigen PRIVATE box2d::box2d herdlab_warnings)

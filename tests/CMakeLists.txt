@@ -11,15 +11,15 @@ endfunction()
 herdlab_test(simcore_tests
   SOURCES simcore/sensors_test.cpp simcore/world_test.cpp simcore/metrics_test.cpp
           simcore/rng_test.cpp simcore/config_test.cpp simcore/trial_test.cpp
-          simcore/box2d_timer_test.cpp
+          simcore/box2d_timer_test.cpp simcore/cmaes_test.cpp
   LIBS simcore box2d::box2d)
 
 herdlab_test(jobs_tests
-  SOURCES jobs/stats_test.cpp jobs/simulate_test.cpp jobs/world_json_test.cpp
+  SOURCES jobs/stats_test.cpp jobs/simulate_test.cpp jobs/world_json_test.cpp jobs/evolution_test.cpp
   LIBS jobs)
 
 herdlab_test(cli_tests
-  SOURCES cli/simulate_cli_test.cpp cli/run_process.cpp
+  SOURCES cli/simulate_cli_test.cpp cli/evolve_cli_test.cpp cli/run_process.cpp
   LIBS nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_tests PRIVATE HERDLAB_BIN="$<TARGET_FILE:herdlab>")
 add_dependencies(cli_tests herdlab)

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "cli_common.h"
+#include "cli_evolve.h"
 #include "cli_simulate.h"
 
 int main(int argc, char** argv) {
@@ -18,6 +19,7 @@ int main(int argc, char** argv) {
     commands.emplace_back(app.get_subcommands({}).back(), std::move(run));
   };
   add(herdlab::cli::addSimulateCommand);
+  add(herdlab::cli::addEvolveCommand);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
