@@ -7,6 +7,7 @@ add_library(jobs STATIC
   src/parallel.cpp
   src/problems.cpp
   src/simulate.cpp
+  src/spec.cpp
   src/stats.cpp
   src/world_json.cpp
 )

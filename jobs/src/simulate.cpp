@@ -39,6 +39,26 @@ double round4(double x) { return std::round(x * 10000.0) / 10000.0; }
 std::optional<ControllerRef> resolveController(const json& j, const std::string& pointer, Problems& problems,
                                                const ControllerLookup& lookup) {
   ControllerRef ref;
+  if (j.is_object()) {
+    // the resolved form {"name": ..., "values": [...]}: the values are authoritative
+    Problems local;
+    {
+      ObjectReader r(j, pointer, local);
+      const json* values = r.field("values");
+      const json* name = r.field("name");
+      if (!values) local.push_back({pointer + "/values", "is required"});
+      else if (auto inner = resolveController(*values, pointer + "/values", local, lookup)) ref.values = inner->values;
+      if (name && !name->is_null()) {
+        if (name->is_string()) ref.name = name->get<std::string>();
+        else local.push_back({pointer + "/name", "must be a string or null"});
+      }
+    }
+    if (!local.empty()) {
+      problems.insert(problems.end(), local.begin(), local.end());
+      return std::nullopt;
+    }
+    return ref;
+  }
   if (j.is_string()) {
     const std::string s = j.get<std::string>();
     if (auto p = findPreset(s)) {
@@ -70,7 +90,7 @@ std::optional<ControllerRef> resolveController(const json& j, const std::string&
       ref.values[k] = j[k].get<double>();
     }
   } else {
-    problems.push_back({pointer, "must be a controller name or an array of 8 numbers, got " + jsonTypeName(j)});
+    problems.push_back({pointer, "must be a controller name, an array of 8 numbers or {\"name\", \"values\"}, got " + jsonTypeName(j)});
     return std::nullopt;
   }
   for (std::size_t k = 0; k < 8; ++k)

@@ -126,16 +126,21 @@ TEST(Evolution, ParamsValidationNamesEveryField) {
 }
 
 // A small study learns something: its best beats its first generation's mean clearly,
-// and its final controller herds better than standing still.
+// and its final controller herds better than standing still. With the default world a
+// trial's F varies with its random start by a coefficient of variation near 0.9, and a
+// study this small only selects lucky starts; so the bodies start clustered in an 80 cm
+// square 150 cm from the goal (CV near 0.3), where 3 trials per candidate carry signal.
 TEST(Evolution, SmallStudyImprovesAndBeatsStandingStill) {
   EvolutionConfig c;
+  c.world.init_region.side_cm = 80;
+  c.world.init_region.center_cm = {150, 0};
   c.generations = 15;
   c.population = 10;
   c.trials = 3;
   c.duration_s = 120;
   c.runs = 1;
   c.post_evaluations = 10;
-  c.seed = 2;
+  c.seed = 1;
   const EvolutionStudy s(c);
   double first_mean = 0, last_best_so_far = 0;
   const EvolutionResult r = s.run(2, [&](const GenerationReport& g) {
@@ -145,11 +150,12 @@ TEST(Evolution, SmallStudyImprovesAndBeatsStandingStill) {
   EXPECT_LT(last_best_so_far, 0.5 * first_mean);
 
   // herdlab simulate's path: the evolved controller against all zeros, same seeds
-  auto meanF = [](const Controller& ctrl) {
+  auto meanF = [&](const Controller& ctrl) {
     SimulateRequest req;
+    req.world = c.world;
     req.controller = ControllerRef{"", ctrl};
     req.duration_s = 120;
-    req.trials = 10;
+    req.trials = 30;
     req.seed = 77;
     return simulate(req, 2).summary["mean_fitness"].get<double>();
   };
