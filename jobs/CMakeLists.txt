@@ -5,13 +5,27 @@ add_library(jobs STATIC
   src/evolution_json.cpp
   src/json_reader.cpp
   src/parallel.cpp
+  src/pool.cpp
   src/problems.cpp
+  src/results.cpp
   src/simulate.cpp
   src/spec.cpp
+  src/sqlite.cpp
+  src/storage.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/migrations.cpp
   src/stats.cpp
   src/world_json.cpp
 )
 target_include_directories(jobs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(jobs
   PUBLIC simcore nlohmann_json::nlohmann_json
-  PRIVATE Threads::Threads herdlab_warnings)
+  PRIVATE Threads::Threads SQLite::SQLite3 herdlab_warnings)
+
+# the SQL migrations of schema/, embedded so the binary needs no files at run time
+file(GLOB herdlab_migrations CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schema/[0-9][0-9][0-9]_*.sql)
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/migrations.cpp
+  COMMAND ${CMAKE_COMMAND} -DSCHEMA_DIR=${PROJECT_SOURCE_DIR}/schema -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/migrations.cpp
+          -P ${PROJECT_SOURCE_DIR}/schema/embed_migrations.cmake
+  DEPENDS ${herdlab_migrations} ${PROJECT_SOURCE_DIR}/schema/embed_migrations.cmake
+  COMMENT "Embedding schema migrations")

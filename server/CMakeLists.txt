@@ -4,6 +4,7 @@ add_executable(herdlab
   src/main.cpp
   src/cli_common.cpp
   src/cli_evolve.cpp
+  src/cli_run.cpp
   src/cli_simulate.cpp
   src/progress.cpp
 )

@@ -15,11 +15,7 @@ namespace {
 constexpr std::uint64_t kPostTag = 0x706F7374ULL;   // "post"
 constexpr std::uint64_t kCmaesTag = 0x636D6165ULL;  // "cmae"
 
-Genotype toGenotype(const Eigen::VectorXd& x) {
-  Genotype z{};
-  for (int i = 0; i < 8; ++i) z[i] = x[i];
-  return z;
-}
+Genotype toGenotype(const Eigen::VectorXd& x) { return genotypeOf(x); }
 
 TrialSetup trialFor(const EvolutionConfig& c, const Controller& ctrl, double duration, std::uint64_t seed) {
   TrialSetup s;
@@ -37,6 +33,12 @@ void throwIfCancelled(const std::atomic<bool>* cancel) {
 }
 
 }  // namespace
+
+Genotype genotypeOf(const Eigen::VectorXd& x) {
+  Genotype z{};
+  for (int i = 0; i < 8; ++i) z[i] = x[i];
+  return z;
+}
 
 bool applyScenario(const std::string& scenario, int elements, int& active, int& passive) {
   if (scenario == "active") {
@@ -99,6 +101,63 @@ std::uint64_t EvolutionStudy::optimiserSeed(int run) const {
   return deriveSeed(cfg_.seed, kCmaesTag, static_cast<std::uint64_t>(run));
 }
 
+Cmaes EvolutionStudy::startRun(int run, const std::optional<CmaesState>& resume) const {
+  CmaesOptions options;
+  options.max_generations = cfg_.generations;
+  if (resume) return Cmaes(*resume, cfg_.population, options);
+  return Cmaes(Eigen::VectorXd::Zero(8), cfg_.sigma0, cfg_.population, optimiserSeed(run), options);
+}
+
+TrialSetup EvolutionStudy::evaluationTrial(int run, int generation, int candidate, int trial, const Controller& c) const {
+  return trialFor(cfg_, c, cfg_.duration_s, evaluationSeed(run, generation, candidate, trial));
+}
+
+TrialSetup EvolutionStudy::postTrial(int run, int trial, const Controller& c) const {
+  return trialFor(cfg_, c, cfg_.duration_s, postEvaluationSeed(run, trial));
+}
+
+std::vector<double> EvolutionStudy::candidateFitness(const std::vector<double>& trial_f) const {
+  std::vector<double> f(cfg_.population);
+  for (int c = 0; c < cfg_.population; ++c) {
+    double sum = 0;
+    for (int t = 0; t < cfg_.trials; ++t) sum += trial_f[static_cast<std::size_t>(c) * cfg_.trials + t];
+    f[c] = sum / cfg_.trials;
+  }
+  return f;
+}
+
+GenerationReport EvolutionStudy::report(int run, const Cmaes& es, const std::vector<double>& f) {
+  std::vector<double> sorted = f;
+  std::sort(sorted.begin(), sorted.end());
+  const std::size_t n = sorted.size();
+  GenerationReport g;
+  g.run = run;
+  g.generation = es.state().generation;
+  g.best = sorted.front();
+  g.median = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
+  double sum = 0;
+  for (double x : f) sum += x;
+  g.mean = sum / static_cast<double>(n);
+  g.sigma = es.sigma();
+  g.best_so_far_genotype = toGenotype(es.state().best_x);
+  g.best_so_far = controllerFromGenotype(g.best_so_far_genotype);
+  g.best_so_far_fitness = es.state().best_f;
+  g.state = &es.state();
+  return g;
+}
+
+RunOutcome EvolutionStudy::outcome(int run, const Cmaes& es, PostEvaluation post) {
+  RunOutcome out;
+  out.run = run;
+  out.generations = es.state().generation;
+  out.stop = es.stopReason();
+  out.best_genotype = toGenotype(es.state().best_x);
+  out.best = controllerFromGenotype(out.best_genotype);
+  out.best_fitness = es.state().best_f;
+  out.post = std::move(post);
+  return out;
+}
+
 PostEvaluation EvolutionStudy::postEvaluate(int run, const Genotype& z, int threads, const TrialProgress& on_trial,
                                             const std::atomic<bool>* cancel) const {
   const Controller ctrl = controllerFromGenotype(z);
@@ -107,7 +166,7 @@ PostEvaluation EvolutionStudy::postEvaluate(int run, const Genotype& z, int thre
   std::vector<std::optional<double>> completion(n);
   parallelFor(n, threads, [&](int t) {
     throwIfCancelled(cancel);
-    const TrialResult r = runTrial(cfg_.world, trialFor(cfg_, ctrl, cfg_.duration_s, postEvaluationSeed(run, t)));
+    const TrialResult r = runTrial(cfg_.world, postTrial(run, t, ctrl));
     success[t] = r.metrics.success;
     fitness[t] = r.metrics.fitness;
     completion[t] = r.metrics.completion_time;
@@ -120,10 +179,7 @@ PostEvaluation EvolutionStudy::postEvaluate(int run, const Genotype& z, int thre
 RunOutcome EvolutionStudy::evolveRun(int run, int threads, const GenerationCallback& on_generation,
                                      const std::optional<CmaesState>& resume, const TrialProgress& on_trial,
                                      const std::atomic<bool>* cancel) const {
-  CmaesOptions options;
-  options.max_generations = cfg_.generations;
-  Cmaes es = resume ? Cmaes(*resume, cfg_.population, options)
-                    : Cmaes(Eigen::VectorXd::Zero(8), cfg_.sigma0, cfg_.population, optimiserSeed(run), options);
+  Cmaes es = startRun(run, resume);
   const int lambda = cfg_.population, trials = cfg_.trials;
   std::vector<double> trial_f(static_cast<std::size_t>(lambda) * trials);
 
@@ -137,51 +193,16 @@ RunOutcome EvolutionStudy::evolveRun(int run, int threads, const GenerationCallb
     parallelFor(lambda * trials, threads, [&](int task) {
       throwIfCancelled(cancel);
       const int c = task / trials, t = task % trials;
-      const TrialResult r = runTrial(
-          cfg_.world, trialFor(cfg_, controllers[c], cfg_.duration_s, evaluationSeed(run, generation, c, t)));
-      trial_f[task] = r.metrics.fitness;
+      trial_f[task] = runTrial(cfg_.world, evaluationTrial(run, generation, c, t, controllers[c])).metrics.fitness;
       if (on_trial) on_trial();
     });
     throwIfCancelled(cancel);
-
-    // a candidate's fitness: the mean F over its trials
-    std::vector<double> f(lambda);
-    for (int c = 0; c < lambda; ++c) {
-      double sum = 0;
-      for (int t = 0; t < trials; ++t) sum += trial_f[static_cast<std::size_t>(c) * trials + t];
-      f[c] = sum / trials;
-    }
+    const std::vector<double> f = candidateFitness(trial_f);
     es.tell(f);
-
-    if (on_generation) {
-      std::vector<double> sorted = f;
-      std::sort(sorted.begin(), sorted.end());
-      GenerationReport g;
-      g.run = run;
-      g.generation = es.state().generation;
-      g.best = sorted.front();
-      g.median = lambda % 2 ? sorted[lambda / 2] : 0.5 * (sorted[lambda / 2 - 1] + sorted[lambda / 2]);
-      double sum = 0;
-      for (double x : f) sum += x;
-      g.mean = sum / lambda;
-      g.sigma = es.sigma();
-      g.best_so_far_genotype = toGenotype(es.state().best_x);
-      g.best_so_far = controllerFromGenotype(g.best_so_far_genotype);
-      g.best_so_far_fitness = es.state().best_f;
-      g.state = &es.state();
-      on_generation(g);
-    }
+    if (on_generation) on_generation(report(run, es, f));
   }
-
-  RunOutcome out;
-  out.run = run;
-  out.generations = es.state().generation;
-  out.stop = es.stopReason();
-  out.best_genotype = toGenotype(es.state().best_x);
-  out.best = controllerFromGenotype(out.best_genotype);
-  out.best_fitness = es.state().best_f;
-  out.post = postEvaluate(run, out.best_genotype, threads, on_trial, cancel);
-  return out;
+  const Genotype best = toGenotype(es.state().best_x);
+  return outcome(run, es, postEvaluate(run, best, threads, on_trial, cancel));
 }
 
 int EvolutionStudy::selectFinal(const std::vector<RunOutcome>& runs) {

@@ -213,6 +213,10 @@ ExperimentSpec parseSpec(const json& input, const ControllerLookup& lookup) {
       params_out = evolutionSetupToJson(*spec.evolution);
       params_out.erase("world");
       params_out.erase("seed");
+      // a scenario or explicit counts, as parseEvolutionParams accepts them back
+      if (params_out["scenario"].is_null()) params_out.erase("scenario");
+      else params_out.erase("active"), params_out.erase("passive");
+      if (params_out["controller_name"].is_null()) params_out.erase("controller_name");
       spec.duration_s = spec.evolution->config.duration_s;
       spec.trials = spec.evolution->config.trials;
     }

@@ -7,6 +7,7 @@
 
 #include "cli_common.h"
 #include "cli_evolve.h"
+#include "cli_run.h"
 #include "cli_simulate.h"
 
 int main(int argc, char** argv) {
@@ -20,6 +21,7 @@ int main(int argc, char** argv) {
   };
   add(herdlab::cli::addSimulateCommand);
   add(herdlab::cli::addEvolveCommand);
+  add(herdlab::cli::addRunCommand);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -17,10 +17,12 @@
 #include "herdlab/simcore/cmaes.h"
 #include "herdlab/simcore/config.h"
 #include "herdlab/simcore/controller.h"
+#include "herdlab/simcore/trial.h"
 
 namespace herdlab::jobs {
 
 using Genotype = std::array<double, 8>;
+Genotype genotypeOf(const Eigen::VectorXd& x);
 
 struct EvolutionConfig {
   WorldConfig world{};
@@ -105,6 +107,17 @@ class EvolutionStudy {
                               const std::atomic<bool>* cancel = nullptr) const;
   // The index of the run whose best has the lowest post-evaluated mean F (first on ties).
   static int selectFinal(const std::vector<RunOutcome>& runs);
+
+  // The pieces of a generation, shared with the job system's asynchronous evolution:
+  // the CMA-ES of a run (fresh or resumed), the trial setups, the candidates' fitness,
+  // and the report after tell().
+  Cmaes startRun(int run, const std::optional<CmaesState>& resume) const;
+  TrialSetup evaluationTrial(int run, int generation, int candidate, int trial, const Controller& c) const;
+  TrialSetup postTrial(int run, int trial, const Controller& c) const;
+  // trial_f[c * trials + t] -> the mean over each candidate's trials
+  std::vector<double> candidateFitness(const std::vector<double>& trial_f) const;
+  static GenerationReport report(int run, const Cmaes& es, const std::vector<double>& f);
+  static RunOutcome outcome(int run, const Cmaes& es, PostEvaluation post);
 
   // Seeds (SPEC 8): an evaluation trial from (seed, run, generation, candidate, trial),
   // a post-evaluation trial from (seed, "post", run, trial), a run's CMA-ES from (seed, run).

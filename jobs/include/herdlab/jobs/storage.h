@@ -1,0 +1,143 @@
+// herdlab's SQLite store: experiments, trials, cells, generations, runs, controllers.
+//
+// One connection in WAL mode with a busy timeout; every write is a BEGIN IMMEDIATE
+// transaction under the store's mutex, so there is one writer. Migrations (schema/) are
+// applied at open, each in a transaction, and recorded in PRAGMA user_version. Storage
+// errors throw (SqliteError).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "herdlab/jobs/sqlite.h"
+#include "herdlab/jobs/stats.h"
+#include "herdlab/simcore/controller.h"
+
+namespace herdlab::jobs {
+
+enum class Status { kQueued, kRunning, kDone, kFailed, kCancelled };
+const char* statusName(Status s);
+std::optional<Status> statusFromName(const std::string& s);
+bool isFinal(Status s);
+
+struct ExperimentRow {
+  long id = 0;
+  std::string name, kind;
+  nlohmann::json spec, resolved, estimate, summary;
+  std::string spec_hash;
+  Status status = Status::kQueued;
+  std::string created_at, started_at, finished_at;  // empty when not yet
+  long trials_total = 0, trials_done = 0;
+  std::string error;
+};
+
+struct TrialRow {
+  int cell = 0, trial = 0;
+  std::uint64_t seed = 0;
+  double success = 0;
+  std::optional<double> completion_time;
+  double fitness = 0;
+  std::string warning;
+};
+
+struct CellRow {
+  int cell = 0;
+  nlohmann::ordered_json vars;
+  CellStats stats;
+};
+
+struct GenerationRow {
+  int run = 0, generation = 0;
+  double best = 0, median = 0, mean = 0, sigma = 0;
+  Controller best_so_far{};
+  double best_so_far_fitness = 0;
+  nlohmann::json state;  // CMA-ES state
+};
+
+struct RunRow {
+  int run = 0;
+  nlohmann::json outcome;
+};
+
+struct ControllerRow {
+  std::string name;
+  Controller values{};
+  std::string source;  // preset | stored | evolved
+  std::optional<long> experiment_id;
+  std::string description;
+  std::string created_at;
+};
+
+struct ExperimentFilter {
+  std::optional<std::string> kind, status, name_contains;
+  int limit = 50, offset = 0;
+};
+
+class Storage {
+ public:
+  // Opens or creates the database at `path` (parent directories are created), migrates
+  // it and seeds the preset controllers.
+  explicit Storage(const std::string& path);
+  static int schemaVersion();  // the newest migration
+
+  long createExperiment(const std::string& name, const std::string& kind, const nlohmann::json& spec,
+                        const nlohmann::json& resolved, const std::string& spec_hash, long trials_total,
+                        const nlohmann::json& estimate);
+  std::optional<ExperimentRow> experiment(long id);
+  std::vector<ExperimentRow> experiments(const ExperimentFilter& filter);
+  long countExperiments(const ExperimentFilter& filter);
+  // The newest experiment with this resolved-spec hash.
+  std::optional<long> findByHash(const std::string& hash);
+  // Experiments still queued or running (to resume), oldest first.
+  std::vector<long> unfinished();
+  void setStatus(long id, Status status, const std::string& error = "");
+  void setSummary(long id, const nlohmann::json& summary);
+  // Removes an experiment and everything it owns. False if there is none.
+  bool deleteExperiment(long id);
+  std::map<std::string, long> countByStatus();
+
+  // Commits a batch of trials (one transaction) and the experiment's trials_done.
+  void commitTrials(long id, const std::vector<TrialRow>& trials, long trials_done);
+  std::set<std::pair<int, int>> committedTrials(long id);
+  std::vector<TrialRow> trials(long id, std::optional<int> cell = std::nullopt);
+  // Streams every trial in (cell, trial) order without holding them all in memory.
+  void forEachTrial(long id, const std::function<void(const TrialRow&)>& fn);
+
+  void putCell(long id, const CellRow& cell);
+  std::vector<CellRow> cells(long id, int since = -1);
+
+  // A generation and the experiment's trials_done, in one transaction.
+  void commitGeneration(long id, const GenerationRow& g, long trials_done);
+  std::vector<GenerationRow> generations(long id, bool with_state = false);
+  // The last committed generation of a run (with its state).
+  std::optional<GenerationRow> lastGeneration(long id, int run);
+  void commitRun(long id, const RunRow& r);
+  std::vector<RunRow> runs(long id);
+
+  std::vector<ControllerRow> controllers();
+  std::optional<ControllerRow> controller(const std::string& name);
+  // False if the name exists already.
+  bool addController(const ControllerRow& c);
+
+  std::string integrityCheck();
+  std::string path() const { return path_; }
+
+  static std::string now();  // ISO 8601 UTC with milliseconds
+
+ private:
+  void migrate();
+  std::string path_;
+  std::mutex mutex_;
+  std::unique_ptr<Database> db_;
+};
+
+}  // namespace herdlab::jobs

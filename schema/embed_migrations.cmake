@@ -1,0 +1,15 @@
+# Writes a C++ source holding every schema/NNN_*.sql migration, in order, so the server
+# needs no schema files at run time. Run with -DSCHEMA_DIR=... -DOUTPUT=...
+file(GLOB migrations "${SCHEMA_DIR}/[0-9][0-9][0-9]_*.sql")
+list(SORT migrations)
+set(body "// generated from schema/*.sql by schema/embed_migrations.cmake; do not edit\n#include \"herdlab/jobs/migrations.h\"\n\nnamespace herdlab::jobs {\nconst std::vector<Migration>& migrations() {\n  static const std::vector<Migration> all = {\n")
+foreach(m ${migrations})
+  get_filename_component(name "${m}" NAME)
+  string(SUBSTRING "${name}" 0 3 number)
+  math(EXPR version "${number}")
+  file(READ "${m}" sql)
+  string(APPEND body "      {${version}, \"${name}\", R\"herdlab_sql(${sql})herdlab_sql\"},\n")
+endforeach()
+string(APPEND body "  };\n  return all;\n}\n}  // namespace herdlab::jobs\n")
+file(WRITE "${OUTPUT}.tmp" "${body}")
+file(COPY_FILE "${OUTPUT}.tmp" "${OUTPUT}" ONLY_IF_DIFFERENT)

@@ -1,0 +1,171 @@
+#include "cli_run.h"
+
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <sstream>
+
+#include "cli_common.h"
+#include "herdlab/jobs/pool.h"
+#include "herdlab/jobs/results.h"
+#include "herdlab/jobs/spec.h"
+#include "herdlab/jobs/storage.h"
+#include "progress.h"
+
+namespace herdlab::cli {
+namespace {
+
+struct RunFlags {
+  std::string spec_path;
+  std::string db = "data/herdlab.db";
+  int threads = 2;
+  std::string csv_dir, out;
+  bool estimate_only = false;
+};
+
+bool writeFile(const std::string& path, const std::function<void(std::ostream&)>& fill) {
+  std::ofstream out(path, std::ios::binary);
+  fill(out);
+  out.flush();
+  if (!out) {
+    std::cerr << "herdlab run: cannot write " << path << "\n";
+    return false;
+  }
+  return true;
+}
+
+int runRun(const RunFlags& f) {
+  // the spec
+  std::ifstream in(f.spec_path, std::ios::binary);
+  if (!in) {
+    std::cerr << "herdlab run: cannot read " << f.spec_path << "\n";
+    return kExitUsage;
+  }
+  std::stringstream text;
+  text << in.rdbuf();
+  const nlohmann::json spec_json = nlohmann::json::parse(text.str(), nullptr, false);
+  if (spec_json.is_discarded()) {
+    std::cerr << "herdlab run: " << f.spec_path << " is not valid JSON\n";
+    return kExitUsage;
+  }
+  if (f.threads < 1 || f.threads > 1024) {
+    std::cerr << "herdlab run: --threads: must be an integer in [1, 1024]\n";
+    return kExitUsage;
+  }
+  // stored controller names resolve against the database, if there is one already; an
+  // invalid spec writes nothing, not even a new database
+  std::unique_ptr<jobs::Storage> storage;
+  if (std::filesystem::exists(f.db)) storage = std::make_unique<jobs::Storage>(f.db);
+  jobs::ControllerLookup lookup = [&](const std::string& name) -> std::optional<Controller> {
+    if (!storage) return std::nullopt;
+    if (auto c = storage->controller(name)) return c->values;
+    return std::nullopt;
+  };
+  std::optional<jobs::ExperimentSpec> spec;
+  try {
+    spec = jobs::parseSpec(spec_json, lookup);
+  } catch (const jobs::ValidationError& e) {
+    for (const auto& p : e.problems()) std::cerr << "herdlab run: " << f.spec_path << ": " << (p.pointer.empty() ? "/" : p.pointer) << ": " << p.problem << "\n";
+    return kExitUsage;
+  }
+  if (f.estimate_only) {
+    std::cout << jobs::estimateToJson(jobs::estimate(*spec, f.threads)).dump(2) << "\n";
+    return kExitOk;
+  }
+  if (!f.csv_dir.empty()) std::filesystem::create_directories(f.csv_dir);
+  if (!storage) storage = std::make_unique<jobs::Storage>(f.db);
+
+  // the same resolved spec is the same experiment: resume it, or reuse its results
+  const std::string hash = jobs::specHash(spec->resolved);
+  std::optional<long> id = storage->findByHash(hash);
+  {
+    jobs::PoolOptions options;
+    options.workers = f.threads;
+    jobs::Pool pool(*storage, options);
+    if (id) {
+      const jobs::ExperimentRow row = *storage->experiment(*id);
+      if (row.status == jobs::Status::kDone) {
+        std::cerr << "herdlab run: experiment " << *id << " (same spec) is done already; writing its results\n";
+      } else {
+        std::cerr << "herdlab run: resuming experiment " << *id << ": " << row.trials_done << " of " << row.trials_total
+                  << " trials committed\n";
+        pool.resume(*id);
+      }
+    } else {
+      id = pool.submit(spec_json);
+      std::cerr << "herdlab run: experiment " << *id << " (" << spec->totalTrials() << " trials) in " << f.db << "\n";
+    }
+    const long before = storage->experiment(*id)->trials_done;
+    Progress progress("run", storage->experiment(*id)->trials_total);
+    for (long k = 0; k < before; ++k) progress.tick();
+    const int token = pool.subscribe([&](const jobs::Event& e) {
+      if (e.experiment != *id) return;
+      if (e.type == jobs::Event::Type::kProgress) {
+        // ticks are trials; jump to the committed count
+        progress.note("committed " + std::to_string(e.done));
+      }
+      if (e.type == jobs::Event::Type::kGeneration)
+        progress.note("run " + std::to_string(e.data["run"].get<int>() + 1) + " gen " +
+                      std::to_string(e.data["generation"].get<int>()) + ": best " + std::to_string(e.data["best"].get<double>()));
+    });
+    // a progress tick per trial finished by the pool
+    std::thread ticker;
+    std::atomic<bool> stop{false};
+    ticker = std::thread([&] {
+      long seen = 0;
+      while (!stop.load()) {
+        const long now = pool.stats().trials_done;
+        for (; seen < now; ++seen) progress.tick();
+        std::this_thread::sleep_for(std::chrono::milliseconds(200));
+      }
+      const long now = pool.stats().trials_done;
+      for (; seen < now; ++seen) progress.tick();
+    });
+    pool.wait(*id);
+    stop = true;
+    ticker.join();
+    pool.unsubscribe(token);
+    progress.line();
+    std::cerr << "herdlab run: ran " << pool.stats().trials_done << " trials in this process\n";
+  }
+
+  const jobs::ExperimentRow row = *storage->experiment(*id);
+  const jobs::ExperimentSpec stored = jobs::parseSpec(row.resolved, lookup);
+  bool ok = true;
+  if (!f.csv_dir.empty()) {
+    const std::string dir = f.csv_dir + "/";
+    ok &= writeFile(dir + "trials.csv", [&](std::ostream& o) { jobs::writeTrialsCsv(*storage, row, stored, o); });
+    if (!stored.evolution)
+      ok &= writeFile(dir + "cells.csv", [&](std::ostream& o) { jobs::writeCellsCsv(*storage, row, stored, o); });
+    else
+      ok &= writeFile(dir + "generations.csv", [&](std::ostream& o) { jobs::writeGenerationsCsv(*storage, row, o); });
+  }
+  nlohmann::json results = jobs::resultsToJson(*storage, row);
+  results["experiment"] = jobs::experimentToJson(row);
+  if (!f.out.empty()) ok &= writeFile(f.out, [&](std::ostream& o) { o << results.dump(2) << "\n"; });
+  std::cout << results.dump(2) << "\n";
+  if (row.status != jobs::Status::kDone) {
+    std::cerr << "herdlab run: experiment " << *id << " ended " << jobs::statusName(row.status)
+              << (row.error.empty() ? "" : ": " + row.error) << "\n";
+    return kExitFailure;
+  }
+  return ok ? kExitOk : kExitFailure;
+}
+
+}  // namespace
+
+std::function<int()> addRunCommand(CLI::App& app) {
+  auto f = std::make_shared<RunFlags>();
+  CLI::App* cmd = app.add_subcommand("run", "Run an experiment spec (SPEC 7) to completion, resuming it if it was interrupted");
+  cmd->add_option("spec", f->spec_path, "The experiment spec (JSON file)")->required();
+  cmd->add_option("--db", f->db, "SQLite database (created if missing; shared with herdlab serve)")->capture_default_str();
+  cmd->add_option("--threads", f->threads, "Worker threads (same results for any count)")->capture_default_str();
+  cmd->add_option("--csv", f->csv_dir, "Write trials.csv, cells.csv (or generations.csv) into this directory");
+  cmd->add_option("--out", f->out, "Write the JSON results to this file (they are also printed)");
+  cmd->add_flag("--estimate", f->estimate_only, "Print the cost (trials, simulated and wall seconds) and exit");
+  return [f] { return runRun(*f); };
+}
+
+}  // namespace herdlab::cli

@@ -1,0 +1,8 @@
+#pragma once
+#include <CLI/CLI.hpp>
+#include <functional>
+
+namespace herdlab::cli {
+// Adds `herdlab run SPEC.json` to `app`; returns the function that executes it once parsed.
+std::function<int()> addRunCommand(CLI::App& app);
+}  // namespace herdlab::cli
