@@ -16,10 +16,11 @@ herdlab_test(simcore_tests
 
 herdlab_test(jobs_tests
   SOURCES jobs/stats_test.cpp jobs/simulate_test.cpp jobs/world_json_test.cpp jobs/evolution_test.cpp
+          jobs/spec_test.cpp jobs/storage_test.cpp jobs/pool_test.cpp
   LIBS jobs)
 
 herdlab_test(cli_tests
-  SOURCES cli/simulate_cli_test.cpp cli/evolve_cli_test.cpp cli/run_process.cpp
+  SOURCES cli/simulate_cli_test.cpp cli/evolve_cli_test.cpp cli/run_cli_test.cpp cli/run_process.cpp
   LIBS nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_tests PRIVATE HERDLAB_BIN="$<TARGET_FILE:herdlab>")
 add_dependencies(cli_tests herdlab)

@@ -1,9 +1,11 @@
 #include "run_process.h"
 
 #include <poll.h>
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -11,7 +13,17 @@
 
 namespace herdlab::testing {
 
-ProcessResult runProcess(const std::vector<std::string>& argv) {
+namespace {
+ProcessResult runWithDeadline(const std::vector<std::string>& argv, int kill_after_ms);
+}
+
+ProcessResult runProcess(const std::vector<std::string>& argv) { return runWithDeadline(argv, -1); }
+ProcessResult runProcessKilledAfter(const std::vector<std::string>& argv, int kill_after_ms) {
+  return runWithDeadline(argv, kill_after_ms);
+}
+
+namespace {
+ProcessResult runWithDeadline(const std::vector<std::string>& argv, int kill_after_ms) {
   int out_pipe[2], err_pipe[2];
   if (pipe(out_pipe) != 0 || pipe(err_pipe) != 0) throw std::runtime_error("pipe");
   const pid_t pid = fork();
@@ -33,8 +45,22 @@ ProcessResult runProcess(const std::vector<std::string>& argv) {
   pollfd fds[2] = {{out_pipe[0], POLLIN, 0}, {err_pipe[0], POLLIN, 0}};
   int open_fds = 2;
   char buf[65536];
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(kill_after_ms);
+  bool killed = false;
   while (open_fds > 0) {
-    if (poll(fds, 2, -1) < 0) break;
+    int timeout = -1;
+    if (kill_after_ms >= 0 && !killed) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count();
+      if (left <= 0) {
+        kill(pid, SIGKILL);
+        killed = true;
+      } else {
+        timeout = static_cast<int>(left);
+      }
+    }
+    const int ready = poll(fds, 2, timeout);
+    if (ready < 0) break;
+    if (ready == 0) continue;
     for (int i = 0; i < 2; ++i) {
       if (fds[i].fd < 0 || !(fds[i].revents & (POLLIN | POLLHUP))) continue;
       const ssize_t n = read(fds[i].fd, buf, sizeof buf);
@@ -52,6 +78,7 @@ ProcessResult runProcess(const std::vector<std::string>& argv) {
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   return r;
 }
+}  // namespace
 
 std::string makeTempDir() {
   const char* base = std::getenv("TMPDIR");

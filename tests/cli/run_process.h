@@ -13,6 +13,10 @@ struct ProcessResult {
 
 ProcessResult runProcess(const std::vector<std::string>& argv);
 
+// Starts the program and kills it with SIGKILL after `kill_after_ms` milliseconds, unless it
+// exits first. exit_code is 128 + 9 if it was killed.
+ProcessResult runProcessKilledAfter(const std::vector<std::string>& argv, int kill_after_ms);
+
 // A fresh empty directory under the system's temporary directory.
 std::string makeTempDir();
 

@@ -1,0 +1,113 @@
+#include "herdlab/jobs/storage.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "herdlab/jobs/sqlite.h"
+
+namespace herdlab::jobs {
+namespace {
+
+std::string tempDb() {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("herdlab-storage-" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "-" +
+                    ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  std::filesystem::remove_all(dir);
+  return (dir / "sub" / "h.db").string();  // parent directories are created
+}
+
+TEST(Storage, MigratesSeedsPresetsAndReopens) {
+  const std::string path = tempDb();
+  long id = 0;
+  {
+    Storage s(path);
+    EXPECT_EQ(s.integrityCheck(), "ok");
+    ASSERT_EQ(s.controllers().size(), 3u);
+    EXPECT_EQ(s.controller("A+P")->source, "preset");
+    EXPECT_EQ(s.controller("P")->values[0], 0.997);
+    id = s.createExperiment("x", "evaluation", {{"kind", "evaluation"}}, {{"kind", "evaluation"}}, "h1", 4, nullptr);
+  }
+  Storage again(path);  // migrations are not applied twice; data stays
+  EXPECT_EQ(again.experiment(id)->name, "x");
+  EXPECT_EQ(again.experiment(id)->status, Status::kQueued);
+  EXPECT_EQ(again.controllers().size(), 3u);
+  Database raw(path);
+  Statement v(raw, "PRAGMA user_version");
+  v.step();
+  EXPECT_EQ(v.columnInt(0), Storage::schemaVersion());
+  Statement mode(raw, "PRAGMA journal_mode");
+  mode.step();
+  EXPECT_EQ(mode.columnText(0), "wal");
+}
+
+TEST(Storage, ATrialCannotBeStoredTwice) {
+  Storage s(tempDb());
+  const long id = s.createExperiment("x", "evaluation", {}, {}, "h", 2, nullptr);
+  TrialRow t{0, 0, 18446744073709551615ULL, 0.5, std::nullopt, 12.5, ""};
+  s.commitTrials(id, {t}, 1);
+  EXPECT_THROW(s.commitTrials(id, {TrialRow{0, 1, 1, 0, 3.0, 1, ""}, t}, 2), SqliteError);
+  // the failed batch left nothing behind: the transaction rolled back whole
+  const auto rows = s.trials(id);
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].seed, 18446744073709551615ULL);  // 64-bit seeds survive exactly
+  EXPECT_FALSE(rows[0].completion_time.has_value());
+  EXPECT_EQ(s.experiment(id)->trials_done, 1);
+}
+
+TEST(Storage, TransactionRollsBackUnlessCommitted) {
+  Database db(":memory:");
+  db.exec("CREATE TABLE t (x INTEGER)");
+  {
+    Transaction tx(db);
+    db.exec("INSERT INTO t VALUES (1)");
+  }  // destroyed without commit
+  {
+    Transaction tx(db);
+    db.exec("INSERT INTO t VALUES (2)");
+    tx.commit();
+    EXPECT_THROW(tx.commit(), SqliteError);
+  }
+  Statement s(db, "SELECT group_concat(x) FROM t");
+  s.step();
+  EXPECT_EQ(s.columnText(0), "2");
+  EXPECT_THROW(Statement(db, "SELECT nonsense FROM nowhere"), SqliteError);
+}
+
+TEST(Storage, StatusTimestampsFilterDelete) {
+  Storage s(tempDb());
+  const long a = s.createExperiment("alpha run", "ratio", {}, {}, "ha", 10, nullptr);
+  const long b = s.createExperiment("beta", "speed", {}, {}, "hb", 10, nullptr);
+  s.setStatus(a, Status::kRunning);
+  EXPECT_FALSE(s.experiment(a)->started_at.empty());
+  s.setStatus(a, Status::kFailed, "boom");
+  EXPECT_EQ(s.experiment(a)->error, "boom");
+  EXPECT_FALSE(s.experiment(a)->finished_at.empty());
+  ExperimentFilter f;
+  f.kind = "speed";
+  ASSERT_EQ(s.experiments(f).size(), 1u);
+  EXPECT_EQ(s.experiments(f)[0].id, b);
+  ExperimentFilter g;
+  g.name_contains = "pha r";
+  EXPECT_EQ(s.countExperiments(g), 1);
+  EXPECT_EQ(s.experiments({}).front().id, b);  // newest first
+  EXPECT_EQ(s.unfinished(), std::vector<long>{b});
+  EXPECT_EQ(s.findByHash("ha"), a);
+  s.commitTrials(a, {TrialRow{0, 0, 1, 0, std::nullopt, 1, ""}}, 1);
+  EXPECT_TRUE(s.deleteExperiment(a));
+  EXPECT_FALSE(s.deleteExperiment(a));
+  EXPECT_TRUE(s.trials(a).empty());  // cascaded
+  EXPECT_EQ(s.countByStatus()["queued"], 1);
+}
+
+TEST(Storage, ControllerNamesAreUnique) {
+  Storage s(tempDb());
+  EXPECT_TRUE(s.addController({"mine", {0, 0, 0, 0, 0, 0, 0, 1}, "stored", std::nullopt, "", ""}));
+  EXPECT_FALSE(s.addController({"mine", {1, 1, 1, 1, 1, 1, 1, 1}, "stored", std::nullopt, "", ""}));
+  EXPECT_EQ(s.controller("mine")->values[7], 1.0);
+  EXPECT_EQ(s.controller("mine")->values[0], 0.0);
+  EXPECT_FALSE(s.controller("A")->experiment_id.has_value());
+}
+
+}  // namespace
+}  // namespace herdlab::jobs
