@@ -21,6 +21,6 @@ herdlab_test(jobs_tests
 
 herdlab_test(cli_tests
   SOURCES cli/simulate_cli_test.cpp cli/evolve_cli_test.cpp cli/run_cli_test.cpp cli/run_process.cpp
-  LIBS nlohmann_json::nlohmann_json)
+  LIBS nlohmann_json::nlohmann_json SQLite::SQLite3)
 target_compile_definitions(cli_tests PRIVATE HERDLAB_BIN="$<TARGET_FILE:herdlab>")
 add_dependencies(cli_tests herdlab)

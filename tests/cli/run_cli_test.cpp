@@ -1,10 +1,15 @@
 // `herdlab run` as a user runs it, and the crash-safety tests: a run killed with SIGKILL
 // at random points and started again ends with the same bytes as an uninterrupted one.
 #include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <chrono>
 
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <random>
 #include <regex>
 
@@ -77,33 +82,60 @@ TEST(RunCli, WritesResultsAndReusesAFinishedExperiment) {
   EXPECT_EQ(json::parse(b.out)["cells"], results["cells"]);
 }
 
-// Kills `herdlab run` at `kills` random points, then lets it finish; compares every CSV
-// with an uninterrupted run's and checks that the last run recomputed nothing committed.
-void crashAndCompare(const json& spec_json, const std::vector<std::string>& files, int kills, int max_ms) {
+// trials_done of experiment 1 in a database another process is writing (WAL: readers
+// do not block it); -1 while there is none
+long committedTrials(const std::string& db_path) {
+  sqlite3* db = nullptr;
+  long done = -1;
+  if (sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
+    sqlite3_busy_timeout(db, 1000);
+    sqlite3_stmt* st = nullptr;
+    if (sqlite3_prepare_v2(db, "SELECT trials_done FROM experiments WHERE id = 1", -1, &st, nullptr) == SQLITE_OK &&
+        sqlite3_step(st) == SQLITE_ROW)
+      done = sqlite3_column_int64(st, 0);
+    sqlite3_finalize(st);
+  }
+  sqlite3_close(db);
+  return done;
+}
+
+// Kills `herdlab run` with SIGKILL at `kills` random points (random numbers of committed
+// trials, then a random 0-50 ms more, so a kill may land inside a transaction or a
+// trial), then lets it finish; compares every CSV with an uninterrupted run's and checks
+// that the last run recomputed nothing that was committed.
+void crashAndCompare(const json& spec_json, const std::vector<std::string>& files, int kills, long total) {
   const std::string dir = makeTempDir();
   const std::string spec = writeSpec(dir, "spec.json", spec_json);
   const ProcessResult ref = herdlabRun({spec, "--db", dir + "/ref.db", "--csv", dir + "/ref"});
   ASSERT_EQ(ref.exit_code, 0) << ref.err;
 
   std::mt19937 rng(20261214);
-  std::uniform_int_distribution<int> when(150, max_ms);
+  std::vector<long> thresholds;
+  // up to 70 % of the way, so that the last killed run is still busy when killed
+  for (int k = 0; k < kills; ++k) thresholds.push_back(1 + static_cast<long>(rng() % static_cast<unsigned>(total * 7 / 10)));
+  std::sort(thresholds.begin(), thresholds.end());
   int killed = 0;
   std::string points;
-  for (int k = 0; k < kills; ++k) {
-    const int ms = when(rng);
-    const ProcessResult r = runProcessKilledAfter({HERDLAB_BIN, "run", spec, "--db", dir + "/crash.db", "--csv", dir + "/crash"}, ms);
+  const std::string db = dir + "/crash.db";
+  for (long threshold : thresholds) {
+    const int extra_ms = static_cast<int>(rng() % 50);
+    std::optional<std::chrono::steady_clock::time_point> reached;
+    const ProcessResult r = runProcessKilledWhen({HERDLAB_BIN, "run", spec, "--db", db, "--csv", dir + "/crash"}, [&] {
+      if (!reached && committedTrials(db) >= threshold) reached = std::chrono::steady_clock::now();
+      return reached && std::chrono::steady_clock::now() - *reached >= std::chrono::milliseconds(extra_ms);
+    });
     if (r.exit_code == 128 + 9) ++killed;
     points += ' ';
-    points += std::to_string(ms);
-    points += r.exit_code == 128 + 9 ? " ms" : " ms (finished first)";
+    points += std::to_string(threshold);
+    if (r.exit_code != 128 + 9) points += " (finished first)";
   }
-  EXPECT_GE(killed, 1) << "no run was killed before it finished: the experiment is too small";
+  EXPECT_GE(killed, kills - 1) << "runs finished before they were killed: the experiment is too small";
   const ProcessResult last = herdlabRun({spec, "--db", dir + "/crash.db", "--csv", dir + "/crash"});
   ASSERT_EQ(last.exit_code, 0) << last.err;
   const long committed = parseLong(last.err, "(\\d+) of \\d+ trials committed");
   const long total = parseLong(last.err, "\\d+ of (\\d+) trials committed");
   const long ran = parseLong(last.err, "ran (\\d+) trials");
-  EXPECT_GT(committed, 0) << "the killed runs committed nothing: kill later" << last.err;
+  EXPECT_GE(committed, thresholds.back()) << last.err;
   EXPECT_EQ(ran, total - committed) << last.err;  // nothing committed was run again
   for (const std::string& f : files) {
     const std::string a = readFile(dir + "/ref/" + f), b = readFile(dir + "/crash/" + f);
@@ -114,7 +146,7 @@ void crashAndCompare(const json& spec_json, const std::vector<std::string>& file
   const ProcessResult check = runProcess({"/usr/bin/sqlite3", dir + "/crash.db", "PRAGMA integrity_check"});
   EXPECT_EQ(check.exit_code, 0) << check.err;
   EXPECT_EQ(check.out, "ok\n");
-  std::cerr << "[ crash ] killed at" << points << "; the last run found " << committed << " of " << total
+  std::cerr << "[ crash ] killed after committed trials" << points << "; the last run found " << committed << " of " << total
             << " trials committed and ran " << ran << "\n";
   const json results = json::parse(last.out);
   EXPECT_EQ(results["experiment"]["id"], 1);
@@ -124,14 +156,14 @@ TEST(RunCliCrash, SweepResumesToIdenticalCsv) {
   crashAndCompare({{"kind", "sweep"}, {"seed", 5},
                    {"params", {{"controllers", {"A+P", "P"}}, {"parameters", {{"sensor_half_angle", {0, 2.5}}}},
                                {"trials", 60}, {"duration", 100}}}},
-                  {"trials.csv", "cells.csv"}, 3, 900);
+                  {"trials.csv", "cells.csv"}, 3, 240);
 }
 
 TEST(RunCliCrash, EvolutionResumesFromTheLastGeneration) {
   crashAndCompare({{"kind", "evolution"}, {"seed", 5},
                    {"params", {{"generations", 8}, {"population", 6}, {"trials", 3}, {"duration", 100}, {"runs", 2},
                                {"post_evaluations", 10}}}},
-                  {"trials.csv", "generations.csv"}, 3, 900);
+                  {"trials.csv", "generations.csv"}, 3, 308);
 }
 
 }  // namespace

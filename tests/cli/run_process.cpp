@@ -5,7 +5,6 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <chrono>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -14,16 +13,16 @@
 namespace herdlab::testing {
 
 namespace {
-ProcessResult runWithDeadline(const std::vector<std::string>& argv, int kill_after_ms);
+ProcessResult runWithKill(const std::vector<std::string>& argv, const std::function<bool()>& should_kill);
 }
 
-ProcessResult runProcess(const std::vector<std::string>& argv) { return runWithDeadline(argv, -1); }
-ProcessResult runProcessKilledAfter(const std::vector<std::string>& argv, int kill_after_ms) {
-  return runWithDeadline(argv, kill_after_ms);
+ProcessResult runProcess(const std::vector<std::string>& argv) { return runWithKill(argv, {}); }
+ProcessResult runProcessKilledWhen(const std::vector<std::string>& argv, const std::function<bool()>& should_kill) {
+  return runWithKill(argv, should_kill);
 }
 
 namespace {
-ProcessResult runWithDeadline(const std::vector<std::string>& argv, int kill_after_ms) {
+ProcessResult runWithKill(const std::vector<std::string>& argv, const std::function<bool()>& should_kill) {
   int out_pipe[2], err_pipe[2];
   if (pipe(out_pipe) != 0 || pipe(err_pipe) != 0) throw std::runtime_error("pipe");
   const pid_t pid = fork();
@@ -45,20 +44,13 @@ ProcessResult runWithDeadline(const std::vector<std::string>& argv, int kill_aft
   pollfd fds[2] = {{out_pipe[0], POLLIN, 0}, {err_pipe[0], POLLIN, 0}};
   int open_fds = 2;
   char buf[65536];
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(kill_after_ms);
   bool killed = false;
   while (open_fds > 0) {
-    int timeout = -1;
-    if (kill_after_ms >= 0 && !killed) {
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count();
-      if (left <= 0) {
-        kill(pid, SIGKILL);
-        killed = true;
-      } else {
-        timeout = static_cast<int>(left);
-      }
+    if (should_kill && !killed && should_kill()) {
+      kill(pid, SIGKILL);
+      killed = true;
     }
-    const int ready = poll(fds, 2, timeout);
+    const int ready = poll(fds, 2, should_kill && !killed ? 10 : -1);
     if (ready < 0) break;
     if (ready == 0) continue;
     for (int i = 0; i < 2; ++i) {

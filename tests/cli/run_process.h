@@ -1,6 +1,7 @@
 // Runs a program and collects its exit code, stdout and stderr (tests only).
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -13,9 +14,9 @@ struct ProcessResult {
 
 ProcessResult runProcess(const std::vector<std::string>& argv);
 
-// Starts the program and kills it with SIGKILL after `kill_after_ms` milliseconds, unless it
-// exits first. exit_code is 128 + 9 if it was killed.
-ProcessResult runProcessKilledAfter(const std::vector<std::string>& argv, int kill_after_ms);
+// Starts the program and kills it with SIGKILL as soon as `should_kill()` (asked every
+// 10 ms) returns true, unless it exits first. exit_code is 128 + 9 if it was killed.
+ProcessResult runProcessKilledWhen(const std::vector<std::string>& argv, const std::function<bool()>& should_kill);
 
 // A fresh empty directory under the system's temporary directory.
 std::string makeTempDir();
