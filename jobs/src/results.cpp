@@ -1,5 +1,8 @@
 #include "herdlab/jobs/results.h"
 
+#include <chrono>
+#include <cstdlib>
+#include <ctime>
 #include <sstream>
 
 namespace herdlab::jobs {
@@ -40,7 +43,10 @@ void writeVars(std::ostream& out, const ojson& vars, const ExperimentSpec& spec)
 std::string controllerLabel(const ControllerRef& c) {
   if (!c.name.empty()) return c.name;
   std::string s;
-  for (std::size_t k = 0; k < 8; ++k) s += (k ? ";" : "") + csvNumber(c.values[k]);
+  for (std::size_t k = 0; k < 8; ++k) {
+    if (k) s += ';';
+    s += csvNumber(c.values[k]);
+  }
   return s;
 }
 
@@ -104,14 +110,42 @@ void writeGenerationsCsv(Storage& storage, const ExperimentRow& e, std::ostream&
   }
 }
 
+namespace {
+// seconds since the epoch of an ISO 8601 UTC time as Storage::now() writes it
+std::optional<double> parseTime(const std::string& iso) {
+  std::tm tm{};
+  const char* rest = strptime(iso.c_str(), "%Y-%m-%dT%H:%M:%S", &tm);
+  if (!rest) return std::nullopt;
+  double frac = 0;
+  if (*rest == '.') frac = std::atof(rest);
+  return static_cast<double>(timegm(&tm)) + frac;
+}
+}  // namespace
+
+std::optional<double> etaSeconds(const ExperimentRow& e) {
+  if (e.status == Status::kDone) return 0.0;
+  if (isFinal(e.status)) return std::nullopt;
+  const double left = static_cast<double>(e.trials_total - e.trials_done);
+  // from the throughput so far, once there is some; before that, the estimate
+  const auto started = parseTime(e.started_at);
+  if (started && e.trials_done > 0) {
+    const double now = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    return std::max(0.0, (now - *started) * left / static_cast<double>(e.trials_done));
+  }
+  if (e.estimate.is_object() && e.estimate.contains("wall_seconds") && e.trials_total > 0)
+    return e.estimate["wall_seconds"].get<double>() * left / static_cast<double>(e.trials_total);
+  return std::nullopt;
+}
+
 json experimentToJson(const ExperimentRow& e) {
   auto orNull = [](const std::string& s) { return s.empty() ? json(nullptr) : json(s); };
+  const std::optional<double> eta = etaSeconds(e);
   return {
       {"id", e.id},
       {"name", e.name},
       {"kind", e.kind},
       {"status", statusName(e.status)},
-      {"progress", {{"done", e.trials_done}, {"total", e.trials_total}}},
+      {"progress", {{"done", e.trials_done}, {"total", e.trials_total}, {"eta_seconds", eta ? json(*eta) : json(nullptr)}}},
       {"created_at", e.created_at},
       {"started_at", orNull(e.started_at)},
       {"finished_at", orNull(e.finished_at)},

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <ostream>
 
 #include "herdlab/jobs/spec.h"
@@ -24,6 +25,9 @@ void writeCellsCsv(Storage& storage, const ExperimentRow& e, const ExperimentSpe
 // generations.csv: experiment_id, run, generation, best, median, mean, sigma, v0 .. v7.
 void writeGenerationsCsv(Storage& storage, const ExperimentRow& e, std::ostream& out);
 
+// Seconds left: from the throughput so far, or the estimate before any trial finished;
+// 0 when done, none when failed or cancelled.
+std::optional<double> etaSeconds(const ExperimentRow& e);
 // The experiment as JSON: id, name, kind, status, progress, timestamps, error, estimate.
 nlohmann::json experimentToJson(const ExperimentRow& e);
 // Its results: the resolved spec, cells (only those with index > since_cell), and for an
