@@ -1,12 +1,30 @@
-# server: the `herdlab` executable. Thin: parse the command line (or, later, HTTP
-# requests), call one jobs function, print the answer. No simcore includes here.
+# server: the `herdlab` executable. Thin: parse the command line or an HTTP request, call
+# jobs, serialise the answer. No SQL and no simcore includes here.
+add_library(herdlab_server STATIC
+  src/api.cpp
+  src/http_server.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/openapi_embed.cpp
+)
+target_include_directories(herdlab_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(herdlab_server PUBLIC jobs Boost::headers Threads::Threads PRIVATE herdlab_warnings)
+
+# the OpenAPI document of schema/, served at /openapi.json
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/openapi_embed.cpp
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${PROJECT_SOURCE_DIR}/schema/openapi.json -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/openapi_embed.cpp
+          -DNAME=kOpenApiJson -DNAMESPACE=herdlab::server -P ${PROJECT_SOURCE_DIR}/schema/embed_file.cmake
+  DEPENDS ${PROJECT_SOURCE_DIR}/schema/openapi.json ${PROJECT_SOURCE_DIR}/schema/embed_file.cmake
+  COMMENT "Embedding schema/openapi.json")
+
 add_executable(herdlab
   src/main.cpp
   src/cli_common.cpp
   src/cli_evolve.cpp
   src/cli_run.cpp
+  src/cli_serve.cpp
   src/cli_simulate.cpp
   src/progress.cpp
 )
-target_link_libraries(herdlab PRIVATE jobs CLI11::CLI11 Threads::Threads herdlab_warnings)
+target_compile_definitions(herdlab PRIVATE HERDLAB_DEFAULT_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
+target_link_libraries(herdlab PRIVATE herdlab_server jobs CLI11::CLI11 Threads::Threads herdlab_warnings)
 set_target_properties(herdlab PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -8,6 +8,7 @@
 #include "cli_common.h"
 #include "cli_evolve.h"
 #include "cli_run.h"
+#include "cli_serve.h"
 #include "cli_simulate.h"
 
 int main(int argc, char** argv) {
@@ -22,6 +23,7 @@ int main(int argc, char** argv) {
   add(herdlab::cli::addSimulateCommand);
   add(herdlab::cli::addEvolveCommand);
   add(herdlab::cli::addRunCommand);
+  add(herdlab::cli::addServeCommand);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,0 +1,103 @@
+#include "cli_serve.h"
+
+#include <pthread.h>
+#include <signal.h>
+
+#include <cstdlib>
+#include <iostream>
+#include <memory>
+
+#include "api.h"
+#include "cli_common.h"
+#include "herdlab/jobs/pool.h"
+#include "herdlab/jobs/storage.h"
+#include "http_server.h"
+
+#ifndef HERDLAB_DEFAULT_WEB_DIR
+#define HERDLAB_DEFAULT_WEB_DIR ""
+#endif
+
+namespace herdlab::cli {
+namespace {
+
+struct ServeFlags {
+  std::string host = "127.0.0.1";
+  int port = 8080;
+  std::string db = "data/herdlab.db";
+  int workers = 2;
+  std::string web = HERDLAB_DEFAULT_WEB_DIR;
+  std::string token;
+  int max_connections = 256;
+};
+
+int runServe(const ServeFlags& f) {
+  if (f.port < 0 || f.port > 65535) {
+    std::cerr << "herdlab serve: --port: must be in [0, 65535]\n";
+    return kExitUsage;
+  }
+  if (f.workers < 1 || f.workers > 256) {
+    std::cerr << "herdlab serve: --workers: must be in [1, 256]\n";
+    return kExitUsage;
+  }
+  std::string token = f.token;
+  if (token.empty())
+    if (const char* env = std::getenv("HERDLAB_TOKEN")) token = env;
+
+  // SIGINT and SIGTERM are taken by sigwait below, in this thread only
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+
+  jobs::Storage storage(f.db);  // created and migrated
+  jobs::PoolOptions po;
+  po.workers = f.workers;
+  jobs::Pool pool(storage, po);
+  const int resumed = pool.resumeUnfinished();
+  server::ApiOptions ao;
+  ao.token = token;
+  ao.web_dir = f.web;
+  ao.workers = f.workers;
+  server::Api api(storage, pool, ao);
+  server::ServerOptions so;
+  so.host = f.host;
+  so.port = static_cast<unsigned short>(f.port);
+  so.max_connections = f.max_connections;
+  server::HttpServer http(api, so);
+  try {
+    http.start();
+  } catch (const std::exception& e) {
+    std::cerr << "herdlab serve: " << e.what() << "\n";
+    return kExitFailure;
+  }
+  std::cerr << "herdlab: serving on http://" << f.host << ":" << http.port() << " (database " << storage.path() << ", "
+            << f.workers << " workers, " << resumed << " experiments resumed" << (token.empty() ? "" : ", token required for changes")
+            << ")" << std::endl;
+
+  int sig = 0;
+  sigwait(&signals, &sig);
+  std::cerr << "herdlab: " << (sig == SIGINT ? "SIGINT" : "SIGTERM") << ": stopping" << std::endl;
+  http.stop();      // no new requests; open streams end
+  pool.shutdown();  // running trials stop; what finished is committed; the next start resumes
+  std::cerr << "herdlab: stopped" << std::endl;
+  return kExitOk;
+}
+
+}  // namespace
+
+std::function<int()> addServeCommand(CLI::App& app) {
+  auto f = std::make_shared<ServeFlags>();
+  CLI::App* cmd = app.add_subcommand("serve", "Serve the REST API and the dashboard");
+  cmd->add_option("--host", f->host, "Address to listen on")->capture_default_str();
+  cmd->add_option("--port", f->port, "Port (0: any free port, printed at start)")->capture_default_str();
+  cmd->add_option("--db", f->db, "SQLite database (created and migrated if missing)")->capture_default_str();
+  cmd->add_option("--workers", f->workers, "Simulation worker threads")->capture_default_str();
+  cmd->add_option("--web", f->web, "Folder of the dashboard's static files")->capture_default_str();
+  cmd->add_option("--token", f->token, "Require 'Authorization: Bearer TOKEN' for changes (or set HERDLAB_TOKEN)");
+  cmd->add_option("--max-connections", f->max_connections, "Open connections at most")->capture_default_str();
+  return [f] { return runServe(*f); };
+}
+
+}  // namespace herdlab::cli
