@@ -24,3 +24,14 @@ herdlab_test(cli_tests
   LIBS nlohmann_json::nlohmann_json SQLite::SQLite3)
 target_compile_definitions(cli_tests PRIVATE HERDLAB_BIN="$<TARGET_FILE:herdlab>")
 add_dependencies(cli_tests herdlab)
+
+herdlab_test(server_tests
+  SOURCES server/server_test.cpp server/test_server.cpp cli/run_process.cpp
+  LIBS nlohmann_json::nlohmann_json Boost::headers Threads::Threads)
+target_compile_definitions(server_tests PRIVATE HERDLAB_BIN="$<TARGET_FILE:herdlab>")
+add_dependencies(server_tests herdlab)
+
+herdlab_test(api_tests
+  SOURCES server/openapi_test.cpp
+  LIBS herdlab_server)
+target_compile_definitions(api_tests PRIVATE HERDLAB_OPENAPI="${PROJECT_SOURCE_DIR}/schema/openapi.json")

@@ -28,11 +28,16 @@ struct ServeFlags {
   std::string web = HERDLAB_DEFAULT_WEB_DIR;
   std::string token;
   int max_connections = 256;
+  double request_timeout_s = 10;
 };
 
 int runServe(const ServeFlags& f) {
   if (f.port < 0 || f.port > 65535) {
     std::cerr << "herdlab serve: --port: must be in [0, 65535]\n";
+    return kExitUsage;
+  }
+  if (f.max_connections < 1) {
+    std::cerr << "herdlab serve: --max-connections: must be >= 1\n";
     return kExitUsage;
   }
   if (f.workers < 1 || f.workers > 256) {
@@ -65,6 +70,7 @@ int runServe(const ServeFlags& f) {
   so.host = f.host;
   so.port = static_cast<unsigned short>(f.port);
   so.max_connections = f.max_connections;
+  so.request_timeout_ms = static_cast<int>(f.request_timeout_s * 1000);
   server::HttpServer http(api, so);
   try {
     http.start();
@@ -97,6 +103,9 @@ std::function<int()> addServeCommand(CLI::App& app) {
   cmd->add_option("--web", f->web, "Folder of the dashboard's static files")->capture_default_str();
   cmd->add_option("--token", f->token, "Require 'Authorization: Bearer TOKEN' for changes (or set HERDLAB_TOKEN)");
   cmd->add_option("--max-connections", f->max_connections, "Open connections at most")->capture_default_str();
+  cmd->add_option("--request-timeout", f->request_timeout_s, "Seconds a request may take to arrive (slow clients are dropped)")
+      ->check(CLI::Range(0.1, 3600.0))
+      ->capture_default_str();
   return [f] { return runServe(*f); };
 }
 

@@ -2,14 +2,18 @@
 
 #include <netinet/in.h>
 #include <netinet/tcp.h>
+#include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <boost/asio.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
+#include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <iostream>
+#include <sstream>
 
 namespace herdlab::server {
 
@@ -26,30 +30,49 @@ struct HttpServer::Impl {
 
 namespace {
 
-void setTimeout(int fd, int option, int ms) {
-  timeval tv{};
-  ms = std::max(ms, 1);
-  tv.tv_sec = ms / 1000;
-  tv.tv_usec = (ms % 1000) * 1000;
-  setsockopt(fd, SOL_SOCKET, option, &tv, sizeof tv);
+int msLeft(Clock::time_point deadline) {
+  return static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count());
 }
 
-// Writes a Response (headers and body, or a chunked stream) to the socket.
+// Sends everything before the deadline (poll + send: a reader that stalls is dropped).
+bool sendAll(int fd, std::string_view data, Clock::time_point deadline) {
+  while (!data.empty()) {
+    const int left = msLeft(deadline);
+    if (left <= 0) return false;
+    pollfd p{fd, POLLOUT, 0};
+    const int pr = ::poll(&p, 1, left);
+    if (pr < 0 && errno == EINTR) continue;
+    if (pr <= 0 || (p.revents & (POLLERR | POLLHUP | POLLNVAL))) return false;
+    const ssize_t n = ::send(fd, data.data(), data.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+    if (n < 0) {
+      if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) continue;
+      return false;
+    }
+    data.remove_prefix(static_cast<std::size_t>(n));
+  }
+  return true;
+}
+
+constexpr int kWriteTimeoutMs = 30000;
+
+// Writes chunks of a streamed body (chunked transfer encoding).
 class SocketSink : public Sink {
  public:
-  SocketSink(tcp::socket& s, const std::atomic<bool>& stopping) : socket_(s), stopping_(stopping) {}
+  SocketSink(int fd, const std::atomic<bool>& stopping) : fd_(fd), stopping_(stopping) {}
   bool write(std::string_view data) override {
     if (failed_ || data.empty()) return !failed_;
-    beast::error_code ec;
-    net::write(socket_, http::make_chunk(net::buffer(data.data(), data.size())), ec);
-    if (ec) failed_ = true;
+    char size[24];
+    std::snprintf(size, sizeof size, "%zx\r\n", data.size());
+    const auto deadline = Clock::now() + std::chrono::milliseconds(kWriteTimeoutMs);
+    failed_ = !(sendAll(fd_, size, deadline) && sendAll(fd_, data, deadline) && sendAll(fd_, "\r\n", deadline));
     return !failed_;
   }
+  bool finish() { return !failed_ && sendAll(fd_, "0\r\n\r\n", Clock::now() + std::chrono::milliseconds(kWriteTimeoutMs)); }
   bool stopping() const override { return stopping_.load(); }
   bool failed() const { return failed_; }
 
  private:
-  tcp::socket& socket_;
+  int fd_;
   const std::atomic<bool>& stopping_;
   bool failed_ = false;
 };
@@ -59,6 +82,13 @@ void addHeaders(http::response<Body>& res, const Response& r) {
   res.set(http::field::server, "herdlab");
   if (!r.content_type.empty()) res.set(http::field::content_type, r.content_type);
   for (const auto& [k, v] : r.headers) res.set(k, v);
+}
+
+template <class Message>
+std::string serialize(const Message& m) {
+  std::ostringstream o;
+  o << m;
+  return o.str();
 }
 
 }  // namespace
@@ -123,25 +153,15 @@ void HttpServer::acceptLoop() {
 }
 
 void HttpServer::session(int fd) {
-  net::io_context io;
-  tcp::socket socket(io);
-  beast::error_code ec;
-  socket.assign(tcp::v4(), fd, ec);
-  if (ec) socket.assign(tcp::v6(), fd, ec);
-  if (ec) return;
-  // the accept loop closes the descriptor (under its lock), not this socket
-  struct Release {
-    tcp::socket& s;
-    ~Release() {
-      beast::error_code e;
-      if (s.is_open()) s.release(e);
-    }
-  } release{socket};
+  // plain descriptors and poll(): every read and write has a deadline of its own, which
+  // blocking socket calls cannot give
   const int one = 1;
   setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-  setTimeout(fd, SO_SNDTIMEO, 30000);
-  beast::flat_buffer buffer(8192);
+  beast::flat_buffer buffer(options_.header_limit + 16384);
 
+  auto send = [&](const std::string& bytes) {
+    return sendAll(fd, bytes, Clock::now() + std::chrono::milliseconds(kWriteTimeoutMs));
+  };
   auto sendError = [&](int status, const std::string& message) {
     const Response r = Api::error(status, message);
     http::response<http::string_body> res{static_cast<http::status>(status), 11};
@@ -149,8 +169,7 @@ void HttpServer::session(int fd) {
     res.set(http::field::connection, "close");
     res.body() = r.body;
     res.prepare_payload();
-    beast::error_code wec;
-    http::write(socket, res, wec);
+    send(serialize(res));
     api_.metrics().count("invalid", status);
   };
 
@@ -160,30 +179,54 @@ void HttpServer::session(int fd) {
     http::request_parser<http::string_body> parser;
     parser.header_limit(static_cast<std::uint32_t>(options_.header_limit));
     parser.body_limit(options_.body_limit);
-    const auto started = Clock::now();
-    const int budget = first || buffer.size() > 0 ? options_.request_timeout_ms : options_.idle_timeout_ms;
-    bool got_bytes = buffer.size() > 0;
-    ec = {};
-    while (!parser.is_done()) {
-      const int left = budget - static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - started).count());
+    const bool pending = buffer.size() > 0;
+    const auto deadline = Clock::now() + std::chrono::milliseconds(first || pending ? options_.request_timeout_ms : options_.idle_timeout_ms);
+    bool got_bytes = pending, timed_out = false, closed = false;
+    beast::error_code ec;
+    for (;;) {
+      // feed what is buffered to the parser (a put() may stop after the header)
+      while (buffer.size() > 0 && !parser.is_done()) {
+        const std::size_t used = parser.put(buffer.data(), ec);
+        buffer.consume(used);
+        if (ec == http::error::need_more) ec = {};
+        if (ec || used == 0) break;
+      }
+      if (ec || parser.is_done()) break;
+      const int left = msLeft(deadline);
       if (left <= 0) {
-        ec = net::error::timed_out;
+        timed_out = true;
         break;
       }
-      setTimeout(fd, SO_RCVTIMEO, left);
-      const std::size_t before = buffer.size();
-      http::read_some(socket, buffer, parser, ec);
-      if (buffer.size() != before || parser.got_some()) got_bytes = true;
-      if (ec) break;
+      pollfd p{fd, POLLIN, 0};
+      const int pr = ::poll(&p, 1, std::min(left, 1000));
+      if (pr < 0 && errno != EINTR) {
+        closed = true;
+        break;
+      }
+      if (stopping_) return;
+      if (pr <= 0) continue;
+      if (buffer.size() >= buffer.max_size()) {
+        ec = http::error::header_limit;
+        break;
+      }
+      const std::size_t room = std::min<std::size_t>(16384, buffer.max_size() - buffer.size());
+      auto space = buffer.prepare(room);
+      const ssize_t n = ::recv(fd, space.data(), space.size(), MSG_DONTWAIT);
+      if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) continue;
+      if (n <= 0) {
+        closed = true;
+        break;
+      }
+      buffer.commit(static_cast<std::size_t>(n));
+      got_bytes = true;
     }
     first = false;
+    if (closed || (timed_out && !got_bytes)) return;  // the client closed, or stayed silent
+    if (timed_out) return sendError(408, "the request did not arrive within " + std::to_string(options_.request_timeout_ms) + " ms");
     if (ec) {
-      if (ec == http::error::end_of_stream || ec == net::error::eof || ec == net::error::connection_reset || !got_bytes)
-        return;  // the client closed, or stayed silent
       if (ec == http::error::body_limit) return sendError(413, "the request body exceeds 1 MiB");
-      if (ec == http::error::header_limit) return sendError(431, "the request headers exceed 16 KiB");
-      if (ec == net::error::timed_out || ec == net::error::would_block || ec == net::error::try_again)
-        return sendError(408, "the request did not arrive within " + std::to_string(options_.request_timeout_ms / 1000) + " s");
+      if (ec == http::error::header_limit || ec == http::error::buffer_overflow)
+        return sendError(431, "the request headers exceed 16 KiB");
       return sendError(400, "malformed HTTP request: " + ec.message());
     }
 
@@ -206,22 +249,16 @@ void HttpServer::session(int fd) {
       addHeaders(res, r);
       res.chunked(true);
       res.keep_alive(keep_alive);
-      http::response_serializer<http::empty_body> sr{res};
-      http::write_header(socket, sr, ec);
-      if (ec) return;
-      if (head) {
-        net::write(socket, http::make_chunk_last(), ec);
-        continue;
+      if (!send(serialize(res.base()))) return;
+      SocketSink sink(fd, stopping_);
+      if (!head) {
+        try {
+          r.stream(sink);
+        } catch (const std::exception&) {
+          return;  // the client went away mid-stream, or the stream failed: end it
+        }
       }
-      SocketSink sink(socket, stopping_);
-      try {
-        r.stream(sink);
-      } catch (const std::exception&) {
-        return;  // the client went away mid-stream, or the stream failed: end it
-      }
-      if (sink.failed()) return;
-      net::write(socket, http::make_chunk_last(), ec);
-      if (ec || !keep_alive) return;
+      if (!sink.finish() || !keep_alive) return;
       continue;
     }
     http::response<http::string_body> res{static_cast<http::status>(r.status), req.version()};
@@ -230,15 +267,9 @@ void HttpServer::session(int fd) {
     if (r.status != 204 && r.status != 304) {
       res.body() = std::move(r.body);
       res.prepare_payload();
-      if (head) res.body().clear();
     }
-    if (head) {
-      http::response_serializer<http::string_body> sr{res};
-      http::write_header(socket, sr, ec);
-    } else {
-      http::write(socket, res, ec);
-    }
-    if (ec || !keep_alive) return;
+    const bool sent = head ? send(serialize(res.base())) : send(serialize(res));
+    if (!sent || !keep_alive) return;
   }
 }
 

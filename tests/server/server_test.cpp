@@ -1,0 +1,338 @@
+// The real `herdlab serve` on 127.0.0.1 with a free port and a temporary database,
+// spoken to over HTTP.
+#include <signal.h>
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include <boost/asio.hpp>
+#include <chrono>
+
+#include "../cli/run_process.h"
+#include "test_server.h"
+
+namespace herdlab::testing {
+namespace {
+
+using nlohmann::json;
+
+struct Fixture {
+  std::string dir = makeTempDir();
+  std::string db = dir + "/h.db";
+  std::string web = dir + "/web";
+  Fixture() {
+    std::filesystem::create_directories(web + "/js");
+    std::ofstream(web + "/index.html") << "<!doctype html><title>t</title>";
+    std::ofstream(web + "/js/app.js") << "export const x = 1;";
+    std::ofstream(dir + "/secret.txt") << "not for the web";
+  }
+};
+
+json body(const HttpReply& r) { return json::parse(r.body); }
+
+// Waits for an experiment to end by reading its event stream to the end.
+std::string waitForEnd(unsigned short port, long id) {
+  return httpGet(port, "/experiments/" + std::to_string(id) + "/events").body;
+}
+
+long submit(unsigned short port, const json& spec, const std::map<std::string, std::string>& headers = {}) {
+  const HttpReply r = httpPostJson(port, "/experiments", spec.dump(), headers);
+  EXPECT_EQ(r.status, 201) << r.body;
+  return body(r)["id"].get<long>();
+}
+
+std::size_t countLines(const std::string& s) { return static_cast<std::size_t>(std::count(s.begin(), s.end(), '\n')); }
+
+TEST(Server, SubmitWatchResultsAndEveryCsv) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  const json spec = {{"kind", "speed"}, {"name", "speed test"}, {"params", {{"controllers", {"A"}}, {"active_speeds", {0.5, 1}}, {"trials", 3}, {"duration", 20}}}};
+  const HttpReply created = httpPostJson(port, "/experiments", spec.dump());
+  ASSERT_EQ(created.status, 201) << created.body;
+  const json c = body(created);
+  EXPECT_EQ(created.header("location"), "/experiments/" + std::to_string(c["id"].get<long>()));
+  EXPECT_EQ(c["estimate"]["trials"], 6);
+  EXPECT_EQ(c["links"]["cells_csv"], "/experiments/1/cells.csv");
+
+  const std::string events = waitForEnd(port, 1);
+  EXPECT_EQ(events.rfind("retry: ", 0), 0u);
+  EXPECT_NE(events.find("event: status"), std::string::npos);
+  EXPECT_NE(events.find("\"status\":\"done\""), std::string::npos) << events;
+  EXPECT_NE(events.find("event: end"), std::string::npos);
+
+  const json e = body(httpGet(port, "/experiments/1"));
+  EXPECT_EQ(e["status"], "done");
+  EXPECT_EQ(e["progress"]["done"], 6);
+  EXPECT_EQ(e["progress"]["eta_seconds"], 0.0);
+  EXPECT_EQ(e["spec"]["params"]["active_speeds"], json({0.5, 1.0}));
+  EXPECT_FALSE(e["finished_at"].is_null());
+
+  const json results = body(httpGet(port, "/experiments/1/results"));
+  ASSERT_EQ(results["cells"].size(), 2u);
+  EXPECT_EQ(body(httpGet(port, "/experiments/1/results?since=0"))["cells"].size(), 1u);  // only newer cells
+
+  const HttpReply trials = httpGet(port, "/experiments/1/trials.csv");
+  EXPECT_EQ(trials.status, 200);
+  EXPECT_EQ(trials.header("content-type"), "text/csv; charset=utf-8");
+  EXPECT_EQ(trials.header("content-disposition"), "attachment; filename=\"experiment-1-speed_test-trials.csv\"");
+  EXPECT_EQ(trials.body.substr(0, trials.body.find('\n')),
+            "experiment_id,kind,cell,controller,scenario,m,n_a,n_p,active_speed,trial,seed,success,completion_time,fitness");
+  EXPECT_EQ(countLines(trials.body), 7u);
+  const HttpReply cells = httpGet(port, "/experiments/1/cells.csv");
+  EXPECT_EQ(countLines(cells.body), 3u);
+  EXPECT_EQ(httpGet(port, "/experiments/1/generations.csv").status, 404);  // not an evolution
+
+  const json list = body(httpGet(port, "/experiments?kind=speed&status=done&name=speed"));
+  EXPECT_EQ(list["total"], 1);
+  EXPECT_EQ(list["experiments"][0]["id"], 1);
+  EXPECT_EQ(body(httpGet(port, "/experiments?kind=ratio"))["total"], 0);
+  EXPECT_EQ(httpRequest(port, "DELETE", "/experiments/1").status, 204);
+  EXPECT_EQ(httpGet(port, "/experiments/1").status, 404);
+}
+
+TEST(Server, EvolutionStreamsGenerationsAndSavesItsController) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const long id = submit(server.port(), {{"kind", "evolution"},
+                                         {"params", {{"generations", 3}, {"population", 4}, {"trials", 2}, {"duration", 10}, {"runs", 2},
+                                                     {"post_evaluations", 2}, {"controller_name", "quick-evo"}}}});
+  const std::string events = waitForEnd(server.port(), id);
+  std::size_t gens = 0;
+  for (std::size_t at = events.find("event: generation"); at != std::string::npos; at = events.find("event: generation", at + 1)) ++gens;
+  EXPECT_EQ(gens, 6u) << events;
+  const json r = body(httpGet(server.port(), "/experiments/1/results"));
+  EXPECT_EQ(r["generations"].size(), 6u);
+  EXPECT_EQ(r["runs"].size(), 2u);
+  EXPECT_EQ(r["final_controller"]["name"], "quick-evo");
+  EXPECT_EQ(body(httpGet(server.port(), "/experiments/1/results?since=3"))["generations"].size(), 2u);
+  const HttpReply g = httpGet(server.port(), "/experiments/1/generations.csv");
+  EXPECT_EQ(countLines(g.body), 7u);
+  const json saved = body(httpGet(server.port(), "/controllers/quick-evo"));
+  EXPECT_EQ(saved["source"], "evolved");
+  EXPECT_EQ(saved["values"], r["final_controller"]["values"]);
+  EXPECT_EQ(httpGet(server.port(), "/experiments/1/cells.csv").status, 404);
+}
+
+TEST(Server, EveryErrorCodeWithItsJsonBody) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  auto expectError = [](const HttpReply& r, int status) -> json {
+    EXPECT_EQ(r.status, status) << r.body;
+    const json j = json::parse(r.body, nullptr, false);
+    EXPECT_TRUE(j.is_object()) << r.body;
+    if (!j.is_object()) return json::object();
+    EXPECT_TRUE(j["error"]["message"].is_string());
+    EXPECT_TRUE(j["error"]["details"].is_array());
+    return j;
+  };
+  expectError(httpPostJson(port, "/experiments", "{\"kind\": "), 400);
+  const json invalid = expectError(httpPostJson(port, "/experiments", R"({"kind":"ratio","params":{"trials":0,"bogus":1}})"), 400);
+  std::set<std::string> pointers;
+  for (const json& d : invalid["error"]["details"]) pointers.insert(d["pointer"].get<std::string>());
+  EXPECT_TRUE(pointers.count("/params/trials"));
+  EXPECT_TRUE(pointers.count("/params/bogus"));
+  expectError(httpPostJson(port, "/experiments", std::string(1024 * 1024 + 10, ' ')), 413);
+  expectError(httpRequest(port, "POST", "/experiments", "{}", {{"Content-Type", "text/plain"}}), 415);
+  expectError(httpGet(port, "/experiments/99"), 404);
+  expectError(httpGet(port, "/experiments/abc"), 404);
+  expectError(httpGet(port, "/no/such/route"), 404);
+  expectError(httpRequest(port, "POST", "/no/such/route", "{}"), 404);
+  const HttpReply wrong = httpRequest(port, "PUT", "/experiments/1");
+  expectError(wrong, 405);
+  EXPECT_EQ(wrong.header("allow"), "GET, DELETE");
+  expectError(httpGet(port, "/experiments?limit=0"), 400);
+  expectError(httpGet(port, "/experiments?status=sleeping"), 400);
+
+  // dry run: valid, with an estimate, and nothing queued
+  const HttpReply dry = httpPostJson(port, "/experiments?dry_run=true", R"({"kind":"ratio","params":{"trials":2}})");
+  EXPECT_EQ(dry.status, 200);
+  EXPECT_EQ(body(dry)["estimate"]["trials"], 3 * 11 * 2);  // controllers x active counts x trials
+  EXPECT_EQ(body(httpGet(port, "/experiments"))["total"], 0);
+
+  // a running experiment can be cancelled, not deleted
+  const long id = submit(port, {{"kind", "ratio"}, {"params", {{"trials", 100}, {"duration", 1500}}}});
+  expectError(httpRequest(port, "DELETE", "/experiments/" + std::to_string(id)), 409);
+  EXPECT_EQ(httpRequest(port, "POST", "/experiments/" + std::to_string(id) + "/cancel").status, 202);
+  EXPECT_NE(waitForEnd(port, id).find("\"status\":\"cancelled\""), std::string::npos);
+  expectError(httpRequest(port, "POST", "/experiments/" + std::to_string(id) + "/cancel"), 409);
+  EXPECT_EQ(httpRequest(port, "DELETE", "/experiments/" + std::to_string(id)).status, 204);
+
+  // controllers
+  EXPECT_EQ(body(httpGet(port, "/controllers"))["controllers"].size(), 3u);
+  EXPECT_EQ(body(httpGet(port, "/controllers/A+P"))["values"][0], 0.592);
+  const HttpReply added = httpPostJson(port, "/controllers", R"({"name":"mine","values":[0,0.1,0.2,0.3,0.4,0.5,0.6,0.7]})");
+  EXPECT_EQ(added.status, 201) << added.body;
+  EXPECT_EQ(added.header("location"), "/controllers/mine");
+  expectError(httpPostJson(port, "/controllers", R"({"name":"mine","values":[0,0,0,0,0,0,0,0]})"), 409);
+  expectError(httpPostJson(port, "/controllers", R"({"name":"bad name!","values":[0,0,0,0,0,0,0,2]})"), 400);
+  expectError(httpGet(port, "/controllers/nobody"), 404);
+  // a stored controller works in a spec
+  EXPECT_EQ(httpPostJson(port, "/experiments?dry_run=true", R"({"kind":"evaluation","params":{"controller":"mine"}})").status, 200);
+
+  // one synchronous trial, with frames for a replay
+  const HttpReply t = httpPostJson(port, "/trials", R"({"controller":"P","duration":10,"trajectory":{"every":10}})");
+  ASSERT_EQ(t.status, 200) << t.body;
+  EXPECT_EQ(body(t)["trajectory"]["frames"].size(), 11u);
+  EXPECT_EQ(body(t)["trials"].size(), 1u);
+  expectError(httpPostJson(port, "/trials", R"({"duration":1600})"), 400);
+  expectError(httpPostJson(port, "/trials", R"({"shepherds":100,"active":100,"passive":51,"world":{"init_region":{"side":3000}}})"), 400);
+}
+
+TEST(Server, StaticFilesWithoutEscape) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  const HttpReply index = httpGet(port, "/");
+  EXPECT_EQ(index.status, 200);
+  EXPECT_EQ(index.header("content-type"), "text/html; charset=utf-8");
+  EXPECT_EQ(httpGet(port, "/js/app.js").header("content-type"), "text/javascript; charset=utf-8");
+  for (const std::string target : {"/../secret.txt", "/js/../../secret.txt", "/%2e%2e/secret.txt", "/js/%2E%2E/%2e%2e/secret.txt",
+                                   "/..%2fsecret.txt", "/js/..%5c..%5csecret.txt"}) {
+    const std::string reply = rawExchange(port, "GET " + target + " HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+    EXPECT_EQ(reply.substr(0, 12), "HTTP/1.1 404") << target << ": " << reply.substr(0, 40);
+    EXPECT_EQ(reply.find("not for the web"), std::string::npos) << target;
+  }
+  EXPECT_EQ(httpGet(port, "/openapi.json").header("content-type"), "application/json");
+}
+
+TEST(Server, MalformedHttpGets400AndAClosedConnection) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const std::string reply = rawExchange(server.port(), "THIS IS NOT HTTP\r\n\r\n");
+  EXPECT_EQ(reply.substr(0, 12), "HTTP/1.1 400");
+  EXPECT_NE(reply.find("Connection: close"), std::string::npos);
+  const std::string bad_length = rawExchange(server.port(), "POST /experiments HTTP/1.1\r\nHost: x\r\nContent-Length: zz\r\n\r\n");
+  EXPECT_EQ(bad_length.substr(0, 12), "HTTP/1.1 400");
+  const std::string huge_header = rawExchange(server.port(), "GET / HTTP/1.1\r\nX: " + std::string(20000, 'a') + "\r\n\r\n");
+  EXPECT_EQ(huge_header.substr(0, 12), "HTTP/1.1 431");
+  // and the server goes on serving
+  EXPECT_EQ(httpGet(server.port(), "/health").status, 200);
+}
+
+TEST(Server, SlowClientsAreDroppedAndConnectionsBounded) {
+  Fixture f;
+  ServerProcess server(f.db, f.web, {"--request-timeout", "0.5", "--max-connections", "4"});
+  // half a request, then silence: 408 and a closed connection after the timeout
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string reply = rawExchange(server.port(), "GET /health HTTP/1.1\r\nHost: x\r\n");
+  const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(reply.substr(0, 12), "HTTP/1.1 408") << reply;
+  EXPECT_LT(waited, 5.0);  // dropped, not held for the client's 10 s
+  // four idle connections fill the server; a fifth is turned away with 503
+  namespace net = boost::asio;
+  net::io_context io;
+  std::vector<net::ip::tcp::socket> idle;
+  for (int i = 0; i < 4; ++i) {
+    idle.emplace_back(io);
+    idle.back().connect({net::ip::make_address("127.0.0.1"), server.port()});
+  }
+  std::string turned_away;
+  for (int attempt = 0; attempt < 50 && turned_away.substr(0, 12) != "HTTP/1.1 503"; ++attempt)
+    turned_away = rawExchange(server.port(), "GET /health HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+  EXPECT_EQ(turned_away.substr(0, 12), "HTTP/1.1 503") << turned_away;
+  idle.clear();  // once they are gone (or time out) it serves again
+  int status = 0;
+  for (int attempt = 0; attempt < 200 && status != 200; ++attempt) {
+    try {
+      status = httpGet(server.port(), "/health").status;
+    } catch (const std::exception&) {
+    }
+  }
+  EXPECT_EQ(status, 200);
+}
+
+TEST(Server, TokenGuardsChangesNotReads) {
+  Fixture f;
+  ServerProcess server(f.db, f.web, {"--token", "s3cret"});
+  const unsigned short port = server.port();
+  const HttpReply denied = httpPostJson(port, "/experiments", R"({"kind":"evaluation"})");
+  EXPECT_EQ(denied.status, 401);
+  EXPECT_EQ(denied.header("www-authenticate"), "Bearer");
+  EXPECT_EQ(httpPostJson(port, "/experiments", R"({"kind":"evaluation"})", {{"Authorization", "Bearer wrong"}}).status, 401);
+  EXPECT_EQ(httpPostJson(port, "/controllers", R"({"name":"x","values":[0,0,0,0,0,0,0,0]})").status, 401);
+  EXPECT_EQ(httpGet(port, "/experiments").status, 200);
+  EXPECT_EQ(httpGet(port, "/controllers").status, 200);
+  const long id = submit(port, {{"kind", "evaluation"}, {"params", {{"trials", 2}, {"duration", 5}}}}, {{"Authorization", "Bearer s3cret"}});
+  EXPECT_EQ(id, 1);
+  EXPECT_EQ(httpRequest(port, "DELETE", "/experiments/1").status, 401);
+}
+
+TEST(Server, FiftyClientsAtOnceWhileWorkersRun) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  const long id = submit(port, {{"kind", "ratio"}, {"params", {{"trials", 100}, {"duration", 1500}}}});
+  std::atomic<int> ok{0}, bad{0};
+  std::vector<std::thread> clients;
+  for (int c = 0; c < 50; ++c)
+    clients.emplace_back([&, c] {
+      for (int k = 0; k < 10; ++k) {
+        const std::string target = k % 3 == 0 ? "/experiments/" + std::to_string(id) : k % 3 == 1 ? "/experiments?limit=5" : "/health";
+        try {
+          const HttpReply r = httpGet(port, target);
+          (r.status == 200 && json::accept(r.body) ? ok : bad)++;
+        } catch (const std::exception&) {
+          bad++;
+        }
+      }
+      (void)c;
+    });
+  for (auto& t : clients) t.join();
+  EXPECT_EQ(ok.load(), 500);
+  EXPECT_EQ(bad.load(), 0);
+  const json e = body(httpGet(port, "/experiments/" + std::to_string(id)));
+  EXPECT_EQ(e["status"], "running");  // the workers were busy throughout
+  const std::string metrics = httpGet(port, "/metrics").body;
+  EXPECT_NE(metrics.find("herdlab_http_requests_total{route=\"/health\",code=\"200\"}"), std::string::npos);
+  EXPECT_NE(metrics.find("herdlab_experiments{status=\"running\"} 1"), std::string::npos) << metrics;
+  EXPECT_NE(metrics.find("herdlab_workers 2"), std::string::npos);
+}
+
+// SIGTERM or SIGKILL mid-experiment, restart on the same database: it resumes and ends
+// with the same trials as an uninterrupted run.
+void interruptAndResume(int sig) {
+  const json spec = {{"kind", "sweep"}, {"seed", 3},
+                     {"params", {{"controllers", {"A+P", "P"}}, {"parameters", {{"sensor_half_angle", {0, 2.5}}}}, {"trials", 40}, {"duration", 100}}}};
+  Fixture ref, f;
+  std::string expected;
+  {
+    ServerProcess server(ref.db, ref.web);
+    submit(server.port(), spec);
+    waitForEnd(server.port(), 1);
+    expected = httpGet(server.port(), "/experiments/1/trials.csv").body;
+  }
+  {
+    ServerProcess server(f.db, f.web);
+    submit(server.port(), spec);
+    // wait until some trials are committed, then interrupt
+    for (int i = 0; i < 2000 && body(httpGet(server.port(), "/experiments/1"))["progress"]["done"].get<long>() < 32; ++i)
+      std::this_thread::yield();
+    const int code = server.stop(sig, 10);
+    if (sig == SIGTERM) {
+      EXPECT_EQ(code, 0) << server.log();
+      EXPECT_NE(server.log().find("stopped"), std::string::npos);
+    } else {
+      EXPECT_EQ(code, 128 + SIGKILL);
+    }
+  }
+  ServerProcess again(f.db, f.web);
+  EXPECT_NE(again.log().find("1 experiments resumed"), std::string::npos) << again.log();
+  const json before = body(httpGet(again.port(), "/experiments/1"));
+  EXPECT_GT(before["progress"]["done"].get<long>(), 0);
+  EXPECT_NE(waitForEnd(again.port(), 1).find("\"status\":\"done\""), std::string::npos);
+  EXPECT_EQ(httpGet(again.port(), "/experiments/1/trials.csv").body, expected);
+}
+
+TEST(Server, SigtermThenRestartResumes) { interruptAndResume(SIGTERM); }
+TEST(Server, SigkillThenRestartResumes) { interruptAndResume(SIGKILL); }
+
+}  // namespace
+}  // namespace herdlab::testing

@@ -1,0 +1,158 @@
+#include "test_server.h"
+
+#include <poll.h>
+#include <utility>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <boost/asio.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <chrono>
+#include <regex>
+#include <stdexcept>
+#include <thread>
+
+namespace herdlab::testing {
+
+namespace net = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+using tcp = net::ip::tcp;
+
+HttpReply httpRequest(unsigned short port, const std::string& method, const std::string& target, const std::string& body,
+                      const std::map<std::string, std::string>& headers) {
+  // asynchronous operations on a beast::tcp_stream, so that every step has a deadline
+  net::io_context io;
+  beast::tcp_stream stream(io);
+  http::request<http::string_body> req{http::string_to_verb(method), target, 11};
+  req.set(http::field::host, "127.0.0.1");
+  for (const auto& [k, v] : headers) req.set(k, v);
+  req.body() = body;
+  req.prepare_payload();
+  beast::flat_buffer buffer;
+  http::response_parser<http::string_body> parser;
+  parser.body_limit(1024 * 1024 * 1024);
+  if (method == "HEAD") parser.skip(true);
+  beast::error_code result;
+  stream.expires_after(std::chrono::seconds(60));
+  stream.async_connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port), [&](beast::error_code ec) {
+    if (ec) {
+      result = ec;
+      return;
+    }
+    http::async_write(stream, req, [&](beast::error_code ec, std::size_t) {
+      if (ec) {
+        result = ec;
+        return;
+      }
+      http::async_read(stream, buffer, parser, [&](beast::error_code ec, std::size_t) { result = ec; });
+    });
+  });
+  io.run();
+  if (result) throw std::runtime_error("HTTP " + method + " " + target + ": " + result.message());
+  HttpReply r;
+  r.status = static_cast<int>(parser.get().result_int());
+  for (const auto& f : parser.get()) {
+    std::string name(f.name_string());
+    for (auto& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    r.headers[name] = std::string(f.value());
+  }
+  r.body = parser.get().body();
+  return r;
+}
+
+HttpReply httpPostJson(unsigned short port, const std::string& target, const std::string& json,
+                       const std::map<std::string, std::string>& headers) {
+  std::map<std::string, std::string> h = headers;
+  h.emplace("Content-Type", "application/json");
+  return httpRequest(port, "POST", target, json, h);
+}
+
+std::string rawExchange(unsigned short port, const std::string& bytes) {
+  net::io_context io;
+  tcp::socket socket(io);
+  socket.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
+  const int fd = socket.native_handle();
+  [[maybe_unused]] const ssize_t sent = ::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL);
+  std::string out;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  for (;;) {
+    const int left = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count());
+    if (left <= 0) break;
+    pollfd p{fd, POLLIN, 0};
+    if (::poll(&p, 1, left) <= 0) break;
+    char buf[4096];
+    const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+    if (n <= 0) break;
+    out.append(buf, static_cast<std::size_t>(n));
+  }
+  return out;
+}
+
+ServerProcess::ServerProcess(const std::string& db, const std::string& web, const std::vector<std::string>& extra) {
+  int err[2];
+  if (pipe(err) != 0) throw std::runtime_error("pipe");
+  pid_ = fork();
+  if (pid_ == 0) {
+    dup2(err[1], 2);
+    close(err[0]);
+    std::vector<std::string> args = {HERDLAB_BIN, "serve", "--host", "127.0.0.1", "--port", "0", "--db", db, "--web", web};
+    args.insert(args.end(), extra.begin(), extra.end());
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  close(err[1]);
+  err_fd_ = err[0];
+  // read stderr until the "serving on" line (at most 30 s)
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  const std::regex re("serving on http://127\\.0\\.0\\.1:(\\d+)");
+  std::smatch m;
+  while (!std::regex_search(log_, m, re)) {
+    const int left = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count());
+    if (left <= 0) throw std::runtime_error("herdlab serve did not start: " + log_);
+    pollfd p{err_fd_, POLLIN, 0};
+    if (poll(&p, 1, left) <= 0) continue;
+    char buf[1024];
+    const ssize_t n = read(err_fd_, buf, sizeof buf);
+    if (n <= 0) throw std::runtime_error("herdlab serve exited: " + log_);
+    log_.append(buf, static_cast<std::size_t>(n));
+  }
+  port_ = static_cast<unsigned short>(std::stoi(m[1]));
+}
+
+int ServerProcess::stop(int sig, int seconds) {
+  if (pid_ <= 0) return -1;
+  kill(pid_, sig);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
+  for (;;) {
+    int status = 0;
+    const pid_t r = waitpid(pid_, &status, WNOHANG);
+    // keep draining the log so the server never blocks on a full pipe
+    pollfd p{err_fd_, POLLIN, 0};
+    while (poll(&p, 1, 0) > 0) {
+      char buf[1024];
+      const ssize_t n = read(err_fd_, buf, sizeof buf);
+      if (n <= 0) break;
+      log_.append(buf, static_cast<std::size_t>(n));
+    }
+    if (r == pid_) {
+      pid_ = -1;
+      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+    if (std::chrono::steady_clock::now() > deadline) return -1;
+    poll(nullptr, 0, 20);
+  }
+}
+
+ServerProcess::~ServerProcess() {
+  if (pid_ > 0) stop(SIGKILL, 5);
+  if (err_fd_ >= 0) close(err_fd_);
+}
+
+}  // namespace herdlab::testing
