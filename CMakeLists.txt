@@ -11,6 +11,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(HERDLAB_BUILD_TESTS "Build the tests" ON)
 option(HERDLAB_BUILD_BENCHMARKS "Build the benchmarks" ON)
+option(HERDLAB_FUZZ "Build the libFuzzer targets (clang) and the fuzz target" OFF)
 
 # warnings for our own targets only
 add_library(herdlab_warnings INTERFACE)
@@ -24,6 +25,12 @@ find_package(Threads REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(Boost 1.74 REQUIRED)
 
+if(HERDLAB_FUZZ)
+  # coverage and sanitizers for every library the fuzz targets reach
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 add_subdirectory(simcore)
 add_subdirectory(jobs)
 add_subdirectory(server)
@@ -34,4 +41,7 @@ if(HERDLAB_BUILD_TESTS)
 endif()
 if(HERDLAB_BUILD_BENCHMARKS)
   add_subdirectory(bench)
+endif()
+if(HERDLAB_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -138,7 +138,11 @@ struct CellBuilder {
   ExperimentSpec& spec;
   std::vector<std::string> count_pointers;  // per cell
 
+  static constexpr std::size_t kMaxCells = 100000;
+  bool full() const { return spec.cells.size() >= kMaxCells; }
+
   Cell& add(const ControllerRef& c, const std::string& scenario, int m, int na, int np, std::string count_pointer) {
+    if (full()) return spec.cells.back();  // expansion stops; reported below
     Cell cell;
     cell.index = static_cast<int>(spec.cells.size());
     cell.controller = c;
@@ -154,6 +158,13 @@ struct CellBuilder {
 };
 
 void countsFor(const std::string& scenario, int n, int& na, int& np) { applyScenario(scenario, n, na, np); }
+
+// The product of list sizes, saturating above the cell limit (checked before expanding).
+std::size_t product(std::initializer_list<std::size_t> sizes) {
+  std::size_t p = 1;
+  for (std::size_t n : sizes) p = n == 0 ? 0 : (p > 1000000 / n ? 1000001 : p * n);
+  return p;
+}
 
 }  // namespace
 
@@ -236,6 +247,7 @@ ExperimentSpec parseSpec(const json& input, const ControllerLookup& lookup) {
         auto scenarios = pr.scenarios("scenarios", all_scenarios);
         auto ms = pr.ints("shepherds", {5, 10, 15, 20, 25}, 1, 10000);
         auto ns = pr.ints("elements", {10, 20, 30, 40, 50, 60, 70, 80, 90, 100}, 1, 10000);
+        if (product({controllers.size(), scenarios.size(), ms.size(), ns.size()}) > CellBuilder::kMaxCells) controllers.clear();
         for (const auto& c : controllers)
           for (const auto& s : scenarios)
             for (std::size_t i = 0; i < ms.size(); ++i)
@@ -258,6 +270,7 @@ ExperimentSpec parseSpec(const json& input, const ControllerLookup& lookup) {
           if (counts[i] > n)
             r.problem("/params/active_counts/" + std::to_string(i),
                       "must be at most elements (" + std::to_string(n) + "), got " + std::to_string(counts[i]));
+        if (product({controllers.size(), counts.size()}) > CellBuilder::kMaxCells) controllers.clear();
         for (const auto& c : controllers)
           for (int na : counts)
             if (na <= n) cb.add(c, "", m, na, n - na, "/params/elements");
@@ -270,6 +283,7 @@ ExperimentSpec parseSpec(const json& input, const ControllerLookup& lookup) {
         const int na = pr.integer("active", 10, 0, 10000);
         const int np = pr.integer("passive", 0, 0, 10000);
         auto speeds = pr.numbers("active_speeds", {0, 0.125, 0.25, 0.5, 1, 2}, 0, 10);
+        if (product({controllers.size(), speeds.size()}) > CellBuilder::kMaxCells) controllers.clear();
         spec.var_columns = {"active_speed"};
         for (const auto& c : controllers)
           for (double v : speeds) {
@@ -300,6 +314,10 @@ ExperimentSpec parseSpec(const json& input, const ControllerLookup& lookup) {
             }
         }
         auto levels = pr.numbers("levels", {0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0}, 0, 1);
+        if (product({controllers.size(), scenarios.size(), conditions.size(), levels.size()}) > CellBuilder::kMaxCells) {
+          r.problem("/params", "expands into more than 100000 cells; split it into several experiments");
+          controllers.clear();
+        }
         spec.var_columns = {"noise_goal", "noise_element", "p"};
         json conds = json::array();
         for (const auto& [g, e] : conditions) conds.push_back({{"goal", g}, {"element", e}});
@@ -361,10 +379,11 @@ ExperimentSpec parseSpec(const json& input, const ControllerLookup& lookup) {
         for (const auto& [path, values] : grid) params_grid[path] = values;
         // the grid in odometer order, the last parameter varying fastest
         std::size_t combos = 1;
-        for (const auto& g : grid) combos *= std::max<std::size_t>(1, g.second.size());
+        for (const auto& g : grid) combos = product({combos, std::max<std::size_t>(1, g.second.size())});
+        if (product({controllers.size(), scenarios.size(), combos}) > CellBuilder::kMaxCells) controllers.clear();
         for (const auto& c : controllers)
           for (const auto& s : scenarios)
-            for (std::size_t k = 0; k < combos && !grid.empty(); ++k) {
+            for (std::size_t k = 0; k < combos && !grid.empty() && !cb.full(); ++k) {
               int na, np;
               countsFor(s, n, na, np);
               Cell& cell = cb.add(c, s, m, na, np, "/params/elements");
@@ -415,8 +434,8 @@ ExperimentSpec parseSpec(const json& input, const ControllerLookup& lookup) {
       for (auto& p : local)
         if (seen.insert({p.pointer, p.problem}).second) problems.push_back(std::move(p));
     }
-    const long cells = static_cast<long>(spec.cells.size());
-    if (cells > 100000) problems.push_back({"/params", "expands into " + std::to_string(cells) + " cells (at most 100000)"});
+    if (cb.full() || (spec.cells.empty() && problems.empty()))
+      problems.push_back({"/params", "expands into more than 100000 cells (or none); split it into several experiments"});
   }
 
   if (!problems.empty()) throw ValidationError(std::move(problems));

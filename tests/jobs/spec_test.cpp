@@ -116,6 +116,19 @@ TEST(Spec, ImpossibleCombinationsAreRejected) {
   EXPECT_TRUE(pointers(json{{"kind", "evaluation"}, {"params", {{"active", 0}, {"passive", 0}}}}).count("/params/active"));
 }
 
+TEST(Spec, ExpansionIsBoundedBeforeItHappens) {
+  json ms = json::array(), ns = json::array();
+  for (int i = 1; i <= 400; ++i) {
+    ms.push_back(i);
+    ns.push_back(i);
+  }
+  EXPECT_TRUE(pointers(json{{"kind", "generalization"}, {"params", {{"shepherds", ms}, {"elements", ns}}}}).count("/params"));
+  json grid = json::object();
+  for (const char* p : {"motor_noise", "sensor_half_angle", "active.speed", "passive.mu", "active.k_sh", "active.k_el"})
+    grid[p] = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8};  // 8^6 = 262,144 combinations
+  EXPECT_TRUE(pointers(json{{"kind", "sweep"}, {"params", {{"parameters", grid}}}}).count("/params"));
+}
+
 TEST(Spec, ControllersByNameStoredOrInline) {
   auto lookup = [](const std::string& n) -> std::optional<Controller> {
     if (n == "mine") return Controller{0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8};
