@@ -12,14 +12,7 @@ namespace {
 using namespace herdlab;
 
 TrialSetup setupFor(int m, int na, int np, double duration, std::uint64_t seed) {
-  TrialSetup s;
-  s.shepherds = m;
-  s.active = na;
-  s.passive = np;
-  s.duration_s = duration;
-  s.controller = *findPreset("A+P");
-  s.seed = seed;
-  return s;
+  return {.shepherds = m, .active = na, .passive = np, .duration_s = duration, .controller = *findPreset("A+P"), .seed = seed};
 }
 
 void simSeconds(benchmark::State& state, int m, int na, int np, double duration) {

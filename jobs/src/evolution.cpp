@@ -18,14 +18,8 @@ constexpr std::uint64_t kCmaesTag = 0x636D6165ULL;  // "cmae"
 Genotype toGenotype(const Eigen::VectorXd& x) { return genotypeOf(x); }
 
 TrialSetup trialFor(const EvolutionConfig& c, const Controller& ctrl, double duration, std::uint64_t seed) {
-  TrialSetup s;
-  s.shepherds = c.shepherds;
-  s.active = c.active;
-  s.passive = c.passive;
-  s.duration_s = duration;
-  s.controller = ctrl;
-  s.seed = seed;
-  return s;
+  return {.shepherds = c.shepherds, .active = c.active, .passive = c.passive, .duration_s = duration,
+          .controller = ctrl, .seed = seed};
 }
 
 void throwIfCancelled(const std::atomic<bool>* cancel) {

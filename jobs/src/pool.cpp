@@ -160,12 +160,9 @@ class SweepJob : public Job {
     t.cell = cell;
     t.trial = trial;
     t.world = &c.world;
-    t.setup.shepherds = c.shepherds;
-    t.setup.active = c.active;
-    t.setup.passive = c.passive;
-    t.setup.duration_s = spec_.duration_s;
-    t.setup.controller = c.controller.values;
-    t.setup.seed = trialSeed(spec_.seed, static_cast<std::uint64_t>(cell), static_cast<std::uint64_t>(trial));
+    t.setup = {.shepherds = c.shepherds, .active = c.active, .passive = c.passive, .duration_s = spec_.duration_s,
+               .controller = c.controller.values,
+               .seed = trialSeed(spec_.seed, static_cast<std::uint64_t>(cell), static_cast<std::uint64_t>(trial))};
     return t;
   }
 

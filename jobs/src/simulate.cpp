@@ -125,12 +125,8 @@ SimulateRequest parseSimulateRequest(const json& request, const ControllerLookup
     top.object("trajectory", [&](ObjectReader& t) { t.integer("every", r.trajectory_every, 1, 1000000); });
   }
   validateWorld(r.world, "/world", problems);
-  TrialSetup setup;
-  setup.shepherds = r.shepherds;
-  setup.active = r.active;
-  setup.passive = r.passive;
-  setup.duration_s = r.duration_s;
-  setup.controller = r.controller.values;
+  const TrialSetup setup{.shepherds = r.shepherds, .active = r.active, .passive = r.passive,
+                         .duration_s = r.duration_s, .controller = r.controller.values};
   for (const FieldError& e : setup.validate(r.world)) problems.push_back({"/" + e.field, e.problem});
   if (!problems.empty()) throw ValidationError(std::move(problems));
   return r;
@@ -139,14 +135,10 @@ SimulateRequest parseSimulateRequest(const json& request, const ControllerLookup
 SimulateResult simulate(const SimulateRequest& req, int threads) {
   std::vector<TrialResult> results(req.trials);
   parallelFor(req.trials, threads, [&](int i) {
-    TrialSetup setup;
-    setup.shepherds = req.shepherds;
-    setup.active = req.active;
-    setup.passive = req.passive;
-    setup.duration_s = req.duration_s;
-    setup.controller = req.controller.values;
-    setup.seed = trialSeed(req.seed, 0, static_cast<std::uint64_t>(i));
-    setup.trajectory_every = i == 0 ? req.trajectory_every : 0;
+    const TrialSetup setup{.shepherds = req.shepherds, .active = req.active, .passive = req.passive,
+                           .duration_s = req.duration_s, .controller = req.controller.values,
+                           .seed = trialSeed(req.seed, 0, static_cast<std::uint64_t>(i)),
+                           .trajectory_every = i == 0 ? req.trajectory_every : 0};
     results[i] = runTrial(req.world, setup);
   });
 

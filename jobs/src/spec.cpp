@@ -420,12 +420,8 @@ ExperimentSpec parseSpec(const json& input, const ControllerLookup& lookup) {
           local.push_back({"/params/parameters/" + path, e.problem});
         }
       }
-      TrialSetup setup;
-      setup.shepherds = cell.shepherds;
-      setup.active = cell.active;
-      setup.passive = cell.passive;
-      setup.duration_s = spec.duration_s;
-      setup.controller = cell.controller.values;
+      const TrialSetup setup{.shepherds = cell.shepherds, .active = cell.active, .passive = cell.passive,
+                             .duration_s = spec.duration_s, .controller = cell.controller.values};
       for (const FieldError& e : setup.validate(cell.world)) {
         std::string ptr = e.field == "duration" ? "/params/duration" : cb.count_pointers[i];
         if (e.field == "shepherds" && e.problem.find("bodies") == std::string::npos) ptr = "/params/shepherds";
@@ -466,13 +462,8 @@ double measuredThroughput(int bodies) {
   std::call_once(once, [] {
     const WorldConfig world;
     auto cost = [&](int m, int na, int np, double duration) {
-      TrialSetup s;
-      s.shepherds = m;
-      s.active = na;
-      s.passive = np;
-      s.duration_s = duration;
-      s.controller = *findPreset("A+P");
-      s.seed = trialSeed(0, 0, 0);
+      const TrialSetup s{.shepherds = m, .active = na, .passive = np, .duration_s = duration,
+                         .controller = *findPreset("A+P"), .seed = trialSeed(0, 0, 0)};
       const auto t0 = std::chrono::steady_clock::now();
       runTrial(world, s);
       return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / duration;

@@ -65,6 +65,21 @@ ExperimentRow readExperiment(Statement& s) {
   return r;
 }
 
+// columns: run, generation, best, median, mean, sigma, best_so_far, best_so_far_fitness, state
+GenerationRow readGeneration(Statement& s, bool with_state) {
+  GenerationRow g;
+  g.run = static_cast<int>(s.columnInt(0));
+  g.generation = static_cast<int>(s.columnInt(1));
+  g.best = s.columnDouble(2);
+  g.median = s.columnDouble(3);
+  g.mean = s.columnDouble(4);
+  g.sigma = s.columnDouble(5);
+  g.best_so_far = controllerFrom(s.columnText(6));
+  g.best_so_far_fitness = s.columnDouble(7);
+  if (with_state) g.state = json::parse(s.columnText(8));
+  return g;
+}
+
 TrialRow readTrial(Statement& s) {
   TrialRow t;
   t.cell = static_cast<int>(s.columnInt(0));
@@ -369,40 +384,18 @@ std::vector<GenerationRow> Storage::generations(long id, bool with_state) {
                                  "FROM generations WHERE experiment_id = ?1 ORDER BY run, generation");
   s.bind(1, id);
   std::vector<GenerationRow> out;
-  while (s.step()) {
-    GenerationRow g;
-    g.run = static_cast<int>(s.columnInt(0));
-    g.generation = static_cast<int>(s.columnInt(1));
-    g.best = s.columnDouble(2);
-    g.median = s.columnDouble(3);
-    g.mean = s.columnDouble(4);
-    g.sigma = s.columnDouble(5);
-    g.best_so_far = controllerFrom(s.columnText(6));
-    g.best_so_far_fitness = s.columnDouble(7);
-    if (with_state) g.state = json::parse(s.columnText(8));
-    out.push_back(std::move(g));
-  }
+  while (s.step()) out.push_back(readGeneration(s, with_state));
   return out;
 }
 
 std::optional<GenerationRow> Storage::lastGeneration(long id, int run) {
   std::lock_guard<std::mutex> lock(mutex_);
   Statement s(*db_,
-              "SELECT generation, best, median, mean, sigma, best_so_far, best_so_far_fitness, state FROM generations "
+              "SELECT run, generation, best, median, mean, sigma, best_so_far, best_so_far_fitness, state FROM generations "
               "WHERE experiment_id = ?1 AND run = ?2 ORDER BY generation DESC LIMIT 1");
   s.bind(1, id).bind(2, run);
   if (!s.step()) return std::nullopt;
-  GenerationRow g;
-  g.run = run;
-  g.generation = static_cast<int>(s.columnInt(0));
-  g.best = s.columnDouble(1);
-  g.median = s.columnDouble(2);
-  g.mean = s.columnDouble(3);
-  g.sigma = s.columnDouble(4);
-  g.best_so_far = controllerFrom(s.columnText(5));
-  g.best_so_far_fitness = s.columnDouble(6);
-  g.state = json::parse(s.columnText(7));
-  return g;
+  return readGeneration(s, true);
 }
 
 void Storage::commitRun(long id, const RunRow& r) {

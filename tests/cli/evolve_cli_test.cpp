@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <sstream>
 
+#include "bad_flag.h"
 #include "run_process.h"
 
 namespace herdlab::testing {
@@ -62,10 +63,6 @@ TEST(EvolveCli, SameSeedSameStudyWhateverTheThreads) {
   EXPECT_EQ(a.out, b.out);
 }
 
-struct BadFlag {
-  std::vector<std::string> args;
-  std::string named;
-};
 class EvolveBadInput : public ::testing::TestWithParam<BadFlag> {};
 
 TEST_P(EvolveBadInput, ExitsTwoNamingTheFlag) {
@@ -86,12 +83,7 @@ INSTANTIATE_TEST_SUITE_P(
                       BadFlag{{"--shepherds", "0"}, "--shepherds"}, BadFlag{{"--threads", "0"}, "--threads"},
                       BadFlag{{"--active", "0", "--passive", "0"}, "--active"},
                       BadFlag{{"--seed", "x"}, "--seed"}),
-    [](const ::testing::TestParamInfo<BadFlag>& info) {
-      std::string name = std::to_string(info.index);
-      for (char c : info.param.named)
-        if (std::isalnum(static_cast<unsigned char>(c))) name += c;
-      return name;
-    });
+    badFlagName);
 
 }  // namespace
 }  // namespace herdlab::testing

@@ -3,6 +3,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "bad_flag.h"
 #include "run_process.h"
 
 namespace herdlab::testing {
@@ -92,10 +93,6 @@ TEST(SimulateCli, SameSeedSameBytesAndThreadsDoNotMatter) {
   EXPECT_NE(json::parse(d.out)["trials"][0]["fitness"], json::parse(a.out)["trials"][0]["fitness"]);
 }
 
-struct BadFlag {
-  std::vector<std::string> args;
-  std::string named;
-};
 
 class SimulateBadInput : public ::testing::TestWithParam<BadFlag> {};
 
@@ -122,12 +119,7 @@ INSTANTIATE_TEST_SUITE_P(
                       BadFlag{{"--every", "0", "--trajectory", "/tmp/x"}, "--every"},
                       BadFlag{{"--shepherds", "400", "--active", "400", "--passive", "400"}, "--shepherds"},
                       BadFlag{{"--no-such-flag"}, "--no-such-flag"}),
-    [](const ::testing::TestParamInfo<BadFlag>& info) {
-      std::string name = std::to_string(info.index);
-      for (char c : info.param.named)
-        if (std::isalnum(static_cast<unsigned char>(c))) name += c;
-      return name;
-    });
+    badFlagName);
 
 }  // namespace
 }  // namespace herdlab::testing
