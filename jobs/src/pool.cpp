@@ -1,5 +1,8 @@
 #include "herdlab/jobs/pool.h"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <set>
@@ -619,6 +622,8 @@ Pool::Stats Pool::stats() {
 }
 
 void Pool::workerLoop() {
+  // Linux: niceness is per thread
+  if (options_.worker_nice != 0) setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), options_.worker_nice);
   std::unique_lock<std::mutex> lock(mutex_);
   for (;;) {
     // round robin over the running experiments: the next one with a task

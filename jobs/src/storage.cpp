@@ -45,13 +45,16 @@ constexpr const char* kExperimentColumns =
     "id, name, kind, spec, resolved, spec_hash, status, created_at, started_at, finished_at, trials_total, "
     "trials_done, estimate, error, summary";
 
-ExperimentRow readExperiment(Statement& s) {
+// Listings skip the two specs (the largest columns, and unused there).
+ExperimentRow readExperiment(Statement& s, bool with_specs = true) {
   ExperimentRow r;
   r.id = static_cast<long>(s.columnInt(0));
   r.name = s.columnText(1);
   r.kind = s.columnText(2);
-  r.spec = parseOr(s.columnText(3));
-  r.resolved = parseOr(s.columnText(4));
+  if (with_specs) {
+    r.spec = parseOr(s.columnText(3));
+    r.resolved = parseOr(s.columnText(4));
+  }
   r.spec_hash = s.columnText(5);
   r.status = statusFromName(s.columnText(6)).value_or(Status::kFailed);
   r.created_at = s.columnText(7);
@@ -114,6 +117,33 @@ std::string Storage::now() {
   return out;
 }
 
+Storage::ReadLease::ReadLease(Storage& s) : storage_(&s) {
+  if (s.path_ == ":memory:") {
+    // one in-memory database per connection: read through the writer's
+    writer_lock_ = std::unique_lock<std::mutex>(s.mutex_);
+    db_ = s.db_.get();
+    return;
+  }
+  std::lock_guard<std::mutex> lock(s.readers_mutex_);
+  if (!s.readers_.empty()) {
+    db_ = s.readers_.back().release();
+    s.readers_.pop_back();
+  }
+  if (!db_) {
+    db_ = new Database(s.path_);
+    db_->exec("PRAGMA busy_timeout = 5000");
+    db_->exec("PRAGMA query_only = ON");
+  }
+}
+
+Storage::ReadLease::~ReadLease() {
+  if (writer_lock_.owns_lock() || !db_) return;
+  std::lock_guard<std::mutex> lock(storage_->readers_mutex_);
+  storage_->readers_.emplace_back(db_);
+}
+
+Storage::ReadLease Storage::readLease() { return ReadLease(*this); }
+
 int Storage::schemaVersion() { return migrations().empty() ? 0 : migrations().back().version; }
 
 Storage::Storage(const std::string& path) : path_(path) {
@@ -169,45 +199,45 @@ long Storage::createExperiment(const std::string& name, const std::string& kind,
 }
 
 std::optional<ExperimentRow> Storage::experiment(long id) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Statement s(*db_, (std::string("SELECT ") + kExperimentColumns + " FROM experiments WHERE id = ?1").c_str());
+  ReadLease lease = readLease();
+  Statement s(lease.db(), (std::string("SELECT ") + kExperimentColumns + " FROM experiments WHERE id = ?1").c_str());
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
   return readExperiment(s);
 }
 
 std::vector<ExperimentRow> Storage::experiments(const ExperimentFilter& f) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  ReadLease lease = readLease();
   const std::string sql = std::string("SELECT ") + kExperimentColumns + " FROM experiments" + filterSql(f) +
                           " ORDER BY id DESC LIMIT ?4 OFFSET ?5";
-  Statement s(*db_, sql.c_str());
+  Statement s(lease.db(), sql.c_str());
   bindFilter(s, f);
   s.bind(4, f.limit).bind(5, f.offset);
   std::vector<ExperimentRow> out;
-  while (s.step()) out.push_back(readExperiment(s));
+  while (s.step()) out.push_back(readExperiment(s, false));
   return out;
 }
 
 long Storage::countExperiments(const ExperimentFilter& f) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  ReadLease lease = readLease();
   const std::string sql = "SELECT count(*) FROM experiments" + filterSql(f);
-  Statement s(*db_, sql.c_str());
+  Statement s(lease.db(), sql.c_str());
   bindFilter(s, f);
   s.step();
   return static_cast<long>(s.columnInt(0));
 }
 
 std::optional<long> Storage::findByHash(const std::string& hash) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Statement s(*db_, "SELECT id FROM experiments WHERE spec_hash = ?1 ORDER BY id DESC LIMIT 1");
+  ReadLease lease = readLease();
+  Statement s(lease.db(), "SELECT id FROM experiments WHERE spec_hash = ?1 ORDER BY id DESC LIMIT 1");
   s.bind(1, hash);
   if (!s.step()) return std::nullopt;
   return static_cast<long>(s.columnInt(0));
 }
 
 std::vector<long> Storage::unfinished() {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Statement s(*db_, "SELECT id FROM experiments WHERE status IN ('queued', 'running') ORDER BY id");
+  ReadLease lease = readLease();
+  Statement s(lease.db(), "SELECT id FROM experiments WHERE status IN ('queued', 'running') ORDER BY id");
   std::vector<long> out;
   while (s.step()) out.push_back(static_cast<long>(s.columnInt(0)));
   return out;
@@ -253,10 +283,10 @@ bool Storage::deleteExperiment(long id) {
 }
 
 std::map<std::string, long> Storage::countByStatus() {
-  std::lock_guard<std::mutex> lock(mutex_);
+  ReadLease lease = readLease();
   std::map<std::string, long> out;
   for (const char* n : kStatusNames) out[n] = 0;
-  Statement s(*db_, "SELECT status, count(*) FROM experiments GROUP BY status");
+  Statement s(lease.db(), "SELECT status, count(*) FROM experiments GROUP BY status");
   while (s.step()) out[s.columnText(0)] = static_cast<long>(s.columnInt(1));
   return out;
 }
@@ -281,8 +311,8 @@ void Storage::commitTrials(long id, const std::vector<TrialRow>& trials, long tr
 }
 
 std::set<std::pair<int, int>> Storage::committedTrials(long id) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Statement s(*db_, "SELECT cell, trial FROM trials WHERE experiment_id = ?1");
+  ReadLease lease = readLease();
+  Statement s(lease.db(), "SELECT cell, trial FROM trials WHERE experiment_id = ?1");
   s.bind(1, id);
   std::set<std::pair<int, int>> out;
   while (s.step()) out.emplace(static_cast<int>(s.columnInt(0)), static_cast<int>(s.columnInt(1)));
@@ -291,8 +321,8 @@ std::set<std::pair<int, int>> Storage::committedTrials(long id) {
 
 std::vector<TrialRow> Storage::trials(long id, std::optional<int> cell) {
   std::vector<TrialRow> out;
-  std::lock_guard<std::mutex> lock(mutex_);
-  Statement s(*db_, cell ? "SELECT cell, trial, seed, success, completion_time, fitness, warning FROM trials "
+  ReadLease lease = readLease();
+  Statement s(lease.db(), cell ? "SELECT cell, trial, seed, success, completion_time, fitness, warning FROM trials "
                            "WHERE experiment_id = ?1 AND cell = ?2 ORDER BY cell, trial"
                          : "SELECT cell, trial, seed, success, completion_time, fitness, warning FROM trials "
                            "WHERE experiment_id = ?1 ORDER BY cell, trial");
@@ -308,8 +338,8 @@ void Storage::forEachTrial(long id, const std::function<void(const TrialRow&)>& 
   for (;;) {
     std::vector<TrialRow> page;
     {
-      std::lock_guard<std::mutex> lock(mutex_);
-      Statement s(*db_,
+      ReadLease lease = readLease();
+      Statement s(lease.db(),
                   "SELECT cell, trial, seed, success, completion_time, fitness, warning FROM trials "
                   "WHERE experiment_id = ?1 AND (cell > ?2 OR (cell = ?2 AND trial > ?3)) "
                   "ORDER BY cell, trial LIMIT 2000");
@@ -338,8 +368,8 @@ void Storage::putCell(long id, const CellRow& c) {
 }
 
 std::vector<CellRow> Storage::cells(long id, int since) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Statement s(*db_,
+  ReadLease lease = readLease();
+  Statement s(lease.db(),
               "SELECT cell, vars, trials, mean_success, std_success, completed, completion_q1, completion_median, "
               "completion_q3, mean_fitness FROM cells WHERE experiment_id = ?1 AND cell > ?2 ORDER BY cell");
   s.bind(1, id).bind(2, since);
@@ -377,8 +407,8 @@ void Storage::commitGeneration(long id, const GenerationRow& g, long trials_done
 }
 
 std::vector<GenerationRow> Storage::generations(long id, bool with_state) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Statement s(*db_, with_state ? "SELECT run, generation, best, median, mean, sigma, best_so_far, best_so_far_fitness, state "
+  ReadLease lease = readLease();
+  Statement s(lease.db(), with_state ? "SELECT run, generation, best, median, mean, sigma, best_so_far, best_so_far_fitness, state "
                                  "FROM generations WHERE experiment_id = ?1 ORDER BY run, generation"
                                : "SELECT run, generation, best, median, mean, sigma, best_so_far, best_so_far_fitness, NULL "
                                  "FROM generations WHERE experiment_id = ?1 ORDER BY run, generation");
@@ -389,8 +419,8 @@ std::vector<GenerationRow> Storage::generations(long id, bool with_state) {
 }
 
 std::optional<GenerationRow> Storage::lastGeneration(long id, int run) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Statement s(*db_,
+  ReadLease lease = readLease();
+  Statement s(lease.db(),
               "SELECT run, generation, best, median, mean, sigma, best_so_far, best_so_far_fitness, state FROM generations "
               "WHERE experiment_id = ?1 AND run = ?2 ORDER BY generation DESC LIMIT 1");
   s.bind(1, id).bind(2, run);
@@ -408,8 +438,8 @@ void Storage::commitRun(long id, const RunRow& r) {
 }
 
 std::vector<RunRow> Storage::runs(long id) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Statement s(*db_, "SELECT run, outcome FROM runs WHERE experiment_id = ?1 ORDER BY run");
+  ReadLease lease = readLease();
+  Statement s(lease.db(), "SELECT run, outcome FROM runs WHERE experiment_id = ?1 ORDER BY run");
   s.bind(1, id);
   std::vector<RunRow> out;
   while (s.step()) out.push_back({static_cast<int>(s.columnInt(0)), json::parse(s.columnText(1))});
@@ -417,8 +447,8 @@ std::vector<RunRow> Storage::runs(long id) {
 }
 
 std::vector<ControllerRow> Storage::controllers() {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Statement s(*db_,
+  ReadLease lease = readLease();
+  Statement s(lease.db(),
               "SELECT name, controller, source, experiment_id, description, created_at FROM controllers "
               "ORDER BY CASE source WHEN 'preset' THEN 0 ELSE 1 END, created_at, name");
   std::vector<ControllerRow> out;

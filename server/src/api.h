@@ -58,15 +58,24 @@ struct ApiOptions {
   int workers = 2;
 };
 
-// Requests by route and status code, for /metrics.
+// Requests by route and status code, and the server's own time per request (from the
+// request read to the response sent) as a histogram by route, for /metrics.
 class HttpMetrics {
  public:
   void count(const std::string& route, int status);
+  void observe(const std::string& route, double seconds);
   std::string prometheus() const;
+  static const std::vector<double>& buckets();  // upper bounds in seconds
 
  private:
+  struct Histogram {
+    std::vector<long> counts;  // per bucket, not cumulative; the last is +Inf
+    double sum = 0;
+    long n = 0;
+  };
   mutable std::mutex mutex_;
   std::map<std::pair<std::string, int>, long> counts_;
+  std::map<std::string, Histogram> durations_;
 };
 
 class Api {

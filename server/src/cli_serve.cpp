@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <iostream>
 #include <memory>
+#include <sstream>
 
 #include "api.h"
 #include "cli_common.h"
@@ -29,6 +30,8 @@ struct ServeFlags {
   std::string token;
   int max_connections = 256;
   double request_timeout_s = 10;
+  int http_nice = 0;
+  int worker_nice = 0;
 };
 
 int runServe(const ServeFlags& f) {
@@ -59,6 +62,7 @@ int runServe(const ServeFlags& f) {
   jobs::Storage storage(f.db);  // created and migrated
   jobs::PoolOptions po;
   po.workers = f.workers;
+  po.worker_nice = f.worker_nice;
   jobs::Pool pool(storage, po);
   const int resumed = pool.resumeUnfinished();
   server::ApiOptions ao;
@@ -71,6 +75,7 @@ int runServe(const ServeFlags& f) {
   so.port = static_cast<unsigned short>(f.port);
   so.max_connections = f.max_connections;
   so.request_timeout_ms = static_cast<int>(f.request_timeout_s * 1000);
+  so.connection_nice = f.http_nice;
   server::HttpServer http(api, so);
   try {
     http.start();
@@ -78,9 +83,10 @@ int runServe(const ServeFlags& f) {
     std::cerr << "herdlab serve: " << e.what() << "\n";
     return kExitFailure;
   }
-  std::cerr << "herdlab: serving on http://" << f.host << ":" << http.port() << " (database " << storage.path() << ", "
-            << f.workers << " workers, " << resumed << " experiments resumed" << (token.empty() ? "" : ", token required for changes")
-            << ")" << std::endl;
+  std::ostringstream line;  // one write: readers of the log see the whole line at once
+  line << "herdlab: serving on http://" << f.host << ":" << http.port() << " (database " << storage.path() << ", " << f.workers
+       << " workers, " << resumed << " experiments resumed" << (token.empty() ? "" : ", token required for changes") << ")\n";
+  std::cerr << line.str() << std::flush;
 
   int sig = 0;
   sigwait(&signals, &sig);
@@ -105,6 +111,12 @@ std::function<int()> addServeCommand(CLI::App& app) {
   cmd->add_option("--max-connections", f->max_connections, "Open connections at most")->capture_default_str();
   cmd->add_option("--request-timeout", f->request_timeout_s, "Seconds a request may take to arrive (slow clients are dropped)")
       ->check(CLI::Range(0.1, 3600.0))
+      ->capture_default_str();
+  cmd->add_option("--worker-nice", f->worker_nice, "Niceness of the simulation workers (0-19; the API answers first)")
+      ->check(CLI::Range(0, 19))
+      ->capture_default_str();
+  cmd->add_option("--http-nice", f->http_nice, "Niceness of the connection threads (0-19; higher: simulation first)")
+      ->check(CLI::Range(0, 19))
       ->capture_default_str();
   return [f] { return runServe(*f); };
 }

@@ -3,6 +3,7 @@
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -153,6 +154,8 @@ void HttpServer::acceptLoop() {
 }
 
 void HttpServer::session(int fd) {
+  // a connection thread may yield the CPU to the simulation workers (Linux: per thread)
+  if (options_.connection_nice != 0) setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), options_.connection_nice);
   // plain descriptors and poll(): every read and write has a deadline of its own, which
   // blocking socket calls cannot give
   const int one = 1;
@@ -171,6 +174,19 @@ void HttpServer::session(int fd) {
     res.prepare_payload();
     send(serialize(res));
     api_.metrics().count("invalid", status);
+    // lingering close: take (and drop) what the client is still sending for a moment, so
+    // that it reads this answer instead of a connection reset
+    ::shutdown(fd, SHUT_WR);
+    const auto until = Clock::now() + std::chrono::seconds(2);
+    std::size_t drained = 0;
+    char sink[16384];
+    while (drained < 4 * options_.body_limit && msLeft(until) > 0) {
+      pollfd p{fd, POLLIN, 0};
+      if (::poll(&p, 1, msLeft(until)) <= 0) break;
+      const ssize_t n = ::recv(fd, sink, sizeof sink, MSG_DONTWAIT);
+      if (n <= 0) break;
+      drained += static_cast<std::size_t>(n);
+    }
   };
 
   bool first = true;
@@ -243,6 +259,7 @@ void HttpServer::session(int fd) {
     const bool keep_alive = req.keep_alive();
     const bool head = req.method() == http::verb::head;
 
+    const auto handling = Clock::now();
     Response r = api_.handle(request);
     if (r.stream) {
       http::response<http::empty_body> res{static_cast<http::status>(r.status), req.version()};
@@ -269,6 +286,7 @@ void HttpServer::session(int fd) {
       res.prepare_payload();
     }
     const bool sent = head ? send(serialize(res.base())) : send(serialize(res));
+    api_.metrics().observe(r.route, std::chrono::duration<double>(Clock::now() - handling).count());
     if (!sent || !keep_alive) return;
   }
 }

@@ -23,6 +23,7 @@ struct ServerOptions {
   int idle_timeout_ms = 30000;         // a keep-alive connection idle this long is closed
   std::size_t header_limit = 16 * 1024;
   std::size_t body_limit = 1024 * 1024;  // 1 MiB: larger bodies get 413
+  int connection_nice = 0;             // niceness of connection threads (> 0: the simulation workers come first)
 };
 
 class HttpServer {

@@ -111,7 +111,7 @@ ServerProcess::ServerProcess(const std::string& db, const std::string& web, cons
   err_fd_ = err[0];
   // read stderr until the "serving on" line (at most 30 s)
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  const std::regex re("serving on http://127\\.0\\.0\\.1:(\\d+)");
+  const std::regex re("serving on http://127\\.0\\.0\\.1:(\\d+)[^\n]*\n");  // the whole line
   std::smatch m;
   while (!std::regex_search(log_, m, re)) {
     const int left = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count());

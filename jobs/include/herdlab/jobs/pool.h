@@ -38,6 +38,7 @@ struct PoolOptions {
   int max_running = 4;            // experiments running at once; the rest wait, queued
   int batch_trials = 32;          // commit after this many finished trials ...
   double batch_seconds = 0.5;     // ... or this long after the first uncommitted one
+  int worker_nice = 0;            // niceness of the worker threads (> 0: other threads, e.g. HTTP, come first)
 };
 
 class Job;

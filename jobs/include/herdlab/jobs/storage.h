@@ -1,7 +1,8 @@
 // herdlab's SQLite store: experiments, trials, cells, generations, runs, controllers.
 //
-// One connection in WAL mode with a busy timeout; every write is a BEGIN IMMEDIATE
-// transaction under the store's mutex, so there is one writer. Migrations (schema/) are
+// One writing connection in WAL mode with a busy timeout; every write is a BEGIN
+// IMMEDIATE transaction under the store's mutex, so there is one writer. Reads use a pool
+// of read-only connections (WAL readers do not wait for the writer, nor for each other). Migrations (schema/) are
 // applied at open, each in a transaction, and recorded in PRAGMA user_version. Storage
 // errors throw (SqliteError).
 #pragma once
@@ -93,6 +94,7 @@ class Storage {
                         const nlohmann::json& resolved, const std::string& spec_hash, long trials_total,
                         const nlohmann::json& estimate);
   std::optional<ExperimentRow> experiment(long id);
+  // A page of experiments, newest first, without their specs (spec and resolved are null).
   std::vector<ExperimentRow> experiments(const ExperimentFilter& filter);
   long countExperiments(const ExperimentFilter& filter);
   // The newest experiment with this resolved-spec hash.
@@ -134,10 +136,30 @@ class Storage {
   static std::string now();  // ISO 8601 UTC with milliseconds
 
  private:
+  // a read connection from the pool for the lease's lifetime (the writer's, under its
+  // lock, for an in-memory database)
+  class ReadLease {
+   public:
+    explicit ReadLease(Storage& s);
+    ~ReadLease();
+    ReadLease(ReadLease&& o) noexcept
+        : storage_(o.storage_), db_(std::exchange(o.db_, nullptr)), writer_lock_(std::move(o.writer_lock_)) {}
+    ReadLease(const ReadLease&) = delete;
+    Database& db() { return *db_; }
+
+   private:
+    Storage* storage_;
+    Database* db_ = nullptr;
+    std::unique_lock<std::mutex> writer_lock_;
+  };
+  ReadLease readLease();
+
   void migrate();
   std::string path_;
   std::mutex mutex_;
   std::unique_ptr<Database> db_;
+  std::mutex readers_mutex_;
+  std::vector<std::unique_ptr<Database>> readers_;
 };
 
 }  // namespace herdlab::jobs
