@@ -219,7 +219,7 @@ TEST(Server, MalformedHttpGets400AndAClosedConnection) {
 
 TEST(Server, SlowClientsAreDroppedAndConnectionsBounded) {
   Fixture f;
-  ServerProcess server(f.db, f.web, {"--request-timeout", "0.5", "--max-connections", "4"});
+  ServerProcess server(f.db, f.web, {"--request-timeout", "1", "--max-connections", "4"});
   // half a request, then silence: 408 and a closed connection after the timeout
   const auto t0 = std::chrono::steady_clock::now();
   const std::string reply = rawExchange(server.port(), "GET /health HTTP/1.1\r\nHost: x\r\n");
