@@ -4,6 +4,7 @@ add_library(herdlab_server STATIC
   src/api.cpp
   src/http_server.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/openapi_embed.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/presets_embed.cpp
 )
 target_include_directories(herdlab_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(herdlab_server PUBLIC jobs Boost::headers Threads::Threads PRIVATE herdlab_warnings)
@@ -15,6 +16,15 @@ add_custom_command(
           -DNAME=kOpenApiJson -DNAMESPACE=herdlab::server -P ${PROJECT_SOURCE_DIR}/schema/embed_file.cmake
   DEPENDS ${PROJECT_SOURCE_DIR}/schema/openapi.json ${PROJECT_SOURCE_DIR}/schema/embed_file.cmake
   COMMENT "Embedding schema/openapi.json")
+
+# the presets of presets/, served at /presets
+file(GLOB herdlab_presets CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/presets/*.json ${PROJECT_SOURCE_DIR}/presets/quick/*.json)
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/presets_embed.cpp
+  COMMAND ${CMAKE_COMMAND} -DPRESET_DIR=${PROJECT_SOURCE_DIR}/presets -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/presets_embed.cpp
+          -P ${PROJECT_SOURCE_DIR}/presets/embed_presets.cmake
+  DEPENDS ${herdlab_presets} ${PROJECT_SOURCE_DIR}/presets/embed_presets.cmake
+  COMMENT "Embedding presets")
 
 add_executable(herdlab
   src/main.cpp

@@ -12,6 +12,7 @@
 #include "herdlab/jobs/results.h"
 #include "herdlab/jobs/simulate.h"
 #include "herdlab/jobs/spec.h"
+#include "presets.h"
 
 namespace herdlab::server {
 
@@ -203,6 +204,7 @@ const std::vector<Route>& Api::routes() {
       {"GET", "/health"},
       {"GET", "/metrics"},
       {"GET", "/openapi.json"},
+      {"GET", "/presets"},
       {"GET", "/experiments"},
       {"POST", "/experiments"},
       {"GET", "/experiments/{id}"},
@@ -315,6 +317,7 @@ Response Api::dispatch(const Request& req, const std::string& path, const std::m
   if (p == "/health") r = health();
   else if (p == "/metrics") r = metricsText();
   else if (p == "/openapi.json") r = openapi();
+  else if (p == "/presets") r = presets();
   else if (p == "/experiments") r = req.method == "POST" ? createExperiment(req, query) : listExperiments(query);
   else if (p == "/experiments/{id}") r = route->method == "DELETE" ? deleteExperiment(*id) : getExperiment(*id);
   else if (p == "/experiments/{id}/results") r = results(*id, query);
@@ -364,6 +367,19 @@ Response Api::openapi() {
   Response r;
   r.body = kOpenApiJson;
   return r;
+}
+
+Response Api::presets() {
+  const json titles = json::parse(kPresetTitles);
+  json items = json::array();
+  for (const EmbeddedPreset& p : embeddedPresets()) {
+    const json spec = json::parse(p.spec);
+    const jobs::ExperimentSpec parsed = jobs::parseSpec(spec);
+    items.push_back({{"name", p.name}, {"quick", p.quick}, {"title", titles.value(p.name, p.name)},
+                     {"kind", spec["kind"]}, {"spec", spec},
+                     {"estimate", jobs::estimateToJson(jobs::estimate(parsed, options_.workers))}});
+  }
+  return jsonResponse(200, {{"presets", items}});
 }
 
 Response Api::listExperiments(const std::map<std::string, std::string>& query) {

@@ -93,6 +93,7 @@ class Api {
   Response health();
   Response metricsText();
   Response openapi();
+  Response presets();
   Response listExperiments(const std::map<std::string, std::string>& query);
   Response createExperiment(const Request& request, const std::map<std::string, std::string>& query);
   Response getExperiment(long id);

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -184,6 +185,25 @@ TEST(Server, EveryErrorCodeWithItsJsonBody) {
   EXPECT_EQ(body(t)["trials"].size(), 1u);
   expectError(httpPostJson(port, "/trials", R"({"duration":1600})"), 400);
   expectError(httpPostJson(port, "/trials", R"({"shepherds":100,"active":100,"passive":51,"world":{"init_region":{"side":3000}}})"), 400);
+}
+
+TEST(Server, PresetsOfThePublishedStudy) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const json presets = body(httpGet(server.port(), "/presets"))["presets"];
+  std::set<std::string> full, quick;
+  for (const json& p : presets) {
+    (p["quick"].get<bool>() ? quick : full).insert(p["name"].get<std::string>());
+    EXPECT_FALSE(p["title"].get<std::string>().empty());
+    // each is a valid spec the server would accept
+    EXPECT_EQ(httpPostJson(server.port(), "/experiments?dry_run=true", p["spec"].dump()).status, 200) << p["name"];
+    if (p["quick"].get<bool>()) {
+      EXPECT_LT(p["estimate"]["wall_seconds"].get<double>(), 15 * 60) << p["name"];  // minutes, not hours
+    }
+  }
+  const std::set<std::string> names = {"evolution-A", "evolution-P", "evolution-AP", "generalization", "ratio", "speed", "noise"};
+  EXPECT_EQ(full, names);
+  EXPECT_EQ(quick, names);
 }
 
 TEST(Server, StaticFilesWithoutEscape) {

@@ -1,0 +1,23 @@
+# Writes a C++ source with every preset spec of presets/ (published scale) and
+# presets/quick/, so `GET /presets` needs no files at run time.
+# Run with -DPRESET_DIR=... -DOUTPUT=...
+file(GLOB full "${PRESET_DIR}/*.json")
+file(GLOB quick "${PRESET_DIR}/quick/*.json")
+list(REMOVE_ITEM full "${PRESET_DIR}/titles.json")
+list(SORT full)
+list(SORT quick)
+file(READ "${PRESET_DIR}/titles.json" titles)
+set(body "// generated from presets/ by presets/embed_presets.cmake; do not edit\n#include \"presets.h\"\n\nnamespace herdlab::server {\nconst char* const kPresetTitles = R\"herdlab_embed(${titles})herdlab_embed\";\nconst std::vector<EmbeddedPreset>& embeddedPresets() {\n  static const std::vector<EmbeddedPreset> all = {\n")
+foreach(f ${full})
+  get_filename_component(name "${f}" NAME_WE)
+  file(READ "${f}" text)
+  string(APPEND body "      {\"${name}\", false, R\"herdlab_embed(${text})herdlab_embed\"},\n")
+endforeach()
+foreach(f ${quick})
+  get_filename_component(name "${f}" NAME_WE)
+  file(READ "${f}" text)
+  string(APPEND body "      {\"${name}\", true, R\"herdlab_embed(${text})herdlab_embed\"},\n")
+endforeach()
+string(APPEND body "  };\n  return all;\n}\n}  // namespace herdlab::server\n")
+file(WRITE "${OUTPUT}.tmp" "${body}")
+file(COPY_FILE "${OUTPUT}.tmp" "${OUTPUT}" ONLY_IF_DIFFERENT)
