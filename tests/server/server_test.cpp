@@ -102,12 +102,24 @@ TEST(Server, EvolutionStreamsGenerationsAndSavesItsController) {
   Fixture f;
   ServerProcess server(f.db, f.web);
   const long id = submit(server.port(), {{"kind", "evolution"},
-                                         {"params", {{"generations", 3}, {"population", 4}, {"trials", 2}, {"duration", 10}, {"runs", 2},
+                                         {"params", {{"generations", 3}, {"population", 4}, {"trials", 2}, {"duration", 200}, {"runs", 2},
                                                      {"post_evaluations", 2}, {"controller_name", "quick-evo"}}}});
+  // the stream is live: it carries the generations finished after it connected, in order,
+  // the last one being run 1's generation 3 (results?since gives the history)
   const std::string events = waitForEnd(server.port(), id);
-  std::size_t gens = 0;
-  for (std::size_t at = events.find("event: generation"); at != std::string::npos; at = events.find("event: generation", at + 1)) ++gens;
-  EXPECT_EQ(gens, 6u) << events;
+  std::vector<json> gens;
+  for (std::size_t at = events.find("event: generation\ndata: "); at != std::string::npos;
+       at = events.find("event: generation\ndata: ", at + 1)) {
+    const std::size_t start = at + std::string("event: generation\ndata: ").size();
+    gens.push_back(json::parse(events.substr(start, events.find('\n', start) - start)));
+  }
+  ASSERT_GE(gens.size(), 1u) << events;
+  EXPECT_LE(gens.size(), 6u);
+  EXPECT_EQ(gens.back()["run"], 1);
+  EXPECT_EQ(gens.back()["generation"], 3);
+  for (std::size_t i = 1; i < gens.size(); ++i)
+    EXPECT_EQ(gens[i]["run"].get<int>() * 3 + gens[i]["generation"].get<int>(),
+              gens[i - 1]["run"].get<int>() * 3 + gens[i - 1]["generation"].get<int>() + 1);
   const json r = body(httpGet(server.port(), "/experiments/1/results"));
   EXPECT_EQ(r["generations"].size(), 6u);
   EXPECT_EQ(r["runs"].size(), 2u);
