@@ -50,6 +50,13 @@ int runServe(const ServeFlags& f) {
   std::string token = f.token;
   if (token.empty())
     if (const char* env = std::getenv("HERDLAB_TOKEN")) token = env;
+  // beyond loopback, changes need a token: refuse to serve an open API to the network
+  const bool loopback = f.host == "localhost" || f.host == "::1" || f.host.rfind("127.", 0) == 0;
+  if (!loopback && token.empty()) {
+    std::cerr << "herdlab serve: --host " << f.host
+              << ": serving beyond loopback needs a token (--token or HERDLAB_TOKEN) for every change\n";
+    return kExitUsage;
+  }
 
   // SIGINT and SIGTERM are taken by sigwait below, in this thread only
   sigset_t signals;

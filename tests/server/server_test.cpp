@@ -297,6 +297,15 @@ TEST(Server, TokenGuardsChangesNotReads) {
   EXPECT_EQ(httpRequest(port, "DELETE", "/experiments/1").status, 401);
 }
 
+TEST(Server, BeyondLoopbackOnlyWithAToken) {
+  Fixture f;
+  const ProcessResult r = runProcess({HERDLAB_BIN, "serve", "--host", "0.0.0.0", "--port", "0", "--db", f.db});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("needs a token"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(f.db));
+  EXPECT_EQ(runProcess({HERDLAB_BIN, "serve", "--port", "70000"}).exit_code, 2);
+}
+
 TEST(Server, FiftyClientsAtOnceWhileWorkersRun) {
   Fixture f;
   ServerProcess server(f.db, f.web);

@@ -1,0 +1,24 @@
+# herdlab in a container: `docker compose -f docker/compose.yaml up` (see the README).
+# Build stage: the README's own set-up script (Debian packages, CMake build).
+FROM debian:bookworm AS build
+WORKDIR /src
+COPY . .
+RUN bash .ci/setup.sh
+
+# Runtime stage: the binary, the dashboard's files and the two shared libraries it needs.
+FROM debian:bookworm-slim
+RUN apt-get update \
+ && apt-get install -y --no-install-recommends libbox2d2 libsqlite3-0 curl \
+ && rm -rf /var/lib/apt/lists/* \
+ && useradd --system --home-dir /var/lib/herdlab --create-home herdlab \
+ && mkdir -p /var/lib/herdlab/data && chown herdlab:herdlab /var/lib/herdlab/data
+COPY --from=build /src/build/herdlab /usr/local/bin/herdlab
+COPY --from=build /src/web /usr/local/share/herdlab/web
+USER herdlab
+WORKDIR /var/lib/herdlab
+# the database lives on a volume
+VOLUME ["/var/lib/herdlab/data"]
+EXPOSE 8080
+HEALTHCHECK --interval=30s --timeout=3s --start-period=10s CMD curl -fsS http://127.0.0.1:8080/health || exit 1
+# beyond loopback herdlab serve insists on a token: pass HERDLAB_TOKEN
+ENTRYPOINT ["herdlab", "serve", "--host", "0.0.0.0", "--port", "8080", "--db", "/var/lib/herdlab/data/herdlab.db", "--web", "/usr/local/share/herdlab/web"]
