@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
 # herdlab set-up: installs the Debian packages the project needs (only those missing),
+# fetches the dashboard's plotting library with npm (pinned by web/package-lock.json),
 # then configures and builds in ./build. Both README commands start with it.
+#   bash .ci/setup.sh        what `herdlab serve` needs
+#   bash .ci/setup.sh test   also what the tests need (Debian's chromium for the browser tests)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -9,6 +12,8 @@ packages=(
   libbox2d-dev libeigen3-dev libboost-dev libsqlite3-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev sqlite3
 )
+command -v npm >/dev/null || packages+=(nodejs npm)
+[ "${1:-}" = "test" ] && packages+=(chromium)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -20,6 +25,11 @@ if [ ${#missing[@]} -gt 0 ]; then
   export DEBIAN_FRONTEND=noninteractive
   $sudo apt-get update -qq
   $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+# the dashboard: plotting library (and, for the tests, playwright-core) from the lockfile
+if [ ! -f web/vendor/plotly.min.js ] || [ web/package-lock.json -nt web/vendor/plotly.min.js ]; then
+  (cd web && npm ci --no-audit --no-fund --loglevel=error && node scripts/vendor.mjs >/dev/null)
 fi
 
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null

@@ -35,3 +35,14 @@ herdlab_test(api_tests
   SOURCES server/openapi_test.cpp
   LIBS herdlab_server)
 target_compile_definitions(api_tests PRIVATE HERDLAB_OPENAPI="${PROJECT_SOURCE_DIR}/schema/openapi.json")
+
+# the dashboard in Debian's chromium through playwright-core (web/node_modules, from npm ci)
+find_program(NODE node)
+if(NODE AND EXISTS /usr/bin/chromium AND EXISTS ${PROJECT_SOURCE_DIR}/web/node_modules/playwright-core)
+  add_test(NAME web_dashboard COMMAND ${NODE} --test ${PROJECT_SOURCE_DIR}/tests/web/)
+  set_tests_properties(web_dashboard PROPERTIES
+    ENVIRONMENT "HERDLAB_BIN=$<TARGET_FILE:herdlab>;HERDLAB_WEB=${PROJECT_SOURCE_DIR}/web;HERDLAB_SCREENSHOTS=${CMAKE_BINARY_DIR}/screenshots"
+    TIMEOUT 600)
+else()
+  message(WARNING "the browser tests need node, /usr/bin/chromium and web/node_modules: run bash .ci/setup.sh test")
+endif()

@@ -1,0 +1,161 @@
+// The dashboard in a real browser: Debian's chromium driven by playwright-core against a
+// real `herdlab serve` on a free port with a temporary database.
+//   node --test tests/web/   (HERDLAB_BIN and HERDLAB_WEB may point elsewhere)
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn } from 'node:child_process';
+import { mkdtempSync, mkdirSync, writeFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join, dirname } from 'node:path';
+import { fileURLToPath, pathToFileURL } from 'node:url';
+
+const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
+const { chromium } = await import(pathToFileURL(join(root, 'web/node_modules/playwright-core/index.mjs')).href);
+const bin = process.env.HERDLAB_BIN || join(root, 'build/herdlab');
+const web = process.env.HERDLAB_WEB || join(root, 'web');
+const shots = process.env.HERDLAB_SCREENSHOTS || join(root, 'build/screenshots');
+mkdirSync(shots, { recursive: true });
+
+let server, base, browser;
+
+before(async () => {
+  const dir = mkdtempSync(join(tmpdir(), 'herdlab-web-'));
+  server = spawn(bin, ['serve', '--port', '0', '--db', join(dir, 'h.db'), '--web', web], { stdio: ['ignore', 'ignore', 'pipe'] });
+  base = await new Promise((resolve, reject) => {
+    let log = '';
+    const timer = setTimeout(() => reject(new Error(`herdlab serve did not start: ${log}`)), 30000);
+    server.stderr.on('data', (d) => {
+      log += d;
+      const m = log.match(/serving on (http:\/\/127\.0\.0\.1:\d+)/);
+      if (m) { clearTimeout(timer); resolve(m[1]); }
+    });
+  });
+  browser = await chromium.launch({
+    executablePath: '/usr/bin/chromium', headless: true,
+    args: ['--no-sandbox', '--disable-gpu', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--disable-quic'],
+  });
+});
+
+after(async () => {
+  await browser?.close();
+  server?.kill('SIGTERM');
+});
+
+// a page that records console errors
+async function open(path) {
+  const page = await browser.newPage({ viewport: { width: 1280, height: 900 }, acceptDownloads: true });
+  const errors = [];
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  page.on('pageerror', (e) => errors.push(String(e)));
+  await page.goto(base + path);
+  return { page, errors };
+}
+
+async function submitQuick(page, kind, fill = {}) {
+  await page.goto(`${base}/#/new?kind=${kind}&quick=1`);
+  await page.waitForSelector('#f-trials');
+  for (const [k, v] of Object.entries(fill)) await page.fill(`#f-${k}`, String(v));
+  await page.click('button[type=submit]');
+  await page.waitForURL(/#\/experiment\?id=\d+/);
+  await page.waitForFunction(() => /^done/.test(document.querySelector('p.status')?.textContent || ''), null, { timeout: 60000 });
+}
+
+test('every view loads without console errors', async () => {
+  for (const path of ['/#/experiments', '/#/new', '/#/new?kind=evolution', '/#/replay']) {
+    const { page, errors } = await open(path);
+    await page.waitForSelector('h1');
+    await page.screenshot({ path: join(shots, `${path.replace(/[^a-z]/g, '') || 'home'}.png`) });
+    assert.deepEqual(errors, [], `${path}: ${errors.join('; ')}`);
+    await page.close();
+  }
+});
+
+test('an invalid value shows the server message next to its field', async () => {
+  const { page } = await open('/#/new?kind=ratio&quick=1');
+  await page.fill('#f-trials', '0');
+  await page.waitForFunction(() => document.querySelector('#p-trials').textContent.includes('must be'));
+  assert.match(await page.textContent('#p-trials'), /must be an integer in \[1, 1000000\]/);
+  await page.fill('#f-trials', '2');
+  await page.waitForFunction(() => document.querySelector('#p-trials').textContent === '');
+  assert.match(await page.textContent('.estimate'), /trials/);
+  await page.close();
+});
+
+test('tiny experiments of each kind end with their plots drawn', async () => {
+  const { page, errors } = await open('/#/experiments');
+  const cases = [
+    ['evaluation', { trials: 2, duration: 10 }, 1],
+    ['generalization', { controllers: 'A, P', scenarios: 'active', shepherds: '2, 3', elements: '4', trials: 2, duration: 10 }, 2],
+    ['ratio', { controllers: 'A', active_counts: '0, 5', trials: 2, duration: 10 }, 2],
+    ['speed', { controllers: 'A', active_speeds: '0.5, 1', trials: 2, duration: 10 }, 2],
+    ['noise', { controllers: 'A', scenarios: 'passive, combined', levels: '0, 1', trials: 1, duration: 10 }, 2],
+    ['sweep', { controllers: 'A', parameters: '{"sensor_half_angle": [0, 2.5]}', trials: 2, duration: 10 }, 1],
+    ['evolution', { generations: 2, population: 4, trials: 1, duration: 10, runs: 2, post_evaluations: 2 }, 2],
+  ];
+  for (const [kind, fill, panels] of cases) {
+    await submitQuick(page, kind, fill);
+    await page.waitForFunction((n) => document.querySelectorAll('.plot .main-svg').length >= n, panels);
+    const n = await page.$$eval('.plot', (ps) => ps.length);
+    assert.equal(n, panels, `${kind}: ${n} panels`);
+    if (kind === 'generalization') assert.equal(await page.$$eval('.plot .heatmaplayer', (x) => x.length), 2);
+    if (kind === 'evolution') {
+      // best and mean per run
+      assert.equal(await page.$$eval('[data-plot=fitness] .scatterlayer .trace', (x) => x.length), 4);
+      await page.waitForSelector('table.controller');
+    }
+    if (kind === 'noise') assert.equal(await page.$$eval('[data-plot] .scatterlayer .trace', (x) => x.length), 2 * 4);
+    await page.screenshot({ path: join(shots, `results-${kind}.png`), fullPage: true });
+  }
+  assert.deepEqual(errors, []);
+  await page.close();
+});
+
+test('the progress bar moves while an experiment runs', async () => {
+  const r = await fetch(`${base}/experiments`, { method: 'POST', headers: { 'Content-Type': 'application/json' },
+    body: JSON.stringify({ kind: 'ratio', name: 'long', params: { trials: 20, duration: 600 } }) });
+  const { id } = await r.json();
+  const { page } = await open('/#/experiments');
+  const bar = `tr[data-id="${id}"] progress`;
+  await page.waitForSelector(bar);
+  const first = Number(await page.getAttribute(bar, 'value'));
+  await page.waitForFunction(([sel, v]) => Number(document.querySelector(sel).value) > v, [bar, first], { timeout: 30000 });
+  await page.screenshot({ path: join(shots, 'experiments.png') });
+  await fetch(`${base}/experiments/${id}/cancel`, { method: 'POST' });
+  await page.close();
+});
+
+test('the replay plays, pauses and scrubs', async () => {
+  const { page, errors } = await open('/#/replay?controller=P&shepherds=3&active=5&passive=5&seed=2&duration=60');
+  await page.waitForFunction(() => !document.querySelector('#r-play').disabled);
+  const frame = () => page.$eval('#r-info', (e) => Number(e.dataset.frame));
+  assert.equal(await frame(), 0);
+  const pixels = () => page.$eval('canvas', (c) => c.toDataURL());
+  const before = await pixels();
+  await page.click('#r-play');
+  await page.waitForFunction(() => Number(document.querySelector('#r-info').dataset.frame) > 5);
+  assert.notEqual(await pixels(), before);
+  await page.click('#r-play');  // pause
+  const paused = await frame();
+  await page.waitForTimeout(300);
+  assert.equal(await frame(), paused);
+  await page.fill('#r-scrub', '100');
+  await page.dispatchEvent('#r-scrub', 'input');
+  assert.equal(await frame(), 100);
+  assert.match(await page.textContent('#r-info'), /t = 10\.0 s, inside \d+ %/);
+  await page.screenshot({ path: join(shots, 'replay.png') });
+  assert.deepEqual(errors, []);
+  await page.close();
+});
+
+test('CSV links download files with the right header', async () => {
+  const { page } = await open('/#/experiments');
+  await submitQuick(page, 'speed', { controllers: 'A', active_speeds: '1', trials: 2, duration: 5 });
+  const [download] = await Promise.all([page.waitForEvent('download'), page.click('a[href$="trials.csv"]')]);
+  const path = await download.path();
+  const { readFileSync } = await import('node:fs');
+  const text = readFileSync(path, 'utf8');
+  assert.equal(text.split('\n')[0], 'experiment_id,kind,cell,controller,scenario,m,n_a,n_p,active_speed,trial,seed,success,completion_time,fitness');
+  assert.equal(text.trim().split('\n').length, 3);
+  assert.match(download.suggestedFilename(), /^experiment-\d+-speed__quick_-trials\.csv$/);
+  await page.close();
+});

@@ -1,0 +1,96 @@
+// A trial replayed on a canvas: shepherds, active and passive elements in distinct colours,
+// the goal object and region, and each shepherd's sensor ray coloured by its reading.
+const KIND_COLOUR = { shepherd: '#0072B2', active: '#D55E00', passive: '#009E73' };
+const READING_COLOUR = ['#999999', '#E69F00', '#56B4E9', '#CC79A7'];  // I = 0, 1 (element), 2 (goal), 3 (both)
+
+export class Replay {
+  constructor(canvas, trajectory, onFrame) {
+    this.canvas = canvas;
+    this.t = trajectory;
+    this.onFrame = onFrame;
+    this.frame = 0;
+    this.playing = false;
+    this.speed = 10;  // simulated seconds per wall second
+    this.last = null;
+    this.acc = 0;
+    this.fit();
+    this.draw();
+  }
+
+  fit() {
+    // the view holds the goal region and every body of the first frame, with a margin
+    const f0 = this.t.frames[0];
+    let r = this.t.goal_region_radius * 1.2;
+    for (const [x, y] of f0.poses) r = Math.max(r, Math.abs(x - this.t.goal.x) + 20, Math.abs(y - this.t.goal.y) + 20);
+    this.half = r;
+  }
+
+  insideFraction(frame) {
+    const f = this.t.frames[frame];
+    let n = 0, inside = 0;
+    f.poses.forEach(([x, y], i) => {
+      if (this.t.kinds[i] === 'shepherd') return;
+      n++;
+      if (Math.hypot(x - this.t.goal.x, y - this.t.goal.y) <= this.t.goal_region_radius) inside++;
+    });
+    return n ? inside / n : 0;
+  }
+
+  draw() {
+    const c = this.canvas, g = c.getContext('2d');
+    const s = Math.min(c.width, c.height) / (2 * this.half);
+    const X = (x) => c.width / 2 + (x - this.t.goal.x) * s, Y = (y) => c.height / 2 - (y - this.t.goal.y) * s;
+    g.clearRect(0, 0, c.width, c.height);
+    g.fillStyle = '#eef5fb';
+    g.beginPath(); g.arc(X(this.t.goal.x), Y(this.t.goal.y), this.t.goal_region_radius * s, 0, 2 * Math.PI); g.fill();
+    g.fillStyle = '#444';
+    g.beginPath(); g.arc(X(this.t.goal.x), Y(this.t.goal.y), this.t.goal.radius * s, 0, 2 * Math.PI); g.fill();
+    const f = this.t.frames[this.frame];
+    let shepherd = 0;
+    f.poses.forEach(([x, y, h], i) => {
+      const kind = this.t.kinds[i];
+      if (kind === 'shepherd') {
+        const reading = f.readings[shepherd++] ?? 0;
+        g.strokeStyle = READING_COLOUR[reading];
+        g.lineWidth = 1;
+        g.beginPath(); g.moveTo(X(x), Y(y)); g.lineTo(X(x + Math.cos(h) * 4 * this.half), Y(y + Math.sin(h) * 4 * this.half)); g.stroke();
+      }
+      g.fillStyle = KIND_COLOUR[kind];
+      g.beginPath(); g.arc(X(x), Y(y), Math.max(2, this.t.radius * s), 0, 2 * Math.PI); g.fill();
+      g.strokeStyle = '#fff';
+      g.beginPath(); g.moveTo(X(x), Y(y)); g.lineTo(X(x + Math.cos(h) * this.t.radius), Y(y + Math.sin(h) * this.t.radius)); g.stroke();
+    });
+    this.onFrame?.(this.frame, f.t, this.insideFraction(this.frame));
+  }
+
+  seek(frame) {
+    this.frame = Math.max(0, Math.min(this.t.frames.length - 1, frame));
+    this.draw();
+  }
+
+  play() {
+    if (this.playing) return;
+    this.playing = true;
+    this.last = null;
+    const step = (now) => {
+      if (!this.playing) return;
+      if (this.last != null) this.acc += ((now - this.last) / 1000) * this.speed;
+      this.last = now;
+      const dt = this.t.dt;
+      if (this.acc >= dt) {
+        const n = Math.floor(this.acc / dt);
+        this.acc -= n * dt;
+        if (this.frame + n >= this.t.frames.length - 1) {
+          this.seek(this.t.frames.length - 1);
+          this.pause();
+          return;
+        }
+        this.seek(this.frame + n);
+      }
+      requestAnimationFrame(step);
+    };
+    requestAnimationFrame(step);
+  }
+
+  pause() { this.playing = false; }
+}
