@@ -17,16 +17,25 @@ function go(route, p = {}) {
   const q = new URLSearchParams(Object.entries(p).filter(([, v]) => v !== '' && v != null)).toString();
   location.hash = `#/${route}${q ? `?${q}` : ''}`;
 }
-function setView(...children) {
-  cleanup.forEach((f) => f());
-  cleanup = [];
-  view.replaceChildren(...children);
+// Each navigation has a token; a view that finishes loading after the user moved on
+// (its token is no longer current) must not replace the newer view.
+let currentToken = {};
+function viewSetter() {
+  const token = currentToken;
+  return (...children) => {
+    if (token !== currentToken) return false;
+    cleanup.forEach((f) => f());
+    cleanup = [];
+    view.replaceChildren(...children);
+    return true;
+  };
 }
 
 // ---- experiments -------------------------------------------------------------------
 const PAGE = 20;
 
 async function experimentsView() {
+  const setView = viewSetter();
   const p = params();
   const offset = Number(p.offset || 0);
   const q = new URLSearchParams({ limit: PAGE, offset });
@@ -88,12 +97,12 @@ async function experimentsView() {
     el('button', { disabled: offset === 0, onclick: () => go('experiments', { ...p, offset: Math.max(0, offset - PAGE) }) }, '← newer'),
     el('span', {}, `${data.total ? offset + 1 : 0}–${Math.min(offset + PAGE, data.total)} of ${data.total}`),
     el('button', { disabled: offset + PAGE >= data.total, onclick: () => go('experiments', { ...p, offset: offset + PAGE }) }, 'older →'));
-  setView(el('h1', {}, 'Experiments'), toolbar, table, pager);
-  live.forEach((start) => start());
+  if (setView(el('h1', {}, 'Experiments'), toolbar, table, pager)) live.forEach((start) => start());
 }
 
 // ---- one experiment -------------------------------------------------------------------
 async function experimentView() {
+  const setView = viewSetter();
   const { id } = params();
   const e = await getJson(`/experiments/${id}`);
   const head = el('p', { class: 'status' });
@@ -102,7 +111,7 @@ async function experimentView() {
   const csv = ['trials', e.kind === 'evolution' ? 'generations' : 'cells'];
   const links = el('p', { class: 'links' }, csv.map((w) => el('a', { href: `/experiments/${id}/${w}.csv`, download: '' }, `${w}.csv`)),
     el('a', { href: `/experiments/${id}/results` }, 'results.json'));
-  setView(el('h1', {}, `${e.name} `, el('small', {}, `(${e.kind}, #${id})`)), head, links, plots, extra);
+  if (!setView(el('h1', {}, `${e.name} `, el('small', {}, `(${e.kind}, #${id})`)), head, links, plots, extra)) return;
 
   const refresh = async () => {
     const [now, results] = await Promise.all([getJson(`/experiments/${id}`), getJson(`/experiments/${id}/results`)]);
@@ -133,6 +142,7 @@ async function experimentView() {
 
 // ---- new experiment -------------------------------------------------------------------
 async function newView() {
+  const setView = viewSetter();
   const p = params();
   const kind = KINDS[p.kind] ? p.kind : 'evaluation';
   const quick = p.quick === '1';
@@ -163,7 +173,7 @@ async function newView() {
     form.append(el('div', { class: 'field' }, el('label', { for: `f-${f.key}` }, f.label, input), el('div', { class: 'help', id: `h-${f.key}` }, f.help), problems[f.key]));
   }
   form.append(general, estimate, el('button', { type: 'submit' }, 'Submit'));
-  setView(el('h1', {}, 'New experiment'), form);
+  if (!setView(el('h1', {}, 'New experiment'), form)) return;
 
   function applyPreset(spec) {
     go('new', { kind: spec.kind, quick: quick ? 1 : '' });
@@ -223,6 +233,7 @@ async function newView() {
 
 // ---- replay ---------------------------------------------------------------------------
 async function replayView() {
+  const setView = viewSetter();
   const p = params();
   const ctl = await getJson('/controllers').catch(() => ({ controllers: [] }));
   const val = (k, d) => (p[k] !== undefined ? p[k] : d);
@@ -240,8 +251,9 @@ async function replayView() {
   const speed = el('select', { id: 'r-speed', 'aria-label': 'speed' }, [1, 5, 10, 30, 100].map((s) => el('option', { value: s, selected: s === 10 }, `${s}×`)));
   const scrub = el('input', { id: 'r-scrub', type: 'range', min: 0, max: 0, value: 0, 'aria-label': 'time' });
   const info = el('span', { id: 'r-info' }, '');
-  setView(el('h1', {}, 'Replay a trial'), form, problem, el('div', { class: 'replay-controls' }, playBtn, speed, scrub, info), canvas,
+  const shown = setView(el('h1', {}, 'Replay a trial'), form, problem, el('div', { class: 'replay-controls' }, playBtn, speed, scrub, info), canvas,
     el('p', { class: 'help' }, 'shepherds blue, active elements vermillion, passive green; a sensor ray is grey (nothing), orange (element), sky blue (goal) or purple (both)'));
+  if (!shown) return;
   let replay = null;
   cleanup.push(() => replay?.pause());
   playBtn.addEventListener('click', () => {
@@ -283,6 +295,8 @@ async function replayView() {
 const ROUTES = { experiments: experimentsView, experiment: experimentView, new: newView, replay: replayView };
 
 async function route() {
+  currentToken = {};
+  const setView = viewSetter();
   const name = (location.hash.slice(2).split('?')[0]) || 'experiments';
   const viewFn = ROUTES[name] || experimentsView;
   try {

@@ -40,10 +40,12 @@ export function drawEvolution(results, container) {
   Plotly.react(panel(container, 'sigma'), sig, layout('σ', { xaxis: { title: 'generation' } }), config);
 }
 
+// in the layout of SPEC 5: one column per reading I, each (vl, vr)
 export function controllerTable(values, name) {
-  const rows = [0, 1, 2, 3].map((I) => el('tr', {}, el('td', {}, `I = ${I}`), el('td', {}, values[2 * I].toFixed(3)), el('td', {}, values[2 * I + 1].toFixed(3))));
+  const cells = [0, 1, 2, 3].map((I) => el('td', {}, `(${values[2 * I].toFixed(3)}, ${values[2 * I + 1].toFixed(3)})`));
   return el('table', { class: 'controller', 'aria-label': `controller ${name || ''}` },
-    el('thead', {}, el('tr', {}, el('th', {}, 'reading'), el('th', {}, 'vl'), el('th', {}, 'vr'))), el('tbody', {}, rows));
+    el('thead', {}, el('tr', {}, el('th', {}, 'name'), [0, 1, 2, 3].map((I) => el('th', {}, `I=${I}`)))),
+    el('tbody', {}, el('tr', {}, el('td', {}, name || '—'), cells)));
 }
 
 export function drawGeneralization(results, container) {
