@@ -128,21 +128,40 @@ test('the replay plays, pauses and scrubs', async () => {
   const { page, errors } = await open('/#/replay?controller=P&shepherds=3&active=5&passive=5&seed=2&duration=60');
   await page.waitForFunction(() => !document.querySelector('#r-play').disabled);
   const frame = () => page.$eval('#r-info', (e) => Number(e.dataset.frame));
-  assert.equal(await frame(), 0);
+  assert.equal(await frame(), 0, 'starts at frame 0');
   const pixels = () => page.$eval('canvas', (c) => c.toDataURL());
   const before = await pixels();
   await page.click('#r-play');
   await page.waitForFunction(() => Number(document.querySelector('#r-info').dataset.frame) > 5);
-  assert.notEqual(await pixels(), before);
+  assert.notEqual(await pixels(), before, 'the canvas changes while playing');
   await page.click('#r-play');  // pause
+  await page.waitForFunction(() => document.querySelector('#r-play').textContent === 'Play');
   const paused = await frame();
-  await page.waitForTimeout(300);
-  assert.equal(await frame(), paused);
-  await page.fill('#r-scrub', '100');
-  await page.dispatchEvent('#r-scrub', 'input');
-  assert.equal(await frame(), 100);
+  await page.waitForTimeout(300);  // nothing may move while paused
+  assert.equal(await frame(), paused, 'paused');
+  await page.$eval('#r-scrub', (e) => { e.value = '100'; e.dispatchEvent(new Event('input')); });
+  assert.equal(await frame(), 100, 'the scrubber seeks');
   assert.match(await page.textContent('#r-info'), /t = 10\.0 s, inside \d+ %/);
   await page.screenshot({ path: join(shots, 'replay.png') });
+  assert.deepEqual(errors, [], errors.join('; '));
+  await page.close();
+});
+
+test('compare overlays the experiments chosen in the list', async () => {
+  const ids = [];
+  for (const seed of [1, 2]) {
+    const r = await fetch(`${base}/experiments`, { method: 'POST', headers: { 'Content-Type': 'application/json' },
+      body: JSON.stringify({ kind: 'speed', name: `cmp ${seed}`, seed, params: { controllers: ['A'], active_speeds: [0.5, 1], trials: 2, duration: 5 } }) });
+    ids.push((await r.json()).id);
+  }
+  for (const id of ids) await (await fetch(`${base}/experiments/${id}/events`)).text();  // to the end
+  const { page, errors } = await open('/#/experiments?kind=speed');
+  for (const id of ids) await page.check(`tr[data-id="${id}"] input.pick`);
+  await page.click('#compare');
+  await page.waitForURL(/#\/compare\?ids=/);
+  await page.waitForSelector('[data-plot=compare] .main-svg');
+  assert.equal(await page.$$eval('[data-plot=compare] .barlayer .trace', (t) => t.length), 2);
+  await page.screenshot({ path: join(shots, 'compare.png') });
   assert.deepEqual(errors, []);
   await page.close();
 });

@@ -86,14 +86,19 @@ async function experimentsView() {
     }
     const duration = e.started_at ? ((e.finished_at ? Date.parse(e.finished_at) : Date.now()) - Date.parse(e.started_at)) / 1000 : null;
     body.append(el('tr', { 'data-id': e.id },
-      el('td', {}, el('a', { href: `#/experiment?id=${e.id}` }, e.name)), el('td', {}, e.kind), status,
+      el('td', {}, el('input', { type: 'checkbox', class: 'pick', value: e.id, 'data-kind': e.kind, 'aria-label': `select ${e.name}` }), ' ',
+        el('a', { href: `#/experiment?id=${e.id}` }, e.name)), el('td', {}, e.kind), status,
       el('td', {}, bar, count), el('td', {}, new Date(e.created_at).toLocaleString()), el('td', {}, fmtDuration(duration)),
       el('td', {}, fmtDuration(e.estimate?.wall_seconds)), actions));
   }
   const table = el('table', { class: 'experiments' },
     el('thead', {}, el('tr', {}, th('name', 'Name'), th('kind', 'Kind'), th('status', 'Status'), th('progress', 'Progress'),
       th('created_at', 'Created'), el('th', {}, 'Duration'), el('th', {}, 'Estimate'), el('th', {}, ''))), body);
-  const pager = el('div', { class: 'toolbar' },
+  const compare = el('button', { id: 'compare', onclick: () => {
+    const ids = [...document.querySelectorAll('input.pick:checked')].map((c) => c.value);
+    if (ids.length) go('compare', { ids: ids.join(',') });
+  } }, 'Compare selected');
+  const pager = el('div', { class: 'toolbar' }, compare,
     el('button', { disabled: offset === 0, onclick: () => go('experiments', { ...p, offset: Math.max(0, offset - PAGE) }) }, '← newer'),
     el('span', {}, `${data.total ? offset + 1 : 0}–${Math.min(offset + PAGE, data.total)} of ${data.total}`),
     el('button', { disabled: offset + PAGE >= data.total, onclick: () => go('experiments', { ...p, offset: offset + PAGE }) }, 'older →'));
@@ -291,8 +296,35 @@ async function replayView() {
   if (p.controller) run();
 }
 
+// ---- compare ---------------------------------------------------------------------------
+// Several experiments side by side: one trace per experiment, cell by cell (or, for
+// evolutions, the best F over generations of each).
+async function compareView() {
+  const setView = viewSetter();
+  const ids = (params().ids || '').split(',').filter(Boolean);
+  const all = await Promise.all(ids.map(async (id) => ({ e: await getJson(`/experiments/${id}`), r: await getJson(`/experiments/${id}/results`) })));
+  const kinds = new Set(all.map((x) => x.e.kind));
+  const plot = el('div', { class: 'plot', 'data-plot': 'compare' });
+  const note = el('p', { class: 'help' }, kinds.size > 1 ? `different kinds (${[...kinds].join(', ')}): cells are matched by their variables` : '');
+  const links = el('p', { class: 'links' }, all.map(({ e }) => el('a', { href: `#/experiment?id=${e.id}` }, `${e.name} (#${e.id})`)));
+  if (!setView(el('h1', {}, 'Compare'), links, note, plot)) return;
+  const label = (c) => Object.entries(c.vars).filter(([, v]) => v !== null).map(([k, v]) => `${k}=${v}`).join(' ');
+  const traces = all.map(({ e, r }, i) => {
+    if (e.kind === 'evolution') {
+      const best = new Map();
+      for (const g of r.generations || []) best.set(g.generation, Math.min(best.get(g.generation) ?? Infinity, g.best));
+      return { x: [...best.keys()], y: [...best.values()], name: `${e.name} (#${e.id})`, mode: 'lines' };
+    }
+    return { type: 'bar', x: (r.cells || []).map(label), y: (r.cells || []).map((c) => c.mean_success), name: `${e.name} (#${e.id})` };
+  });
+  const evo = kinds.has('evolution');
+  Plotly.react(plot, traces, { barmode: 'group', margin: { l: 55, r: 15, t: 35, b: 120 },
+    title: { text: evo ? 'best F over generations' : 'success per cell', font: { size: 14 } },
+    yaxis: evo ? { type: 'log' } : { range: [0, 1] } }, { responsive: true, displaylogo: false });
+}
+
 // ---- router -----------------------------------------------------------------------------
-const ROUTES = { experiments: experimentsView, experiment: experimentView, new: newView, replay: replayView };
+const ROUTES = { experiments: experimentsView, experiment: experimentView, new: newView, replay: replayView, compare: compareView };
 
 async function route() {
   currentToken = {};
