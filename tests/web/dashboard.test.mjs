@@ -61,7 +61,7 @@ async function submitQuick(page, kind, fill = {}) {
 }
 
 test('every view loads without console errors', async () => {
-  for (const path of ['/#/experiments', '/#/new', '/#/new?kind=evolution', '/#/replay']) {
+  for (const path of ['/#/experiments', '/#/new', '/#/new?kind=evolution', '/#/replay', '/#/compare']) {
     const { page, errors } = await open(path);
     await page.waitForSelector('h1');
     await page.screenshot({ path: join(shots, `${path.replace(/[^a-z]/g, '') || 'home'}.png`) });
@@ -73,10 +73,10 @@ test('every view loads without console errors', async () => {
 test('an invalid value shows the server message next to its field', async () => {
   const { page } = await open('/#/new?kind=ratio&quick=1');
   await page.fill('#f-trials', '0');
-  await page.waitForFunction(() => document.querySelector('#p-trials').textContent.includes('must be'));
+  await page.waitForFunction(() => document.querySelector('#p-trials')?.textContent.includes('must be'));
   assert.match(await page.textContent('#p-trials'), /must be an integer in \[1, 1000000\]/);
   await page.fill('#f-trials', '2');
-  await page.waitForFunction(() => document.querySelector('#p-trials').textContent === '');
+  await page.waitForFunction(() => document.querySelector('#p-trials')?.textContent === '');
   assert.match(await page.textContent('.estimate'), /trials/);
   await page.close();
 });
@@ -90,6 +90,7 @@ test('tiny experiments of each kind end with their plots drawn', async () => {
     ['speed', { controllers: 'A', active_speeds: '0.5, 1', trials: 2, duration: 10 }, 2],
     ['noise', { controllers: 'A', scenarios: 'passive, combined', levels: '0, 1', trials: 1, duration: 10 }, 2],
     ['sweep', { controllers: 'A', parameters: '{"sensor_half_angle": [0, 2.5]}', trials: 2, duration: 10 }, 1],
+    ['sweep', { controllers: 'A, P', parameters: '{"sensor_half_angle": [0, 2.5], "init_region.side": [200, 300]}', trials: 1, duration: 10 }, 2],
     ['evolution', { generations: 2, population: 4, trials: 1, duration: 10, runs: 2, post_evaluations: 2 }, 2],
   ];
   for (const [kind, fill, panels] of cases) {
@@ -103,6 +104,8 @@ test('tiny experiments of each kind end with their plots drawn', async () => {
       assert.equal(await page.$$eval('[data-plot=fitness] .scatterlayer .trace', (x) => x.length), 4);
       await page.waitForSelector('table.controller');
     }
+    if (kind === 'sweep' && panels === 2) assert.equal(await page.$$eval('.plot .heatmaplayer', (x) => x.length), 2);
+    if (kind === 'sweep' && panels === 1) assert.equal(await page.$$eval('.plot .scatterlayer .trace', (x) => x.length), 1);
     if (kind === 'noise') assert.equal(await page.$$eval('[data-plot] .scatterlayer .trace', (x) => x.length), 2 * 4);
     await page.screenshot({ path: join(shots, `results-${kind}.png`), fullPage: true });
   }
@@ -118,7 +121,7 @@ test('the progress bar moves while an experiment runs', async () => {
   const bar = `tr[data-id="${id}"] progress`;
   await page.waitForSelector(bar);
   const first = Number(await page.getAttribute(bar, 'value'));
-  await page.waitForFunction(([sel, v]) => Number(document.querySelector(sel).value) > v, [bar, first], { timeout: 30000 });
+  await page.waitForFunction(([sel, v]) => Number(document.querySelector(sel)?.value) > v, [bar, first], { timeout: 30000 });
   await page.screenshot({ path: join(shots, 'experiments.png') });
   await fetch(`${base}/experiments/${id}/cancel`, { method: 'POST' });
   await page.close();
@@ -126,22 +129,23 @@ test('the progress bar moves while an experiment runs', async () => {
 
 test('the replay plays, pauses and scrubs', async () => {
   const { page, errors } = await open('/#/replay?controller=P&shepherds=3&active=5&passive=5&seed=2&duration=60');
-  await page.waitForFunction(() => !document.querySelector('#r-play').disabled);
+  await page.waitForFunction(() => document.querySelector('#r-play')?.disabled === false);
   const frame = () => page.$eval('#r-info', (e) => Number(e.dataset.frame));
   assert.equal(await frame(), 0, 'starts at frame 0');
   const pixels = () => page.$eval('canvas', (c) => c.toDataURL());
   const before = await pixels();
   await page.click('#r-play');
-  await page.waitForFunction(() => Number(document.querySelector('#r-info').dataset.frame) > 5);
+  await page.waitForFunction(() => Number(document.querySelector('#r-info')?.dataset.frame) > 5);
   assert.notEqual(await pixels(), before, 'the canvas changes while playing');
   await page.click('#r-play');  // pause
-  await page.waitForFunction(() => document.querySelector('#r-play').textContent === 'Play');
+  await page.waitForFunction(() => document.querySelector('#r-play')?.textContent === 'Play');
   const paused = await frame();
   await page.waitForTimeout(300);  // nothing may move while paused
   assert.equal(await frame(), paused, 'paused');
   await page.$eval('#r-scrub', (e) => { e.value = '100'; e.dispatchEvent(new Event('input')); });
   assert.equal(await frame(), 100, 'the scrubber seeks');
   assert.match(await page.textContent('#r-info'), /t = 10\.0 s, inside \d+ %/);
+  assert.equal(await page.getAttribute('#r-csv', 'download'), 'trajectory.csv');
   await page.screenshot({ path: join(shots, 'replay.png') });
   assert.deepEqual(errors, [], errors.join('; '));
   await page.close();
@@ -162,7 +166,38 @@ test('compare overlays the experiments chosen in the list', async () => {
   await page.waitForSelector('[data-plot=compare] .main-svg');
   assert.equal(await page.$$eval('[data-plot=compare] .barlayer .trace', (t) => t.length), 2);
   await page.screenshot({ path: join(shots, 'compare.png') });
+  // and controllers, on the same trials
+  await page.goto(`${base}/#/compare`);
+  await page.fill('#c-controllers', 'A, P');
+  await page.click('#c-go');
+  await page.waitForSelector('[data-plot=compare] .barlayer .trace', { timeout: 60000 }).catch(async (e) => {
+    throw new Error(`${e.message}; page says: ${await page.textContent('main')}`);
+  });
+  const bars = await page.$$eval('[data-plot=compare] .barlayer .trace .point', (t) => t.length);
+  assert.equal(bars, 2 * 2);  // success and completion for each controller
+  assert.match(page.url(), /#\/compare\?controllers=A%2C\+P|#\/compare\?controllers=A,\+?P/);
   assert.deepEqual(errors, []);
+  await page.close();
+});
+
+test('a phone-sized screen: no sideways scrolling, and every control reachable by keyboard', async () => {
+  const page = await browser.newPage({ viewport: { width: 390, height: 844 } });
+  for (const path of ['/#/experiments', '/#/new?kind=noise', '/#/replay']) {
+    await page.goto(base + path);
+    await page.waitForSelector('h1');
+    const [scroll, width] = await page.evaluate(() => [document.documentElement.scrollWidth, window.innerWidth]);
+    assert.ok(scroll <= width + 1, `${path}: ${scroll} px wide on a ${width} px screen`);
+  }
+  // Tab reaches the form's fields in order
+  await page.goto(base + '/#/new?kind=evaluation');
+  await page.waitForSelector('#f-trials');
+  const focused = new Set();
+  for (let i = 0; i < 30; i++) {
+    await page.keyboard.press('Tab');
+    focused.add(await page.evaluate(() => document.activeElement?.id || document.activeElement?.tagName));
+  }
+  for (const id of ['f-kind', 'f-name', 'f-trials', 'f-duration']) assert.ok(focused.has(id), `${id} is not reachable by Tab`);
+  await page.screenshot({ path: join(shots, 'phone-new.png') });
   await page.close();
 });
 

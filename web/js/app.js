@@ -90,6 +90,7 @@ async function experimentsView() {
         el('a', { href: `#/experiment?id=${e.id}` }, e.name)), el('td', {}, e.kind), status,
       el('td', {}, bar, count), el('td', {}, new Date(e.created_at).toLocaleString()), el('td', {}, fmtDuration(duration)),
       el('td', {}, fmtDuration(e.estimate?.wall_seconds)), actions));
+    actions.prepend(el('a', { href: `/experiments/${e.id}/trials.csv`, download: '', class: 'csv' }, 'trials.csv'), ' ');
   }
   const table = el('table', { class: 'experiments' },
     el('thead', {}, el('tr', {}, th('name', 'Name'), th('kind', 'Kind'), th('status', 'Status'), th('progress', 'Progress'),
@@ -102,7 +103,7 @@ async function experimentsView() {
     el('button', { disabled: offset === 0, onclick: () => go('experiments', { ...p, offset: Math.max(0, offset - PAGE) }) }, '← newer'),
     el('span', {}, `${data.total ? offset + 1 : 0}–${Math.min(offset + PAGE, data.total)} of ${data.total}`),
     el('button', { disabled: offset + PAGE >= data.total, onclick: () => go('experiments', { ...p, offset: offset + PAGE }) }, 'older →'));
-  if (setView(el('h1', {}, 'Experiments'), toolbar, table, pager)) live.forEach((start) => start());
+  if (setView(el('h1', {}, 'Experiments'), toolbar, el('div', { class: 'table-wrap' }, table), pager)) live.forEach((start) => start());
 }
 
 // ---- one experiment -------------------------------------------------------------------
@@ -127,10 +128,10 @@ async function experimentView() {
     extra.replaceChildren();
     if (e.kind === 'evolution' && results.final_controller) {
       const v = results.final_controller.values;
-      extra.append(el('h2', {}, `Final controller ${results.final_controller.name || ''}`), controllerTable(v, results.final_controller.name),
+      extra.append(el('h2', {}, `Final controller ${results.final_controller.name || ''}`), el('div', { class: 'table-wrap' }, controllerTable(v, results.final_controller.name)),
         el('p', {}, el('a', { href: `#/replay?controller=${v.map((x) => x.toFixed(4)).join(',')}` }, 'Replay it')));
     } else if (e.kind !== 'evolution') {
-      extra.append(el('h2', {}, 'Cells'), cellTable(results));
+      extra.append(el('h2', {}, 'Cells'), el('div', { class: 'table-wrap' }, cellTable(results)));
     }
   };
   await refresh();
@@ -256,7 +257,8 @@ async function replayView() {
   const speed = el('select', { id: 'r-speed', 'aria-label': 'speed' }, [1, 5, 10, 30, 100].map((s) => el('option', { value: s, selected: s === 10 }, `${s}×`)));
   const scrub = el('input', { id: 'r-scrub', type: 'range', min: 0, max: 0, value: 0, 'aria-label': 'time' });
   const info = el('span', { id: 'r-info' }, '');
-  const shown = setView(el('h1', {}, 'Replay a trial'), form, problem, el('div', { class: 'replay-controls' }, playBtn, speed, scrub, info), canvas,
+  const download = el('a', { id: 'r-csv', download: 'trajectory.csv', hidden: true }, 'trajectory.csv');
+  const shown = setView(el('h1', {}, 'Replay a trial'), form, problem, el('div', { class: 'replay-controls' }, playBtn, speed, scrub, info, download), canvas,
     el('p', { class: 'help' }, 'shepherds blue, active elements vermillion, passive green; a sensor ray is grey (nothing), orange (element), sky blue (goal) or purple (both)'));
   if (!shown) return;
   let replay = null;
@@ -287,6 +289,17 @@ async function replayView() {
       });
       replay.speed = Number(speed.value);
       scrub.max = r.trajectory.frames.length - 1;
+      // the frames as tidy CSV: one row per body and frame
+      const rows = ['t,body,kind,x,y,heading,reading'];
+      r.trajectory.frames.forEach((f) => {
+        let sh = 0;
+        f.poses.forEach(([x, y, h], i) => {
+          const kind = r.trajectory.kinds[i];
+          rows.push(`${f.t},${i},${kind},${x},${y},${h},${kind === 'shepherd' ? f.readings[sh++] : ''}`);
+        });
+      });
+      download.href = URL.createObjectURL(new Blob([rows.join('\n') + '\n'], { type: 'text/csv' }));
+      download.hidden = false;
       playBtn.disabled = false;
       playBtn.textContent = 'Play';
     } catch (err) {
@@ -301,15 +314,38 @@ async function replayView() {
 // evolutions, the best F over generations of each).
 async function compareView() {
   const setView = viewSetter();
-  const ids = (params().ids || '').split(',').filter(Boolean);
+  const p = params();
+  const ids = (p.ids || '').split(',').filter(Boolean);
+  const plot = el('div', { class: 'plot', 'data-plot': 'compare' });
+  // controllers: the same trials (seeds) for each, through POST /trials
+  const ctlInput = el('input', { id: 'c-controllers', value: p.controllers || 'A, P, A+P', 'aria-label': 'controllers to compare' });
+  const ctlForm = el('form', { class: 'toolbar', onsubmit: (e) => { e.preventDefault(); go('compare', { controllers: ctlInput.value }); } },
+    el('label', {}, 'Controllers (names, or 8 values separated by ;)', ctlInput), el('button', { type: 'submit', id: 'c-go' }, 'Compare controllers'));
+  const problem = el('div', { class: 'problem', role: 'alert' });
+  if (!ids.length) {
+    if (!setView(el('h1', {}, 'Compare'), el('p', { class: 'help' }, 'Tick experiments in the list to compare them, or compare controllers on 10 trials of 3 shepherds, 5 + 5 elements, 600 s:'),
+      ctlForm, problem, plot)) return;
+    if (!p.controllers) return;
+    const names = p.controllers.split(',').map((c) => c.trim()).filter(Boolean);
+    try {
+      const runs = await Promise.all(names.map((c) => postJson('/trials', { controller: c.includes(';') ? c.split(';').map(Number) : c, trials: 10, duration: 600, seed: 1 })));
+      Plotly.react(plot, [
+        { type: 'bar', name: 'mean success', x: names, y: runs.map((r) => r.mean_success), error_y: { type: 'data', array: runs.map((r) => r.std_success), visible: true }, marker: { color: '#0072B2' } },
+        { type: 'bar', name: 'completed (of 10)', x: names, y: runs.map((r) => r.completed / 10), marker: { color: '#E69F00' } }],
+      { barmode: 'group', title: { text: 'controllers on the same 10 trials', font: { size: 14 } }, yaxis: { range: [0, 1] }, margin: { l: 55, r: 15, t: 35, b: 45 } }, { responsive: true, displaylogo: false });
+    } catch (err) {
+      problem.textContent = (err.body?.error?.details || []).map((d) => `${d.pointer}: ${d.problem}`).join('; ') || err.message;
+    }
+    return;
+  }
   const all = await Promise.all(ids.map(async (id) => ({ e: await getJson(`/experiments/${id}`), r: await getJson(`/experiments/${id}/results`) })));
   const kinds = new Set(all.map((x) => x.e.kind));
-  const plot = el('div', { class: 'plot', 'data-plot': 'compare' });
   const note = el('p', { class: 'help' }, kinds.size > 1 ? `different kinds (${[...kinds].join(', ')}): cells are matched by their variables` : '');
-  const links = el('p', { class: 'links' }, all.map(({ e }) => el('a', { href: `#/experiment?id=${e.id}` }, `${e.name} (#${e.id})`)));
+  const links = el('p', { class: 'links' }, all.map(({ e }) => [el('a', { href: `#/experiment?id=${e.id}` }, `${e.name} (#${e.id})`),
+    el('a', { href: `/experiments/${e.id}/trials.csv`, download: '' }, 'trials.csv')]));
   if (!setView(el('h1', {}, 'Compare'), links, note, plot)) return;
   const label = (c) => Object.entries(c.vars).filter(([, v]) => v !== null).map(([k, v]) => `${k}=${v}`).join(' ');
-  const traces = all.map(({ e, r }, i) => {
+  const traces = all.map(({ e, r }) => {
     if (e.kind === 'evolution') {
       const best = new Map();
       for (const g of r.generations || []) best.set(g.generation, Math.min(best.get(g.generation) ?? Infinity, g.best));

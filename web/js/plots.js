@@ -95,9 +95,31 @@ export function drawNoise(results, container) {
   }
 }
 
-// evaluation and sweep: a table, and success per cell (one axis per swept parameter set)
+// evaluation and sweep: success per cell, in a chart that fits the number of swept
+// parameters: a line over one, a heat map over two, bars otherwise
+const BASE_VARS = ['controller', 'scenario', 'm', 'n_a', 'n_p'];
 export function drawCells(results, container) {
   const cells = results.cells || [];
+  if (!cells.length) return;  // the chart's shape follows the first cells
+  const swept = cells.length ? Object.keys(cells[0].vars).filter((k) => !BASE_VARS.includes(k)) : [];
+  const setup = (c) => `${c.vars.controller}${c.vars.scenario ? ` · ${c.vars.scenario}` : ''}`;
+  if (swept.length === 1) {
+    const [p] = swept;
+    const traces = [...groupBy(cells, setup)].map(([key, g], i) => ({ x: g.map((c) => c.vars[p]), y: g.map((c) => c.mean_success), name: key,
+      mode: 'lines+markers', error_y: { type: 'data', array: g.map((c) => c.std_success), visible: true }, line: { color: COLOURS[i % COLOURS.length] } }));
+    Plotly.react(panel(container, 'cells'), traces, layout(`success against ${p} (± std)`, { xaxis: { title: p }, yaxis: { range: [0, 1] } }), config);
+    return;
+  }
+  if (swept.length === 2) {
+    const [py, px] = swept;
+    for (const [key, g] of groupBy(cells, setup)) {
+      const xs = [...new Set(g.map((c) => c.vars[px]))].sort((a, b) => a - b), ys = [...new Set(g.map((c) => c.vars[py]))].sort((a, b) => a - b);
+      const z = ys.map((y) => xs.map((x) => g.find((c) => c.vars[px] === x && c.vars[py] === y)?.mean_success ?? null));
+      Plotly.react(panel(container, key), [{ type: 'heatmap', x: xs.map(String), y: ys.map(String), z, zmin: 0, zmax: 1, colorscale: 'Viridis', texttemplate: '%{z:.2f}' }],
+        layout(`success: ${key}`, { xaxis: { title: px, type: 'category' }, yaxis: { title: py, type: 'category' } }), config);
+    }
+    return;
+  }
   const label = (c) => Object.entries(c.vars).filter(([k, v]) => v !== null && !['m', 'n_a', 'n_p'].includes(k)).map(([k, v]) => `${k}=${v}`).join(' ');
   Plotly.react(panel(container, 'cells'), [{ type: 'bar', x: cells.map(label), y: cells.map((c) => c.mean_success),
     error_y: { type: 'data', array: cells.map((c) => c.std_success), visible: true }, marker: { color: COLOURS[0] } }],
