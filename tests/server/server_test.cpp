@@ -272,11 +272,13 @@ TEST(Server, SlowClientsAreDroppedAndConnectionsBounded) {
   EXPECT_EQ(turned_away.substr(0, 12), "HTTP/1.1 503") << turned_away;
   idle.clear();  // once they are gone (or time out) it serves again
   int status = 0;
-  for (int attempt = 0; attempt < 200 && status != 200; ++attempt) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (status != 200 && std::chrono::steady_clock::now() < deadline) {
     try {
       status = httpGet(server.port(), "/health").status;
     } catch (const std::exception&) {
     }
+    if (status != 200) std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   EXPECT_EQ(status, 200);
 }
@@ -354,8 +356,10 @@ void interruptAndResume(int sig) {
     ServerProcess server(f.db, f.web);
     submit(server.port(), spec);
     // wait until some trials are committed, then interrupt
-    for (int i = 0; i < 2000 && body(httpGet(server.port(), "/experiments/1"))["progress"]["done"].get<long>() < 32; ++i)
-      std::this_thread::yield();
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (body(httpGet(server.port(), "/experiments/1"))["progress"]["done"].get<long>() < 32 &&
+           std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
     const int code = server.stop(sig, 10);
     if (sig == SIGTERM) {
       EXPECT_EQ(code, 0) << server.log();
