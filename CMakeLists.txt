@@ -31,6 +31,22 @@ if(HERDLAB_FUZZ)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# herdlab_embed(target function namespace base files...): compiles the files into `target`
+# as `namespace::function()` (schema/embed.cmake)
+function(herdlab_embed target function namespace base)
+  set(out ${CMAKE_CURRENT_BINARY_DIR}/${function}.cpp)
+  list(SORT ARGN)
+  string(REPLACE ";" "|" files "${ARGN}")
+  add_custom_command(
+    OUTPUT ${out}
+    COMMAND ${CMAKE_COMMAND} -DBASE=${base} "-DFILES=${files}" -DOUTPUT=${out} -DNAMESPACE=${namespace} -DFUNCTION=${function}
+            -P ${PROJECT_SOURCE_DIR}/schema/embed.cmake
+    DEPENDS ${ARGN} ${PROJECT_SOURCE_DIR}/schema/embed.cmake
+    COMMENT "Embedding ${function}"
+    VERBATIM)
+  target_sources(${target} PRIVATE ${out})
+endfunction()
+
 add_subdirectory(simcore)
 add_subdirectory(jobs)
 add_subdirectory(server)

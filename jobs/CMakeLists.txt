@@ -12,7 +12,7 @@ add_library(jobs STATIC
   src/spec.cpp
   src/sqlite.cpp
   src/storage.cpp
-  ${CMAKE_CURRENT_BINARY_DIR}/migrations.cpp
+  src/migrations.cpp
   src/stats.cpp
   src/world_json.cpp
 )
@@ -23,9 +23,4 @@ target_link_libraries(jobs
 
 # the SQL migrations of schema/, embedded so the binary needs no files at run time
 file(GLOB herdlab_migrations CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schema/[0-9][0-9][0-9]_*.sql)
-add_custom_command(
-  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/migrations.cpp
-  COMMAND ${CMAKE_COMMAND} -DSCHEMA_DIR=${PROJECT_SOURCE_DIR}/schema -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/migrations.cpp
-          -P ${PROJECT_SOURCE_DIR}/schema/embed_migrations.cmake
-  DEPENDS ${herdlab_migrations} ${PROJECT_SOURCE_DIR}/schema/embed_migrations.cmake
-  COMMENT "Embedding schema migrations")
+herdlab_embed(jobs embeddedMigrations herdlab::jobs ${PROJECT_SOURCE_DIR}/schema ${herdlab_migrations})

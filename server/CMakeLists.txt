@@ -3,28 +3,14 @@
 add_library(herdlab_server STATIC
   src/api.cpp
   src/http_server.cpp
-  ${CMAKE_CURRENT_BINARY_DIR}/openapi_embed.cpp
-  ${CMAKE_CURRENT_BINARY_DIR}/presets_embed.cpp
 )
 target_include_directories(herdlab_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(herdlab_server PUBLIC jobs Boost::headers Threads::Threads PRIVATE herdlab_warnings)
 
-# the OpenAPI document of schema/, served at /openapi.json
-add_custom_command(
-  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/openapi_embed.cpp
-  COMMAND ${CMAKE_COMMAND} -DINPUT=${PROJECT_SOURCE_DIR}/schema/openapi.json -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/openapi_embed.cpp
-          -DNAME=kOpenApiJson -DNAMESPACE=herdlab::server -P ${PROJECT_SOURCE_DIR}/schema/embed_file.cmake
-  DEPENDS ${PROJECT_SOURCE_DIR}/schema/openapi.json ${PROJECT_SOURCE_DIR}/schema/embed_file.cmake
-  COMMENT "Embedding schema/openapi.json")
-
-# the presets of presets/, served at /presets
+# the OpenAPI document of schema/ (served at /openapi.json) and the presets (/presets)
+herdlab_embed(herdlab_server embeddedOpenApi herdlab::server ${PROJECT_SOURCE_DIR}/schema ${PROJECT_SOURCE_DIR}/schema/openapi.json)
 file(GLOB herdlab_presets CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/presets/*.json ${PROJECT_SOURCE_DIR}/presets/quick/*.json)
-add_custom_command(
-  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/presets_embed.cpp
-  COMMAND ${CMAKE_COMMAND} -DPRESET_DIR=${PROJECT_SOURCE_DIR}/presets -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/presets_embed.cpp
-          -P ${PROJECT_SOURCE_DIR}/presets/embed_presets.cmake
-  DEPENDS ${herdlab_presets} ${PROJECT_SOURCE_DIR}/presets/embed_presets.cmake
-  COMMENT "Embedding presets")
+herdlab_embed(herdlab_server embeddedPresets herdlab::server ${PROJECT_SOURCE_DIR}/presets ${herdlab_presets})
 
 add_executable(herdlab
   src/main.cpp

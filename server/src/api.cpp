@@ -12,12 +12,14 @@
 #include "herdlab/jobs/results.h"
 #include "herdlab/jobs/simulate.h"
 #include "herdlab/jobs/spec.h"
-#include "presets.h"
+#include "herdlab/jobs/embedded.h"
 
 namespace herdlab::server {
 
 using nlohmann::json;
-extern const char* const kOpenApiJson;  // openapi_embed.cpp, generated from schema/openapi.json
+// compiled in by schema/embed.cmake: schema/openapi.json, and presets/ (with quick/)
+const std::vector<jobs::EmbeddedFile>& embeddedOpenApi();
+const std::vector<jobs::EmbeddedFile>& embeddedPresets();
 
 namespace {
 
@@ -365,20 +367,27 @@ Response Api::metricsText() {
 
 Response Api::openapi() {
   Response r;
-  r.body = kOpenApiJson;
+  r.body = std::string(embeddedOpenApi().front().text);
   return r;
 }
 
 Response Api::presets() {
-  const json titles = json::parse(kPresetTitles);
+  json titles = json::object();
+  for (const jobs::EmbeddedFile& f : embeddedPresets())
+    if (f.path == "titles.json") titles = json::parse(f.text);
   json items = json::array();
-  for (const EmbeddedPreset& p : embeddedPresets()) {
-    const json spec = json::parse(p.spec);
-    const jobs::ExperimentSpec parsed = jobs::parseSpec(spec);
-    items.push_back({{"name", p.name}, {"quick", p.quick}, {"title", titles.value(p.name, p.name)},
-                     {"kind", spec["kind"]}, {"spec", spec},
-                     {"estimate", jobs::estimateToJson(jobs::estimate(parsed, options_.workers))}});
-  }
+  // presets/NAME.json at the published scale, presets/quick/NAME.json reduced
+  for (const bool quick : {false, true})
+    for (const jobs::EmbeddedFile& f : embeddedPresets()) {
+      const bool in_quick = f.path.rfind("quick/", 0) == 0;
+      if (f.path == "titles.json" || in_quick != quick) continue;
+      const std::string file(f.path.substr(in_quick ? 6 : 0));
+      const std::string name = file.substr(0, file.size() - 5);
+      const json spec = json::parse(f.text);
+      const jobs::ExperimentSpec parsed = jobs::parseSpec(spec);
+      items.push_back({{"name", name}, {"quick", quick}, {"title", titles.value(name, name)}, {"kind", spec["kind"]}, {"spec", spec},
+                       {"estimate", jobs::estimateToJson(jobs::estimate(parsed, options_.workers))}});
+    }
   return jsonResponse(200, {{"presets", items}});
 }
 
