@@ -12,6 +12,9 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(HERDLAB_BUILD_TESTS "Build the tests" ON)
 option(HERDLAB_BUILD_BENCHMARKS "Build the benchmarks" ON)
 option(HERDLAB_FUZZ "Build the libFuzzer targets (clang) and the fuzz target" OFF)
+# MPI (`mpirun -np K herdlab run SPEC.json`): AUTO builds it in when an MPI library is found
+set(HERDLAB_MPI AUTO CACHE STRING "Build herdlab run's MPI mode: AUTO, ON or OFF")
+set_property(CACHE HERDLAB_MPI PROPERTY STRINGS AUTO ON OFF)
 
 # warnings for our own targets only
 add_library(herdlab_warnings INTERFACE)
@@ -24,6 +27,16 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(Boost 1.74 REQUIRED)
+set(HERDLAB_HAVE_MPI OFF)
+set(MPI_CXX_SKIP_MPICXX ON)  # the C API only, not the deprecated C++ bindings
+if(HERDLAB_MPI STREQUAL "ON")
+  find_package(MPI REQUIRED COMPONENTS CXX)
+  set(HERDLAB_HAVE_MPI ON)
+elseif(HERDLAB_MPI STREQUAL "AUTO" AND NOT HERDLAB_FUZZ)
+  find_package(MPI QUIET COMPONENTS CXX)
+  set(HERDLAB_HAVE_MPI ${MPI_CXX_FOUND})
+endif()
+message(STATUS "herdlab: MPI mode ${HERDLAB_HAVE_MPI}")
 
 if(HERDLAB_FUZZ)
   # coverage and sanitizers for every library the fuzz targets reach

@@ -5,10 +5,11 @@ WORKDIR /src
 COPY . .
 RUN bash .ci/setup.sh
 
-# Runtime stage: the binary, the dashboard's files and the two shared libraries it needs.
+# Runtime stage: the binary, the dashboard's files and the shared libraries it links
+# (Box2D, SQLite, and Open MPI for herdlab run under mpirun).
 FROM debian:bookworm-slim
 RUN apt-get update \
- && apt-get install -y --no-install-recommends libbox2d2 libsqlite3-0 curl \
+ && apt-get install -y --no-install-recommends libbox2d2 libsqlite3-0 libopenmpi3 curl \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --home-dir /var/lib/herdlab --create-home herdlab \
  && mkdir -p /var/lib/herdlab/data && chown herdlab:herdlab /var/lib/herdlab/data

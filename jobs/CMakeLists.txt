@@ -1,5 +1,6 @@
 # jobs: experiment specs -> trial tasks on worker threads, aggregates, storage. No HTTP.
 add_library(jobs STATIC
+  src/archive.cpp
   src/cmaes_json.cpp
   src/evolution.cpp
   src/evolution_json.cpp
@@ -24,3 +25,9 @@ target_link_libraries(jobs
 # the SQL migrations of schema/, embedded so the binary needs no files at run time
 file(GLOB herdlab_migrations CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schema/[0-9][0-9][0-9]_*.sql)
 herdlab_embed(jobs embeddedMigrations herdlab::jobs ${PROJECT_SOURCE_DIR}/schema ${herdlab_migrations})
+
+# herdlab run under MPI (jobs/mpi.h): only the herdlab executable links it
+if(HERDLAB_HAVE_MPI)
+  add_library(herdlab_mpi STATIC src/mpi.cpp)
+  target_link_libraries(herdlab_mpi PUBLIC jobs MPI::MPI_CXX PRIVATE Threads::Threads herdlab_warnings)
+endif()

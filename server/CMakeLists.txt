@@ -16,6 +16,7 @@ add_executable(herdlab
   src/main.cpp
   src/cli_common.cpp
   src/cli_evolve.cpp
+  src/cli_import.cpp
   src/cli_run.cpp
   src/cli_serve.cpp
   src/cli_simulate.cpp
@@ -24,3 +25,7 @@ add_executable(herdlab
 target_compile_definitions(herdlab PRIVATE HERDLAB_DEFAULT_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
 target_link_libraries(herdlab PRIVATE herdlab_server jobs CLI11::CLI11 Threads::Threads herdlab_warnings)
 set_target_properties(herdlab PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+if(HERDLAB_HAVE_MPI)
+  target_link_libraries(herdlab PRIVATE herdlab_mpi)
+  target_compile_definitions(herdlab PRIVATE HERDLAB_HAVE_MPI=1)
+endif()

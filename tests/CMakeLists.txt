@@ -24,6 +24,10 @@ herdlab_test(cli_tests
   LIBS nlohmann_json::nlohmann_json SQLite::SQLite3)
 target_compile_definitions(cli_tests PRIVATE HERDLAB_BIN="$<TARGET_FILE:herdlab>")
 add_dependencies(cli_tests herdlab)
+if(HERDLAB_HAVE_MPI)
+  # the RunCliMpi tests: mpirun -np 2 against one process
+  target_compile_definitions(cli_tests PRIVATE HERDLAB_MPIRUN="${MPIEXEC_EXECUTABLE}")
+endif()
 
 herdlab_test(server_tests
   SOURCES server/server_test.cpp server/test_server.cpp cli/run_process.cpp

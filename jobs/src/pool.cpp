@@ -66,6 +66,7 @@ class Job {
   }
 
   int in_flight = 0;  // guarded by the pool's mutex
+  ExperimentClaim claim;  // held while this pool runs it
 
  protected:
   void progress(long done) {
@@ -431,7 +432,7 @@ std::shared_ptr<Job> makeJob(Pool& pool, long id, ExperimentSpec spec) {
 Pool::Pool(Storage& storage, PoolOptions options) : storage_(storage), options_(options) {
   options_.workers = std::max(1, options_.workers);
   options_.max_running = std::max(1, options_.max_running);
-  for (int i = 0; i < options_.workers; ++i) workers_.emplace_back([this] { workerLoop(); });
+  for (int i = 0; i < options_.workers; ++i) workers_.emplace_back([this, i] { workerLoop(i); });
 }
 
 Pool::~Pool() { shutdown(); }
@@ -461,9 +462,13 @@ void Pool::resume(long id) {
   // the resolved spec carries every value (controllers inline), so it parses the same
   // whatever happened to stored controllers since
   ExperimentSpec spec = parseSpec(row->resolved, controllerLookup());
-  auto job = makeJob(*this, id, std::move(spec));
   std::lock_guard<std::mutex> lock(mutex_);
   if (isActive(id)) return;
+  std::optional<ExperimentClaim> claim = storage_.claim(id);
+  if (!claim)
+    throw RunElsewhere("experiment " + std::to_string(id) + " is being run by another process on " + storage_.path());
+  auto job = makeJob(*this, id, std::move(spec));
+  job->claim = std::move(*claim);
   if (row->status != Status::kQueued) storage_.setStatus(id, Status::kQueued);
   waiting_.push_back(job);
   startQueued();
@@ -472,8 +477,12 @@ void Pool::resume(long id) {
 int Pool::resumeUnfinished() {
   int n = 0;
   for (long id : storage_.unfinished()) {
-    resume(id);
-    ++n;
+    try {
+      resume(id);
+      ++n;
+    } catch (const RunElsewhere&) {
+      // its process goes on with it; it stays out of this pool
+    }
   }
   return n;
 }
@@ -621,7 +630,7 @@ Pool::Stats Pool::stats() {
   return s;
 }
 
-void Pool::workerLoop() {
+void Pool::workerLoop(int worker) {
   // Linux: niceness is per thread
   if (options_.worker_nice != 0) setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), options_.worker_nice);
   std::unique_lock<std::mutex> lock(mutex_);
@@ -657,7 +666,9 @@ void Pool::workerLoop() {
 
     // run the trial; a cancel or shutdown stops it within a simulated second
     try {
-      TrialResult r = runTrial(*task->world, task->setup, [&] { return job->stopRequested(); });
+      const StopPredicate stop = [&] { return job->stopRequested(); };
+      TrialResult r = options_.run_trial ? options_.run_trial(worker, *task->world, task->setup, stop)
+                                         : runTrial(*task->world, task->setup, stop);
       if (!r.cancelled) {
         trials_done_.fetch_add(1);
         job->complete(*task, std::move(r));

@@ -1,6 +1,11 @@
 #include "herdlab/jobs/storage.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <cstdio>
@@ -294,6 +299,18 @@ std::map<std::string, long> Storage::countByStatus() {
 void Storage::commitTrials(long id, const std::vector<TrialRow>& trials, long trials_done) {
   std::lock_guard<std::mutex> lock(mutex_);
   Transaction tx(*db_);
+  insertTrials(id, trials);
+  setTrialsDone(id, trials_done);
+  tx.commit();
+}
+
+void Storage::setTrialsDone(long id, long trials_done) {
+  Statement up(*db_, "UPDATE experiments SET trials_done = ?2 WHERE id = ?1");
+  up.bind(1, id).bind(2, trials_done);
+  up.run();
+}
+
+void Storage::insertTrials(long id, const std::vector<TrialRow>& trials) {
   Statement ins(*db_,
                 "INSERT INTO trials (experiment_id, cell, trial, seed, success, completion_time, fitness, warning) "
                 "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)");
@@ -304,10 +321,6 @@ void Storage::commitTrials(long id, const std::vector<TrialRow>& trials, long tr
     else ins.bind(8, t.warning);
     ins.run();
   }
-  Statement up(*db_, "UPDATE experiments SET trials_done = ?2 WHERE id = ?1");
-  up.bind(1, id).bind(2, trials_done);
-  up.run();
-  tx.commit();
 }
 
 std::set<std::pair<int, int>> Storage::committedTrials(long id) {
@@ -356,6 +369,11 @@ void Storage::forEachTrial(long id, const std::function<void(const TrialRow&)>& 
 void Storage::putCell(long id, const CellRow& c) {
   std::lock_guard<std::mutex> lock(mutex_);
   Transaction tx(*db_);
+  insertCell(id, c);
+  tx.commit();
+}
+
+void Storage::insertCell(long id, const CellRow& c) {
   Statement s(*db_,
               "INSERT OR REPLACE INTO cells (experiment_id, cell, vars, trials, mean_success, std_success, completed, "
               "completion_q1, completion_median, completion_q3, mean_fitness) "
@@ -364,7 +382,6 @@ void Storage::putCell(long id, const CellRow& c) {
   s.bind(6, c.stats.std_success).bind(7, c.stats.completed).bind(8, c.stats.completion_q1);
   s.bind(9, c.stats.completion_median).bind(10, c.stats.completion_q3).bind(11, c.stats.mean_fitness);
   s.run();
-  tx.commit();
 }
 
 std::vector<CellRow> Storage::cells(long id, int since) {
@@ -394,16 +411,18 @@ std::vector<CellRow> Storage::cells(long id, int since) {
 void Storage::commitGeneration(long id, const GenerationRow& g, long trials_done) {
   std::lock_guard<std::mutex> lock(mutex_);
   Transaction tx(*db_);
+  insertGeneration(id, g);
+  setTrialsDone(id, trials_done);
+  tx.commit();
+}
+
+void Storage::insertGeneration(long id, const GenerationRow& g) {
   Statement s(*db_,
               "INSERT INTO generations (experiment_id, run, generation, best, median, mean, sigma, best_so_far, "
               "best_so_far_fitness, state) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)");
   s.bind(1, id).bind(2, g.run).bind(3, g.generation).bind(4, g.best).bind(5, g.median).bind(6, g.mean);
   s.bind(7, g.sigma).bind(8, json(g.best_so_far).dump()).bind(9, g.best_so_far_fitness).bind(10, g.state.dump());
   s.run();
-  Statement up(*db_, "UPDATE experiments SET trials_done = ?2 WHERE id = ?1");
-  up.bind(1, id).bind(2, trials_done);
-  up.run();
-  tx.commit();
 }
 
 std::vector<GenerationRow> Storage::generations(long id, bool with_state) {
@@ -431,10 +450,14 @@ std::optional<GenerationRow> Storage::lastGeneration(long id, int run) {
 void Storage::commitRun(long id, const RunRow& r) {
   std::lock_guard<std::mutex> lock(mutex_);
   Transaction tx(*db_);
+  insertRun(id, r);
+  tx.commit();
+}
+
+void Storage::insertRun(long id, const RunRow& r) {
   Statement s(*db_, "INSERT INTO runs (experiment_id, run, outcome) VALUES (?1, ?2, ?3)");
   s.bind(1, id).bind(2, r.run).bind(3, r.outcome.dump());
   s.run();
-  tx.commit();
 }
 
 std::vector<RunRow> Storage::runs(long id) {
@@ -474,6 +497,12 @@ std::optional<ControllerRow> Storage::controller(const std::string& name) {
 bool Storage::addController(const ControllerRow& c) {
   std::lock_guard<std::mutex> lock(mutex_);
   Transaction tx(*db_);
+  const bool added = insertController(c);
+  tx.commit();
+  return added;
+}
+
+bool Storage::insertController(const ControllerRow& c) {
   Statement s(*db_,
               "INSERT OR IGNORE INTO controllers (name, controller, source, experiment_id, description, created_at) "
               "VALUES (?1, ?2, ?3, ?4, ?5, ?6)");
@@ -482,9 +511,82 @@ bool Storage::addController(const ControllerRow& c) {
   else s.bindNull(4);
   s.bind(5, c.description).bind(6, c.created_at.empty() ? now() : c.created_at);
   s.run();
-  const bool added = db_->changes() > 0;
+  return db_->changes() > 0;
+}
+
+long Storage::importExperiment(ExperimentArchive a) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  Transaction tx(*db_);
+  const ExperimentRow& e = a.experiment;
+  Statement s(*db_,
+              "INSERT INTO experiments (name, kind, spec, resolved, spec_hash, status, created_at, started_at, finished_at, "
+              "trials_total, trials_done, estimate, summary, error) "
+              "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14)");
+  s.bind(1, e.name).bind(2, e.kind).bind(3, e.spec.dump()).bind(4, e.resolved.dump()).bind(5, e.spec_hash);
+  s.bind(6, statusName(e.status)).bind(7, e.created_at);
+  auto textOrNull = [&](int i, const std::string& v) {
+    if (v.empty()) s.bindNull(i);
+    else s.bind(i, v);
+  };
+  textOrNull(8, e.started_at);
+  textOrNull(9, e.finished_at);
+  s.bind(10, e.trials_total).bind(11, e.trials_done).bind(12, e.estimate.dump());
+  s.bindNull(13);
+  textOrNull(14, e.error);
+  s.run();
+  const long id = static_cast<long>(db_->lastInsertId());
+  insertTrials(id, a.trials);
+  for (const CellRow& c : a.cells) insertCell(id, c);
+  for (const GenerationRow& g : a.generations) insertGeneration(id, g);
+  for (const RunRow& r : a.runs) insertRun(id, r);
+  json summary = e.summary;
+  if (a.controller) {
+    ControllerRow c = *a.controller;
+    c.experiment_id = id;
+    // a name taken already (e.g. by the same study run here) gets the new id, as in a rerun
+    if (!insertController(c)) {
+      c.name.push_back('-');  // (not name += "-" + ...: GCC 12 warns wrongly, -Wrestrict)
+      c.name += std::to_string(id);
+      insertController(c);
+    }
+    if (summary.contains("final_controller")) summary["final_controller"]["name"] = c.name;
+  }
+  Statement sum(*db_, "UPDATE experiments SET summary = ?2 WHERE id = ?1");
+  sum.bind(1, id);
+  if (summary.is_null()) sum.bindNull(2);
+  else sum.bind(2, summary.dump());
+  sum.run();
   tx.commit();
-  return added;
+  return id;
+}
+
+ExperimentClaim::~ExperimentClaim() {
+  if (fd_ >= 0) close(fd_);
+}
+
+ExperimentClaim& ExperimentClaim::operator=(ExperimentClaim&& o) noexcept {
+  if (this != &o) {
+    if (fd_ >= 0) close(fd_);
+    fd_ = std::exchange(o.fd_, -1);
+  }
+  return *this;
+}
+
+std::optional<ExperimentClaim> Storage::claim(long id) {
+  if (path_ == ":memory:") return ExperimentClaim();
+  const std::string lock_path = path_ + "-lock";
+  const int fd = open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error("cannot open " + lock_path + ": " + std::strerror(errno));
+  struct flock fl {};
+  fl.l_type = F_WRLCK;
+  fl.l_whence = SEEK_SET;
+  fl.l_start = static_cast<off_t>(id);
+  fl.l_len = 1;
+  if (fcntl(fd, F_OFD_SETLK, &fl) == 0) return ExperimentClaim(fd);
+  const int err = errno;
+  close(fd);
+  if (err == EAGAIN || err == EACCES) return std::nullopt;
+  throw std::runtime_error("cannot lock " + lock_path + ": " + std::strerror(err));
 }
 
 std::string Storage::integrityCheck() {

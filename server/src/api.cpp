@@ -545,6 +545,7 @@ Response Api::events(long id) {
       return;
     }
     int idle = 0;
+    long last_done = row->trials_done;
     for (;;) {
       std::unique_lock<std::mutex> lock(m);
       cv.wait_for(lock, std::chrono::seconds(1), [&] { return !queue.empty(); });
@@ -553,6 +554,15 @@ Response Api::events(long id) {
       lock.unlock();
       if (sink.stopping()) return;
       if (batch.empty()) {
+        // another process may be running it (herdlab run, MPI rank 0, on this database):
+        // its commits are the events then
+        if (auto now = storage.experiment(id); now && (now->trials_done != last_done || jobs::isFinal(now->status))) {
+          last_done = now->trials_done;
+          std::string out = sseEvent("progress", {{"id", id}, {"done", now->trials_done}, {"total", now->trials_total}});
+          if (jobs::isFinal(now->status)) out += statusEvent(*now) + sseEvent("end", {{"id", id}});
+          if (!sink.write(out) || jobs::isFinal(now->status)) return;
+          continue;
+        }
         // a comment now and then keeps proxies open and notices clients that left
         if (++idle % 15 == 0 && !sink.write(": keep-alive\n\n")) return;
         continue;
@@ -561,8 +571,10 @@ Response Api::events(long id) {
       std::string out;
       bool final = false;
       for (const jobs::Event& e : batch) {
-        if (e.type == jobs::Event::Type::kProgress)
+        if (e.type == jobs::Event::Type::kProgress) {
           out += sseEvent("progress", {{"id", id}, {"done", e.done}, {"total", e.total}});
+          last_done = e.done;
+        }
         else if (e.type == jobs::Event::Type::kGeneration)
           out += sseEvent("generation", e.data);
         else if (e.type == jobs::Event::Type::kStatus) {

@@ -1,6 +1,8 @@
 #include "cli_common.h"
 
+#include <fstream>
 #include <iostream>
+#include <sstream>
 
 namespace herdlab::cli {
 
@@ -20,6 +22,22 @@ void printProblems(const std::string& command, const jobs::Problems& problems, c
     }
     std::cerr << "herdlab " << command << ": " << name << ": " << p.problem << "\n";
   }
+}
+
+std::optional<nlohmann::json> readJsonFile(const std::string& command, const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    std::cerr << "herdlab " << command << ": cannot read " << path << "\n";
+    return std::nullopt;
+  }
+  std::stringstream text;
+  text << in.rdbuf();
+  nlohmann::json j = nlohmann::json::parse(text.str(), nullptr, false);
+  if (j.is_discarded()) {
+    std::cerr << "herdlab " << command << ": " << path << " is not valid JSON\n";
+    return std::nullopt;
+  }
+  return j;
 }
 
 }  // namespace herdlab::cli

@@ -3,6 +3,8 @@
 #pragma once
 
 #include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 
 #include "herdlab/jobs/problems.h"
@@ -18,5 +20,9 @@ using FlagMap = std::map<std::string, std::string>;
 
 // Prints "herdlab CMD: FLAG: problem" for each problem to stderr.
 void printProblems(const std::string& command, const jobs::Problems& problems, const FlagMap& flags);
+
+// Reads a JSON file; prints "herdlab CMD: cannot read PATH" (or "is not valid JSON") and
+// returns nullopt on failure.
+std::optional<nlohmann::json> readJsonFile(const std::string& command, const std::string& path);
 
 }  // namespace herdlab::cli

@@ -1,18 +1,24 @@
 #include "cli_run.h"
 
+#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
 #include <sstream>
+#include <thread>
 
 #include "cli_common.h"
+#include "herdlab/jobs/archive.h"
 #include "herdlab/jobs/pool.h"
 #include "herdlab/jobs/results.h"
 #include "herdlab/jobs/spec.h"
 #include "herdlab/jobs/storage.h"
 #include "progress.h"
+#ifdef HERDLAB_HAVE_MPI
+#include "herdlab/jobs/mpi.h"
+#endif
 
 namespace herdlab::cli {
 namespace {
@@ -21,6 +27,7 @@ struct RunFlags {
   std::string spec_path;
   std::string db = "data/herdlab.db";
   int threads = 2;
+  bool threads_given = false;
   std::string csv_dir, out;
   bool estimate_only = false;
 };
@@ -36,24 +43,17 @@ bool writeFile(const std::string& path, const std::function<void(std::ostream&)>
   return true;
 }
 
-int runRun(const RunFlags& f) {
-  // the spec
-  std::ifstream in(f.spec_path, std::ios::binary);
-  if (!in) {
-    std::cerr << "herdlab run: cannot read " << f.spec_path << "\n";
-    return kExitUsage;
-  }
-  std::stringstream text;
-  text << in.rdbuf();
-  const nlohmann::json spec_json = nlohmann::json::parse(text.str(), nullptr, false);
-  if (spec_json.is_discarded()) {
-    std::cerr << "herdlab run: " << f.spec_path << " is not valid JSON\n";
-    return kExitUsage;
-  }
-  if (f.threads < 1 || f.threads > 1024) {
-    std::cerr << "herdlab run: --threads: must be an integer in [1, 1024]\n";
-    return kExitUsage;
-  }
+// Worker threads that stand for other MPI ranks (rank 0 only); null in one process.
+#ifdef HERDLAB_HAVE_MPI
+using Farm = jobs::mpi::Farm;
+#else
+struct Farm {};
+#endif
+
+int runExperiment(const RunFlags& f, [[maybe_unused]] Farm* farm) {
+  const std::optional<nlohmann::json> read = readJsonFile("run", f.spec_path);
+  if (!read) return kExitUsage;
+  const nlohmann::json& spec_json = *read;
   // stored controller names resolve against the database, if there is one already; an
   // invalid spec writes nothing, not even a new database
   std::unique_ptr<jobs::Storage> storage;
@@ -63,6 +63,10 @@ int runRun(const RunFlags& f) {
     if (auto c = storage->controller(name)) return c->values;
     return std::nullopt;
   };
+  int workers = f.threads;
+#ifdef HERDLAB_HAVE_MPI
+  if (farm) workers = farm->workers();
+#endif
   std::optional<jobs::ExperimentSpec> spec;
   try {
     spec = jobs::parseSpec(spec_json, lookup);
@@ -71,7 +75,7 @@ int runRun(const RunFlags& f) {
     return kExitUsage;
   }
   if (f.estimate_only) {
-    std::cout << jobs::estimateToJson(jobs::estimate(*spec, f.threads)).dump(2) << "\n";
+    std::cout << jobs::estimateToJson(jobs::estimate(*spec, workers)).dump(2) << "\n";
     return kExitOk;
   }
   if (!f.csv_dir.empty()) std::filesystem::create_directories(f.csv_dir);
@@ -82,7 +86,13 @@ int runRun(const RunFlags& f) {
   std::optional<long> id = storage->findByHash(hash);
   {
     jobs::PoolOptions options;
-    options.workers = f.threads;
+    options.workers = workers;
+#ifdef HERDLAB_HAVE_MPI
+    if (farm)
+      options.run_trial = [farm](int worker, const WorldConfig& world, const TrialSetup& setup, const StopPredicate& stop) {
+        return farm->run(worker, world, setup, stop);
+      };
+#endif
     jobs::Pool pool(*storage, options);
     if (id) {
       const jobs::ExperimentRow row = *storage->experiment(*id);
@@ -91,7 +101,12 @@ int runRun(const RunFlags& f) {
       } else {
         std::cerr << "herdlab run: resuming experiment " << *id << ": " << row.trials_done << " of " << row.trials_total
                   << " trials committed\n";
-        pool.resume(*id);
+        try {
+          pool.resume(*id);
+        } catch (const jobs::RunElsewhere& e) {
+          std::cerr << "herdlab run: " << e.what() << " (herdlab run or serve); not running it twice\n";
+          return kExitFailure;
+        }
       }
     } else {
       id = pool.submit(spec_json);
@@ -123,12 +138,34 @@ int runRun(const RunFlags& f) {
       const long now = pool.stats().trials_done;
       for (; seen < now; ++seen) progress.tick();
     });
+#ifdef HERDLAB_HAVE_MPI
+    if (farm) {
+      // this (main) thread moves the MPI messages while the pool runs
+      std::atomic<bool> finished{false};
+      std::thread waiter([&] {
+        pool.wait(*id);
+        finished = true;
+      });
+      farm->pump([&] { return finished.load(); });
+      waiter.join();
+    } else {
+      pool.wait(*id);
+    }
+#else
     pool.wait(*id);
+#endif
     stop = true;
     ticker.join();
     pool.unsubscribe(token);
     progress.line();
     std::cerr << "herdlab run: ran " << pool.stats().trials_done << " trials in this process\n";
+#ifdef HERDLAB_HAVE_MPI
+    if (farm) {
+      std::cerr << "herdlab run: trials by rank:";
+      for (long n : farm->trialsByRank()) std::cerr << ' ' << n;
+      std::cerr << "\n";
+    }
+#endif
   }
 
   const jobs::ExperimentRow row = *storage->experiment(*id);
@@ -144,7 +181,13 @@ int runRun(const RunFlags& f) {
   }
   nlohmann::json results = jobs::resultsToJson(*storage, row);
   results["experiment"] = jobs::experimentToJson(row);
-  if (!f.out.empty()) ok &= writeFile(f.out, [&](std::ostream& o) { o << results.dump(2) << "\n"; });
+  // the file also carries everything herdlab import needs
+  if (!f.out.empty())
+    ok &= writeFile(f.out, [&](std::ostream& o) {
+      nlohmann::json file = results;
+      if (row.status == jobs::Status::kDone) file["archive"] = jobs::archiveToJson(*storage, row);
+      o << file.dump() << "\n";
+    });
   std::cout << results.dump(2) << "\n";
   if (row.status != jobs::Status::kDone) {
     std::cerr << "herdlab run: experiment " << *id << " ended " << jobs::statusName(row.status)
@@ -154,6 +197,40 @@ int runRun(const RunFlags& f) {
   return ok ? kExitOk : kExitFailure;
 }
 
+#ifdef HERDLAB_HAVE_MPI
+// Under mpirun/srun: rank 0 runs the experiment, the other ranks run its trials.
+int runUnderMpi(const RunFlags& f) {
+  // one thread per rank unless told otherwise: MPI users start a rank per core
+  const int threads = f.threads_given ? f.threads : 1;
+  std::optional<jobs::mpi::Session> session;
+  try {
+    session.emplace();
+  } catch (const std::exception& e) {
+    std::cerr << "herdlab run: MPI: " << e.what() << "\n";
+    return kExitFailure;
+  }
+  const std::vector<int> threads_by_rank = session->exchangeThreads(threads);
+  if (session->rank() != 0) {
+    jobs::mpi::serveTrials(threads);
+    return kExitOk;
+  }
+  Farm farm(threads_by_rank);
+  std::cerr << "herdlab run: MPI, " << session->size() << " ranks, " << farm.workers() << " worker threads\n";
+  return runExperiment(f, &farm);  // then ~Farm releases the other ranks
+}
+#endif
+
+int runRun(const RunFlags& f) {
+  if (f.threads < 1 || f.threads > 1024) {
+    std::cerr << "herdlab run: --threads: must be an integer in [1, 1024]\n";
+    return kExitUsage;
+  }
+#ifdef HERDLAB_HAVE_MPI
+  if (jobs::mpi::launched()) return runUnderMpi(f);
+#endif
+  return runExperiment(f, nullptr);
+}
+
 }  // namespace
 
 std::function<int()> addRunCommand(CLI::App& app) {
@@ -161,11 +238,16 @@ std::function<int()> addRunCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("run", "Run an experiment spec (SPEC 7) to completion, resuming it if it was interrupted");
   cmd->add_option("spec", f->spec_path, "The experiment spec (JSON file)")->required();
   cmd->add_option("--db", f->db, "SQLite database (created if missing; shared with herdlab serve)")->capture_default_str();
-  cmd->add_option("--threads", f->threads, "Worker threads (same results for any count)")->capture_default_str();
+  CLI::Option* threads = cmd->add_option("--threads", f->threads,
+                                         "Worker threads (same results for any count); under MPI per rank, default 1")
+                             ->capture_default_str();
   cmd->add_option("--csv", f->csv_dir, "Write trials.csv, cells.csv (or generations.csv) into this directory");
-  cmd->add_option("--out", f->out, "Write the JSON results to this file (they are also printed)");
+  cmd->add_option("--out", f->out, "Write the JSON results to this file, with everything herdlab import needs (they are also printed)");
   cmd->add_flag("--estimate", f->estimate_only, "Print the cost (trials, simulated and wall seconds) and exit");
-  return [f] { return runRun(*f); };
+  return [f, threads] {
+    f->threads_given = threads->count() > 0;
+    return runRun(*f);
+  };
 }
 
 }  // namespace herdlab::cli

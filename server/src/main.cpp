@@ -7,6 +7,7 @@
 
 #include "cli_common.h"
 #include "cli_evolve.h"
+#include "cli_import.h"
 #include "cli_run.h"
 #include "cli_serve.h"
 #include "cli_simulate.h"
@@ -24,6 +25,7 @@ int main(int argc, char** argv) {
   add(herdlab::cli::addEvolveCommand);
   add(herdlab::cli::addRunCommand);
   add(herdlab::cli::addServeCommand);
+  add(herdlab::cli::addImportCommand);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

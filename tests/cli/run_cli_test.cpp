@@ -12,6 +12,7 @@
 #include <optional>
 #include <random>
 #include <regex>
+#include <sstream>
 
 #include "run_process.h"
 
@@ -73,13 +74,103 @@ TEST(RunCli, WritesResultsAndReusesAFinishedExperiment) {
   const json results = json::parse(a.out);
   EXPECT_EQ(results["experiment"]["status"], "done");
   EXPECT_EQ(results["cells"].size(), 2u);
-  EXPECT_EQ(json::parse(readFile(dir + "/r.json")), results);
+  json file = json::parse(readFile(dir + "/r.json"));
+  EXPECT_EQ(file["archive"]["format"], "herdlab-experiment");  // for herdlab import
+  file.erase("archive");
+  EXPECT_EQ(file, results);
   EXPECT_EQ(readFile(dir + "/csv/trials.csv").substr(0, 53), "experiment_id,kind,cell,controller,scenario,m,n_a,n_p");
   // the same spec again: nothing is recomputed
   const ProcessResult b = herdlabRun({spec, "--db", dir + "/h.db"});
   ASSERT_EQ(b.exit_code, 0) << b.err;
   EXPECT_EQ(parseLong(b.err, "ran (\\d+) trials"), 0);
   EXPECT_EQ(json::parse(b.out)["cells"], results["cells"]);
+}
+
+// ---- herdlab import: a run made elsewhere, loaded into another database ----
+
+ProcessResult herdlabImport(const std::string& file, const std::string& db) {
+  return runProcess({HERDLAB_BIN, "import", file, "--db", db});
+}
+
+// Runs `spec` into one database with --out, imports the file into a fresh one, and
+// compares the CSV files that each database gives.
+void importMatches(const json& spec_json, const std::vector<std::string>& files) {
+  const std::string dir = makeTempDir();
+  const std::string spec = writeSpec(dir, "spec.json", spec_json);
+  const ProcessResult a = herdlabRun({spec, "--db", dir + "/cluster.db", "--csv", dir + "/cluster", "--out", dir + "/results.json"});
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  const ProcessResult imp = herdlabImport(dir + "/results.json", dir + "/server.db");
+  ASSERT_EQ(imp.exit_code, 0) << imp.err;
+  EXPECT_EQ(imp.out, "1\n");
+  // herdlab run finds it there, finished: nothing is run, and the CSV files are the same
+  const ProcessResult b = herdlabRun({spec, "--db", dir + "/server.db", "--csv", dir + "/server"});
+  ASSERT_EQ(b.exit_code, 0) << b.err;
+  EXPECT_NE(b.err.find("done already"), std::string::npos) << b.err;
+  EXPECT_EQ(parseLong(b.err, "ran (\\d+) trials"), 0);
+  for (const std::string& f : files) {
+    const std::string x = readFile(dir + "/cluster/" + f), y = readFile(dir + "/server/" + f);
+    EXPECT_GT(std::count(x.begin(), x.end(), '\n'), 2) << f;
+    EXPECT_EQ(x, y) << f << " differs after the import";
+  }
+  json ra = json::parse(a.out), rb = json::parse(b.out);
+  EXPECT_EQ(ra["experiment"]["created_at"], rb["experiment"]["created_at"]);  // the original's times
+  EXPECT_EQ(ra["experiment"]["finished_at"], rb["experiment"]["finished_at"]);
+  ra.erase("experiment");
+  rb.erase("experiment");
+  EXPECT_EQ(ra.dump(), rb.dump());
+  // importing it again adds nothing
+  const ProcessResult again = herdlabImport(dir + "/results.json", dir + "/server.db");
+  EXPECT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_NE(again.err.find("already"), std::string::npos) << again.err;
+  const ProcessResult count = runProcess({"/usr/bin/sqlite3", dir + "/server.db", "SELECT count(*) FROM experiments"});
+  EXPECT_EQ(count.out, "1\n");
+}
+
+TEST(ImportCli, SweepGivesTheSameCsvInTheOtherDatabase) {
+  importMatches({{"kind", "ratio"}, {"seed", 8},
+                 {"params", {{"controllers", {"A+P"}}, {"active_counts", {0, 5, 10}}, {"trials", 4}, {"duration", 30}}}},
+                {"trials.csv", "cells.csv"});
+}
+
+TEST(ImportCli, EvolutionBringsItsGenerationsAndController) {
+  importMatches({{"kind", "evolution"}, {"seed", 8},
+                 {"params", {{"generations", 3}, {"population", 4}, {"trials", 2}, {"duration", 20}, {"runs", 2},
+                             {"post_evaluations", 4}, {"controller_name", "imported-ctl"}}}},
+                {"trials.csv", "generations.csv"});
+}
+
+TEST(ImportCli, BadFilesAreRefusedWithTheirProblemAndWriteNothing) {
+  const std::string dir = makeTempDir();
+  const std::string spec = writeSpec(dir, "spec.json", {{"kind", "speed"}, {"params", {{"controllers", {"A"}}, {"active_speeds", {1}}, {"trials", 3}, {"duration", 10}}}});
+  ASSERT_EQ(herdlabRun({spec, "--db", dir + "/a.db", "--out", dir + "/r.json"}).exit_code, 0);
+  const json good = json::parse(readFile(dir + "/r.json"));
+  const std::string db = dir + "/target.db";
+  auto refused = [&](const json& doc, const std::string& expect) {
+    writeSpec(dir, "bad.json", doc);
+    const ProcessResult r = herdlabImport(dir + "/bad.json", db);
+    EXPECT_EQ(r.exit_code, 2) << expect;
+    EXPECT_NE(r.err.find(expect), std::string::npos) << r.err;
+  };
+  refused(json::parse(readFile(spec)), "/format: must be \"herdlab-experiment\"");  // a spec, not results
+  json t = good;
+  t["archive"]["trials"][1][0] = 7;
+  refused(t, "/archive/trials/1: is not a trial of this spec");
+  t = good;
+  t["archive"]["trials"].erase(0);
+  refused(t, "/archive/trials: holds 2 trials; the spec makes 3");
+  t = good;
+  t["archive"]["trials"][2][5] = "fast";
+  refused(t, "/archive/trials/2: must be [cell, trial, seed");
+  t = good;
+  t["archive"]["experiment"]["resolved"]["params"]["trials"] = 4;
+  refused(t, "/archive/experiment/spec_hash: does not match");
+  t = good;
+  t["archive"]["experiment"]["status"] = "running";
+  refused(t, "only a finished (done) experiment can be imported");
+  std::ofstream(dir + "/broken.json") << "{\"archive\": ";
+  EXPECT_EQ(herdlabImport(dir + "/broken.json", db).exit_code, 2);
+  EXPECT_EQ(herdlabImport(dir + "/missing.json", db).exit_code, 2);
+  EXPECT_FALSE(fs::exists(db));
 }
 
 // trials_done of experiment 1 in a database another process is writing (WAL: readers
@@ -99,11 +190,35 @@ long committedTrials(const std::string& db_path) {
   return done;
 }
 
+TEST(RunCli, RefusesToRunAnExperimentAnotherProcessIsRunning) {
+  const std::string dir = makeTempDir();
+  const std::string spec = writeSpec(dir, "s.json", {{"kind", "speed"}, {"params", {{"controllers", {"A+P"}}, {"active_speeds", {1}}, {"trials", 200}, {"duration", 200}}}});
+  const std::string db = dir + "/h.db";
+  // the first run is still busy (at least one commit in, far from done) when the second starts
+  std::optional<ProcessResult> second;
+  const ProcessResult first = runProcessKilledWhen({HERDLAB_BIN, "run", spec, "--db", db}, [&] {
+    if (second || committedTrials(db) < 1) return false;
+    second = herdlabRun({spec, "--db", db});
+    return true;
+  });
+  ASSERT_TRUE(second);
+  EXPECT_EQ(first.exit_code, 128 + 9) << "the first run finished before the second started";
+  EXPECT_EQ(second->exit_code, 1) << second->err;
+  EXPECT_NE(second->err.find("experiment 1 is being run by another process"), std::string::npos) << second->err;
+  // once it is gone, the experiment resumes
+  const ProcessResult third = herdlabRun({spec, "--db", db, "--threads", "2"});
+  EXPECT_EQ(third.exit_code, 0) << third.err;
+  EXPECT_NE(third.err.find("resuming experiment 1"), std::string::npos);
+}
+
 // Kills `herdlab run` with SIGKILL at `kills` random points (random numbers of committed
 // trials, then a random 0-50 ms more, so a kill may land inside a transaction or a
 // trial), then lets it finish; compares every CSV with an uninterrupted run's and checks
 // that the last run recomputed nothing that was committed.
-void crashAndCompare(const json& spec_json, const std::vector<std::string>& files, int kills, long total) {
+// `launcher` (e.g. mpirun -np 2) runs the killed runs and the last one; the reference is
+// always one plain process.
+void crashAndCompare(const json& spec_json, const std::vector<std::string>& files, int kills, long total,
+                     const std::vector<std::string>& launcher = {}) {
   const std::string dir = makeTempDir();
   const std::string spec = writeSpec(dir, "spec.json", spec_json);
   const ProcessResult ref = herdlabRun({spec, "--db", dir + "/ref.db", "--csv", dir + "/ref"});
@@ -120,7 +235,9 @@ void crashAndCompare(const json& spec_json, const std::vector<std::string>& file
   for (long threshold : thresholds) {
     const int extra_ms = static_cast<int>(rng() % 50);
     std::optional<std::chrono::steady_clock::time_point> reached;
-    const ProcessResult r = runProcessKilledWhen({HERDLAB_BIN, "run", spec, "--db", db, "--csv", dir + "/crash"}, [&] {
+    std::vector<std::string> argv = launcher;
+    argv.insert(argv.end(), {HERDLAB_BIN, "run", spec, "--db", db, "--csv", dir + "/crash"});
+    const ProcessResult r = runProcessKilledWhen(argv, [&] {
       if (!reached && committedTrials(db) >= threshold) reached = std::chrono::steady_clock::now();
       return reached && std::chrono::steady_clock::now() - *reached >= std::chrono::milliseconds(extra_ms);
     });
@@ -130,7 +247,9 @@ void crashAndCompare(const json& spec_json, const std::vector<std::string>& file
     if (r.exit_code != 128 + 9) points += " (finished first)";
   }
   EXPECT_GE(killed, kills - 1) << "runs finished before they were killed: the experiment is too small";
-  const ProcessResult last = herdlabRun({spec, "--db", dir + "/crash.db", "--csv", dir + "/crash"});
+  std::vector<std::string> argv = launcher;
+  argv.insert(argv.end(), {HERDLAB_BIN, "run", spec, "--db", dir + "/crash.db", "--csv", dir + "/crash"});
+  const ProcessResult last = runProcess(argv);
   ASSERT_EQ(last.exit_code, 0) << last.err;
   const long committed = parseLong(last.err, "(\\d+) of \\d+ trials committed");
   const long total = parseLong(last.err, "\\d+ of (\\d+) trials committed");
@@ -165,6 +284,88 @@ TEST(RunCliCrash, EvolutionResumesFromTheLastGeneration) {
                                {"post_evaluations", 10}}}},
                   {"trials.csv", "generations.csv"}, 3, 308);
 }
+
+#ifdef HERDLAB_MPIRUN
+// ---- under MPI: the same bytes as one process ----
+
+std::vector<std::string> mpirun(int ranks) {
+  return {HERDLAB_MPIRUN, "-np", std::to_string(ranks), "--oversubscribe", "--allow-run-as-root"};
+}
+
+ProcessResult herdlabMpiRun(int ranks, std::vector<std::string> args) {
+  std::vector<std::string> argv = mpirun(ranks);
+  argv.insert(argv.end(), {HERDLAB_BIN, "run"});
+  argv.insert(argv.end(), args.begin(), args.end());
+  return runProcess(argv);
+}
+
+// trials run by each rank, from "trials by rank: 12 30"
+std::vector<long> trialsByRank(const std::string& err) {
+  std::smatch m;
+  std::vector<long> out;
+  if (!std::regex_search(err, m, std::regex("trials by rank:([ 0-9]+)"))) return out;
+  std::istringstream in(m[1].str());
+  for (long n; in >> n;) out.push_back(n);
+  return out;
+}
+
+// Runs `spec` in one process (2 threads) and on 2 MPI ranks (1 thread each), each into a
+// fresh database, and compares the CSV files and the JSON results byte for byte.
+void mpiMatchesOneProcess(const json& spec_json, const std::vector<std::string>& files) {
+  const std::string dir = makeTempDir();
+  const std::string spec = writeSpec(dir, "spec.json", spec_json);
+  const ProcessResult one = herdlabRun({spec, "--db", dir + "/one.db", "--csv", dir + "/one"});
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  const ProcessResult two = herdlabMpiRun(2, {spec, "--db", dir + "/two.db", "--csv", dir + "/two"});
+  ASSERT_EQ(two.exit_code, 0) << two.err;
+  EXPECT_NE(two.err.find("MPI, 2 ranks, 2 worker threads"), std::string::npos) << two.err;
+  for (const std::string& f : files) {
+    const std::string a = readFile(dir + "/one/" + f), b = readFile(dir + "/two/" + f);
+    EXPECT_GT(std::count(a.begin(), a.end(), '\n'), 2) << f;
+    EXPECT_EQ(a, b) << f << " differs between one process and 2 MPI ranks";
+  }
+  json a = json::parse(one.out), b = json::parse(two.out);
+  for (json* r : {&a, &b}) (*r).erase("experiment");  // timestamps and the estimate
+  EXPECT_EQ(a.dump(), b.dump());
+  // both ranks ran trials, and together all of them
+  const std::vector<long> by_rank = trialsByRank(two.err);
+  ASSERT_EQ(by_rank.size(), 2u) << two.err;
+  EXPECT_GT(by_rank[0], 0);
+  EXPECT_GT(by_rank[1], 0);
+  EXPECT_EQ(by_rank[0] + by_rank[1], parseLong(two.err, "ran (\\d+) trials"));
+}
+
+TEST(RunCliMpi, SweepOfUnequalTrialsMatchesOneProcess) {
+  // trials of 4 + 8 bodies and of 12 + 60: the ranks must share them as they come
+  mpiMatchesOneProcess({{"kind", "generalization"}, {"seed", 3},
+                        {"params", {{"controllers", {"A+P"}}, {"scenarios", {"combined"}}, {"shepherds", {4, 12}},
+                                    {"elements", {8, 60}}, {"trials", 6}, {"duration", 40}}}},
+                       {"trials.csv", "cells.csv"});
+}
+
+TEST(RunCliMpi, EvolutionMatchesOneProcess) {
+  mpiMatchesOneProcess({{"kind", "evolution"}, {"seed", 4},
+                        {"params", {{"generations", 4}, {"population", 6}, {"trials", 2}, {"duration", 40}, {"runs", 2},
+                                    {"post_evaluations", 6}}}},
+                       {"trials.csv", "generations.csv"});
+}
+
+TEST(RunCliMpi, KilledJobResumesFromTheLastCommit) {
+  crashAndCompare({{"kind", "sweep"}, {"seed", 6},
+                   {"params", {{"controllers", {"A+P"}}, {"parameters", {{"sensor_half_angle", {0, 2.5}}}},
+                               {"trials", 60}, {"duration", 100}}}},
+                  {"trials.csv", "cells.csv"}, 2, 120, mpirun(2));
+}
+
+TEST(RunCliMpi, InvalidSpecFailsOnEveryRankWithItsProblems) {
+  const std::string dir = makeTempDir();
+  const std::string spec = writeSpec(dir, "bad.json", {{"kind", "ratio"}, {"params", {{"trials", -1}}}});
+  const ProcessResult r = herdlabMpiRun(2, {spec, "--db", dir + "/x.db"});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("/params/trials"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir + "/x.db"));
+}
+#endif
 
 }  // namespace
 }  // namespace herdlab::testing

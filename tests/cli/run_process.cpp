@@ -5,10 +5,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 
 namespace herdlab::testing {
 
@@ -22,12 +25,40 @@ ProcessResult runProcessKilledWhen(const std::vector<std::string>& argv, const s
 }
 
 namespace {
+
+// SIGKILLs every live process of session `sid` until none is left (mpirun gives each rank a
+// process group of its own, so a group kill would leave them running).
+void killSession(pid_t sid) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  for (;;) {
+    bool found = false;
+    for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
+      const std::string name = entry.path().filename();
+      if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+      std::ifstream in(entry.path() / "stat");
+      std::string stat((std::istreambuf_iterator<char>(in)), {});
+      // pid (comm) state ppid pgrp session ...; comm may hold spaces and parentheses
+      const std::size_t close = stat.rfind(')');
+      if (close == std::string::npos) continue;
+      std::istringstream rest(stat.substr(close + 1));
+      char state = 0;
+      long ppid = 0, pgrp = 0, session = 0;
+      if (!(rest >> state >> ppid >> pgrp >> session) || session != sid || state == 'Z') continue;
+      kill(static_cast<pid_t>(std::stol(name)), SIGKILL);
+      found = true;
+    }
+    if (!found || std::chrono::steady_clock::now() > deadline) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+}
+
 ProcessResult runWithKill(const std::vector<std::string>& argv, const std::function<bool()>& should_kill) {
   int out_pipe[2], err_pipe[2];
   if (pipe(out_pipe) != 0 || pipe(err_pipe) != 0) throw std::runtime_error("pipe");
   const pid_t pid = fork();
   if (pid < 0) throw std::runtime_error("fork");
   if (pid == 0) {
+    setsid();  // its own session: a kill reaches every process it starts (mpirun's ranks too)
     dup2(out_pipe[1], 1);
     dup2(err_pipe[1], 2);
     close(out_pipe[0]);
@@ -47,7 +78,7 @@ ProcessResult runWithKill(const std::vector<std::string>& argv, const std::funct
   bool killed = false;
   while (open_fds > 0) {
     if (should_kill && !killed && should_kill()) {
-      kill(pid, SIGKILL);
+      killSession(pid);
       killed = true;
     }
     const int ready = poll(fds, 2, should_kill && !killed ? 10 : -1);

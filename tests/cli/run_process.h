@@ -14,8 +14,9 @@ struct ProcessResult {
 
 ProcessResult runProcess(const std::vector<std::string>& argv);
 
-// Starts the program and kills it with SIGKILL as soon as `should_kill()` (asked every
-// 10 ms) returns true, unless it exits first. exit_code is 128 + 9 if it was killed.
+// Starts the program in a session of its own and kills the session (the program and every
+// process it started, e.g. mpirun's ranks) with SIGKILL as soon as `should_kill()` (asked
+// every 10 ms) returns true, unless it exits first. exit_code is 128 + 9 if it was killed.
 ProcessResult runProcessKilledWhen(const std::vector<std::string>& argv, const std::function<bool()>& should_kill);
 
 // A fresh empty directory under the system's temporary directory.

@@ -100,6 +100,20 @@ TEST(Storage, StatusTimestampsFilterDelete) {
   EXPECT_EQ(s.countByStatus()["queued"], 1);
 }
 
+TEST(Storage, OneClaimPerExperimentUntilItsHolderLetsGo) {
+  const std::string path = tempDb();
+  Storage a(path), b(path);  // as two processes on one database
+  std::optional<ExperimentClaim> first = a.claim(1);
+  ASSERT_TRUE(first);
+  EXPECT_FALSE(b.claim(1));  // taken
+  EXPECT_FALSE(a.claim(1));  // even from the same process
+  EXPECT_TRUE(b.claim(2));   // another experiment is free
+  first.reset();
+  EXPECT_TRUE(b.claim(1));
+  Storage memory(":memory:");
+  EXPECT_TRUE(memory.claim(1));
+}
+
 TEST(Storage, ControllerNamesAreUnique) {
   Storage s(tempDb());
   EXPECT_TRUE(s.addController({"mine", {0, 0, 0, 0, 0, 0, 0, 1}, "stored", std::nullopt, "", ""}));

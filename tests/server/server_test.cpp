@@ -98,6 +98,40 @@ TEST(Server, SubmitWatchResultsAndEveryCsv) {
   EXPECT_EQ(httpGet(port, "/experiments/1").status, 404);
 }
 
+// Results made by other processes show up: a run made elsewhere and imported, and a
+// `herdlab run` (as MPI's rank 0 would) writing into the server's own database.
+TEST(Server, ExperimentsOfOtherProcessesAppear) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  const json a = {{"kind", "speed"}, {"params", {{"controllers", {"A"}}, {"active_speeds", {0.5, 1}}, {"trials", 3}, {"duration", 20}}}};
+  std::ofstream(f.dir + "/a.json") << a.dump();
+  const ProcessResult made = runProcess({HERDLAB_BIN, "run", f.dir + "/a.json", "--db", f.dir + "/cluster.db", "--csv",
+                                         f.dir + "/csv", "--out", f.dir + "/a-results.json"});
+  ASSERT_EQ(made.exit_code, 0) << made.err;
+  const ProcessResult imported = runProcess({HERDLAB_BIN, "import", f.dir + "/a-results.json", "--db", f.db});
+  ASSERT_EQ(imported.exit_code, 0) << imported.err;
+  EXPECT_EQ(body(httpGet(port, "/experiments/1"))["status"], "done");
+  EXPECT_EQ(httpGet(port, "/experiments/1/trials.csv").body, readFile(f.dir + "/csv/trials.csv"));
+  EXPECT_EQ(httpGet(port, "/experiments/1/cells.csv").body, readFile(f.dir + "/csv/cells.csv"));
+
+  // herdlab run into the server's database: its commits reach the event stream
+  const json b = {{"kind", "speed"}, {"params", {{"controllers", {"A+P"}}, {"active_speeds", {1}}, {"trials", 60}, {"duration", 150}}}};
+  std::ofstream(f.dir + "/b.json") << b.dump();
+  ProcessResult run;
+  std::thread cli([&] { run = runProcess({HERDLAB_BIN, "run", f.dir + "/b.json", "--db", f.db}); });
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (httpGet(port, "/experiments/2").status != 200 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  const std::string events = waitForEnd(port, 2);
+  cli.join();
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(events.find("event: progress"), std::string::npos) << events;
+  EXPECT_NE(events.find("\"status\":\"done\""), std::string::npos) << events;
+  EXPECT_NE(events.find("event: end"), std::string::npos) << events;
+  EXPECT_EQ(countLines(httpGet(port, "/experiments/2/trials.csv").body), 61u);
+}
+
 TEST(Server, EvolutionStreamsGenerationsAndSavesItsController) {
   Fixture f;
   ServerProcess server(f.db, f.web);

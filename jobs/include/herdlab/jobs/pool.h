@@ -20,6 +20,7 @@
 
 #include "herdlab/jobs/spec.h"
 #include "herdlab/jobs/storage.h"
+#include "herdlab/simcore/trial.h"
 
 namespace herdlab::jobs {
 
@@ -39,9 +40,19 @@ struct PoolOptions {
   int batch_trials = 32;          // commit after this many finished trials ...
   double batch_seconds = 0.5;     // ... or this long after the first uncommitted one
   int worker_nice = 0;            // niceness of the worker threads (> 0: other threads, e.g. HTTP, come first)
+  // Runs worker `worker`'s trial (0 <= worker < workers). Empty: runTrial in the worker
+  // thread. Under MPI some workers stand for other ranks' threads (jobs/mpi.h). Whatever
+  // runs the trial must return runTrial's metrics, seed and warning exactly.
+  std::function<TrialResult(int worker, const WorldConfig&, const TrialSetup&, const StopPredicate&)> run_trial;
 };
 
 class Job;
+
+// The experiment is being run by another process on the same database.
+class RunElsewhere : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 class Pool {
  public:
@@ -57,9 +68,11 @@ class Pool {
   // Throws ValidationError. Returns the experiment's id.
   long submit(const nlohmann::json& spec);
   // Schedules an experiment already in storage (queued, or unfinished from an earlier
-  // process): committed work is kept, the rest is done.
+  // process): committed work is kept, the rest is done. Throws RunElsewhere if another
+  // process runs it now (see Storage::claim).
   void resume(long id);
-  // Resumes every experiment storage lists as queued or running.
+  // Resumes every experiment storage lists as queued or running, but those another
+  // process runs; returns how many.
   int resumeUnfinished();
 
   // Stops an experiment within a second: running trials stop, nothing more is
@@ -88,7 +101,13 @@ class Pool {
 
  private:
   friend class Job;
-  void workerLoop();
+
+// The experiment is being run by another process on the same database.
+class RunElsewhere : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+  void workerLoop(int worker);
   void emit(const Event& e);
   void startQueued();  // under mutex_
   void finished(Job* job);  // under mutex_

@@ -78,6 +78,32 @@ struct ControllerRow {
   std::string created_at;
 };
 
+// A whole finished experiment, as `herdlab import` loads it (jobs/archive.h).
+struct ExperimentArchive {
+  ExperimentRow experiment;  // its id is not kept
+  std::vector<TrialRow> trials;
+  std::vector<CellRow> cells;
+  std::vector<GenerationRow> generations;  // with their states
+  std::vector<RunRow> runs;
+  std::optional<ControllerRow> controller;  // the evolved controller, if any
+};
+
+// Who runs an experiment: held by the one process that runs it (herdlab run, or herdlab
+// serve's pool), released when it is destroyed or the process ends, however it ends. An
+// open-file-description lock on byte <id> of "<db>-lock", next to the database.
+class ExperimentClaim {
+ public:
+  explicit ExperimentClaim(int fd = -1) : fd_(fd) {}
+  ~ExperimentClaim();
+  ExperimentClaim(ExperimentClaim&& o) noexcept : fd_(std::exchange(o.fd_, -1)) {}
+  ExperimentClaim& operator=(ExperimentClaim&& o) noexcept;
+  ExperimentClaim(const ExperimentClaim&) = delete;
+  ExperimentClaim& operator=(const ExperimentClaim&) = delete;
+
+ private:
+  int fd_;
+};
+
 struct ExperimentFilter {
   std::optional<std::string> kind, status, name_contains;
   int limit = 50, offset = 0;
@@ -130,6 +156,14 @@ class Storage {
   // False if the name exists already.
   bool addController(const ControllerRow& c);
 
+  // Stores an archive as a new experiment, all in one transaction; returns its id. An
+  // evolved controller whose name is taken is stored as "<name>-<id>".
+  long importExperiment(ExperimentArchive archive);
+
+  // The claim to run experiment `id`; nullopt while another one holds it (another
+  // process, or another claim in this one). Always granted for an in-memory database.
+  std::optional<ExperimentClaim> claim(long id);
+
   std::string integrityCheck();
   std::string path() const { return path_; }
 
@@ -155,6 +189,13 @@ class Storage {
   ReadLease readLease();
 
   void migrate();
+  // statements of the writes above, without the lock or a transaction (the caller holds both)
+  void insertTrials(long id, const std::vector<TrialRow>& trials);
+  void setTrialsDone(long id, long trials_done);
+  void insertCell(long id, const CellRow& c);
+  void insertGeneration(long id, const GenerationRow& g);
+  void insertRun(long id, const RunRow& r);
+  bool insertController(const ControllerRow& c);
   std::string path_;
   std::mutex mutex_;
   std::unique_ptr<Database> db_;
