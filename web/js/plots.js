@@ -4,7 +4,13 @@
 import { el } from './api.js';
 
 const COLOURS = ['#0072B2', '#E69F00', '#009E73', '#D55E00', '#CC79A7', '#56B4E9', '#000000', '#F0E442'];
-const layout = (title, extra = {}) => ({ title: { text: title, font: { size: 14 } }, margin: { l: 55, r: 15, t: 35, b: 45 }, ...extra });
+// Plotly 3+ reads an axis title only as { text }: axis titles given as strings become that
+function layout(title, extra = {}) {
+  const out = { title: { text: title, font: { size: 14 } }, margin: { l: 55, r: 15, t: 35, b: 45 }, ...extra };
+  for (const [k, v] of Object.entries(out))
+    if (/^[xy]axis\d*$/.test(k) && typeof v?.title === 'string') out[k] = { ...v, title: { text: v.title } };
+  return out;
+}
 const config = { responsive: true, displaylogo: false, toImageButtonOptions: { format: 'svg' } };
 
 function panel(container, id) {

@@ -1,0 +1,142 @@
+// Writes docs/reproduction.md from a run of docs/reproduce.sh: serves that run's database
+// with `herdlab serve`, opens each experiment in the dashboard (Debian's chromium through
+// playwright-core), exports each of its plots as PNG with Plotly.toImage (what the plots'
+// camera button does), and turns the JSON results into tables.
+//   node web/scripts/reproduction.mjs [RUN_DIR] [DOC]   (build/reproduction, docs/reproduction.md)
+import { spawn } from 'node:child_process';
+import { mkdirSync, readFileSync, writeFileSync } from 'node:fs';
+import { join, dirname, relative } from 'node:path';
+import { fileURLToPath, pathToFileURL } from 'node:url';
+
+const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
+const run = process.argv[2] || join(root, 'build/reproduction');
+const doc = process.argv[3] || join(root, 'docs/reproduction.md');
+const images = join(dirname(doc), 'reproduction');
+mkdirSync(images, { recursive: true });
+const { chromium } = await import(pathToFileURL(join(root, 'web/node_modules/playwright-core/index.mjs')).href);
+
+const names = ['evolution-A', 'evolution-P', 'evolution-AP', 'generalization', 'ratio', 'speed', 'noise'];
+const titles = JSON.parse(readFileSync(join(root, 'presets/titles.json'), 'utf8'));
+const times = Object.fromEntries(readFileSync(join(run, 'times.tsv'), 'utf8').trim().split('\n').map((l) => l.split('\t')));
+const results = Object.fromEntries(names.map((n) => [n, JSON.parse(readFileSync(join(run, `${n}.json`), 'utf8'))]));
+
+// ---- numbers ----
+const fmt = (x, d = 2) => (x === null || x === undefined ? '–' : Number(x).toFixed(d));
+const sci = (x) => (x === null || x === undefined ? '–' : Number(x).toExponential(2));
+function table(header, rows) {
+  return [`| ${header.join(' | ')} |`, `|${header.map(() => '---').join('|')}|`, ...rows.map((r) => `| ${r.join(' | ')} |`)].join('\n');
+}
+// one table: a row per value of rowKey, a column per value of colKey, cell(c) in each
+function pivot(cells, rowKey, colKey, cell, rowTitle) {
+  const rows = [...new Set(cells.map(rowKey))];
+  const cols = [...new Set(cells.map(colKey))];
+  const at = new Map(cells.map((c) => [`${rowKey(c)}|${colKey(c)}`, c]));
+  return table([rowTitle, ...cols.map(String)], rows.map((r) => [String(r), ...cols.map((k) => (at.has(`${r}|${k}`) ? cell(at.get(`${r}|${k}`)) : ''))]));
+}
+const successAndMedian = (c) => `${fmt(c.mean_success)} / ${fmt(c.completion_median, 0)}`;
+
+function evolutionTables(r) {
+  const runs = table(['run', 'generations', 'stop', 'best F (evolution)', 'post-evaluation: mean F', 'mean success', 'completed'],
+    r.runs.map((o) => [o.run, o.generations, o.stop_reason, sci(o.best.fitness), sci(o.post_evaluation.mean_fitness),
+      fmt(o.post_evaluation.mean_success), `${o.post_evaluation.completed} / ${o.post_evaluation.trials}`]));
+  const fc = r.final_controller;
+  return `${runs}\n\nFinal controller \`${fc.name}\` (run ${fc.run}; v0 … v7, SPEC 5's order): ` +
+    `\`[${fc.values.map((v) => v.toFixed(3)).join(', ')}]\``;
+}
+
+function sweepTables(name, r) {
+  const cells = r.cells;
+  const v = (c) => c.vars;
+  if (name === 'generalization') {
+    const groups = [...new Set(cells.map((c) => `${v(c).controller} on ${v(c).scenario}`))];
+    return 'Mean success per m (rows) × n (columns):\n\n' + groups.map((g) => `**${g}**\n\n` +
+      pivot(cells.filter((c) => `${v(c).controller} on ${v(c).scenario}` === g), (c) => v(c).m, (c) => v(c).n_a + v(c).n_p, (c) => fmt(c.mean_success), 'm')).join('\n\n');
+  }
+  if (name === 'ratio') return 'Mean success / median completion time (s; – when fewer than half completed), per active count n_a (of 10):\n\n' +
+    pivot(cells, (c) => v(c).n_a, (c) => v(c).controller, successAndMedian, 'n_a');
+  if (name === 'speed') return 'Mean success / median completion time (s), per active-element speed (of the shepherds\' speed):\n\n' +
+    pivot(cells, (c) => v(c).active_speed, (c) => v(c).controller, successAndMedian, 'speed');
+  return 'Mean success per noise level p (columns), for each controller, scenario and condition (goal sensor / element sensor):\n\n' +
+    pivot(cells, (c) => `${v(c).controller}, ${v(c).scenario}, ${v(c).noise_goal}/${v(c).noise_element}`, (c) => v(c).p, (c) => fmt(c.mean_success), 'controller, scenario, goal/element');
+}
+
+// ---- plots, from the dashboard ----
+const server = spawn(join(root, 'build/herdlab'), ['serve', '--port', '0', '--db', join(run, 'reproduction.db'), '--web', join(root, 'web')],
+  { stdio: ['ignore', 'ignore', 'pipe'] });
+const base = await new Promise((resolve, reject) => {
+  let log = '';
+  const timer = setTimeout(() => reject(new Error(`herdlab serve did not start: ${log}`)), 30000);
+  server.stderr.on('data', (d) => {
+    log += d;
+    const m = log.match(/serving on (http:\/\/127\.0\.0\.1:\d+)/);
+    if (m) { clearTimeout(timer); resolve(m[1]); }
+  });
+});
+const browser = await chromium.launch({
+  executablePath: '/usr/bin/chromium', headless: true,
+  args: ['--no-sandbox', '--disable-gpu', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--disable-quic'],
+});
+const plots = {};
+try {
+  for (const name of names) {
+    const id = results[name].experiment.id;
+    const page = await browser.newPage({ viewport: { width: 1280, height: 900 } });
+    await page.goto(`${base}/#/experiment?id=${id}`);
+    await page.waitForFunction(() => /^done/.test(document.querySelector('p.status')?.textContent || '') &&
+      document.querySelectorAll('.js-plotly-plot').length > 0, null, { timeout: 60000 });
+    const exported = await page.evaluate(async () => Promise.all([...document.querySelectorAll('.js-plotly-plot')].map(async (d) => ({
+      title: d.layout?.title?.text || '',
+      png: await Plotly.toImage(d, { format: 'png', width: 760, height: 420, scale: 1 }),
+    }))));
+    plots[name] = exported.map(({ title, png }, k) => {
+      const file = join(images, `${name}-${k + 1}.png`);
+      writeFileSync(file, Buffer.from(png.split(',')[1], 'base64'));
+      return { title, path: relative(dirname(doc), file) };
+    });
+    await page.close();
+  }
+} finally {
+  await browser.close();
+  server.kill('SIGTERM');
+}
+
+// ---- the document ----
+const total = names.reduce((s, n) => s + Number(times[n]), 0);
+let md = `# Reproducing the published analyses, at quick scale
+
+The seven quick presets (\`presets/quick/\`) run with this project's own commands on the
+2-core development machine, one after another, into one database:
+
+\`\`\`sh
+bash docs/reproduce.sh                      # herdlab run presets/quick/NAME.json, for each NAME
+node web/scripts/reproduction.mjs           # this page: the dashboard's plots as PNG, the tables
+\`\`\`
+
+\`docs/reproduce.sh\` runs, for each preset,
+\`build/herdlab run presets/quick/NAME.json --db build/reproduction/reproduction.db --threads 2
+--csv build/reproduction/NAME --out build/reproduction/NAME.json\` and times it. The plots are
+the dashboard's own (\`#/experiment?id=N\`), exported with Plotly's image export, as the
+camera button of every plot does. The seeds are the presets' (1), so these numbers come out
+the same on every machine; only the times differ.
+
+The quick presets are far smaller than the study (2 CMA-ES runs of 20 generations with
+λ = 10 and 3 trials of 300 s, instead of 30 runs of 500 generations; 5–10 trials per cell
+instead of 100; 600 s trials instead of 1,500 s): they show that every analysis runs end
+to end and what its output looks like, not the published effect sizes. The sweeps use the
+published controllers A, P and A+P (SPEC 5); the evolutions evolve their own.
+
+| preset | what | trials | estimated (\`--estimate\`) | wall time (2 threads) |
+|---|---|---|---|---|
+${names.map((n) => `| \`${n}\` | ${titles[n]} | ${results[n].experiment.progress.total} | ${results[n].experiment.estimate.wall_seconds.toFixed(0)} s | ${Number(times[n]).toFixed(1)} s |`).join('\n')}
+| all | | | | ${total.toFixed(0)} s |
+
+`;
+for (const name of names) {
+  const r = results[name];
+  md += `## ${titles[name]} (\`${name}\`)\n\n`;
+  md += `\`build/herdlab run presets/quick/${name}.json\`: ${Number(times[name]).toFixed(1)} s.\n\n`;
+  md += (r.kind === 'evolution' ? evolutionTables(r) : sweepTables(name, r)) + '\n\n';
+  for (const p of plots[name]) md += `![${p.title}](${p.path})\n\n`;
+}
+writeFileSync(doc, md);
+console.log(`wrote ${doc} and ${Object.values(plots).flat().length} images in ${images}`);
