@@ -27,6 +27,8 @@ add_dependencies(cli_tests herdlab)
 if(HERDLAB_HAVE_MPI)
   # the RunCliMpi tests: mpirun -np 2 against one process
   target_compile_definitions(cli_tests PRIVATE HERDLAB_MPIRUN="${MPIEXEC_EXECUTABLE}")
+else()
+  message(WARNING "no MPI library: the MPI tests are left out (bash .ci/setup.sh installs Open MPI)")
 endif()
 
 herdlab_test(server_tests
