@@ -122,15 +122,18 @@ std::optional<double> parseTime(const std::string& iso) {
 }
 }  // namespace
 
-std::optional<double> etaSeconds(const ExperimentRow& e) {
+std::optional<double> etaSeconds(const ExperimentRow& e, std::optional<double> now) {
   if (e.status == Status::kDone) return 0.0;
   if (isFinal(e.status)) return std::nullopt;
   const double left = static_cast<double>(e.trials_total - e.trials_done);
-  // from the throughput so far, once there is some; before that, the estimate
-  const auto started = parseTime(e.started_at);
-  if (started && e.trials_done > 0) {
-    const double now = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-    return std::max(0.0, (now - *started) * left / static_cast<double>(e.trials_done));
+  // from the throughput since this process took it up, once there is some (time spent
+  // stopped before a restart does not count); before that, the estimate
+  const bool resumed = !e.resumed_at.empty();
+  const auto since = parseTime(resumed ? e.resumed_at : e.started_at);
+  const long done_since = e.trials_done - (resumed ? e.resumed_done : 0);
+  if (since && done_since > 0) {
+    if (!now) now = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    return std::max(0.0, (*now - *since) * left / static_cast<double>(done_since));
   }
   if (e.estimate.is_object() && e.estimate.contains("wall_seconds") && e.trials_total > 0)
     return e.estimate["wall_seconds"].get<double>() * left / static_cast<double>(e.trials_total);

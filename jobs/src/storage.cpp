@@ -48,7 +48,7 @@ void bindFilter(Statement& s, const ExperimentFilter& f) {
 
 constexpr const char* kExperimentColumns =
     "id, name, kind, spec, resolved, spec_hash, status, created_at, started_at, finished_at, trials_total, "
-    "trials_done, estimate, error, summary";
+    "trials_done, estimate, error, summary, resumed_at, resumed_done";
 
 // Listings skip the two specs (the largest columns, and unused there).
 ExperimentRow readExperiment(Statement& s, bool with_specs = true) {
@@ -70,6 +70,8 @@ ExperimentRow readExperiment(Statement& s, bool with_specs = true) {
   r.estimate = parseOr(s.columnText(12));
   r.error = s.columnText(13);
   r.summary = parseOr(s.columnText(14));
+  r.resumed_at = s.columnText(15);
+  r.resumed_done = static_cast<long>(s.columnInt(16));
   return r;
 }
 
@@ -253,7 +255,8 @@ void Storage::setStatus(long id, Status status, const std::string& error) {
   Transaction tx(*db_);
   const char* sql =
       status == Status::kRunning
-          ? "UPDATE experiments SET status = ?2, started_at = coalesce(started_at, ?3), error = NULL WHERE id = ?1"
+          ? "UPDATE experiments SET status = ?2, started_at = coalesce(started_at, ?3), resumed_at = ?3, "
+            "resumed_done = trials_done, error = NULL WHERE id = ?1"
       : isFinal(status) ? "UPDATE experiments SET status = ?2, finished_at = ?3, error = ?4 WHERE id = ?1"
                         : "UPDATE experiments SET status = ?2, finished_at = NULL, error = NULL WHERE id = ?1";
   Statement s(*db_, sql);

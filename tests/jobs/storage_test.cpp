@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <ctime>
 #include <filesystem>
 
+#include "herdlab/jobs/migrations.h"
+#include "herdlab/jobs/results.h"
 #include "herdlab/jobs/sqlite.h"
 
 namespace herdlab::jobs {
@@ -39,6 +42,28 @@ TEST(Storage, MigratesSeedsPresetsAndReopens) {
   Statement mode(raw, "PRAGMA journal_mode");
   mode.step();
   EXPECT_EQ(mode.columnText(0), "wal");
+}
+
+TEST(Storage, ADatabaseOfTheFirstSchemaIsMigratedWithItsData) {
+  const std::string path = tempDb();
+  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
+  {
+    // as the first release left it: migration 1 only, one running experiment
+    Database old(path);
+    old.exec(migrations().at(0).sql);
+    old.exec("PRAGMA user_version = 1");
+    old.exec("INSERT INTO experiments (name, kind, spec, resolved, spec_hash, status, created_at, started_at, trials_total, "
+             "trials_done) VALUES ('old', 'ratio', '{}', '{}', 'h', 'running', '2026-12-01T00:00:00.000Z', "
+             "'2026-12-01T00:00:00.000Z', 10, 4)");
+  }
+  ASSERT_GE(Storage::schemaVersion(), 2);
+  Storage s(path);
+  const ExperimentRow e = *s.experiment(1);
+  EXPECT_EQ(e.name, "old");
+  EXPECT_EQ(e.trials_done, 4);
+  EXPECT_EQ(e.resumed_at, "");  // not resumed by this version yet
+  s.setStatus(1, Status::kRunning);
+  EXPECT_EQ(s.experiment(1)->resumed_done, 4);
 }
 
 TEST(Storage, ATrialCannotBeStoredTwice) {
@@ -112,6 +137,33 @@ TEST(Storage, OneClaimPerExperimentUntilItsHolderLetsGo) {
   EXPECT_TRUE(b.claim(1));
   Storage memory(":memory:");
   EXPECT_TRUE(memory.claim(1));
+}
+
+TEST(Storage, EtaCountsOnlyTheTimeSinceTheLastResume) {
+  Storage s(tempDb());
+  const long id = s.createExperiment("x", "evaluation", {{"kind", "evaluation"}}, {{"kind", "evaluation"}}, "h", 200,
+                                     {{"wall_seconds", 100.0}});
+  EXPECT_EQ(*etaSeconds(*s.experiment(id)), 100.0);  // the estimate, before any trial
+  s.setStatus(id, Status::kRunning);
+  std::vector<TrialRow> rows(100);
+  for (int i = 0; i < 100; ++i) rows[i].trial = i;
+  s.commitTrials(id, rows, 100);
+  // the process stops; another takes it up later
+  s.setStatus(id, Status::kRunning);
+  ExperimentRow e = *s.experiment(id);
+  EXPECT_EQ(e.resumed_done, 100);
+  EXPECT_GE(e.resumed_at, e.started_at);
+  EXPECT_EQ(*etaSeconds(e), 100.0 * 100 / 200);  // none since the resume: the estimate's share
+  // 50 trials in the 10 s since the resume, 50 left: 10 s, however long ago it first started
+  e.trials_done = 150;
+  e.started_at = "2026-12-01T12:00:00.000Z";
+  e.resumed_at = "2026-12-14T12:00:00.000Z";
+  std::tm tm{};
+  strptime("2026-12-14T12:00:10", "%Y-%m-%dT%H:%M:%S", &tm);
+  EXPECT_DOUBLE_EQ(*etaSeconds(e, static_cast<double>(timegm(&tm))), 10.0);
+  e.resumed_at.clear();  // an older database: from the first start
+  e.resumed_done = 0;
+  EXPECT_GT(*etaSeconds(e, static_cast<double>(timegm(&tm))), 1000.0);
 }
 
 TEST(Storage, ControllerNamesAreUnique) {

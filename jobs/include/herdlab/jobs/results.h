@@ -25,9 +25,10 @@ void writeCellsCsv(Storage& storage, const ExperimentRow& e, const ExperimentSpe
 // generations.csv: experiment_id, run, generation, best, median, mean, sigma, v0 .. v7.
 void writeGenerationsCsv(Storage& storage, const ExperimentRow& e, std::ostream& out);
 
-// Seconds left: from the throughput so far, or the estimate before any trial finished;
-// 0 when done, none when failed or cancelled.
-std::optional<double> etaSeconds(const ExperimentRow& e);
+// Seconds left: from the throughput since the experiment was last started or resumed,
+// or the estimate before a trial finished since; 0 when done, none when failed or
+// cancelled. `now`: seconds since the epoch (default: the clock).
+std::optional<double> etaSeconds(const ExperimentRow& e, std::optional<double> now = std::nullopt);
 // The experiment as JSON: id, name, kind, status, progress, timestamps, error, estimate.
 nlohmann::json experimentToJson(const ExperimentRow& e);
 // Its results: the resolved spec, cells (only those with index > since_cell), and for an

@@ -39,6 +39,9 @@ struct ExperimentRow {
   std::string created_at, started_at, finished_at;  // empty when not yet
   long trials_total = 0, trials_done = 0;
   std::string error;
+  // when this process took it up (the latest start or resume), and trials_done then
+  std::string resumed_at;
+  long resumed_done = 0;
 };
 
 struct TrialRow {
