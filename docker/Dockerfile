@@ -14,7 +14,11 @@ RUN apt-get update \
  && useradd --system --home-dir /var/lib/herdlab --create-home herdlab \
  && mkdir -p /var/lib/herdlab/data && chown herdlab:herdlab /var/lib/herdlab/data
 COPY --from=build /src/build/herdlab /usr/local/bin/herdlab
-COPY --from=build /src/web /usr/local/share/herdlab/web
+# the dashboard as served: no node_modules, no scripts
+COPY --from=build /src/web/index.html /usr/local/share/herdlab/web/index.html
+COPY --from=build /src/web/css /usr/local/share/herdlab/web/css
+COPY --from=build /src/web/js /usr/local/share/herdlab/web/js
+COPY --from=build /src/web/vendor /usr/local/share/herdlab/web/vendor
 USER herdlab
 WORKDIR /var/lib/herdlab
 # the database lives on a volume

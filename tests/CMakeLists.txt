@@ -18,6 +18,7 @@ herdlab_test(jobs_tests
   SOURCES jobs/stats_test.cpp jobs/simulate_test.cpp jobs/world_json_test.cpp jobs/evolution_test.cpp
           jobs/spec_test.cpp jobs/storage_test.cpp jobs/pool_test.cpp
   LIBS jobs)
+target_compile_definitions(jobs_tests PRIVATE HERDLAB_PRESETS_DIR="${PROJECT_SOURCE_DIR}/presets")
 
 herdlab_test(cli_tests
   SOURCES cli/simulate_cli_test.cpp cli/evolve_cli_test.cpp cli/run_cli_test.cpp cli/run_process.cpp

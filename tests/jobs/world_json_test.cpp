@@ -2,6 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
+
+#include "herdlab/jobs/spec.h"
+#include "herdlab/simcore/trial.h"
+
 namespace herdlab::jobs {
 namespace {
 
@@ -26,6 +32,30 @@ TEST(WorldJson, RoundTripOfEveryField) {
   EXPECT_EQ(worldToJson(back), j);
   EXPECT_EQ(j["init_region"]["center"]["y"], -4.0);
   EXPECT_EQ(j["active"]["speed"], 1.25);
+}
+
+// What MPI ranks receive: each cell's world as JSON. Every cell of every quick preset
+// (noise levels, speeds, counts, the sweep's parameters) must simulate the same after the
+// round trip, so that no field the trial reads is left out of the JSON.
+TEST(WorldJson, EveryPresetCellSimulatesTheSameAfterTheRoundTrip) {
+  int cells = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(HERDLAB_PRESETS_DIR "/quick")) {
+    std::ifstream in(entry.path());
+    const ExperimentSpec spec = parseSpec(json::parse(in));
+    for (const Cell& c : spec.cells) {
+      WorldConfig back;
+      Problems ps;
+      applyWorldJson(worldToJson(c.world), back, "/world", ps);
+      ASSERT_TRUE(ps.empty()) << entry.path();
+      const TrialSetup setup{.shepherds = c.shepherds, .active = c.active, .passive = c.passive, .duration_s = 5,
+                             .controller = c.controller.values, .seed = 99};
+      const TrialResult a = runTrial(c.world, setup), b = runTrial(back, setup);
+      EXPECT_EQ(a.metrics.fitness, b.metrics.fitness) << entry.path() << " cell " << c.index;
+      EXPECT_EQ(a.metrics.success, b.metrics.success) << entry.path() << " cell " << c.index;
+      ++cells;
+    }
+  }
+  EXPECT_GT(cells, 200);
 }
 
 TEST(WorldJson, PartialOverridesKeepDefaults) {

@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# The Dockerfile's two stages replayed without a Docker engine (none runs on the machines
+# herdlab is developed on): debootstrap makes a bare Debian bookworm in a folder, the build
+# stage's one command runs in it, then a minimal bookworm gets the runtime stage's packages,
+# files and user, and its ENTRYPOINT must answer /health (the HEALTHCHECK) and refuse a
+# change without the token. Needs root, debootstrap and the network to Debian and npm.
+#   sudo bash docker/check-without-docker.sh [WORK_DIR]     (default /tmp/herdlab-docker-check)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+work="${1:-/tmp/herdlab-docker-check}"
+mirror=http://deb.debian.org/debian
+command -v debootstrap >/dev/null || apt-get install -y -qq debootstrap >/dev/null
+mkdir -p "$work"
+
+in_root() {  # in_root ROOT COMMAND...: runs COMMAND in the chroot, with /proc, /dev and DNS
+  local root="$1"; shift
+  cp /etc/resolv.conf "$root/etc/resolv.conf"
+  mountpoint -q "$root/proc" || mount -t proc proc "$root/proc"
+  mountpoint -q "$root/dev" || mount --bind /dev "$root/dev"
+  chroot "$root" "$@"
+}
+cleanup() {
+  for root in "$work/build" "$work/runtime"; do
+    umount "$root/dev" "$root/proc" 2>/dev/null || true
+  done
+}
+trap cleanup EXIT
+
+# FROM debian:bookworm AS build; COPY . .; RUN bash .ci/setup.sh
+build="$work/build"
+[ -x "$build/bin/bash" ] || debootstrap --variant=minbase bookworm "$build" "$mirror" >/dev/null
+rm -rf "$build/src"
+git ls-files -z | rsync -a --from0 --files-from=- ./ "$build/src/"
+time in_root "$build" bash -c 'cd /src && bash .ci/setup.sh' >"$work/build.log" 2>&1 || { tail -30 "$work/build.log"; exit 1; }
+echo "build stage: ok ($work/build.log)"
+
+# FROM debian:bookworm-slim; RUN apt-get install ...; useradd; COPY --from=build ...
+runtime="$work/runtime"
+[ -x "$runtime/bin/bash" ] || debootstrap --variant=minbase bookworm "$runtime" "$mirror" >/dev/null
+packages=$(sed -n 's/.*apt-get install -y --no-install-recommends \(.*\) \\$/\1/p' docker/Dockerfile)
+in_root "$runtime" bash -c "apt-get update -qq && apt-get install -y -qq --no-install-recommends $packages >/dev/null"
+in_root "$runtime" bash -c 'id herdlab >/dev/null 2>&1 || useradd --system --home-dir /var/lib/herdlab --create-home herdlab;
+  mkdir -p /var/lib/herdlab/data && chown herdlab:herdlab /var/lib/herdlab/data'
+install -D "$build/src/build/herdlab" "$runtime/usr/local/bin/herdlab"
+rm -rf "$runtime/usr/local/share/herdlab/web" && mkdir -p "$runtime/usr/local/share/herdlab/web"
+for f in index.html css js vendor; do cp -r "$build/src/web/$f" "$runtime/usr/local/share/herdlab/web/"; done
+
+# ENTRYPOINT as the herdlab user, with the token; then the HEALTHCHECK's command
+entry=$(sed -n 's/^ENTRYPOINT \[\(.*\)\]$/\1/p' docker/Dockerfile | tr -d '",')
+port=18080
+in_root "$runtime" su -s /bin/sh herdlab -c "cd /var/lib/herdlab && HERDLAB_TOKEN=check exec ${entry/8080/$port}" \
+  >"$work/serve.log" 2>&1 &
+server=$!
+trap 'kill $server 2>/dev/null; cleanup' EXIT
+for _ in $(seq 100); do curl -fsS "http://127.0.0.1:$port/health" >/dev/null 2>&1 && break; sleep 0.1; done
+curl -fsS "http://127.0.0.1:$port/health"; echo
+code=$(curl -s -o /dev/null -w '%{http_code}' -X POST "http://127.0.0.1:$port/experiments" -d '{"kind":"evaluation"}')
+[ "$code" = 401 ] || { echo "a change without the token got $code, not 401"; exit 1; }
+curl -fsS -o /dev/null "http://127.0.0.1:$port/" && echo "runtime stage: ok (dashboard served, /health answers, changes need the token)"
