@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
+#include <iostream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <thread>
@@ -199,7 +200,12 @@ long serveTrials(int threads) {
         stop = true;
         break;
       }
-      json task = json::from_cbor(bytes);
+      json task = json::from_cbor(bytes, true, false);
+      if (task.is_discarded() || !task.is_object() || !task.contains("id")) {
+        // rank 0 would wait for its answer forever: a bug, so stop the whole job
+        std::cerr << "herdlab: MPI rank got a malformed task message\n";
+        MPI_Abort(MPI_COMM_WORLD, 1);
+      }
       std::lock_guard<std::mutex> lock(mutex);
       tasks.push_back(std::move(task));
       task_cv.notify_one();
