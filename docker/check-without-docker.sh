@@ -12,9 +12,10 @@ mirror=http://deb.debian.org/debian
 command -v debootstrap >/dev/null || apt-get install -y -qq debootstrap >/dev/null
 mkdir -p "$work"
 
-in_root() {  # in_root ROOT COMMAND...: runs COMMAND in the chroot, with /proc, /dev and DNS
-  local root="$1"; shift
+in_root() {  # in_root ROOT COMMAND...: runs COMMAND in the chroot, with /proc, /dev, DNS
+  local root="$1"; shift   # and the certificates this machine trusts (a TLS proxy's, say)
   cp /etc/resolv.conf "$root/etc/resolv.conf"
+  cp /etc/ssl/certs/ca-certificates.crt "$root/etc/host-ca-certificates.crt"
   mountpoint -q "$root/proc" || mount -t proc proc "$root/proc"
   mountpoint -q "$root/dev" || mount --bind /dev "$root/dev"
   chroot "$root" "$@"
@@ -31,7 +32,8 @@ build="$work/build"
 [ -x "$build/bin/bash" ] || debootstrap --variant=minbase bookworm "$build" "$mirror" >/dev/null
 rm -rf "$build/src"
 git ls-files -z | rsync -a --from0 --files-from=- ./ "$build/src/"
-time in_root "$build" bash -c 'cd /src && bash .ci/setup.sh' >"$work/build.log" 2>&1 || { tail -30 "$work/build.log"; exit 1; }
+time in_root "$build" env NODE_EXTRA_CA_CERTS=/etc/host-ca-certificates.crt bash -c 'cd /src && bash .ci/setup.sh' \
+  >"$work/build.log" 2>&1 || { tail -30 "$work/build.log"; exit 1; }
 echo "build stage: ok ($work/build.log)"
 
 # FROM debian:bookworm-slim; RUN apt-get install ...; useradd; COPY --from=build ...

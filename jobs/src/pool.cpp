@@ -463,7 +463,7 @@ void Pool::resume(long id) {
   // whatever happened to stored controllers since
   ExperimentSpec spec = parseSpec(row->resolved, controllerLookup());
   std::lock_guard<std::mutex> lock(mutex_);
-  if (isActive(id)) return;
+  if (activeLocked(id)) return;
   std::optional<ExperimentClaim> claim = storage_.claim(id);
   if (!claim)
     throw RunElsewhere("experiment " + std::to_string(id) + " is being run by another process on " + storage_.path());
@@ -488,6 +488,11 @@ int Pool::resumeUnfinished() {
 }
 
 bool Pool::isActive(long id) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return activeLocked(id);
+}
+
+bool Pool::activeLocked(long id) {
   for (const auto& j : running_)
     if (j->id() == id) return true;
   for (const auto& j : waiting_)
@@ -569,7 +574,7 @@ bool Pool::cancel(long id) {
 
 Status Pool::wait(long id) {
   std::unique_lock<std::mutex> lock(mutex_);
-  done_cv_.wait(lock, [&] { return stopping_ || !isActive(id); });
+  done_cv_.wait(lock, [&] { return stopping_ || !activeLocked(id); });
   lock.unlock();
   const auto row = storage_.experiment(id);
   return row ? row->status : Status::kFailed;

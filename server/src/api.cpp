@@ -464,8 +464,13 @@ Response Api::cancelExperiment(long id) {
   const auto row = storage_.experiment(id);
   if (!row) return error(404, "no experiment " + std::to_string(id));
   if (jobs::isFinal(row->status)) return error(409, "experiment " + std::to_string(id) + " is " + jobs::statusName(row->status) + " already");
-  pool_.cancel(id);
-  return jsonResponse(202, {{"id", id}, {"status", "cancelling"}});
+  if (pool_.cancel(id)) return jsonResponse(202, {{"id", id}, {"status", "cancelling"}});
+  // not this server's: another process may run it (herdlab run, MPI rank 0)
+  if (!storage_.claim(id))
+    return error(409, "experiment " + std::to_string(id) +
+                          " is being run by another process on this database (herdlab run); stop that process to stop it");
+  storage_.setStatus(id, jobs::Status::kCancelled);  // nobody runs it
+  return jsonResponse(200, {{"id", id}, {"status", "cancelled"}});
 }
 
 Response Api::results(long id, const std::map<std::string, std::string>& query) {

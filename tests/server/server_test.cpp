@@ -116,20 +116,51 @@ TEST(Server, ExperimentsOfOtherProcessesAppear) {
   EXPECT_EQ(httpGet(port, "/experiments/1/cells.csv").body, readFile(f.dir + "/csv/cells.csv"));
 
   // herdlab run into the server's database: its commits reach the event stream
-  const json b = {{"kind", "speed"}, {"params", {{"controllers", {"A+P"}}, {"active_speeds", {1}}, {"trials", 60}, {"duration", 150}}}};
+  const json b = {{"kind", "speed"}, {"params", {{"controllers", {"A+P"}}, {"active_speeds", {1}}, {"trials", 300}, {"duration", 150}}}};
   std::ofstream(f.dir + "/b.json") << b.dump();
   ProcessResult run;
   std::thread cli([&] { run = runProcess({HERDLAB_BIN, "run", f.dir + "/b.json", "--db", f.db}); });
+  // until it has committed something, and is far from done
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  while (httpGet(port, "/experiments/2").status != 200 && std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  long done = 0;
+  while (std::chrono::steady_clock::now() < deadline) {
+    const HttpReply r = httpGet(port, "/experiments/2");
+    if (r.status == 200 && (done = body(r)["progress"]["done"].get<long>()) > 0) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_GT(done, 0);
+  ASSERT_LT(done, 150) << "the run is too quick to be watched";
+  // the server cannot cancel what another process runs, and says so
+  const HttpReply cancel = httpPostJson(port, "/experiments/2/cancel", "");
+  EXPECT_EQ(cancel.status, 409);
+  EXPECT_NE(cancel.body.find("being run by another process"), std::string::npos) << cancel.body;
   const std::string events = waitForEnd(port, 2);
   cli.join();
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_NE(events.find("event: progress"), std::string::npos) << events;
   EXPECT_NE(events.find("\"status\":\"done\""), std::string::npos) << events;
   EXPECT_NE(events.find("event: end"), std::string::npos) << events;
-  EXPECT_EQ(countLines(httpGet(port, "/experiments/2/trials.csv").body), 61u);
+  EXPECT_EQ(countLines(httpGet(port, "/experiments/2/trials.csv").body), 301u);
+}
+
+// A herdlab run killed half-way leaves its experiment "running" with nobody on it; the
+// server (started before, so it did not resume it) can cancel that one.
+TEST(Server, CancelsAnExperimentNobodyRuns) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  const json spec = {{"kind", "speed"}, {"params", {{"controllers", {"A+P"}}, {"active_speeds", {1}}, {"trials", 300}, {"duration", 150}}}};
+  std::ofstream(f.dir + "/s.json") << spec.dump();
+  const ProcessResult killed = runProcessKilledWhen({HERDLAB_BIN, "run", f.dir + "/s.json", "--db", f.db}, [&] {
+    const HttpReply r = httpGet(port, "/experiments/1");
+    return r.status == 200 && body(r)["progress"]["done"].get<long>() > 0;
+  });
+  ASSERT_EQ(killed.exit_code, 128 + 9) << "it finished before it was killed";
+  EXPECT_EQ(body(httpGet(port, "/experiments/1"))["status"], "running");
+  const HttpReply cancel = httpPostJson(port, "/experiments/1/cancel", "");
+  EXPECT_EQ(cancel.status, 200) << cancel.body;
+  EXPECT_EQ(body(httpGet(port, "/experiments/1"))["status"], "cancelled");
+  EXPECT_EQ(httpRequest(port, "DELETE", "/experiments/1").status, 204);  // and then delete it
 }
 
 TEST(Server, EvolutionStreamsGenerationsAndSavesItsController) {

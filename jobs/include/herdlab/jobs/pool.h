@@ -97,6 +97,7 @@ class Pool {
     int workers = 0;
   };
   Stats stats();
+  // Whether this pool runs it or has it queued.
   bool isActive(long id);
 
  private:
@@ -110,6 +111,7 @@ class RunElsewhere : public std::runtime_error {
   void workerLoop(int worker);
   void emit(const Event& e);
   void startQueued();  // under mutex_
+  bool activeLocked(long id);  // under mutex_
   void finished(Job* job);  // under mutex_
 
   Storage& storage_;
