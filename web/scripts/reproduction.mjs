@@ -56,7 +56,9 @@ function sweepTables(name, r) {
     pivot(cells, (c) => v(c).n_a, (c) => v(c).controller, successAndMedian, 'n_a');
   if (name === 'speed') return 'Mean success / median completion time (s), per active-element speed (of the shepherds\' speed):\n\n' +
     pivot(cells, (c) => v(c).active_speed, (c) => v(c).controller, successAndMedian, 'speed');
-  return 'Mean success per noise level p (columns), for each controller, scenario and condition (goal sensor / element sensor):\n\n' +
+  return 'Mean success per noise level p (columns), for each controller, scenario and condition (goal sensor / element sensor). ' +
+    'At p = 0 the four conditions are the same noise-free world, but each cell draws its own initial states (SPEC 8: a seed per ' +
+    'cell and trial), so their spread at p = 0 is the sampling error of 5 trials:\n\n' +
     pivot(cells, (c) => `${v(c).controller}, ${v(c).scenario}, ${v(c).noise_goal}/${v(c).noise_element}`, (c) => v(c).p, (c) => fmt(c.mean_success), 'controller, scenario, goal/element');
 }
 
