@@ -28,6 +28,9 @@ struct RunFlags {
   std::string db = "data/herdlab.db";
   int threads = 2;
   bool threads_given = false;
+  std::string command = "run";
+  std::optional<long> experiment;  // herdlab resume ID: the stored experiment, not a spec file
+  std::string me() const { return "herdlab " + command + ": "; }
   std::string csv_dir, out;
   bool estimate_only = false;
 };
@@ -51,13 +54,25 @@ struct Farm {};
 #endif
 
 int runExperiment(const RunFlags& f, [[maybe_unused]] Farm* farm) {
-  const std::optional<nlohmann::json> read = readJsonFile("run", f.spec_path);
-  if (!read) return kExitUsage;
-  const nlohmann::json& spec_json = *read;
   // stored controller names resolve against the database, if there is one already; an
   // invalid spec writes nothing, not even a new database
   std::unique_ptr<jobs::Storage> storage;
   if (std::filesystem::exists(f.db)) storage = std::make_unique<jobs::Storage>(f.db);
+  nlohmann::json spec_json;
+  if (f.experiment) {
+    // herdlab resume: the experiment's own resolved spec
+    std::optional<jobs::ExperimentRow> row;
+    if (storage) row = storage->experiment(*f.experiment);
+    if (!row) {
+      std::cerr << f.me() << "no experiment " << *f.experiment << " in " << f.db << "\n";
+      return kExitUsage;
+    }
+    spec_json = row->resolved;
+  } else {
+    const std::optional<nlohmann::json> read = readJsonFile(f.command, f.spec_path);
+    if (!read) return kExitUsage;
+    spec_json = *read;
+  }
   jobs::ControllerLookup lookup = [&](const std::string& name) -> std::optional<Controller> {
     if (!storage) return std::nullopt;
     if (auto c = storage->controller(name)) return c->values;
@@ -71,7 +86,7 @@ int runExperiment(const RunFlags& f, [[maybe_unused]] Farm* farm) {
   try {
     spec = jobs::parseSpec(spec_json, lookup);
   } catch (const jobs::ValidationError& e) {
-    for (const auto& p : e.problems()) std::cerr << "herdlab run: " << f.spec_path << ": " << (p.pointer.empty() ? "/" : p.pointer) << ": " << p.problem << "\n";
+    for (const auto& p : e.problems()) std::cerr << f.me() << f.spec_path << ": " << (p.pointer.empty() ? "/" : p.pointer) << ": " << p.problem << "\n";
     return kExitUsage;
   }
   if (f.estimate_only) {
@@ -82,8 +97,7 @@ int runExperiment(const RunFlags& f, [[maybe_unused]] Farm* farm) {
   if (!storage) storage = std::make_unique<jobs::Storage>(f.db);
 
   // the same resolved spec is the same experiment: resume it, or reuse its results
-  const std::string hash = jobs::specHash(spec->resolved);
-  std::optional<long> id = storage->findByHash(hash);
+  std::optional<long> id = f.experiment ? f.experiment : storage->findByHash(jobs::specHash(spec->resolved));
   {
     jobs::PoolOptions options;
     options.workers = workers;
@@ -97,20 +111,20 @@ int runExperiment(const RunFlags& f, [[maybe_unused]] Farm* farm) {
     if (id) {
       const jobs::ExperimentRow row = *storage->experiment(*id);
       if (row.status == jobs::Status::kDone) {
-        std::cerr << "herdlab run: experiment " << *id << " (same spec) is done already; writing its results\n";
+        std::cerr << f.me() << "experiment " << *id << " (same spec) is done already; writing its results\n";
       } else {
-        std::cerr << "herdlab run: resuming experiment " << *id << ": " << row.trials_done << " of " << row.trials_total
+        std::cerr << f.me() << "resuming experiment " << *id << ": " << row.trials_done << " of " << row.trials_total
                   << " trials committed\n";
         try {
           pool.resume(*id);
         } catch (const jobs::RunElsewhere& e) {
-          std::cerr << "herdlab run: " << e.what() << " (herdlab run or serve); not running it twice\n";
+          std::cerr << f.me() << e.what() << " (herdlab run or serve); not running it twice\n";
           return kExitFailure;
         }
       }
     } else {
       id = pool.submit(spec_json);
-      std::cerr << "herdlab run: experiment " << *id << " (" << spec->totalTrials() << " trials) in " << f.db << "\n";
+      std::cerr << f.me() << "experiment " << *id << " (" << spec->totalTrials() << " trials) in " << f.db << "\n";
     }
     const long before = storage->experiment(*id)->trials_done;
     Progress progress("run", storage->experiment(*id)->trials_total);
@@ -158,10 +172,10 @@ int runExperiment(const RunFlags& f, [[maybe_unused]] Farm* farm) {
     ticker.join();
     pool.unsubscribe(token);
     progress.line();
-    std::cerr << "herdlab run: ran " << pool.stats().trials_done << " trials in this process\n";
+    std::cerr << f.me() << "ran " << pool.stats().trials_done << " trials in this process\n";
 #ifdef HERDLAB_HAVE_MPI
     if (farm) {
-      std::cerr << "herdlab run: trials by rank:";
+      std::cerr << f.me() << "trials by rank:";
       for (long n : farm->trialsByRank()) std::cerr << ' ' << n;
       std::cerr << "\n";
     }
@@ -190,7 +204,7 @@ int runExperiment(const RunFlags& f, [[maybe_unused]] Farm* farm) {
     });
   std::cout << results.dump(2) << "\n";
   if (row.status != jobs::Status::kDone) {
-    std::cerr << "herdlab run: experiment " << *id << " ended " << jobs::statusName(row.status)
+    std::cerr << f.me() << "experiment " << *id << " ended " << jobs::statusName(row.status)
               << (row.error.empty() ? "" : ": " + row.error) << "\n";
     return kExitFailure;
   }
@@ -206,7 +220,7 @@ int runUnderMpi(const RunFlags& f) {
   try {
     session.emplace();
   } catch (const std::exception& e) {
-    std::cerr << "herdlab run: MPI: " << e.what() << "\n";
+    std::cerr << f.me() << "MPI: " << e.what() << "\n";
     return kExitFailure;
   }
   const std::vector<int> threads_by_rank = session->exchangeThreads(threads);
@@ -215,14 +229,14 @@ int runUnderMpi(const RunFlags& f) {
     return kExitOk;
   }
   Farm farm(threads_by_rank);
-  std::cerr << "herdlab run: MPI, " << session->size() << " ranks, " << farm.workers() << " worker threads\n";
+  std::cerr << f.me() << "MPI, " << session->size() << " ranks, " << farm.workers() << " worker threads\n";
   return runExperiment(f, &farm);  // then ~Farm releases the other ranks
 }
 #endif
 
 int runRun(const RunFlags& f) {
   if (f.threads < 1 || f.threads > 1024) {
-    std::cerr << "herdlab run: --threads: must be an integer in [1, 1024]\n";
+    std::cerr << f.me() << "--threads: must be an integer in [1, 1024]\n";
     return kExitUsage;
   }
 #ifdef HERDLAB_HAVE_MPI
@@ -233,16 +247,36 @@ int runRun(const RunFlags& f) {
 
 }  // namespace
 
+namespace {
+// The flags run and resume share; returns --threads, whose default depends on MPI.
+CLI::Option* addRunFlags(CLI::App* cmd, RunFlags& f) {
+  cmd->add_option("--db", f.db, "SQLite database (created if missing; shared with herdlab serve)")->capture_default_str();
+  CLI::Option* threads = cmd->add_option("--threads", f.threads,
+                                         "Worker threads (same results for any count); under MPI per rank, default 1")
+                             ->capture_default_str();
+  cmd->add_option("--csv", f.csv_dir, "Write trials.csv, cells.csv (or generations.csv) into this directory");
+  cmd->add_option("--out", f.out, "Write the JSON results to this file, with everything herdlab import needs (they are also printed)");
+  return threads;
+}
+}  // namespace
+
+std::function<int()> addResumeCommand(CLI::App& app) {
+  auto f = std::make_shared<RunFlags>();
+  f->command = "resume";
+  CLI::App* cmd = app.add_subcommand("resume", "Finish a stored experiment by its id (no spec file needed), as herdlab run would");
+  cmd->add_option("id", f->experiment, "The experiment's id in --db")->required()->check(CLI::PositiveNumber);
+  CLI::Option* threads = addRunFlags(cmd, *f);
+  return [f, threads] {
+    f->threads_given = threads->count() > 0;
+    return runRun(*f);
+  };
+}
+
 std::function<int()> addRunCommand(CLI::App& app) {
   auto f = std::make_shared<RunFlags>();
   CLI::App* cmd = app.add_subcommand("run", "Run an experiment spec (SPEC 7) to completion, resuming it if it was interrupted");
   cmd->add_option("spec", f->spec_path, "The experiment spec (JSON file)")->required();
-  cmd->add_option("--db", f->db, "SQLite database (created if missing; shared with herdlab serve)")->capture_default_str();
-  CLI::Option* threads = cmd->add_option("--threads", f->threads,
-                                         "Worker threads (same results for any count); under MPI per rank, default 1")
-                             ->capture_default_str();
-  cmd->add_option("--csv", f->csv_dir, "Write trials.csv, cells.csv (or generations.csv) into this directory");
-  cmd->add_option("--out", f->out, "Write the JSON results to this file, with everything herdlab import needs (they are also printed)");
+  CLI::Option* threads = addRunFlags(cmd, *f);
   cmd->add_flag("--estimate", f->estimate_only, "Print the cost (trials, simulated and wall seconds) and exit");
   return [f, threads] {
     f->threads_given = threads->count() > 0;

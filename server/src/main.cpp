@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   add(herdlab::cli::addSimulateCommand);
   add(herdlab::cli::addEvolveCommand);
   add(herdlab::cli::addRunCommand);
+  add(herdlab::cli::addResumeCommand);
   add(herdlab::cli::addServeCommand);
   add(herdlab::cli::addImportCommand);
   try {

@@ -192,7 +192,7 @@ long committedTrials(const std::string& db_path) {
 
 TEST(RunCli, RefusesToRunAnExperimentAnotherProcessIsRunning) {
   const std::string dir = makeTempDir();
-  const std::string spec = writeSpec(dir, "s.json", {{"kind", "speed"}, {"params", {{"controllers", {"A+P"}}, {"active_speeds", {1}}, {"trials", 200}, {"duration", 200}}}});
+  const std::string spec = writeSpec(dir, "s.json", {{"kind", "speed"}, {"params", {{"controllers", {"A+P"}}, {"active_speeds", {1}}, {"trials", 100}, {"duration", 200}}}});
   const std::string db = dir + "/h.db";
   // the first run is still busy (at least one commit in, far from done) when the second starts
   std::optional<ProcessResult> second;
@@ -209,6 +209,28 @@ TEST(RunCli, RefusesToRunAnExperimentAnotherProcessIsRunning) {
   const ProcessResult third = herdlabRun({spec, "--db", db, "--threads", "2"});
   EXPECT_EQ(third.exit_code, 0) << third.err;
   EXPECT_NE(third.err.find("resuming experiment 1"), std::string::npos);
+}
+
+TEST(RunCli, ResumeFinishesAStoredExperimentWithoutItsSpecFile) {
+  const std::string dir = makeTempDir();
+  const json spec_json = {{"kind", "ratio"}, {"seed", 9}, {"params", {{"controllers", {"P"}}, {"active_counts", {0, 10}}, {"trials", 60}, {"duration", 100}}}};
+  const std::string spec = writeSpec(dir, "s.json", spec_json);
+  ASSERT_EQ(herdlabRun({spec, "--db", dir + "/ref.db", "--csv", dir + "/ref"}).exit_code, 0);
+  const std::string db = dir + "/h.db";
+  const ProcessResult killed = runProcessKilledWhen({HERDLAB_BIN, "run", spec, "--db", db}, [&] { return committedTrials(db) >= 1; });
+  ASSERT_EQ(killed.exit_code, 128 + 9);
+  fs::remove(spec);
+  const ProcessResult r = runProcess({HERDLAB_BIN, "resume", "1", "--db", db, "--csv", dir + "/resumed"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("herdlab resume: resuming experiment 1"), std::string::npos) << r.err;
+  for (const std::string f : {"trials.csv", "cells.csv"}) EXPECT_EQ(readFile(dir + "/ref/" + f), readFile(dir + "/resumed/" + f)) << f;
+  // bad ids and databases: exit 2, nothing written
+  const ProcessResult none = runProcess({HERDLAB_BIN, "resume", "9", "--db", db});
+  EXPECT_EQ(none.exit_code, 2);
+  EXPECT_NE(none.err.find("no experiment 9 in"), std::string::npos) << none.err;
+  EXPECT_EQ(runProcess({HERDLAB_BIN, "resume", "0", "--db", db}).exit_code, 2);
+  EXPECT_EQ(runProcess({HERDLAB_BIN, "resume", "1", "--db", dir + "/missing.db"}).exit_code, 2);
+  EXPECT_FALSE(fs::exists(dir + "/missing.db"));
 }
 
 // Kills `herdlab run` with SIGKILL at `kills` random points (random numbers of committed
