@@ -52,8 +52,7 @@ entry=$(sed -n 's/^ENTRYPOINT \[\(.*\)\]$/\1/p' docker/Dockerfile | tr -d '",')
 port=18080
 in_root "$runtime" su -s /bin/sh herdlab -c "cd /var/lib/herdlab && HERDLAB_TOKEN=check exec ${entry/8080/$port}" \
   >"$work/serve.log" 2>&1 &
-server=$!
-trap 'kill $server 2>/dev/null; cleanup' EXIT
+trap 'pkill -f "herdlab serve --host 0.0.0.0 --port $port" || true; cleanup' EXIT
 for _ in $(seq 100); do curl -fsS "http://127.0.0.1:$port/health" >/dev/null 2>&1 && break; sleep 0.1; done
 curl -fsS "http://127.0.0.1:$port/health"; echo
 code=$(curl -s -o /dev/null -w '%{http_code}' -X POST "http://127.0.0.1:$port/experiments" -d '{"kind":"evaluation"}')
