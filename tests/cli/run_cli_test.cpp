@@ -233,6 +233,29 @@ TEST(RunCli, ResumeFinishesAStoredExperimentWithoutItsSpecFile) {
   EXPECT_FALSE(fs::exists(dir + "/missing.db"));
 }
 
+// docs/herdlab.sbatch's recipe: a VACUUM INTO snapshot taken while herdlab run writes is a
+// consistent database, and a run resumed from it ends as an uninterrupted one.
+TEST(RunCli, ASnapshotTakenWhileRunningResumesToTheSameCsv) {
+  const std::string dir = makeTempDir();
+  const std::string spec = writeSpec(dir, "s.json", {{"kind", "ratio"}, {"seed", 12}, {"params", {{"controllers", {"A+P"}}, {"active_counts", {0, 5, 10}}, {"trials", 40}, {"duration", 100}}}});
+  ASSERT_EQ(herdlabRun({spec, "--db", dir + "/ref.db", "--csv", dir + "/ref"}).exit_code, 0);
+  const std::string live = dir + "/live.db", snap = dir + "/snap.db";
+  std::optional<ProcessResult> vacuum;
+  const ProcessResult killed = runProcessKilledWhen({HERDLAB_BIN, "run", spec, "--db", live}, [&] {
+    if (committedTrials(live) < 1) return false;
+    vacuum = runProcess({"/usr/bin/sqlite3", live, "VACUUM INTO '" + snap + "'"});
+    return true;  // then the job dies
+  });
+  ASSERT_TRUE(vacuum);
+  ASSERT_EQ(killed.exit_code, 128 + 9) << "it finished before the snapshot";
+  ASSERT_EQ(vacuum->exit_code, 0) << vacuum->err;
+  EXPECT_EQ(runProcess({"/usr/bin/sqlite3", snap, "PRAGMA integrity_check"}).out, "ok\n");
+  const ProcessResult resumed = herdlabRun({spec, "--db", snap, "--csv", dir + "/snap"});
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_NE(resumed.err.find("resuming experiment 1"), std::string::npos) << resumed.err;
+  for (const std::string f : {"trials.csv", "cells.csv"}) EXPECT_EQ(readFile(dir + "/ref/" + f), readFile(dir + "/snap/" + f)) << f;
+}
+
 // Kills `herdlab run` with SIGKILL at `kills` random points (random numbers of committed
 // trials, then a random 0-50 ms more, so a kill may land inside a transaction or a
 // trial), then lets it finish; compares every CSV with an uninterrupted run's and checks
