@@ -4,6 +4,7 @@
 # then configures and builds in ./build. Both README commands start with it.
 #   bash .ci/setup.sh        what `herdlab serve` needs
 #   bash .ci/setup.sh test   also what the tests need (Debian's chromium for the browser tests)
+# HERDLAB_CMAKE_ARGS="-D..." adds CMake options (docker/Dockerfile uses it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -33,5 +34,7 @@ if [ ! -f web/vendor/plotly.min.js ] || [ web/package-lock.json -nt web/vendor/p
   (cd web && npm ci --no-audit --no-fund --loglevel=error && node scripts/vendor.mjs >/dev/null)
 fi
 
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+# HERDLAB_CMAKE_ARGS: more -D options (the container's build leaves out MPI and the tests)
+# shellcheck disable=SC2086
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release ${HERDLAB_CMAKE_ARGS:-} >/dev/null
 cmake --build build -j2

@@ -1,15 +1,16 @@
 # herdlab in a container: `docker compose -f docker/compose.yaml up` (see the README).
-# Build stage: the README's own set-up script (Debian packages, CMake build).
+# Build stage: the README's own set-up script (Debian packages, CMake build), without
+# what the service does not use: MPI (a cluster's herdlab, not a server's), tests, benchmarks.
 FROM debian:bookworm AS build
 WORKDIR /src
 COPY . .
-RUN bash .ci/setup.sh
+RUN HERDLAB_CMAKE_ARGS="-DHERDLAB_MPI=OFF -DHERDLAB_BUILD_TESTS=OFF -DHERDLAB_BUILD_BENCHMARKS=OFF" bash .ci/setup.sh
 
-# Runtime stage: the binary, the dashboard's files and the shared libraries it links
-# (Box2D, SQLite, and Open MPI for herdlab run under mpirun).
+# Runtime stage: the binary, the dashboard's files and the two shared libraries it links
+# (Box2D, SQLite); curl for the HEALTHCHECK.
 FROM debian:bookworm-slim
 RUN apt-get update \
- && apt-get install -y --no-install-recommends libbox2d2 libsqlite3-0 libopenmpi3 curl \
+ && apt-get install -y --no-install-recommends libbox2d2 libsqlite3-0 curl \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --home-dir /var/lib/herdlab --create-home herdlab \
  && mkdir -p /var/lib/herdlab/data && chown herdlab:herdlab /var/lib/herdlab/data

@@ -32,7 +32,10 @@ build="$work/build"
 [ -x "$build/bin/bash" ] || debootstrap --variant=minbase bookworm "$build" "$mirror" >/dev/null
 rm -rf "$build/src"
 git ls-files -z | rsync -a --from0 --files-from=- ./ "$build/src/"
-time in_root "$build" env NODE_EXTRA_CA_CERTS=/etc/host-ca-certificates.crt bash -c 'cd /src && bash .ci/setup.sh' \
+grep -q 'bash .ci/setup.sh$' docker/Dockerfile || { echo "the Dockerfile's build stage no longer runs .ci/setup.sh"; exit 1; }
+# the RUN line's own environment (e.g. HERDLAB_CMAKE_ARGS="...")
+run_env=$(sed -n 's/^RUN \(.*\) bash \.ci\/setup\.sh$/\1/p' docker/Dockerfile)
+time in_root "$build" env NODE_EXTRA_CA_CERTS=/etc/host-ca-certificates.crt bash -c "cd /src && $run_env bash .ci/setup.sh" \
   >"$work/build.log" 2>&1 || { tail -30 "$work/build.log"; exit 1; }
 echo "build stage: ok ($work/build.log)"
 
