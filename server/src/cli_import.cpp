@@ -38,9 +38,9 @@ int runImport(const ImportFlags& f) {
       return kExitOk;
     }
   }
+  const std::string what = e.kind + ", \"" + e.name + "\", " + std::to_string(e.trials_total) + " trials";
   const long id = storage.importExperiment(std::move(*archive));
-  std::cerr << "herdlab import: experiment " << id << " (" << e.kind << ", \"" << e.name << "\", " << e.trials_total
-            << " trials) into " << f.db << "\n";
+  std::cerr << "herdlab import: experiment " << id << " (" << what << ") into " << f.db << "\n";
   std::cout << id << "\n";
   return kExitOk;
 }

@@ -102,6 +102,7 @@ void importMatches(const json& spec_json, const std::vector<std::string>& files)
   const ProcessResult imp = herdlabImport(dir + "/results.json", dir + "/server.db");
   ASSERT_EQ(imp.exit_code, 0) << imp.err;
   EXPECT_EQ(imp.out, "1\n");
+  EXPECT_NE(imp.err.find("experiment 1 (" + spec_json["kind"].get<std::string>() + ", \""), std::string::npos) << imp.err;
   // herdlab run finds it there, finished: nothing is run, and the CSV files are the same
   const ProcessResult b = herdlabRun({spec, "--db", dir + "/server.db", "--csv", dir + "/server"});
   ASSERT_EQ(b.exit_code, 0) << b.err;
