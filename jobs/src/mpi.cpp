@@ -201,7 +201,7 @@ long serveTrials(int threads) {
         break;
       }
       json task = json::from_cbor(bytes, true, false);
-      if (task.is_discarded() || !task.is_object() || !task.contains("id")) {
+      if (task.is_discarded() || !task.is_object() || !task.contains("id") || !task["id"].is_number_unsigned()) {
         // rank 0 would wait for its answer forever: a bug, so stop the whole job
         std::cerr << "herdlab: MPI rank got a malformed task message\n";
         MPI_Abort(MPI_COMM_WORLD, 1);
@@ -302,14 +302,23 @@ bool Farm::receiveOne() {
   MPI_Status status;
   MPI_Iprobe(MPI_ANY_SOURCE, kResult, MPI_COMM_WORLD, &flag, &status);
   if (!flag) return false;
-  const json j = json::from_cbor(receive(status));
-  const std::uint64_t id = j.at("id").get<std::uint64_t>();
+  const json j = json::from_cbor(receive(status), true, false);
+  if (j.is_discarded() || !j.is_object() || !j.contains("id") || !j["id"].is_number_unsigned()) {
+    // its trial's worker would wait forever: a bug, so stop the whole job
+    std::cerr << "herdlab: MPI rank 0 got a malformed result message from rank " << status.MPI_SOURCE << "\n";
+    MPI_Abort(MPI_COMM_WORLD, 1);
+  }
+  const std::uint64_t id = j["id"].get<std::uint64_t>();
   std::lock_guard<std::mutex> lock(mutex_);
   const auto it = waiting_.find(id);
   if (it == waiting_.end()) return true;  // abandoned
   Request& req = *it->second;
-  if (j.contains("error")) req.error = j["error"].get<std::string>();
-  else req.result = decodeResult(j);
+  try {
+    if (j.contains("error")) req.error = j["error"].get<std::string>();
+    else req.result = decodeResult(j);
+  } catch (const json::exception& e) {
+    req.error = std::string("malformed result: ") + e.what();  // fails this experiment, not the process
+  }
   if (!req.result.cancelled && req.error.empty()) ++done_by_rank_[static_cast<std::size_t>(status.MPI_SOURCE)];
   req.done = true;
   req.cv.notify_all();
