@@ -3,14 +3,13 @@
 //   node --test tests/web/   (HERDLAB_BIN and HERDLAB_WEB may point elsewhere)
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawn } from 'node:child_process';
 import { mkdtempSync, mkdirSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join, dirname } from 'node:path';
-import { fileURLToPath, pathToFileURL } from 'node:url';
+import { fileURLToPath } from 'node:url';
+import { startServer, launchChromium } from '../../web/scripts/browser.mjs';
 
 const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
-const { chromium } = await import(pathToFileURL(join(root, 'web/node_modules/playwright-core/index.mjs')).href);
 const bin = process.env.HERDLAB_BIN || join(root, 'build/herdlab');
 const web = process.env.HERDLAB_WEB || join(root, 'web');
 const shots = process.env.HERDLAB_SCREENSHOTS || join(root, 'build/screenshots');
@@ -20,20 +19,8 @@ let server, base, browser;
 
 before(async () => {
   const dir = mkdtempSync(join(tmpdir(), 'herdlab-web-'));
-  server = spawn(bin, ['serve', '--port', '0', '--db', join(dir, 'h.db'), '--web', web], { stdio: ['ignore', 'ignore', 'pipe'] });
-  base = await new Promise((resolve, reject) => {
-    let log = '';
-    const timer = setTimeout(() => reject(new Error(`herdlab serve did not start: ${log}`)), 30000);
-    server.stderr.on('data', (d) => {
-      log += d;
-      const m = log.match(/serving on (http:\/\/127\.0\.0\.1:\d+)/);
-      if (m) { clearTimeout(timer); resolve(m[1]); }
-    });
-  });
-  browser = await chromium.launch({
-    executablePath: '/usr/bin/chromium', headless: true,
-    args: ['--no-sandbox', '--disable-gpu', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--disable-quic'],
-  });
+  ({ server, base } = await startServer(bin, join(dir, 'h.db'), web));
+  browser = await launchChromium();
 });
 
 after(async () => {

@@ -3,17 +3,16 @@
 // playwright-core), exports each of its plots as PNG with Plotly.toImage (what the plots'
 // camera button does), and turns the JSON results into tables.
 //   node web/scripts/reproduction.mjs [RUN_DIR] [DOC]   (build/reproduction, docs/reproduction.md)
-import { spawn } from 'node:child_process';
 import { mkdirSync, readFileSync, writeFileSync } from 'node:fs';
 import { join, dirname, relative } from 'node:path';
-import { fileURLToPath, pathToFileURL } from 'node:url';
+import { fileURLToPath } from 'node:url';
+import { startServer, launchChromium } from './browser.mjs';
 
 const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
 const run = process.argv[2] || join(root, 'build/reproduction');
 const doc = process.argv[3] || join(root, 'docs/reproduction.md');
 const images = join(dirname(doc), 'reproduction');
 mkdirSync(images, { recursive: true });
-const { chromium } = await import(pathToFileURL(join(root, 'web/node_modules/playwright-core/index.mjs')).href);
 
 const names = ['evolution-A', 'evolution-P', 'evolution-AP', 'generalization', 'ratio', 'speed', 'noise'];
 const titles = JSON.parse(readFileSync(join(root, 'presets/titles.json'), 'utf8'));
@@ -63,21 +62,8 @@ function sweepTables(name, r) {
 }
 
 // ---- plots, from the dashboard ----
-const server = spawn(join(root, 'build/herdlab'), ['serve', '--port', '0', '--db', join(run, 'reproduction.db'), '--web', join(root, 'web')],
-  { stdio: ['ignore', 'ignore', 'pipe'] });
-const base = await new Promise((resolve, reject) => {
-  let log = '';
-  const timer = setTimeout(() => reject(new Error(`herdlab serve did not start: ${log}`)), 30000);
-  server.stderr.on('data', (d) => {
-    log += d;
-    const m = log.match(/serving on (http:\/\/127\.0\.0\.1:\d+)/);
-    if (m) { clearTimeout(timer); resolve(m[1]); }
-  });
-});
-const browser = await chromium.launch({
-  executablePath: '/usr/bin/chromium', headless: true,
-  args: ['--no-sandbox', '--disable-gpu', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--disable-quic'],
-});
+const { server, base } = await startServer(join(root, 'build/herdlab'), join(run, 'reproduction.db'), join(root, 'web'));
+const browser = await launchChromium();
 const plots = {};
 try {
   for (const name of names) {
