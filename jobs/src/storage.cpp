@@ -192,17 +192,15 @@ void Storage::migrate() {
 long Storage::createExperiment(const std::string& name, const std::string& kind, const json& spec,
                                const json& resolved, const std::string& spec_hash, long trials_total,
                                const json& estimate) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Transaction tx(*db_);
-  Statement s(*db_,
-              "INSERT INTO experiments (name, kind, spec, resolved, spec_hash, status, created_at, trials_total, estimate) "
-              "VALUES (?1, ?2, ?3, ?4, ?5, 'queued', ?6, ?7, ?8)");
-  s.bind(1, name).bind(2, kind).bind(3, spec.dump()).bind(4, resolved.dump()).bind(5, spec_hash).bind(6, now());
-  s.bind(7, trials_total).bind(8, estimate.dump());
-  s.run();
-  const long id = static_cast<long>(db_->lastInsertId());
-  tx.commit();
-  return id;
+  return write([&] {
+    Statement s(*db_,
+                "INSERT INTO experiments (name, kind, spec, resolved, spec_hash, status, created_at, trials_total, estimate) "
+                "VALUES (?1, ?2, ?3, ?4, ?5, 'queued', ?6, ?7, ?8)");
+    s.bind(1, name).bind(2, kind).bind(3, spec.dump()).bind(4, resolved.dump()).bind(5, spec_hash).bind(6, now());
+    s.bind(7, trials_total).bind(8, estimate.dump());
+    s.run();
+    return static_cast<long>(db_->lastInsertId());
+  });
 }
 
 std::optional<ExperimentRow> Storage::experiment(long id) {
@@ -251,43 +249,39 @@ std::vector<long> Storage::unfinished() {
 }
 
 void Storage::setStatus(long id, Status status, const std::string& error) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Transaction tx(*db_);
-  const char* sql =
-      status == Status::kRunning
-          ? "UPDATE experiments SET status = ?2, started_at = coalesce(started_at, ?3), resumed_at = ?3, "
-            "resumed_done = trials_done, error = NULL WHERE id = ?1"
-      : isFinal(status) ? "UPDATE experiments SET status = ?2, finished_at = ?3, error = ?4 WHERE id = ?1"
-                        : "UPDATE experiments SET status = ?2, finished_at = NULL, error = NULL WHERE id = ?1";
-  Statement s(*db_, sql);
-  s.bind(1, id).bind(2, statusName(status));
-  if (status != Status::kQueued) s.bind(3, now());
-  if (isFinal(status)) {
-    if (error.empty()) s.bindNull(4);
-    else s.bind(4, error);
-  }
-  s.run();
-  tx.commit();
+  write([&] {
+    const char* sql =
+        status == Status::kRunning
+            ? "UPDATE experiments SET status = ?2, started_at = coalesce(started_at, ?3), resumed_at = ?3, "
+              "resumed_done = trials_done, error = NULL WHERE id = ?1"
+        : isFinal(status) ? "UPDATE experiments SET status = ?2, finished_at = ?3, error = ?4 WHERE id = ?1"
+                          : "UPDATE experiments SET status = ?2, finished_at = NULL, error = NULL WHERE id = ?1";
+    Statement s(*db_, sql);
+    s.bind(1, id).bind(2, statusName(status));
+    if (status != Status::kQueued) s.bind(3, now());
+    if (isFinal(status)) {
+      if (error.empty()) s.bindNull(4);
+      else s.bind(4, error);
+    }
+    s.run();
+  });
 }
 
 void Storage::setSummary(long id, const json& summary) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Transaction tx(*db_);
-  Statement s(*db_, "UPDATE experiments SET summary = ?2 WHERE id = ?1");
-  s.bind(1, id).bind(2, summary.dump());
-  s.run();
-  tx.commit();
+  write([&] {
+    Statement s(*db_, "UPDATE experiments SET summary = ?2 WHERE id = ?1");
+    s.bind(1, id).bind(2, summary.dump());
+    s.run();
+  });
 }
 
 bool Storage::deleteExperiment(long id) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Transaction tx(*db_);
-  Statement s(*db_, "DELETE FROM experiments WHERE id = ?1");
-  s.bind(1, id);
-  s.run();
-  const bool deleted = db_->changes() > 0;
-  tx.commit();
-  return deleted;
+  return write([&] {
+    Statement s(*db_, "DELETE FROM experiments WHERE id = ?1");
+    s.bind(1, id);
+    s.run();
+    return db_->changes() > 0;
+  });
 }
 
 std::map<std::string, long> Storage::countByStatus() {
@@ -300,11 +294,10 @@ std::map<std::string, long> Storage::countByStatus() {
 }
 
 void Storage::commitTrials(long id, const std::vector<TrialRow>& trials, long trials_done) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Transaction tx(*db_);
-  insertTrials(id, trials);
-  setTrialsDone(id, trials_done);
-  tx.commit();
+  write([&] {
+    insertTrials(id, trials);
+    setTrialsDone(id, trials_done);
+  });
 }
 
 void Storage::setTrialsDone(long id, long trials_done) {
@@ -370,10 +363,9 @@ void Storage::forEachTrial(long id, const std::function<void(const TrialRow&)>& 
 }
 
 void Storage::putCell(long id, const CellRow& c) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Transaction tx(*db_);
-  insertCell(id, c);
-  tx.commit();
+  write([&] {
+    insertCell(id, c);
+  });
 }
 
 void Storage::insertCell(long id, const CellRow& c) {
@@ -412,11 +404,10 @@ std::vector<CellRow> Storage::cells(long id, int since) {
 }
 
 void Storage::commitGeneration(long id, const GenerationRow& g, long trials_done) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Transaction tx(*db_);
-  insertGeneration(id, g);
-  setTrialsDone(id, trials_done);
-  tx.commit();
+  write([&] {
+    insertGeneration(id, g);
+    setTrialsDone(id, trials_done);
+  });
 }
 
 void Storage::insertGeneration(long id, const GenerationRow& g) {
@@ -451,10 +442,9 @@ std::optional<GenerationRow> Storage::lastGeneration(long id, int run) {
 }
 
 void Storage::commitRun(long id, const RunRow& r) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Transaction tx(*db_);
-  insertRun(id, r);
-  tx.commit();
+  write([&] {
+    insertRun(id, r);
+  });
 }
 
 void Storage::insertRun(long id, const RunRow& r) {
@@ -498,11 +488,9 @@ std::optional<ControllerRow> Storage::controller(const std::string& name) {
 }
 
 bool Storage::addController(const ControllerRow& c) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Transaction tx(*db_);
-  const bool added = insertController(c);
-  tx.commit();
-  return added;
+  return write([&] {
+    return insertController(c);
+  });
 }
 
 bool Storage::insertController(const ControllerRow& c) {
@@ -518,49 +506,48 @@ bool Storage::insertController(const ControllerRow& c) {
 }
 
 long Storage::importExperiment(ExperimentArchive a) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  Transaction tx(*db_);
-  const ExperimentRow& e = a.experiment;
-  Statement s(*db_,
-              "INSERT INTO experiments (name, kind, spec, resolved, spec_hash, status, created_at, started_at, finished_at, "
-              "trials_total, trials_done, estimate, summary, error) "
-              "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14)");
-  s.bind(1, e.name).bind(2, e.kind).bind(3, e.spec.dump()).bind(4, e.resolved.dump()).bind(5, e.spec_hash);
-  s.bind(6, statusName(e.status)).bind(7, e.created_at);
-  auto textOrNull = [&](int i, const std::string& v) {
-    if (v.empty()) s.bindNull(i);
-    else s.bind(i, v);
-  };
-  textOrNull(8, e.started_at);
-  textOrNull(9, e.finished_at);
-  s.bind(10, e.trials_total).bind(11, e.trials_done).bind(12, e.estimate.dump());
-  s.bindNull(13);
-  textOrNull(14, e.error);
-  s.run();
-  const long id = static_cast<long>(db_->lastInsertId());
-  insertTrials(id, a.trials);
-  for (const CellRow& c : a.cells) insertCell(id, c);
-  for (const GenerationRow& g : a.generations) insertGeneration(id, g);
-  for (const RunRow& r : a.runs) insertRun(id, r);
-  json summary = e.summary;
-  if (a.controller) {
-    ControllerRow c = *a.controller;
-    c.experiment_id = id;
-    // a name taken already (e.g. by the same study run here) gets the new id, as in a rerun
-    if (!insertController(c)) {
-      c.name.push_back('-');  // (not name += "-" + ...: GCC 12 warns wrongly, -Wrestrict)
-      c.name += std::to_string(id);
-      insertController(c);
+  return write([&] {
+    const ExperimentRow& e = a.experiment;
+    Statement s(*db_,
+                "INSERT INTO experiments (name, kind, spec, resolved, spec_hash, status, created_at, started_at, finished_at, "
+                "trials_total, trials_done, estimate, summary, error) "
+                "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14)");
+    s.bind(1, e.name).bind(2, e.kind).bind(3, e.spec.dump()).bind(4, e.resolved.dump()).bind(5, e.spec_hash);
+    s.bind(6, statusName(e.status)).bind(7, e.created_at);
+    auto textOrNull = [&](int i, const std::string& v) {
+      if (v.empty()) s.bindNull(i);
+      else s.bind(i, v);
+    };
+    textOrNull(8, e.started_at);
+    textOrNull(9, e.finished_at);
+    s.bind(10, e.trials_total).bind(11, e.trials_done).bind(12, e.estimate.dump());
+    s.bindNull(13);
+    textOrNull(14, e.error);
+    s.run();
+    const long id = static_cast<long>(db_->lastInsertId());
+    insertTrials(id, a.trials);
+    for (const CellRow& c : a.cells) insertCell(id, c);
+    for (const GenerationRow& g : a.generations) insertGeneration(id, g);
+    for (const RunRow& r : a.runs) insertRun(id, r);
+    json summary = e.summary;
+    if (a.controller) {
+      ControllerRow c = *a.controller;
+      c.experiment_id = id;
+      // a name taken already (e.g. by the same study run here) gets the new id, as in a rerun
+      if (!insertController(c)) {
+        c.name.push_back('-');  // (not name += "-" + ...: GCC 12 warns wrongly, -Wrestrict)
+        c.name += std::to_string(id);
+        insertController(c);
+      }
+      if (summary.contains("final_controller")) summary["final_controller"]["name"] = c.name;
     }
-    if (summary.contains("final_controller")) summary["final_controller"]["name"] = c.name;
-  }
-  Statement sum(*db_, "UPDATE experiments SET summary = ?2 WHERE id = ?1");
-  sum.bind(1, id);
-  if (summary.is_null()) sum.bindNull(2);
-  else sum.bind(2, summary.dump());
-  sum.run();
-  tx.commit();
-  return id;
+    Statement sum(*db_, "UPDATE experiments SET summary = ?2 WHERE id = ?1");
+    sum.bind(1, id);
+    if (summary.is_null()) sum.bindNull(2);
+    else sum.bind(2, summary.dump());
+    sum.run();
+    return id;
+  });
 }
 
 ExperimentClaim::~ExperimentClaim() {

@@ -16,6 +16,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -192,7 +193,22 @@ class Storage {
   ReadLease readLease();
 
   void migrate();
-  // statements of the writes above, without the lock or a transaction (the caller holds both)
+  // Every write: `fn` under the writer's lock, in one BEGIN IMMEDIATE transaction that is
+  // committed when it returns (rolled back if it throws); returns what `fn` returns.
+  template <typename Fn>
+  auto write(Fn&& fn) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    Transaction tx(*db_);
+    if constexpr (std::is_void_v<std::invoke_result_t<Fn&>>) {
+      fn();
+      tx.commit();
+    } else {
+      auto result = fn();
+      tx.commit();
+      return result;
+    }
+  }
+  // statements of the writes above, without the lock or a transaction (write() holds both)
   void insertTrials(long id, const std::vector<TrialRow>& trials);
   void setTrialsDone(long id, long trials_done);
   void insertCell(long id, const CellRow& c);
