@@ -50,10 +50,16 @@ bool writeFile(const std::string& path, const std::function<void(std::ostream&)>
 #ifdef HERDLAB_HAVE_MPI
 using Farm = jobs::mpi::Farm;
 #else
-struct Farm {};
+// without MPI there is never a farm; this only lets the code below compile unchanged
+struct Farm {
+  int workers() const { return 0; }
+  TrialResult run(int, const WorldConfig&, const TrialSetup&, const StopPredicate&) { return {}; }
+  void pump(const std::function<bool()>&) {}
+  std::vector<long> trialsByRank() { return {}; }
+};
 #endif
 
-int runExperiment(const RunFlags& f, [[maybe_unused]] Farm* farm) {
+int runExperiment(const RunFlags& f, Farm* farm) {
   // stored controller names resolve against the database, if there is one already; an
   // invalid spec writes nothing, not even a new database
   std::unique_ptr<jobs::Storage> storage;
@@ -78,10 +84,7 @@ int runExperiment(const RunFlags& f, [[maybe_unused]] Farm* farm) {
     if (auto c = storage->controller(name)) return c->values;
     return std::nullopt;
   };
-  int workers = f.threads;
-#ifdef HERDLAB_HAVE_MPI
-  if (farm) workers = farm->workers();
-#endif
+  const int workers = farm ? farm->workers() : f.threads;
   std::optional<jobs::ExperimentSpec> spec;
   try {
     spec = jobs::parseSpec(spec_json, lookup);
@@ -101,12 +104,10 @@ int runExperiment(const RunFlags& f, [[maybe_unused]] Farm* farm) {
   {
     jobs::PoolOptions options;
     options.workers = workers;
-#ifdef HERDLAB_HAVE_MPI
     if (farm)
       options.run_trial = [farm](int worker, const WorldConfig& world, const TrialSetup& setup, const StopPredicate& stop) {
         return farm->run(worker, world, setup, stop);
       };
-#endif
     jobs::Pool pool(*storage, options);
     if (id) {
       const jobs::ExperimentRow row = *storage->experiment(*id);
@@ -152,7 +153,6 @@ int runExperiment(const RunFlags& f, [[maybe_unused]] Farm* farm) {
       const long now = pool.stats().trials_done;
       for (; seen < now; ++seen) progress.tick();
     });
-#ifdef HERDLAB_HAVE_MPI
     if (farm) {
       // this (main) thread moves the MPI messages while the pool runs
       std::atomic<bool> finished{false};
@@ -165,21 +165,16 @@ int runExperiment(const RunFlags& f, [[maybe_unused]] Farm* farm) {
     } else {
       pool.wait(*id);
     }
-#else
-    pool.wait(*id);
-#endif
     stop = true;
     ticker.join();
     pool.unsubscribe(token);
     progress.line();
     std::cerr << f.me() << "ran " << pool.stats().trials_done << " trials in this process\n";
-#ifdef HERDLAB_HAVE_MPI
     if (farm) {
       std::cerr << f.me() << "trials by rank:";
       for (long n : farm->trialsByRank()) std::cerr << ' ' << n;
       std::cerr << "\n";
     }
-#endif
   }
 
   const jobs::ExperimentRow row = *storage->experiment(*id);
