@@ -4,6 +4,7 @@ add_library(jobs STATIC
   src/cmaes_json.cpp
   src/evolution.cpp
   src/evolution_json.cpp
+  src/identity.cpp
   src/json_reader.cpp
   src/parallel.cpp
   src/pool.cpp

@@ -21,9 +21,11 @@ herdlab_test(jobs_tests
 target_compile_definitions(jobs_tests PRIVATE HERDLAB_PRESETS_DIR="${PROJECT_SOURCE_DIR}/presets")
 
 herdlab_test(cli_tests
-  SOURCES cli/simulate_cli_test.cpp cli/evolve_cli_test.cpp cli/run_cli_test.cpp cli/run_process.cpp
+  SOURCES cli/simulate_cli_test.cpp cli/evolve_cli_test.cpp cli/run_cli_test.cpp cli/stored_world_test.cpp
+          cli/run_process.cpp
   LIBS nlohmann_json::nlohmann_json SQLite::SQLite3)
-target_compile_definitions(cli_tests PRIVATE HERDLAB_BIN="$<TARGET_FILE:herdlab>")
+target_compile_definitions(cli_tests PRIVATE HERDLAB_BIN="$<TARGET_FILE:herdlab>"
+                                             HERDLAB_FIXTURES="${PROJECT_SOURCE_DIR}/tests/fixtures")
 add_dependencies(cli_tests herdlab)
 if(HERDLAB_HAVE_MPI)
   # the RunCliMpi tests: mpirun -np 2 against one process

@@ -195,8 +195,10 @@ ExperimentArchive archiveFromJson(const json& j, const std::string& pointer) {
     for (const Problem& p : v.problems()) problems.push_back({at + "/resolved" + p.pointer, p.problem});
     throw ValidationError(problems);
   }
-  if (specHash(spec.resolved) != e.spec_hash)
-    problems.push_back({at + "/spec_hash", "does not match the resolved spec (edited, or written by another herdlab)"});
+  // the hash of the resolved spec as it was written (an archive of an older herdlab keeps
+  // its resolved spec as that one wrote it, which this one reads with the same meaning)
+  if (specHash(e.resolved) != e.spec_hash)
+    problems.push_back({at + "/spec_hash", "does not match the resolved spec (the file was edited)"});
   if (e.kind != kindName(spec.kind)) problems.push_back({at + "/kind", std::string("must be \"") + kindName(spec.kind) + "\", the resolved spec's"});
   if (e.trials_total != spec.totalTrials())
     problems.push_back({at + "/trials_total", "must be " + std::to_string(spec.totalTrials()) + ", as the spec makes"});

@@ -1,5 +1,6 @@
 #include "herdlab/jobs/spec.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -116,6 +117,25 @@ struct ParamReader {
                                                          json(hi).dump() + "], got " + x.dump());
       else
         out.push_back(x.get<double>());
+    }
+    return out;
+  }
+
+  // A list of names, each one of `choices`.
+  std::vector<json> choiceList(const json& v, const std::string& pointer, const std::vector<std::string>& choices) {
+    std::vector<json> out;
+    std::string allowed;
+    for (const auto& c : choices) allowed += (allowed.empty() ? "\"" : ", \"") + c + "\"";
+    if (!v.is_array() || v.empty()) {
+      r.problem(pointer, "must be a non-empty array of " + allowed);
+      return out;
+    }
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      const json& x = v[i];
+      if (!x.is_string() || std::find(choices.begin(), choices.end(), x.get<std::string>()) == choices.end())
+        r.problem(pointer + "/" + std::to_string(i), "must be one of " + allowed + ", got " + x.dump());
+      else
+        out.push_back(x);
     }
     return out;
   }
@@ -355,24 +375,31 @@ ExperimentSpec parseSpec(const json& input, const ControllerLookup& lookup) {
         auto scenarios = pr.scenarios("scenarios", {"combined"});
         const int m = pr.integer("shepherds", 3, 1, 10000);
         const int n = pr.integer("elements", 10, 1, 10000);
-        // parameters: world field path -> list of values (a grid over all of them)
-        std::vector<std::pair<std::string, std::vector<double>>> grid;
+        // parameters: world field path -> list of values (a grid over all of them); a
+        // field with named values (init_region.shape, active.order) takes those names
+        std::vector<std::pair<std::string, std::vector<json>>> grid;
         if (const json* pj = r.field("parameters")) {
           if (!pj->is_object() || pj->empty()) {
             r.problem("/params/parameters", "must be a non-empty object from a world field path to its list of values");
           } else {
             for (auto it = pj->begin(); it != pj->end(); ++it) {
               const std::string ptr = "/params/parameters/" + it.key();
-              WorldConfig probe;
-              if (!setWorldNumber(probe, it.key(), 0)) {
-                r.problem(ptr, "is not a numeric world field (e.g. \"sensor_half_angle\", \"init_region.side\", \"active.speed\")");
+              const std::optional<WorldField> field = worldField(it.key());
+              if (!field) {
+                r.problem(ptr, "is not a world field (e.g. \"sensor_half_angle\", \"init_region.side\", \"active.speed\", \"active.order\")");
                 continue;
               }
-              grid.emplace_back(it.key(), pr.numberList(it.value(), ptr, -1e12, 1e12));
+              std::vector<json> values;
+              if (field->numeric()) {
+                for (double x : pr.numberList(it.value(), ptr, -1e12, 1e12)) values.emplace_back(x);
+              } else {
+                values = pr.choiceList(it.value(), ptr, field->choices);
+              }
+              grid.emplace_back(it.key(), std::move(values));
             }
           }
         } else {
-          grid = {{"init_region.side", {100, 200, 300}}, {"sensor_half_angle", {0, 1, 2.5, 5}}};
+          grid = {{"init_region.side", {100.0, 200.0, 300.0}}, {"sensor_half_angle", {0.0, 1.0, 2.5, 5.0}}};
         }
         for (const auto& [path, values] : grid) spec.var_columns.push_back(path);
         json params_grid = json::object();
@@ -388,7 +415,7 @@ ExperimentSpec parseSpec(const json& input, const ControllerLookup& lookup) {
               countsFor(s, n, na, np);
               Cell& cell = cb.add(c, s, m, na, np, "/params/elements");
               std::size_t rest = k;
-              std::vector<double> chosen(grid.size());
+              std::vector<json> chosen(grid.size());
               for (std::size_t g = grid.size(); g-- > 0;) {
                 const auto& vals = grid[g].second;
                 if (vals.empty()) continue;
@@ -396,7 +423,8 @@ ExperimentSpec parseSpec(const json& input, const ControllerLookup& lookup) {
                 rest /= vals.size();
               }
               for (std::size_t g = 0; g < grid.size(); ++g) {
-                setWorldNumber(cell.world, grid[g].first, chosen[g]);
+                if (chosen[g].is_null()) continue;
+                setWorldValue(cell.world, grid[g].first, chosen[g]);
                 cell.vars[grid[g].first] = chosen[g];
               }
             }

@@ -240,6 +240,17 @@ std::optional<long> Storage::findByHash(const std::string& hash) {
   return static_cast<long>(s.columnInt(0));
 }
 
+std::vector<ExperimentRow> Storage::experimentsNamed(const std::string& kind, const std::string& name) {
+  ReadLease lease = readLease();
+  const std::string sql = std::string("SELECT ") + kExperimentColumns +
+                          " FROM experiments WHERE kind = ?1 AND name = ?2 ORDER BY id DESC";
+  Statement s(lease.db(), sql.c_str());
+  s.bind(1, kind).bind(2, name);
+  std::vector<ExperimentRow> out;
+  while (s.step()) out.push_back(readExperiment(s));
+  return out;
+}
+
 std::vector<long> Storage::unfinished() {
   ReadLease lease = readLease();
   Statement s(lease.db(), "SELECT id FROM experiments WHERE status IN ('queued', 'running') ORDER BY id");

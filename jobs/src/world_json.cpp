@@ -1,5 +1,7 @@
 #include "herdlab/jobs/world_json.h"
 
+#include <algorithm>
+#include <functional>
 #include <vector>
 
 #include "herdlab/jobs/json_reader.h"
@@ -7,8 +9,26 @@
 namespace herdlab::jobs {
 namespace {
 
+// The names of a world field that takes one of a few values, in enum order.
+const std::vector<std::string>& choiceNames(const RegionShape*) {
+  static const std::vector<std::string> names = {"square", "disk"};
+  return names;
+}
+const std::vector<std::string>& choiceNames(const WalkOrder*) {
+  static const std::vector<std::string> names = {"walk-motor-clamp", "motor-walk-clamp", "walk-clamp-motor",
+                                                 "walk-clamp"};
+  return names;
+}
+
+std::string quotedList(const std::vector<std::string>& names) {
+  std::string out;
+  for (std::size_t i = 0; i < names.size(); ++i)
+    out += (i == 0 ? "\"" : i + 1 == names.size() ? " or \"" : ", \"") + names[i] + "\"";
+  return out;
+}
+
 // The one list of world fields, SPEC 7's names: visited to read, to write and to look up
-// a field by path. V provides num(key, double&), shape(key, RegionShape&) and
+// a field by path. V provides num(key, double&), choice(key, E&) for the enums above and
 // group(key, fn).
 template <class V>
 void visitWorld(WorldConfig& w, V& v) {
@@ -43,6 +63,7 @@ void visitWorld(WorldConfig& w, V& v) {
     v.num("c2", w.active.c2);
     v.num("wheel_noise_std", w.active.wheel_noise_std_cm_s);
     v.num("speed", w.active.speed);
+    v.choice("order", w.active.order);
   });
   v.group("passive", [&] {
     v.num("mu", w.passive.mu);
@@ -53,7 +74,7 @@ void visitWorld(WorldConfig& w, V& v) {
     v.num("goal", w.restitution.goal);
   });
   v.group("init_region", [&] {
-    v.shape("shape", w.init_region.shape);
+    v.choice("shape", w.init_region.shape);
     v.num("side", w.init_region.side_cm);
     v.num("radius", w.init_region.radius_cm);
     v.group("center", [&] {
@@ -63,12 +84,13 @@ void visitWorld(WorldConfig& w, V& v) {
   });
 }
 
-const char* shapeName(RegionShape s) { return s == RegionShape::kSquare ? "square" : "disk"; }
-
 struct Writer {
   std::vector<nlohmann::json*> stack;
   void num(const char* k, double& x) { (*stack.back())[k] = x; }
-  void shape(const char* k, RegionShape& s) { (*stack.back())[k] = shapeName(s); }
+  template <class E>
+  void choice(const char* k, E& e) {
+    (*stack.back())[k] = choiceNames(&e)[static_cast<std::size_t>(e)];
+  }
   template <class F>
   void group(const char* k, F&& f) {
     nlohmann::json& sub = (*stack.back())[k] = nlohmann::json::object();
@@ -81,12 +103,17 @@ struct Writer {
 struct Reader {
   std::vector<ObjectReader*> stack;
   void num(const char* k, double& x) { stack.back()->number(k, x); }
-  void shape(const char* k, RegionShape& s) {
+  template <class E>
+  void choice(const char* k, E& e) {
     std::string name;
     if (!stack.back()->string(k, name)) return;
-    if (name == "square") s = RegionShape::kSquare;
-    else if (name == "disk") s = RegionShape::kDisk;
-    else stack.back()->problem(stack.back()->pointerOf(k), "must be \"square\" or \"disk\", got \"" + name + "\"");
+    const auto& names = choiceNames(&e);
+    for (std::size_t i = 0; i < names.size(); ++i)
+      if (names[i] == name) {
+        e = static_cast<E>(i);
+        return;
+      }
+    stack.back()->problem(stack.back()->pointerOf(k), "must be " + quotedList(names) + ", got \"" + name + "\"");
   }
   template <class F>
   void group(const char* k, F&& f) {
@@ -98,14 +125,21 @@ struct Reader {
   }
 };
 
-// Finds the numeric field at a dotted path.
+// Finds the field at a dotted path: a number, or one of a few names.
 struct Finder {
   std::string target, prefix;
-  double* found = nullptr;
+  double* number = nullptr;
+  const std::vector<std::string>* names = nullptr;  // the choices, when the field is one
+  std::function<void(std::size_t)> set_choice;
   void num(const char* k, double& x) {
-    if (prefix + k == target) found = &x;
+    if (prefix + k == target) number = &x;
   }
-  void shape(const char*, RegionShape&) {}
+  template <class E>
+  void choice(const char* k, E& e) {
+    if (prefix + k != target) return;
+    names = &choiceNames(&e);
+    set_choice = [&e](std::size_t i) { e = static_cast<E>(i); };
+  }
   template <class F>
   void group(const char* k, F&& f) {
     const std::string saved = prefix;
@@ -138,12 +172,34 @@ void validateWorld(const WorldConfig& world, const std::string& pointer, Problem
     problems.push_back({pointerFromDotted(pointer, e.field), e.problem});
 }
 
-bool setWorldNumber(WorldConfig& world, const std::string& path, double value) {
-  Finder f{path, "", nullptr};
+std::optional<WorldField> worldField(const std::string& path) {
+  WorldConfig probe;
+  Finder f{path, "", nullptr, nullptr, {}};
+  visitWorld(probe, f);
+  if (f.number) return WorldField{};
+  if (f.names) return WorldField{*f.names};
+  return std::nullopt;
+}
+
+bool setWorldValue(WorldConfig& world, const std::string& path, const nlohmann::json& value) {
+  Finder f{path, "", nullptr, nullptr, {}};
   visitWorld(world, f);
-  if (!f.found) return false;
-  *f.found = value;
-  return true;
+  if (f.number && value.is_number()) {
+    *f.number = value.get<double>();
+    return true;
+  }
+  if (f.names && value.is_string()) {
+    const auto& names = *f.names;
+    const auto it = std::find(names.begin(), names.end(), value.get<std::string>());
+    if (it == names.end()) return false;
+    f.set_choice(static_cast<std::size_t>(it - names.begin()));
+    return true;
+  }
+  return false;
+}
+
+bool setWorldNumber(WorldConfig& world, const std::string& path, double value) {
+  return setWorldValue(world, path, value);
 }
 
 }  // namespace herdlab::jobs

@@ -11,6 +11,7 @@
 
 #include "cli_common.h"
 #include "herdlab/jobs/archive.h"
+#include "herdlab/jobs/identity.h"
 #include "herdlab/jobs/pool.h"
 #include "herdlab/jobs/results.h"
 #include "herdlab/jobs/spec.h"
@@ -100,7 +101,12 @@ int runExperiment(const RunFlags& f, Farm* farm) {
   if (!storage) storage = std::make_unique<jobs::Storage>(f.db);
 
   // the same resolved spec is the same experiment: resume it, or reuse its results
-  std::optional<long> id = f.experiment ? f.experiment : storage->findByHash(jobs::specHash(spec->resolved));
+  std::optional<long> id = f.experiment ? f.experiment : jobs::findExperiment(*storage, *spec, lookup);
+  if (!id)
+    for (long older : jobs::resolvedDifferently(*storage, spec_json, *spec, lookup))
+      std::cerr << f.me() << "note: experiment " << older
+                << " was submitted with this same spec but resolved under older defaults; it stays as it is"
+                   " (herdlab resume " << older << " finishes it), and this run is a new experiment\n";
   {
     jobs::PoolOptions options;
     options.workers = workers;

@@ -18,7 +18,7 @@ struct SimulateFlags {
   double duration = 1500;
   std::uint64_t seed = 1;
   std::optional<double> active_speed, sensor_half_angle, init_side;
-  std::string noise, trajectory;
+  std::string noise, trajectory, world;
 };
 
 const FlagMap kFlags = {
@@ -34,7 +34,29 @@ const FlagMap kFlags = {
     {"/world/sensor_noise", "--noise"},
     {"/world/init_region", "--init-side"},
     {"/trajectory/every", "--every"},
+    {"/world", "--world"},
 };
+
+// --world '{"active": {"wheel_noise_std": 1}}' or --world @FILE: overrides of any world
+// field, as in a spec's "world"
+bool parseWorldFlag(const std::string& text, nlohmann::json& out, jobs::Problems& problems) {
+  std::string body = text;
+  if (!text.empty() && text[0] == '@') {
+    std::ifstream in(text.substr(1), std::ios::binary);
+    if (!in) {
+      problems.push_back({"/world", "cannot read " + text.substr(1)});
+      return false;
+    }
+    body.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  nlohmann::json j = nlohmann::json::parse(body, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) {
+    problems.push_back({"/world", "must be a JSON object of world overrides, e.g. '{\"active\": {\"wheel_noise_std\": 1}}'"});
+    return false;
+  }
+  out = std::move(j);
+  return true;
+}
 
 // --noise goal-fp=P,goal-fn=P,element-fp=P,element-fn=P (any subset)
 bool parseNoise(const std::string& text, nlohmann::json& out, jobs::Problems& problems) {
@@ -76,11 +98,18 @@ int runSimulate(const SimulateFlags& f) {
       {"trials", f.trials},
   };
   nlohmann::json world = nlohmann::json::object();
-  if (f.active_speed) world["active"]["speed"] = *f.active_speed;
+  if (!f.world.empty()) parseWorldFlag(f.world, world, problems);
+  // a flag's value goes into its group unless --world gave the group a wrong type (the
+  // request parser then reports that)
+  auto setIn = [&](const char* group, const char* key, double v) {
+    if (world[group].is_null() || world[group].is_object()) world[group][key] = v;
+  };
+  if (f.active_speed) setIn("active", "speed", *f.active_speed);
   if (f.sensor_half_angle) world["sensor_half_angle"] = *f.sensor_half_angle;
-  if (f.init_side) world["init_region"]["side"] = *f.init_side;
+  if (f.init_side) setIn("init_region", "side", *f.init_side);
   if (!f.noise.empty()) {
-    nlohmann::json noise = nlohmann::json::object();
+    nlohmann::json noise = world.contains("sensor_noise") && world["sensor_noise"].is_object()
+                               ? world["sensor_noise"] : nlohmann::json::object();
     parseNoise(f.noise, noise, problems);
     world["sensor_noise"] = noise;
   }
@@ -137,6 +166,9 @@ std::function<int()> addSimulateCommand(CLI::App& app) {
   cmd->add_option("--sensor-half-angle", f->sensor_half_angle, "Sensor half-width in degrees; 0 = ideal ray (default 2.5)");
   cmd->add_option("--noise", f->noise, "Sensor noise: goal-fp=P,goal-fn=P,element-fp=P,element-fn=P (any subset)");
   cmd->add_option("--init-side", f->init_side, "Side of the square initialisation region in cm (default 300)");
+  cmd->add_option("--world", f->world,
+                  "World overrides as a JSON object (or @FILE), e.g. '{\"active\": {\"wheel_noise_std\": 1}}'; "
+                  "the flags above win over it");
   cmd->add_option("--trajectory", f->trajectory, "Write trial 0's trajectory (JSON) to this file");
   cmd->add_option("--every", f->every, "Control steps between trajectory frames")->capture_default_str();
   return [f] { return runSimulate(*f); };

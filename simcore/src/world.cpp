@@ -12,6 +12,18 @@ int box2dTimerDisabled();  // box2d_timer.cpp
 namespace {
 constexpr int kPlacementAttempts = 100000;
 [[maybe_unused]] const int kTimerLinked = detail::box2dTimerDisabled();
+
+// One active element's wheel from its force term, random walk, motor factor and limit
+// (SPEC 3), in the order the world asks for.
+double activeWheel(WalkOrder order, double base, double eta, double motor, double limit) {
+  switch (order) {
+    case WalkOrder::kMotorWalkClamp: return std::clamp(base * motor + eta, -limit, limit);
+    case WalkOrder::kWalkClampMotor: return std::clamp(base + eta, -limit, limit) * motor;
+    case WalkOrder::kWalkClamp: return std::clamp(base + eta, -limit, limit);
+    case WalkOrder::kWalkMotorClamp: break;
+  }
+  return std::clamp((base + eta) * motor, -limit, limit);
+}
 }
 
 World::World(const WorldConfig& config, int shepherds, int active, int passive,
@@ -240,13 +252,16 @@ void World::controlTick(const Controller& controller) {
     const b2Rot& q = bodies_[i]->GetTransform().q;
     const double f_fwd = fx * q.c + fy * q.s;    // along the heading
     const double f_left = -fx * q.s + fy * q.c;  // to the element's left
+    // the random walk and the motor noise are drawn in the same order whatever the
+    // order they are applied in, so every order sees the same random numbers
     const double eta_l = c.active.wheel_noise_std_cm_s * element_rng_.normal();
     const double eta_r = c.active.wheel_noise_std_cm_s * element_rng_.normal();
-    double wl = c.active.c1 * f_fwd - c.active.c2 * f_left + eta_l;
-    double wr = c.active.c1 * f_fwd + c.active.c2 * f_left + eta_r;
-    wl *= motor_rng_.uniform(1.0 - mn, 1.0 + mn);
-    wr *= motor_rng_.uniform(1.0 - mn, 1.0 + mn);
-    setWheels(i, std::clamp(wl, -limit, limit), std::clamp(wr, -limit, limit));
+    const double m_l = motor_rng_.uniform(1.0 - mn, 1.0 + mn);
+    const double m_r = motor_rng_.uniform(1.0 - mn, 1.0 + mn);
+    const double base_l = c.active.c1 * f_fwd - c.active.c2 * f_left;
+    const double base_r = c.active.c1 * f_fwd + c.active.c2 * f_left;
+    setWheels(i, activeWheel(c.active.order, base_l, eta_l, m_l, limit),
+              activeWheel(c.active.order, base_r, eta_r, m_r, limit));
   }
 }
 

@@ -71,6 +71,25 @@ TEST(Spec, PublishedDefaultsForEveryKind) {
   EXPECT_EQ(v.totalTrials(), 30L * (500 * 20 * 20 + 100));
 }
 
+// a sweep over fields with named values (SPEC 7 generalised: the readings presets)
+TEST(Spec, SweepOverNamedValues) {
+  const ExperimentSpec w = parseSpec(json{
+      {"kind", "sweep"},
+      {"params", {{"controllers", {"A"}}, {"scenarios", {"active"}},
+                  {"parameters", {{"active.order", {"walk-motor-clamp", "walk-clamp"}}, {"init_region.shape", {"square", "disk"}}}}}}});
+  ASSERT_EQ(w.cells.size(), 4u);
+  EXPECT_EQ(w.var_columns, (std::vector<std::string>{"active.order", "init_region.shape"}));
+  EXPECT_EQ(w.cells[1].vars["init_region.shape"], "disk");
+  EXPECT_EQ(w.cells[1].world.init_region.shape, RegionShape::kDisk);
+  EXPECT_EQ(w.cells[2].world.active.order, WalkOrder::kWalkClamp);
+  EXPECT_EQ(w.cells[2].world.init_region.shape, RegionShape::kSquare);
+  EXPECT_EQ(parseSpec(w.resolved).resolved, w.resolved);
+  const auto bad = pointers(json{{"kind", "sweep"},
+                                 {"params", {{"parameters", {{"active.order", {"walk-clamp", 3, "spin"}}, {"init_region.shape", {1}}}}}}});
+  EXPECT_EQ(bad, (std::set<std::string>{"/params/parameters/active.order/1", "/params/parameters/active.order/2",
+                                        "/params/parameters/init_region.shape/0"}));
+}
+
 TEST(Spec, ResolvedSpecParsesBackToItself) {
   for (const std::string& kind : kindNames()) {
     const ExperimentSpec a = parseSpec(json{{"kind", kind}, {"seed", 9}, {"world", {{"motor_noise", 0.1}}}});

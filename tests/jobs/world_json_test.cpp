@@ -32,6 +32,36 @@ TEST(WorldJson, RoundTripOfEveryField) {
   EXPECT_EQ(worldToJson(back), j);
   EXPECT_EQ(j["init_region"]["center"]["y"], -4.0);
   EXPECT_EQ(j["active"]["speed"], 1.25);
+  EXPECT_EQ(j["active"]["order"], "walk-motor-clamp");
+  EXPECT_EQ(j["init_region"]["shape"], "disk");
+}
+
+// the random walk in normalised wheel units (SPEC 3): 12.8 cm/s, and 1 cm/s one override away
+TEST(WorldJson, TheRandomWalkDefaultsTo12Point8AndOneIsAnOverride) {
+  EXPECT_EQ(worldToJson(WorldConfig{})["active"]["wheel_noise_std"], 12.8);
+  WorldConfig w;
+  Problems ps;
+  applyWorldJson(json{{"active", {{"wheel_noise_std", 1}, {"order", "walk-clamp"}}}}, w, "/world", ps);
+  EXPECT_TRUE(ps.empty());
+  EXPECT_EQ(w.active.wheel_noise_std_cm_s, 1.0);
+  EXPECT_EQ(w.active.order, WalkOrder::kWalkClamp);
+  applyWorldJson(json{{"active", {{"order", "clamp-first"}}}}, w, "/world", ps);
+  ASSERT_EQ(ps.size(), 1u);
+  EXPECT_EQ(ps[0].pointer, "/world/active/order");
+  EXPECT_NE(ps[0].problem.find("\"walk-clamp-motor\""), std::string::npos) << ps[0].problem;
+}
+
+// an older resolved world (no "order") reads as the order it ran with
+TEST(WorldJson, AWorldWithoutNewerFieldsKeepsTheirOldMeaning) {
+  json older = worldToJson(WorldConfig{});
+  older["active"].erase("order");
+  older["active"]["wheel_noise_std"] = 1.0;
+  WorldConfig w;
+  Problems ps;
+  applyWorldJson(older, w, "/world", ps);
+  EXPECT_TRUE(ps.empty());
+  EXPECT_EQ(w.active.order, WalkOrder::kWalkMotorClamp);
+  EXPECT_EQ(w.active.wheel_noise_std_cm_s, 1.0);
 }
 
 // What MPI ranks receive: each cell's world as JSON. Every cell of every quick preset
@@ -91,6 +121,16 @@ TEST(WorldJson, SetByPath) {
   EXPECT_FALSE(setWorldNumber(w, "nope", 1));
   EXPECT_EQ(w.init_region.side_cm, 100);
   EXPECT_EQ(w.sensor_half_angle_deg, 1);
+  EXPECT_TRUE(setWorldValue(w, "init_region.shape", "disk"));
+  EXPECT_EQ(w.init_region.shape, RegionShape::kDisk);
+  EXPECT_TRUE(setWorldValue(w, "active.order", "motor-walk-clamp"));
+  EXPECT_EQ(w.active.order, WalkOrder::kMotorWalkClamp);
+  EXPECT_FALSE(setWorldValue(w, "active.order", "sideways"));
+  EXPECT_FALSE(setWorldValue(w, "active.order", 2));
+  ASSERT_TRUE(worldField("active.order"));
+  EXPECT_EQ(worldField("active.order")->choices.size(), 4u);
+  EXPECT_TRUE(worldField("active.speed")->numeric());
+  EXPECT_FALSE(worldField("active"));
 }
 
 }  // namespace

@@ -3,7 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace herdlab {
 namespace {
@@ -65,27 +67,111 @@ TEST(Drive, MotorNoiseKeepsWheelsWithinBounds) {
   EXPECT_TRUE(varied);
 }
 
-// an active element alone with a stationary shepherd 15 cm away flees
+// an active element alone with a stationary shepherd 15 cm away flees: by the flight rule
+// alone (random walk off, motor noise on), and on average over seeds with the default
+// random walk of 12.8 cm/s, which then moves it more than the force does
 class ActiveFlees : public ::testing::TestWithParam<int> {};
 
-TEST_P(ActiveFlees, EndsFartherThan20cmAndRespectsSpeedLimit) {
-  WorldConfig cfg;  // default noise: random walk and motor noise on
-  cfg.goal.x_cm = 5000;
-  World w(cfg, 1, 1, 0, 11 + GetParam());
+// the distance between shepherd and element after `seconds`, and the largest wheel speed
+std::pair<double, double> fleeFrom(const WorldConfig& cfg, int side, std::uint64_t seed, double seconds) {
+  World w(cfg, 1, 1, 0, seed);
   const Pose offsets[4] = {{0, 15, 0}, {0, -15, 0}, {15, 0, 0}, {-15, 0, 0}};  // left, right, front, back
   w.setPose(1, {0, 0, 0});
-  w.setPose(0, offsets[GetParam()]);
-  const double limit = cfg.active.speed * cfg.max_wheel_speed_cm_s;
+  w.setPose(0, offsets[side]);
   const Controller still{};
-  for (int k = 0; k < 50; ++k) {  // 5 s
+  double fastest = 0;
+  for (int k = 0; k < std::lround(seconds * 10); ++k) {
     w.controlTick(still);
-    EXPECT_LE(std::abs(w.wheels(1).left_cm_s), limit + 1e-12);
-    EXPECT_LE(std::abs(w.wheels(1).right_cm_s), limit + 1e-12);
+    fastest = std::max({fastest, std::abs(w.wheels(1).left_cm_s), std::abs(w.wheels(1).right_cm_s)});
     for (int s = 0; s < 10; ++s) w.physicsStep();
   }
-  EXPECT_GT(dist(w.pose(0), w.pose(1)), 20.0);
+  return {dist(w.pose(0), w.pose(1)), fastest};
+}
+
+TEST_P(ActiveFlees, ByTheFlightRuleEndsFartherThan20cm) {
+  WorldConfig cfg;
+  cfg.goal.x_cm = 5000;
+  cfg.active.wheel_noise_std_cm_s = 0;
+  const auto [d, fastest] = fleeFrom(cfg, GetParam(), 11 + GetParam(), 5);
+  EXPECT_GT(d, 20.0);
+  EXPECT_LE(fastest, cfg.active.speed * cfg.max_wheel_speed_cm_s + 1e-12);
+}
+
+TEST_P(ActiveFlees, WithTheRandomWalkEndsFartherOnAverageAndRespectsSpeedLimit) {
+  WorldConfig cfg;  // default: random walk of 12.8 cm/s and motor noise on
+  cfg.goal.x_cm = 5000;
+  WorldConfig alone = cfg;  // the same walk with the shepherd too far away to matter
+  alone.active.d_sh_cm = 0;
+  double with = 0, without = 0;
+  constexpr int kSeeds = 200;
+  for (int seed = 0; seed < kSeeds; ++seed) {
+    const auto [d, fastest] = fleeFrom(cfg, GetParam(), 100 + seed, 5);
+    EXPECT_LE(fastest, cfg.active.speed * cfg.max_wheel_speed_cm_s + 1e-12);
+    with += d / kSeeds;
+    without += fleeFrom(alone, GetParam(), 100 + seed, 5).first / kSeeds;
+  }
+  // the same random numbers, with and without the shepherd's push
+  EXPECT_GT(with, without + 2.0) << "with " << with << " without " << without;
 }
 INSTANTIATE_TEST_SUITE_P(LeftRightFrontBack, ActiveFlees, ::testing::Values(0, 1, 2, 3));
+
+// The four orders of random walk, motor noise and clamp (SPEC 3; docs: readings) draw the
+// same random numbers and differ only in how they combine them.
+std::vector<WheelSpeeds> activeWheels(const WorldConfig& cfg, int ticks) {
+  World w(cfg, 1, 1, 0, 21);
+  w.setPose(0, {0, -15, 0});
+  w.setPose(1, {0, 0, 0});
+  std::vector<WheelSpeeds> out;
+  for (int k = 0; k < ticks; ++k) {
+    w.controlTick(Controller{});  // the shepherd stands still whatever its motor noise
+    out.push_back(w.wheels(1));
+    for (int s = 0; s < 10; ++s) w.physicsStep();
+  }
+  return out;
+}
+
+TEST(Active, WalkOrdersDifferOnlyInHowTheyCombine) {
+  WorldConfig cfg;
+  cfg.goal.x_cm = 5000;
+  const double limit = cfg.active.speed * cfg.max_wheel_speed_cm_s;
+  auto with = [&](WalkOrder order, double motor_noise) {
+    WorldConfig c = cfg;
+    c.active.order = order;
+    c.motor_noise = motor_noise;
+    return activeWheels(c, 300);
+  };
+  // without motor noise, every order is clamp(force + walk)
+  const auto plain = with(WalkOrder::kWalkMotorClamp, 0);
+  for (WalkOrder o : {WalkOrder::kMotorWalkClamp, WalkOrder::kWalkClampMotor, WalkOrder::kWalkClamp}) {
+    const auto other = with(o, 0);
+    for (std::size_t k = 0; k < plain.size(); ++k) {
+      EXPECT_EQ(other[k].left_cm_s, plain[k].left_cm_s);
+      EXPECT_EQ(other[k].right_cm_s, plain[k].right_cm_s);
+    }
+  }
+  // walk-clamp leaves the motor noise out: the same wheels as with motor noise 0
+  const auto no_motor = with(WalkOrder::kWalkClamp, 0.05);
+  for (std::size_t k = 0; k < plain.size(); ++k) EXPECT_EQ(no_motor[k].left_cm_s, plain[k].left_cm_s);
+  // the default and motor-walk-clamp stay within the limit; walk-clamp-motor, whose
+  // factor comes after the clamp, goes over it by up to the motor noise
+  double over = 0;
+  for (WalkOrder o : {WalkOrder::kWalkMotorClamp, WalkOrder::kMotorWalkClamp, WalkOrder::kWalkClampMotor}) {
+    bool differs = false;
+    const auto ws = with(o, 0.05);
+    for (std::size_t k = 0; k < ws.size(); ++k) {
+      const double m = std::max(std::abs(ws[k].left_cm_s), std::abs(ws[k].right_cm_s));
+      if (o == WalkOrder::kWalkClampMotor) {
+        over = std::max(over, m - limit);
+        EXPECT_LE(m, limit * 1.05 + 1e-12);
+      } else {
+        EXPECT_LE(m, limit + 1e-12);
+      }
+      differs |= ws[k].left_cm_s != plain[k].left_cm_s;
+    }
+    EXPECT_TRUE(differs);
+  }
+  EXPECT_GT(over, 0.0);
+}
 
 TEST(Active, TurnsTowardsTheForce) {
   // a shepherd on the element's right pushes it left: the left turn shows as wr > wl

@@ -129,6 +129,8 @@ class Storage {
   long countExperiments(const ExperimentFilter& filter);
   // The newest experiment with this resolved-spec hash.
   std::optional<long> findByHash(const std::string& hash);
+  // Every experiment of this kind and name, newest first, with its specs.
+  std::vector<ExperimentRow> experimentsNamed(const std::string& kind, const std::string& name);
   // Experiments still queued or running (to resume), oldest first.
   std::vector<long> unfinished();
   void setStatus(long id, Status status, const std::string& error = "");

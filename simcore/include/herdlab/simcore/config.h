@@ -44,6 +44,16 @@ struct SensorNoiseConfig {
   bool any() const { return goal_fp > 0 || goal_fn > 0 || element_fp > 0 || element_fn > 0; }
 };
 
+// The order in which an active element's wheel speed gets its random walk (W), the motor
+// noise factor (M) and the clamp to +-speed*s (C). The published text adds the walk
+// "before truncating"; where the motor noise goes it does not say (docs: readings).
+enum class WalkOrder {
+  kWalkMotorClamp,  // "walk-motor-clamp": clamp(M * (C1 f + eta)), the default
+  kMotorWalkClamp,  // "motor-walk-clamp": clamp(M * C1 f + eta)
+  kWalkClampMotor,  // "walk-clamp-motor": M * clamp(C1 f + eta), up to 5 % over the limit
+  kWalkClamp,       // "walk-clamp": clamp(C1 f + eta), no motor noise on elements
+};
+
 // SPEC 3: active elements' flight rule.
 struct ActiveConfig {
   double k_el = 100.0;               // repulsion gain from other elements (cm^2 units)
@@ -52,8 +62,11 @@ struct ActiveConfig {
   double d_sh_cm = 50.0;             // shepherd neighbourhood radius (centre distance)
   double c1 = 2.0;                   // forward gain: cm/s per unit of force
   double c2 = 1.3;                   // turning gain: cm/s per unit of force
-  double wheel_noise_std_cm_s = 1.0; // std of the N(0, sigma) random walk on each wheel
+  // std of the N(0, sigma^2) random walk on each wheel: the published N(0, 1) read in
+  // normalised wheel units (1 = max_wheel_speed, 12.8 cm/s); 1.0 is the cm/s reading
+  double wheel_noise_std_cm_s = 12.8;
   double speed = 0.5;                // wheel speed limit as a fraction of max_wheel_speed
+  WalkOrder order = WalkOrder::kWalkMotorClamp;  // random walk, motor noise and clamp
 };
 
 // SPEC 3: passive elements' ground friction (Enki's model).
