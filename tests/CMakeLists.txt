@@ -11,7 +11,7 @@ endfunction()
 herdlab_test(simcore_tests
   SOURCES simcore/sensors_test.cpp simcore/world_test.cpp simcore/metrics_test.cpp
           simcore/rng_test.cpp simcore/config_test.cpp simcore/trial_test.cpp
-          simcore/box2d_timer_test.cpp simcore/cmaes_test.cpp
+          simcore/box2d_timer_test.cpp simcore/cmaes_test.cpp simcore/engagement_test.cpp
   LIBS simcore box2d::box2d)
 
 herdlab_test(jobs_tests

@@ -43,7 +43,10 @@ Reading SensorGeometry::sense(double x, double y, double hx, double hy,
       dist = along - std::sqrt(rad * rad - perp * perp);
     } else {
       // a cone of half-angle a: seen if the centre lies inside it, or the disk reaches the
-      // nearer boundary ray; distance = centre distance - radius
+      // nearer boundary ray; distance = centre distance - radius. Most bodies are far
+      // from the cone: farther from the nearer boundary's line than the radius (the ray is
+      // part of that line, so the disk cannot reach it), they are rejected at once
+      if (perp * cos_a_ - along * sin_a_ > rad) continue;
       const bool centre_inside = along > 0 && perp * cos_a_ <= along * sin_a_;
       if (!centre_inside) {
         const double s = cross >= 0 ? 1.0 : -1.0;

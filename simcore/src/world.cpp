@@ -11,6 +11,19 @@ int box2dTimerDisabled();  // box2d_timer.cpp
 }
 namespace {
 constexpr int kPlacementAttempts = 100000;
+
+// Box2D's length unit is the decimetre (velocities in dm/s), converted here at the
+// boundary: configs, state and outputs stay in cm. Box2D 2.4 is tuned for bodies of
+// 0.1-10 units; in cm an e-puck (3.7) moves 0.128 units a step, more than the 0.1 units
+// by which the broad phase pads each box, so every body was re-inserted into the tree
+// every step. In dm (radius 0.37, 0.0128 units a step) a box lasts about ten steps, and
+// Box2D's linear slop of 0.005 units allows 0.05 cm of overlap (1.4 % of a radius).
+constexpr double kUnitsPerCm = 0.1;
+constexpr double kCmPerUnit = 10.0;
+b2Vec2 toBox2d(double x_cm, double y_cm) {
+  return b2Vec2(static_cast<float>(x_cm * kUnitsPerCm), static_cast<float>(y_cm * kUnitsPerCm));
+}
+float toBox2d(double cm) { return static_cast<float>(cm * kUnitsPerCm); }
 [[maybe_unused]] const int kTimerLinked = detail::box2dTimerDisabled();
 
 // One active element's wheel from its force term, random walk, motor factor and limit
@@ -45,20 +58,16 @@ World::World(const WorldConfig& config, int shepherds, int active, int passive,
   // the goal object: static cylinder, restitution 0.9
   b2BodyDef goal_def;
   goal_def.type = b2_staticBody;
-  goal_def.position.Set(static_cast<float>(config.goal.x_cm), static_cast<float>(config.goal.y_cm));
+  goal_def.position = toBox2d(config.goal.x_cm, config.goal.y_cm);
   b2Body* goal = world_->CreateBody(&goal_def);
   b2CircleShape goal_shape;
-  goal_shape.m_radius = static_cast<float>(config.goal.radius_cm);
+  goal_shape.m_radius = toBox2d(config.goal.radius_cm);
   b2FixtureDef goal_fix;
   goal_fix.shape = &goal_shape;
   goal_fix.friction = 0.0f;
   goal_fix.restitution = static_cast<float>(config.restitution.goal);
-  goal_fix.restitutionThreshold = static_cast<float>(kRestitutionThresholdCmS);
+  goal_fix.restitutionThreshold = toBox2d(kRestitutionThresholdCmS);
   goal->CreateFixture(&goal_fix);
-
-  // the ground that passive elements rub against
-  b2BodyDef ground_def;
-  ground_ = world_->CreateBody(&ground_def);
 
   const int n = shepherds + active + passive;
   bodies_.reserve(n);
@@ -71,6 +80,8 @@ World::World(const WorldConfig& config, int shepherds, int active, int passive,
     bodies_.push_back(createBody(k));
   }
   drive_.assign(n, Drive{});
+  state_.assign(n, BodyState{});
+  near_.assign(n, 0);
   readings_.assign(shepherds, Reading{});
   disks_.resize(n + 1);
   disks_[n] = Disk{config.goal.x_cm, config.goal.y_cm, config.goal.radius_cm, BodyKind::kGoal};
@@ -85,31 +96,20 @@ b2Body* World::createBody(BodyKind kind) {
   const WorldConfig& c = config_;
   b2BodyDef def;
   def.type = b2_dynamicBody;
-  if (kind == BodyKind::kPassive) {
-    def.linearDamping = static_cast<float>(c.passive.viscous_per_s);
-    def.angularDamping = static_cast<float>(c.passive.viscous_per_s);
-  }
+  def.fixedRotation = true;  // headings are integrated here (see BodyState)
+  def.enabled = false;       // free until it comes within reach of something
+  if (kind == BodyKind::kPassive) def.linearDamping = static_cast<float>(c.passive.viscous_per_s);
   b2Body* body = world_->CreateBody(&def);
   b2CircleShape shape;
-  shape.m_radius = static_cast<float>(c.body.radius_cm);
+  shape.m_radius = toBox2d(c.body.radius_cm);
   b2FixtureDef fix;
   fix.shape = &shape;
-  fix.density = static_cast<float>(c.body.mass_g / (M_PI * c.body.radius_cm * c.body.radius_cm));
+  const double radius_units = c.body.radius_cm * kUnitsPerCm;
+  fix.density = static_cast<float>(c.body.mass_g / (M_PI * radius_units * radius_units));
   fix.friction = 0.0f;  // no tangential friction between bodies (Enki)
   fix.restitution = static_cast<float>(c.restitution.mobile);
-  fix.restitutionThreshold = static_cast<float>(kRestitutionThresholdCmS);
+  fix.restitutionThreshold = toBox2d(kRestitutionThresholdCmS);
   body->CreateFixture(&fix);
-  if (kind == BodyKind::kPassive && c.passive.mu > 0) {
-    // Enki's ground friction: a capped impulse against the ground (SPEC 3)
-    b2FrictionJointDef jd;
-    jd.bodyA = ground_;
-    jd.bodyB = body;
-    jd.localAnchorA.SetZero();
-    jd.localAnchorB.SetZero();
-    jd.maxForce = static_cast<float>(c.passive.mu * kEnkiGravity * body->GetMass());
-    jd.maxTorque = static_cast<float>(c.passive.mu * kEnkiGravity * body->GetInertia());
-    world_->CreateJoint(&jd);
-  }
   return body;
 }
 
@@ -155,49 +155,51 @@ bool World::placeRandomly() {
 }
 
 void World::setPose(int body, Pose p) {
-  bodies_[body]->SetTransform(b2Vec2(static_cast<float>(p.x), static_cast<float>(p.y)),
-                              static_cast<float>(p.heading));
-  bodies_[body]->SetAwake(true);
+  BodyState& b = state_[body];
+  b.x = p.x;
+  b.y = p.y;
+  b.heading = p.heading;
+  b.cos_h = std::cos(p.heading);
+  b.sin_h = std::sin(p.heading);
+  if (b.engaged) {
+    bodies_[body]->SetTransform(toBox2d(p.x, p.y), 0.0f);
+    bodies_[body]->SetAwake(true);
+  }
+  candidates_jumped_ = true;  // positions jumped: find the candidates again
 }
 
 void World::setVelocity(int body, double vx, double vy, double omega) {
-  bodies_[body]->SetLinearVelocity(b2Vec2(static_cast<float>(vx), static_cast<float>(vy)));
-  bodies_[body]->SetAngularVelocity(static_cast<float>(omega));
+  BodyState& b = state_[body];
+  b.vx = vx;
+  b.vy = vy;
+  b.omega = omega;
+  if (b.engaged) bodies_[body]->SetLinearVelocity(toBox2d(vx, vy));
+  candidates_jumped_ = true;  // speeds jumped
 }
 
 Pose World::pose(int body) const {
-  const b2Transform& t = bodies_[body]->GetTransform();
-  return Pose{t.p.x, t.p.y, bodies_[body]->GetAngle()};
+  const BodyState& b = state_[body];
+  return Pose{b.x, b.y, b.heading};
 }
 
-Vec2d World::velocity(int body) const {
-  const b2Vec2 v = bodies_[body]->GetLinearVelocity();
-  return Vec2d{v.x, v.y};
-}
+Vec2d World::velocity(int body) const { return Vec2d{state_[body].vx, state_[body].vy}; }
 
-double World::angularVelocity(int body) const { return bodies_[body]->GetAngularVelocity(); }
+double World::angularVelocity(int body) const { return state_[body].omega; }
 
 void World::elementPositions(std::vector<Vec2d>& out) const {
   out.resize(elementCount());
-  for (int j = 0; j < elementCount(); ++j) {
-    const b2Vec2& p = bodies_[shepherds_ + j]->GetPosition();
-    out[j] = Vec2d{p.x, p.y};
-  }
+  for (int j = 0; j < elementCount(); ++j) out[j] = Vec2d{state_[shepherds_ + j].x, state_[shepherds_ + j].y};
 }
 
 void World::refreshDisks() const {
   const double r = config_.body.radius_cm;
-  for (int i = 0; i < bodyCount(); ++i) {
-    const b2Vec2& p = bodies_[i]->GetPosition();
-    disks_[i] = Disk{p.x, p.y, r, kinds_[i]};
-  }
+  for (int i = 0; i < bodyCount(); ++i) disks_[i] = Disk{state_[i].x, state_[i].y, r, kinds_[i]};
 }
 
 Reading World::trueReading(int shepherd) const {
   refreshDisks();
-  const b2Rot& q = bodies_[shepherd]->GetTransform().q;
-  const Disk& me = disks_[shepherd];
-  return sensors_.sense(me.x, me.y, q.c, q.s, disks_, shepherd);
+  const BodyState& b = state_[shepherd];
+  return sensors_.sense(b.x, b.y, b.cos_h, b.sin_h, disks_, shepherd);
 }
 
 void World::setWheels(int body, double wl, double wr) {
@@ -209,6 +211,7 @@ void World::setWheels(int body, double wl, double wr) {
   const double half = 0.5 * d.omega_rad_s * config_.physics_dt_s;
   d.cos_half = std::cos(half);
   d.sin_half = std::sin(half);
+  state_[body].omega = d.omega_rad_s;
 }
 
 void World::controlTick(const Controller& controller) {
@@ -217,11 +220,16 @@ void World::controlTick(const Controller& controller) {
   const double mn = c.motor_noise;
   const bool noisy = c.sensor_noise.any();
   refreshDisks();
+  // the heading's unit vector, turned step by step since the last tick, anew from it
+  for (int i = 0; i < shepherds_ + active_; ++i) {
+    state_[i].cos_h = std::cos(state_[i].heading);
+    state_[i].sin_h = std::sin(state_[i].heading);
+  }
 
   // shepherds: sense, look up the controller, motor noise, clamp to [-s, s]
   for (int i = 0; i < shepherds_; ++i) {
-    const b2Rot& q = bodies_[i]->GetTransform().q;
-    Reading rd = sensors_.sense(disks_[i].x, disks_[i].y, q.c, q.s, disks_, i);
+    const BodyState& b = state_[i];
+    Reading rd = sensors_.sense(b.x, b.y, b.cos_h, b.sin_h, disks_, i);
     if (noisy) rd = applySensorNoise(rd, c.sensor_noise, sensor_rng_);
     readings_[i] = rd;
     const int I = rd.value();
@@ -234,24 +242,28 @@ void World::controlTick(const Controller& controller) {
   const double limit = c.active.speed * s;
   const double d_el2 = c.active.d_el_cm * c.active.d_el_cm;
   const double d_sh2 = c.active.d_sh_cm * c.active.d_sh_cm;
-  const int n = bodyCount();
+  const double reach = std::max(c.active.d_el_cm, c.active.d_sh_cm);
+  if (active_ > 0) sortByX();
   for (int i = shepherds_; i < shepherds_ + active_; ++i) {
     const Disk& me = disks_[i];
     double fx = 0, fy = 0;
-    for (int j = 0; j < n; ++j) {
-      if (j == i) continue;
+    // the bodies within reach in x, nearest first on each side (sorted by x)
+    auto add = [&](int j) {
       const double dx = me.x - disks_[j].x, dy = me.y - disks_[j].y;  // from j to i
       const double d2 = dx * dx + dy * dy;
       const bool shepherd = j < shepherds_;
-      if (d2 <= 0 || d2 > (shepherd ? d_sh2 : d_el2)) continue;
+      if (d2 <= 0 || d2 > (shepherd ? d_sh2 : d_el2)) return;
       // k * r_hat / d^2 = k * (x_i - x_j) / d^3
       const double w = (shepherd ? c.active.k_sh : c.active.k_el) / (d2 * std::sqrt(d2));
       fx += w * dx;
       fy += w * dy;
-    }
-    const b2Rot& q = bodies_[i]->GetTransform().q;
-    const double f_fwd = fx * q.c + fy * q.s;    // along the heading
-    const double f_left = -fx * q.s + fy * q.c;  // to the element's left
+    };
+    const int at = rank_[i];
+    for (int k = at - 1; k >= 0 && me.x - disks_[order_[k]].x <= reach; --k) add(order_[k]);
+    for (int k = at + 1; k < static_cast<int>(order_.size()) && disks_[order_[k]].x - me.x <= reach; ++k) add(order_[k]);
+    const BodyState& b = state_[i];
+    const double f_fwd = fx * b.cos_h + fy * b.sin_h;    // along the heading
+    const double f_left = -fx * b.sin_h + fy * b.cos_h;  // to the element's left
     // the random walk and the motor noise are drawn in the same order whatever the
     // order they are applied in, so every order sees the same random numbers
     const double eta_l = c.active.wheel_noise_std_cm_s * element_rng_.normal();
@@ -263,24 +275,227 @@ void World::controlTick(const Controller& controller) {
     setWheels(i, activeWheel(c.active.order, base_l, eta_l, m_l, limit),
               activeWheel(c.active.order, base_r, eta_r, m_r, limit));
   }
+
+  // the fastest wheel of this period bounds every robot's speed until the next tick
+  robot_speed_bound_ = 0;
+  for (int i = 0; i < shepherds_ + active_; ++i)
+    robot_speed_bound_ = std::max({robot_speed_bound_, std::abs(drive_[i].wheels.left_cm_s),
+                                   std::abs(drive_[i].wheels.right_cm_s)});
+  steps_since_candidates_ = -1;  // a new period: new candidates at its first step
+}
+
+// Whatever happens within one physics step, no body is faster than twice the fastest of
+// the robots' wheels and the bodies' present speeds: a velocity-driven robot can shoot an
+// element off at most at (1 + restitution) times its own speed, and collisions between
+// equal masses never make a body faster than that.
+double World::speedBound() const {
+  double v2 = 0;
+  for (const BodyState& b : state_) v2 = std::max(v2, b.vx * b.vx + b.vy * b.vy);
+  return 2.0 * std::max(robot_speed_bound_, std::sqrt(v2));
+}
+
+namespace {
+// How close, beyond touching, a body must come to something before Box2D takes it: the
+// most that two bodies can close in one step, and half a centimetre more. It leaves Box2D
+// only once it is kRelease farther than that from everything.
+double engageGap(double speed_bound, double dt) { return 2.0 * speed_bound * dt + 0.5; }
+constexpr double kReleaseCm = 1.5;
+}  // namespace
+
+void World::refreshCandidates(double speed_bound) {
+  // every pair that can come within reach (touching + engage gap + release) before the
+  // period ends, with the bodies at most speed_bound fast, and a centimetre to spare
+  const WorldConfig& c = config_;
+  const int n = bodyCount();
+  const double period = config_.stepsPerControl() * c.physics_dt_s;
+  const double reach = engageGap(speed_bound, c.physics_dt_s) + kReleaseCm + 2.0 * speed_bound * period + 1.0;
+  const double pair = 2.0 * c.body.radius_cm + reach;
+  const double goal = c.goal.radius_cm + c.body.radius_cm + reach;
+  // a pair that is within reach now but was not a candidate moved farther than bounded
+  const double touch_gap = 2.0 * c.body.radius_cm + engageGap(speed_bound, c.physics_dt_s);
+  std::vector<std::pair<int, int>> previous;
+  const bool check = !candidates_jumped_;
+  if (check) previous.swap(candidates_);
+  candidates_.clear();
+  goal_candidates_.clear();
+  // sweep along x: only bodies closer than `pair` in x can be closer than it at all
+  sortByX();
+  for (int k = 0; k < n; ++k) {
+    const int i = order_[k];
+    const BodyState& a = state_[i];
+    const double gx = a.x - c.goal.x_cm, gy = a.y - c.goal.y_cm;
+    if (gx * gx + gy * gy < goal * goal) goal_candidates_.push_back(i);
+    for (int l = k + 1; l < n && state_[order_[l]].x - a.x < pair; ++l) {
+      const int j = order_[l];
+      const double dx = a.x - state_[j].x, dy = a.y - state_[j].y;
+      const double d2 = dx * dx + dy * dy;
+      if (d2 >= pair * pair) continue;
+      const std::pair<int, int> p = std::minmax(i, j);
+      candidates_.push_back(p);
+      if (check && d2 < touch_gap * touch_gap && !std::binary_search(previous.begin(), previous.end(), p))
+        ++missed_contacts_;
+    }
+  }
+  std::sort(candidates_.begin(), candidates_.end());
+  steps_since_candidates_ = 0;
+  candidates_jumped_ = false;
+}
+
+void World::sortByX() {
+  // insertion sort: between control periods the order barely changes
+  const int n = bodyCount();
+  if (static_cast<int>(order_.size()) != n) {
+    order_.resize(n);
+    for (int i = 0; i < n; ++i) order_[i] = i;
+  }
+  for (int k = 1; k < n; ++k) {
+    const int i = order_[k];
+    const double x = state_[i].x;
+    int l = k - 1;
+    for (; l >= 0 && state_[order_[l]].x > x; --l) order_[l + 1] = order_[l];
+    order_[l + 1] = i;
+  }
+  rank_.resize(n);
+  for (int k = 0; k < n; ++k) rank_[order_[k]] = k;
+}
+
+void World::engage(int body) {
+  BodyState& s = state_[body];
+  b2Body* b = bodies_[body];
+  b->SetTransform(toBox2d(s.x, s.y), 0.0f);
+  b->SetEnabled(true);
+  b->SetLinearVelocity(toBox2d(s.vx, s.vy));
+  b->SetAwake(true);
+  s.engaged = true;
+  ++engaged_count_;
+}
+
+void World::release(int body) {
+  bodies_[body]->SetEnabled(false);
+  state_[body].engaged = false;
+  --engaged_count_;
+}
+
+void World::updateEngagement() {
+  const WorldConfig& c = config_;
+  const double bound = speedBound();
+  if (candidates_jumped_ || steps_since_candidates_ < 0 || steps_since_candidates_ >= c.stepsPerControl())
+    refreshCandidates(bound);
+  ++steps_since_candidates_;
+  const double gap = engageGap(bound, c.physics_dt_s);
+  const double touch = 2.0 * c.body.radius_cm;
+  const double in_pair = touch + gap, out_pair = in_pair + kReleaseCm;
+  const double in_goal = c.goal.radius_cm + c.body.radius_cm + gap, out_goal = in_goal + kReleaseCm;
+  // near_: 2 within the engage gap of something, 1 within the release gap, 0 neither
+  std::fill(near_.begin(), near_.end(), 0);
+  auto mark = [&](int i, double d2, double in, double out) {
+    if (d2 < in * in) near_[i] = 2;
+    else if (d2 < out * out && near_[i] == 0) near_[i] = 1;
+  };
+  for (int i : goal_candidates_) {
+    const double gx = state_[i].x - c.goal.x_cm, gy = state_[i].y - c.goal.y_cm;
+    mark(i, gx * gx + gy * gy, in_goal, out_goal);
+  }
+  for (const auto& [i, j] : candidates_) {
+    const BodyState& a = state_[i];
+    const BodyState& b = state_[j];
+    const double dx = a.x - b.x, dy = a.y - b.y;
+    const double d2 = dx * dx + dy * dy;
+    if (d2 < touch * touch && !a.engaged && !b.engaged) ++missed_contacts_;  // overlapping unseen
+    mark(i, d2, in_pair, out_pair);
+    mark(j, d2, in_pair, out_pair);
+  }
+  const int n = bodyCount();
+  if (!c.solver.free_flight) std::fill(near_.begin(), near_.end(), 2);
+  for (int i = 0; i < n; ++i) {
+    if (!state_[i].engaged && near_[i] == 2) engage(i);
+    else if (state_[i].engaged && near_[i] == 0) release(i);
+  }
 }
 
 void World::physicsStep() {
+  const WorldConfig& c = config_;
+  const double dt = c.physics_dt_s;
+  updateEngagement();
+  const int n = bodyCount();
+  body_steps_ += n;
+  engaged_body_steps_ += engaged_count_;
+
   // robots do not slip: their velocity is set before every step, along the mid-step
   // heading theta + omega dt / 2 (Enki); contacts act on it within the step
   const int robots = shepherds_ + active_;
   for (int i = 0; i < robots; ++i) {
     const Drive& d = drive_[i];
-    b2Body* b = bodies_[i];
-    const b2Rot& q = b->GetTransform().q;
-    const double hc = q.c * d.cos_half - q.s * d.sin_half;
-    const double hs = q.s * d.cos_half + q.c * d.sin_half;
-    b->SetLinearVelocity(b2Vec2(static_cast<float>(d.forward_cm_s * hc),
-                                static_cast<float>(d.forward_cm_s * hs)));
-    b->SetAngularVelocity(static_cast<float>(d.omega_rad_s));
+    BodyState& s = state_[i];
+    const double hc = s.cos_h * d.cos_half - s.sin_h * d.sin_half;
+    const double hs = s.sin_h * d.cos_half + s.cos_h * d.sin_half;
+    s.vx = d.forward_cm_s * hc;
+    s.vy = d.forward_cm_s * hs;
+    if (s.engaged)
+      bodies_[i]->SetLinearVelocity(toBox2d(s.vx, s.vy));
   }
-  world_->Step(static_cast<float>(config_.physics_dt_s), config_.solver.velocity_iterations,
-               config_.solver.position_iterations);
+  // passive elements: Enki's ground friction, a capped impulse each step (SPEC 3) that
+  // stops a body rather than reversing it; Box2D adds the viscous damping to engaged ones
+  const double dv = c.passive.mu * kEnkiGravity * dt;
+  for (int i = robots; i < n; ++i) {
+    BodyState& s = state_[i];
+    if (s.engaged) {
+      const b2Vec2 v = bodies_[i]->GetLinearVelocity();
+      s.vx = v.x * kCmPerUnit;
+      s.vy = v.y * kCmPerUnit;
+    }
+    const double speed2 = s.vx * s.vx + s.vy * s.vy;
+    if (speed2 > 0) {
+      const double speed = std::sqrt(speed2);
+      const double keep = speed <= dv ? 0.0 : (speed - dv) / speed;
+      s.vx *= keep;
+      s.vy *= keep;
+      if (s.engaged) bodies_[i]->SetLinearVelocity(toBox2d(s.vx, s.vy));
+    }
+    if (s.omega != 0) s.omega = std::abs(s.omega) <= dv ? 0.0 : s.omega - std::copysign(dv, s.omega);
+  }
+
+  if (engaged_count_ > 0)
+    world_->Step(static_cast<float>(dt), c.solver.velocity_iterations, c.solver.position_iterations);
+
+  // engaged bodies: as Box2D left them; free ones move as Box2D would move them
+  const double damp = 1.0 / (1.0 + dt * c.passive.viscous_per_s);
+  for (int i = 0; i < n; ++i) {
+    BodyState& s = state_[i];
+    const bool passive = i >= robots;
+    if (s.engaged) {
+      const b2Body* b = bodies_[i];
+      const b2Vec2& p = b->GetPosition();
+      const b2Vec2& v = b->GetLinearVelocity();
+      s.x = p.x * kCmPerUnit;
+      s.y = p.y * kCmPerUnit;
+      s.vx = v.x * kCmPerUnit;
+      s.vy = v.y * kCmPerUnit;
+    } else {
+      if (passive) {
+        s.vx *= damp;
+        s.vy *= damp;
+      }
+      s.x += dt * s.vx;
+      s.y += dt * s.vy;
+    }
+    if (passive) s.omega *= damp;
+    if (s.omega != 0) {
+      // the heading turns by omega dt; robots keep its unit vector exactly by rotation
+      s.heading += dt * s.omega;
+      if (passive) {
+        s.cos_h = std::cos(s.heading);
+        s.sin_h = std::sin(s.heading);
+      } else {
+        const Drive& d = drive_[i];
+        const double c2 = d.cos_half * d.cos_half - d.sin_half * d.sin_half;  // cos(omega dt)
+        const double s2 = 2.0 * d.sin_half * d.cos_half;                      // sin(omega dt)
+        const double hc = s.cos_h * c2 - s.sin_h * s2;
+        s.sin_h = s.sin_h * c2 + s.cos_h * s2;
+        s.cos_h = hc;
+      }
+    }
+  }
 }
 
 }  // namespace herdlab

@@ -199,7 +199,10 @@ TEST(Active, ZeroSpeedNeverMoves) {
   EXPECT_EQ(w.pose(2).x, 8.0);
 }
 
-TEST(Passive, PushedAtAtLeast90PercentOfShepherdSpeed) {
+// SPEC 2: a robot is never slowed by friction and pushes a passive element at nearly its
+// own speed; Enki's figure is 12.66 of 12.8 cm/s. herdlab's Box2D contact (restitution
+// 0.81 against the element's friction each step) gives 12.55; within 1 % of Enki's.
+TEST(Passive, PushedAtEnkisSpeed) {
   const WorldConfig cfg = quietWorld();
   World w(cfg, 1, 0, 1, 2);
   w.setPose(0, {0, 0, 0});
@@ -208,8 +211,7 @@ TEST(Passive, PushedAtAtLeast90PercentOfShepherdSpeed) {
   const Pose start = w.pose(1);
   run(w, uniform(1, 1), 4);
   const double speed = (w.pose(1).x - start.x) / 4.0;
-  EXPECT_GE(speed, 0.9 * 12.8);
-  EXPECT_LE(speed, 12.8 * 1.01);
+  EXPECT_NEAR(speed, 12.66, 0.01 * 12.66);
   EXPECT_GT(w.pose(1).x, w.pose(0).x);  // still in front
 }
 

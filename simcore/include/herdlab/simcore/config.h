@@ -98,6 +98,9 @@ struct SolverConfig {
   int velocity_iterations = 8;
   int position_iterations = 3;
   bool allow_sleeping = true;  // sleeping leaves results unchanged (bodies at rest)
+  // bodies that cannot touch anything within a step move outside Box2D (World); false
+  // keeps every body in Box2D at every step, to check that this changes nothing
+  bool free_flight = true;
 };
 
 // SPEC 1-3: the whole world. Read-only during a trial.

@@ -79,21 +79,66 @@ class World {
     double forward_cm_s = 0, omega_rad_s = 0;
     double cos_half = 1, sin_half = 0;  // rotation by omega * dt / 2 (mid-step heading)
   };
+  // Every body's state, kept here in double precision; Box2D holds a body only while it
+  // is engaged, i.e. may touch another body or the goal within the next physics step.
+  // A body that cannot touch anything moves freely, exactly as Box2D would move it without
+  // contacts (x += v dt, with the passive elements' friction and damping), for a fraction
+  // of the cost (docs: performance). Box2D's bodies have a fixed rotation: circles without
+  // friction never exert torque on each other, so each heading is integrated here.
+  struct BodyState {
+    double x = 0, y = 0;            // cm
+    double heading = 0;             // rad
+    double cos_h = 1, sin_h = 0;    // the heading as a unit vector (robots; others lazily)
+    double vx = 0, vy = 0;          // cm/s
+    double omega = 0;               // rad/s
+    bool engaged = false;           // in Box2D this step
+  };
   void refreshDisks() const;
   void setWheels(int body, double wl, double wr);
   b2Body* createBody(BodyKind kind);
+  // Which bodies Box2D must hold for the next step (and the candidates for it, once per
+  // control period); moves bodies in and out of Box2D.
+  void updateEngagement();
+  void refreshCandidates(double speed_bound);
+  void engage(int body);
+  // order_: the bodies sorted by x, rank_[i]: where body i is in it
+  void sortByX();
+  void release(int body);
+  double speedBound() const;
 
   const WorldConfig& config_;
   int shepherds_, active_, passive_;
   std::unique_ptr<b2World> world_;
-  b2Body* ground_ = nullptr;
   std::vector<b2Body*> bodies_;
   std::vector<BodyKind> kinds_;
   std::vector<Drive> drive_;
+  std::vector<BodyState> state_;
   std::vector<Reading> readings_;
   mutable std::vector<Disk> disks_;  // bodies then the goal, as the sensors see them
   SensorGeometry sensors_;
   Rng init_rng_, motor_rng_, element_rng_, sensor_rng_;
+  // pairs of bodies that may come within reach of each other in this control period,
+  // and bodies that may reach the goal; rebuilt every control period
+  std::vector<std::pair<int, int>> candidates_;
+  std::vector<int> goal_candidates_;
+  int steps_since_candidates_ = -1;  // -1: rebuild before the next step
+  bool candidates_jumped_ = true;    // a pose or speed was set: rebuild, and do not
+                                     // count pairs that jumped into reach as missed
+  double robot_speed_bound_ = 0;     // the fastest wheel of this control period, cm/s
+  int engaged_count_ = 0;
+  std::vector<std::uint8_t> near_;   // scratch: per body, within reach this step
+  std::vector<int> order_, rank_;
+ public:
+  // Pairs that came within contact reach without having been candidates, or touched while
+  // both moved freely: 0 unless the engagement bounds are wrong (tests check it).
+  long missedContacts() const { return missed_contacts_; }
+  // How many body-steps Box2D held, and how many there were (for the benchmarks).
+  long engagedBodySteps() const { return engaged_body_steps_; }
+  long bodySteps() const { return body_steps_; }
+
+ private:
+  long missed_contacts_ = 0;
+  long engaged_body_steps_ = 0, body_steps_ = 0;
 };
 
 }  // namespace herdlab
