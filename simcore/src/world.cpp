@@ -242,25 +242,31 @@ void World::controlTick(const Controller& controller) {
   const double limit = c.active.speed * s;
   const double d_el2 = c.active.d_el_cm * c.active.d_el_cm;
   const double d_sh2 = c.active.d_sh_cm * c.active.d_sh_cm;
-  const double reach = std::max(c.active.d_el_cm, c.active.d_sh_cm);
   if (active_ > 0) sortByX();
   for (int i = shepherds_; i < shepherds_ + active_; ++i) {
     const Disk& me = disks_[i];
     double fx = 0, fy = 0;
-    // the bodies within reach in x, nearest first on each side (sorted by x)
-    auto add = [&](int j) {
+    // k * r_hat / d^2 = k * (x_i - x_j) / d^3 for the bodies j within d of i
+    auto add = [&](int j, double k, double d_max2) {
       const double dx = me.x - disks_[j].x, dy = me.y - disks_[j].y;  // from j to i
       const double d2 = dx * dx + dy * dy;
-      const bool shepherd = j < shepherds_;
-      if (d2 <= 0 || d2 > (shepherd ? d_sh2 : d_el2)) return;
-      // k * r_hat / d^2 = k * (x_i - x_j) / d^3
-      const double w = (shepherd ? c.active.k_sh : c.active.k_el) / (d2 * std::sqrt(d2));
+      if (d2 <= 0 || d2 > d_max2) return;
+      const double w = k / (d2 * std::sqrt(d2));
       fx += w * dx;
       fy += w * dy;
     };
-    const int at = rank_[i];
-    for (int k = at - 1; k >= 0 && me.x - disks_[order_[k]].x <= reach; --k) add(order_[k]);
-    for (int k = at + 1; k < static_cast<int>(order_.size()) && disks_[order_[k]].x - me.x <= reach; ++k) add(order_[k]);
+    // other elements within d_el, then shepherds within d_sh, each list sorted by x and
+    // scanned outwards from i's place until the x distance alone is too far
+    const int at = element_rank_[i - shepherds_];
+    const int ne = static_cast<int>(element_order_.size());
+    for (int k = at - 1; k >= 0 && me.x - disks_[element_order_[k]].x <= c.active.d_el_cm; --k)
+      add(element_order_[k], c.active.k_el, d_el2);
+    for (int k = at + 1; k < ne && disks_[element_order_[k]].x - me.x <= c.active.d_el_cm; ++k)
+      add(element_order_[k], c.active.k_el, d_el2);
+    const auto first = std::lower_bound(shepherd_order_.begin(), shepherd_order_.end(), me.x - c.active.d_sh_cm,
+                                        [&](int j, double x) { return disks_[j].x < x; });
+    for (auto it = first; it != shepherd_order_.end() && disks_[*it].x - me.x <= c.active.d_sh_cm; ++it)
+      add(*it, c.active.k_sh, d_sh2);
     const BodyState& b = state_[i];
     const double f_fwd = fx * b.cos_h + fy * b.sin_h;    // along the heading
     const double f_left = -fx * b.sin_h + fy * b.cos_h;  // to the element's left
@@ -284,38 +290,38 @@ void World::controlTick(const Controller& controller) {
   steps_since_candidates_ = -1;  // a new period: new candidates at its first step
 }
 
-// Whatever happens within one physics step, no body is faster than twice the fastest of
-// the robots' wheels and the bodies' present speeds: a velocity-driven robot can shoot an
-// element off at most at (1 + restitution) times its own speed, and collisions between
-// equal masses never make a body faster than that.
-double World::speedBound() const {
+// The fastest any body moves now: the robots' fastest wheel of this control period (a
+// robot's speed is set from its wheels before every step) and every body's present speed.
+double World::fastestSpeed() const {
   double v2 = 0;
   for (const BodyState& b : state_) v2 = std::max(v2, b.vx * b.vx + b.vy * b.vy);
-  return 2.0 * std::max(robot_speed_bound_, std::sqrt(v2));
+  return std::max(robot_speed_bound_, std::sqrt(v2));
 }
 
 namespace {
 // How close, beyond touching, a body must come to something before Box2D takes it: the
-// most that two bodies can close in one step, and half a centimetre more. It leaves Box2D
-// only once it is kRelease farther than that from everything.
-double engageGap(double speed_bound, double dt) { return 2.0 * speed_bound * dt + 0.5; }
+// most that two bodies can close in one step, and half a centimetre more. Within one step
+// no body becomes faster than twice the fastest now: a velocity-driven robot shoots an
+// element off at most at (1 + restitution) times its own speed, and collisions between
+// equal masses make nothing faster than that. A body leaves Box2D only once it is
+// kReleaseCm farther than that from everything.
+double engageGap(double fastest, double dt) { return 2.0 * (2.0 * fastest) * dt + 0.5; }
 constexpr double kReleaseCm = 1.5;
+// Candidates are found for bodies up to this much faster than the fastest now; a body
+// that gets faster than that (kicked by a collision) makes them be found again at once.
+constexpr double kCandidateHeadroom = 1.25;
 }  // namespace
 
-void World::refreshCandidates(double speed_bound) {
+void World::refreshCandidates(double fastest) {
   // every pair that can come within reach (touching + engage gap + release) before the
-  // period ends, with the bodies at most speed_bound fast, and a centimetre to spare
+  // period ends, while no body is faster than `bound`, and a centimetre to spare
   const WorldConfig& c = config_;
   const int n = bodyCount();
+  const double bound = kCandidateHeadroom * fastest;
   const double period = config_.stepsPerControl() * c.physics_dt_s;
-  const double reach = engageGap(speed_bound, c.physics_dt_s) + kReleaseCm + 2.0 * speed_bound * period + 1.0;
+  const double reach = engageGap(bound, c.physics_dt_s) + kReleaseCm + 2.0 * bound * period + 1.0;
   const double pair = 2.0 * c.body.radius_cm + reach;
   const double goal = c.goal.radius_cm + c.body.radius_cm + reach;
-  // a pair that is within reach now but was not a candidate moved farther than bounded
-  const double touch_gap = 2.0 * c.body.radius_cm + engageGap(speed_bound, c.physics_dt_s);
-  std::vector<std::pair<int, int>> previous;
-  const bool check = !candidates_jumped_;
-  if (check) previous.swap(candidates_);
   candidates_.clear();
   goal_candidates_.clear();
   // sweep along x: only bodies closer than `pair` in x can be closer than it at all
@@ -328,15 +334,10 @@ void World::refreshCandidates(double speed_bound) {
     for (int l = k + 1; l < n && state_[order_[l]].x - a.x < pair; ++l) {
       const int j = order_[l];
       const double dx = a.x - state_[j].x, dy = a.y - state_[j].y;
-      const double d2 = dx * dx + dy * dy;
-      if (d2 >= pair * pair) continue;
-      const std::pair<int, int> p = std::minmax(i, j);
-      candidates_.push_back(p);
-      if (check && d2 < touch_gap * touch_gap && !std::binary_search(previous.begin(), previous.end(), p))
-        ++missed_contacts_;
+      if (dx * dx + dy * dy < pair * pair) candidates_.emplace_back(i, j);
     }
   }
-  std::sort(candidates_.begin(), candidates_.end());
+  candidate_speed_bound_ = bound;
   steps_since_candidates_ = 0;
   candidates_jumped_ = false;
 }
@@ -355,8 +356,18 @@ void World::sortByX() {
     for (; l >= 0 && state_[order_[l]].x > x; --l) order_[l + 1] = order_[l];
     order_[l + 1] = i;
   }
-  rank_.resize(n);
-  for (int k = 0; k < n; ++k) rank_[order_[k]] = k;
+  // the same order split into shepherds and elements, and where each element is
+  shepherd_order_.clear();
+  element_order_.clear();
+  element_rank_.resize(static_cast<std::size_t>(n - shepherds_));
+  for (int i : order_) {
+    if (i < shepherds_) {
+      shepherd_order_.push_back(i);
+    } else {
+      element_rank_[static_cast<std::size_t>(i - shepherds_)] = static_cast<int>(element_order_.size());
+      element_order_.push_back(i);
+    }
+  }
 }
 
 void World::engage(int body) {
@@ -378,32 +389,37 @@ void World::release(int body) {
 
 void World::updateEngagement() {
   const WorldConfig& c = config_;
-  const double bound = speedBound();
-  if (candidates_jumped_ || steps_since_candidates_ < 0 || steps_since_candidates_ >= c.stepsPerControl())
-    refreshCandidates(bound);
+  const double fastest = fastestSpeed();
+  // a new control period, a jump, or a body faster than the candidates were found for
+  if (candidates_jumped_ || steps_since_candidates_ < 0 || steps_since_candidates_ >= c.stepsPerControl() ||
+      fastest > candidate_speed_bound_) {
+    if (!candidates_jumped_ && steps_since_candidates_ > 0 && fastest > candidate_speed_bound_) ++speed_rebuilds_;
+    refreshCandidates(fastest);
+  }
   ++steps_since_candidates_;
-  const double gap = engageGap(bound, c.physics_dt_s);
+  const double gap = engageGap(fastest, c.physics_dt_s);
   const double touch = 2.0 * c.body.radius_cm;
   const double in_pair = touch + gap, out_pair = in_pair + kReleaseCm;
   const double in_goal = c.goal.radius_cm + c.body.radius_cm + gap, out_goal = in_goal + kReleaseCm;
   // near_: 2 within the engage gap of something, 1 within the release gap, 0 neither
   std::fill(near_.begin(), near_.end(), 0);
-  auto mark = [&](int i, double d2, double in, double out) {
-    if (d2 < in * in) near_[i] = 2;
-    else if (d2 < out * out && near_[i] == 0) near_[i] = 1;
-  };
+  const double in_goal2 = in_goal * in_goal, out_goal2 = out_goal * out_goal;
   for (int i : goal_candidates_) {
     const double gx = state_[i].x - c.goal.x_cm, gy = state_[i].y - c.goal.y_cm;
-    mark(i, gx * gx + gy * gy, in_goal, out_goal);
+    const double d2 = gx * gx + gy * gy;
+    if (d2 < out_goal2) near_[i] = d2 < in_goal2 ? 2 : 1;
   }
+  const double in2 = in_pair * in_pair, out2 = out_pair * out_pair, touch2 = touch * touch;
   for (const auto& [i, j] : candidates_) {
     const BodyState& a = state_[i];
     const BodyState& b = state_[j];
     const double dx = a.x - b.x, dy = a.y - b.y;
     const double d2 = dx * dx + dy * dy;
-    if (d2 < touch * touch && !a.engaged && !b.engaged) ++missed_contacts_;  // overlapping unseen
-    mark(i, d2, in_pair, out_pair);
-    mark(j, d2, in_pair, out_pair);
+    if (d2 >= out2) continue;  // most candidates, most of the time
+    const std::uint8_t level = d2 < in2 ? 2 : 1;
+    near_[i] = std::max(near_[i], level);
+    near_[j] = std::max(near_[j], level);
+    if (d2 < touch2 && !a.engaged && !b.engaged) ++missed_contacts_;  // overlapping unseen
   }
   const int n = bodyCount();
   if (!c.solver.free_flight) std::fill(near_.begin(), near_.end(), 2);

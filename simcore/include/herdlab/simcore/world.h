@@ -99,12 +99,13 @@ class World {
   // Which bodies Box2D must hold for the next step (and the candidates for it, once per
   // control period); moves bodies in and out of Box2D.
   void updateEngagement();
-  void refreshCandidates(double speed_bound);
+  void refreshCandidates(double fastest);
   void engage(int body);
-  // order_: the bodies sorted by x, rank_[i]: where body i is in it
+  // order_: the bodies sorted by x; shepherd_order_ and element_order_ the same split by
+  // kind, element_rank_[i - m]: where element i is in element_order_
   void sortByX();
   void release(int body);
-  double speedBound() const;
+  double fastestSpeed() const;
 
   const WorldConfig& config_;
   int shepherds_, active_, passive_;
@@ -125,19 +126,23 @@ class World {
   bool candidates_jumped_ = true;    // a pose or speed was set: rebuild, and do not
                                      // count pairs that jumped into reach as missed
   double robot_speed_bound_ = 0;     // the fastest wheel of this control period, cm/s
+  double candidate_speed_bound_ = 0; // the speed the candidates were found for, cm/s
   int engaged_count_ = 0;
   std::vector<std::uint8_t> near_;   // scratch: per body, within reach this step
-  std::vector<int> order_, rank_;
+  std::vector<int> order_, shepherd_order_, element_order_, element_rank_;
  public:
-  // Pairs that came within contact reach without having been candidates, or touched while
-  // both moved freely: 0 unless the engagement bounds are wrong (tests check it).
+  // Pairs of bodies that touched while both moved freely: 0 unless the engagement bounds
+  // are wrong (tests check it).
   long missedContacts() const { return missed_contacts_; }
+  // Times a body got faster than the candidates of its period were found for (they were
+  // found again at once).
+  long speedRebuilds() const { return speed_rebuilds_; }
   // How many body-steps Box2D held, and how many there were (for the benchmarks).
   long engagedBodySteps() const { return engaged_body_steps_; }
   long bodySteps() const { return body_steps_; }
 
  private:
-  long missed_contacts_ = 0;
+  long missed_contacts_ = 0, speed_rebuilds_ = 0;
   long engaged_body_steps_ = 0, body_steps_ = 0;
 };
 
