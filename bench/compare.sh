@@ -14,7 +14,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 rev="${1:-427f21a}"
 reps="${2:-5}"
-new="$PWD/build/herdlab"
+new="${HERDLAB_NEW:-$PWD/build/herdlab}"  # HERDLAB_NEW: another binary of this tree (e.g. a copy)
 [ -x "$new" ] || { echo "compare.sh: build this tree first (cmake --build build)" >&2; exit 2; }
 sha="$(git rev-parse --short "$rev^{commit}")" || { echo "compare.sh: no revision $rev" >&2; exit 2; }
 tree="$(cd .. && pwd)/herdlab-compare-$sha"
