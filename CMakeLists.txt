@@ -12,6 +12,10 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(HERDLAB_BUILD_TESTS "Build the tests" ON)
 option(HERDLAB_BUILD_BENCHMARKS "Build the benchmarks" ON)
 option(HERDLAB_FUZZ "Build the libFuzzer targets (clang) and the fuzz target" OFF)
+# thread: ThreadSanitizer; address: AddressSanitizer with UndefinedBehaviorSanitizer.
+# .ci/run builds both and runs the storage, pool and server tests in them.
+set(HERDLAB_SANITIZE "" CACHE STRING "Build with sanitizers: thread, or address (with undefined)")
+set_property(CACHE HERDLAB_SANITIZE PROPERTY STRINGS "" thread address)
 # MPI (`mpirun -np K herdlab run SPEC.json`): AUTO builds it in when an MPI library is found
 set(HERDLAB_MPI AUTO CACHE STRING "Build herdlab run's MPI mode: AUTO, ON or OFF")
 set_property(CACHE HERDLAB_MPI PROPERTY STRINGS AUTO ON OFF)
@@ -37,6 +41,17 @@ elseif(HERDLAB_MPI STREQUAL "AUTO" AND NOT HERDLAB_FUZZ)
   set(HERDLAB_HAVE_MPI ${MPI_CXX_FOUND})
 endif()
 message(STATUS "herdlab: MPI mode ${HERDLAB_HAVE_MPI}")
+
+if(HERDLAB_SANITIZE STREQUAL "thread")
+  add_compile_options(-fsanitize=thread -g -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+elseif(HERDLAB_SANITIZE STREQUAL "address")
+  # every finding stops the process (a server under test exits, so its test fails)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -g -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+elseif(NOT HERDLAB_SANITIZE STREQUAL "")
+  message(FATAL_ERROR "HERDLAB_SANITIZE must be thread, address or empty, not '${HERDLAB_SANITIZE}'")
+endif()
 
 if(HERDLAB_FUZZ)
   # coverage and sanitizers for every library the fuzz targets reach

@@ -1,11 +1,20 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Sanitizer builds (HERDLAB_SANITIZE): the first finding ends the process with an error,
+# in the test and in every `herdlab` it starts (they inherit the environment).
+set(herdlab_test_env "")
+if(HERDLAB_SANITIZE STREQUAL "thread")
+  set(herdlab_test_env "TSAN_OPTIONS=halt_on_error=1 second_deadlock_stack=1 suppressions=${CMAKE_CURRENT_SOURCE_DIR}/sanitizers/tsan.supp")
+elseif(HERDLAB_SANITIZE STREQUAL "address")
+  set(herdlab_test_env "ASAN_OPTIONS=detect_leaks=1 abort_on_error=0;UBSAN_OPTIONS=print_stacktrace=1 halt_on_error=1")
+endif()
+
 function(herdlab_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main herdlab_warnings)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${herdlab_test_env}")
 endfunction()
 
 herdlab_test(simcore_tests

@@ -132,16 +132,24 @@ SimulateRequest parseSimulateRequest(const json& request, const ControllerLookup
   return r;
 }
 
-SimulateResult simulate(const SimulateRequest& req, int threads) {
-  std::vector<TrialResult> results(req.trials);
-  parallelFor(req.trials, threads, [&](int i) {
-    const TrialSetup setup{.shepherds = req.shepherds, .active = req.active, .passive = req.passive,
-                           .duration_s = req.duration_s, .controller = req.controller.values,
-                           .seed = trialSeed(req.seed, 0, static_cast<std::uint64_t>(i)),
-                           .trajectory_every = i == 0 ? req.trajectory_every : 0};
-    results[i] = runTrial(req.world, setup);
-  });
+std::vector<TrialSetup> trialSetups(const SimulateRequest& req) {
+  std::vector<TrialSetup> setups;
+  for (int i = 0; i < req.trials; ++i)
+    setups.push_back({.shepherds = req.shepherds, .active = req.active, .passive = req.passive,
+                      .duration_s = req.duration_s, .controller = req.controller.values,
+                      .seed = trialSeed(req.seed, 0, static_cast<std::uint64_t>(i)),
+                      .trajectory_every = i == 0 ? req.trajectory_every : 0});
+  return setups;
+}
 
+SimulateResult simulate(const SimulateRequest& req, int threads) {
+  const std::vector<TrialSetup> setups = trialSetups(req);
+  std::vector<TrialResult> results(setups.size());
+  parallelFor(req.trials, threads, [&](int i) { results[i] = runTrial(req.world, setups[i]); });
+  return summarize(req, std::move(results));
+}
+
+SimulateResult summarize(const SimulateRequest& req, std::vector<TrialResult> results) {
   SimulateResult out;
   json& s = out.summary;
   s["setup"] = {

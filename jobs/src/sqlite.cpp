@@ -4,6 +4,15 @@
 
 namespace herdlab::jobs {
 
+namespace {
+// SqliteError, or DatabaseBusy for the result codes that mean "locked by someone else"
+[[noreturn]] void fail(int rc, const std::string& message) {
+  const int primary = rc & 0xff;
+  if (primary == SQLITE_BUSY || primary == SQLITE_LOCKED) throw DatabaseBusy(message);
+  throw SqliteError(message);
+}
+}  // namespace
+
 Database::Database(const std::string& path) {
   const int rc = sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr);
   if (rc != SQLITE_OK) {
@@ -19,10 +28,11 @@ Database::~Database() { sqlite3_close_v2(db_); }
 
 void Database::exec(const std::string& sql) {
   char* err = nullptr;
-  if (sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
+  const int rc = sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err);
+  if (rc != SQLITE_OK) {
     const std::string msg = err ? err : sqlite3_errmsg(db_);
     sqlite3_free(err);
-    throw SqliteError("SQL failed (" + sql.substr(0, 60) + "): " + msg);
+    fail(rc, "SQL failed (" + sql.substr(0, 60) + "): " + msg);
   }
 }
 
@@ -30,8 +40,8 @@ long long Database::lastInsertId() const { return sqlite3_last_insert_rowid(db_)
 int Database::changes() const { return sqlite3_changes(db_); }
 
 Statement::Statement(Database& db, const char* sql) : db_(db.handle()), sql_(sql) {
-  if (sqlite3_prepare_v2(db_, sql, -1, &stmt_, nullptr) != SQLITE_OK)
-    throw SqliteError("cannot prepare (" + sql_.substr(0, 60) + "): " + sqlite3_errmsg(db_));
+  if (const int rc = sqlite3_prepare_v2(db_, sql, -1, &stmt_, nullptr); rc != SQLITE_OK)
+    fail(rc, "cannot prepare (" + sql_.substr(0, 60) + "): " + sqlite3_errmsg(db_));
 }
 
 Statement::~Statement() { sqlite3_finalize(stmt_); }
@@ -63,7 +73,7 @@ bool Statement::step() {
   const int rc = sqlite3_step(stmt_);
   if (rc == SQLITE_ROW) return true;
   if (rc == SQLITE_DONE) return false;
-  throw SqliteError("SQL failed (" + sql_.substr(0, 60) + "): " + sqlite3_errmsg(db_));
+  fail(rc, "SQL failed (" + sql_.substr(0, 60) + "): " + sqlite3_errmsg(db_));
 }
 
 void Statement::run() {

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
@@ -18,6 +19,10 @@ namespace herdlab::jobs {
 using nlohmann::json;
 
 namespace {
+// SQLite's own wait for a lock, per statement; write() tries again after it, up to
+// StorageOptions::busy_wait in all
+constexpr int kBusyTimeoutMs = 1000;
+
 const char* kStatusNames[] = {"queued", "running", "done", "failed", "cancelled"};
 
 json parseOr(const std::string& text, json fallback = nullptr) {
@@ -138,7 +143,7 @@ Storage::ReadLease::ReadLease(Storage& s) : storage_(&s) {
   }
   if (!db_) {
     db_ = new Database(s.path_);
-    db_->exec("PRAGMA busy_timeout = 5000");
+    db_->exec("PRAGMA busy_timeout = " + std::to_string(s.busyTimeoutMs()));
     db_->exec("PRAGMA query_only = ON");
   }
 }
@@ -151,15 +156,17 @@ Storage::ReadLease::~ReadLease() {
 
 Storage::ReadLease Storage::readLease() { return ReadLease(*this); }
 
+long Storage::busyTimeoutMs() const { return std::min<long>(kBusyTimeoutMs, static_cast<long>(options_.busy_wait.count())); }
+
 int Storage::schemaVersion() { return migrations().empty() ? 0 : migrations().back().version; }
 
-Storage::Storage(const std::string& path) : path_(path) {
+Storage::Storage(const std::string& path, StorageOptions options) : path_(path), options_(options) {
   if (path != ":memory:") {
     const std::filesystem::path parent = std::filesystem::path(path).parent_path();
     if (!parent.empty()) std::filesystem::create_directories(parent);
   }
   db_ = std::make_unique<Database>(path);
-  db_->exec("PRAGMA busy_timeout = 5000");
+  db_->exec("PRAGMA busy_timeout = " + std::to_string(busyTimeoutMs()));
   db_->exec("PRAGMA journal_mode = WAL");
   db_->exec("PRAGMA synchronous = NORMAL");
   db_->exec("PRAGMA foreign_keys = ON");
@@ -173,17 +180,37 @@ Storage::Storage(const std::string& path) : path_(path) {
 
 void Storage::migrate() {
   std::lock_guard<std::mutex> lock(mutex_);
-  Statement v(*db_, "PRAGMA user_version");
-  v.step();
-  const int current = static_cast<int>(v.columnInt(0));
-  v.reset();
+  auto userVersion = [&] {
+    Statement v(*db_, "PRAGMA user_version");
+    v.step();
+    return static_cast<int>(v.columnInt(0));
+  };
+  const int current = userVersion();
   if (current > schemaVersion())
     throw SqliteError("database " + path_ + " has schema version " + std::to_string(current) +
                       ", newer than this herdlab (" + std::to_string(schemaVersion()) + ")");
+  if (current == schemaVersion()) return;
+  // a migration may rebuild a table that others reference (003): with foreign keys on,
+  // dropping the old one would delete every row that points to it. The pragma has no
+  // effect inside a transaction, so it is set around them; each migration checks that
+  // every reference still holds before it commits.
+  db_->exec("PRAGMA foreign_keys = OFF");
+  struct KeysBackOn {
+    Database& db;
+    ~KeysBackOn() {
+      try {
+        db.exec("PRAGMA foreign_keys = ON");
+      } catch (...) {
+      }
+    }
+  } keys_back_on{*db_};
   for (const Migration& m : migrations()) {
-    if (m.version <= current) continue;
     Transaction tx(*db_);
+    // read again under the write lock: another process may have migrated meanwhile
+    if (m.version <= userVersion()) continue;
     db_->exec(m.sql);
+    Statement check(*db_, "PRAGMA foreign_key_check");
+    if (check.step()) throw SqliteError("migration " + m.name + " broke a reference in table " + check.columnText(0));
     db_->exec("PRAGMA user_version = " + std::to_string(m.version));
     tx.commit();
   }

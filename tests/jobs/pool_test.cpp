@@ -3,10 +3,15 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <condition_variable>
 #include <filesystem>
 #include <sstream>
+#include <thread>
 
 #include "herdlab/jobs/results.h"
+#include "herdlab/jobs/simulate.h"
+#include "herdlab/jobs/sqlite.h"
 
 namespace herdlab::jobs {
 namespace {
@@ -144,17 +149,23 @@ TEST(Pool, NoiseAtZeroEqualsNoNoise) {
   EXPECT_NE(noisy[3], noisy[0]);  // p = 0.5 does change things
 }
 
-TEST(Pool, OneAndTwoWorkersGiveIdenticalResults) {
+TEST(Pool, OneTwoAndFourWorkersGiveIdenticalResults) {
   const json sweep = {{"kind", "sweep"}, {"seed", 12},
                       {"params", {{"controllers", {"A", "P"}}, {"parameters", {{"sensor_half_angle", {0, 2.5}}}}, {"trials", 4}, {"duration", 15}}}};
   const json evo = {{"kind", "evolution"}, {"seed", 12},
                     {"params", {{"generations", 3}, {"population", 5}, {"trials", 2}, {"duration", 10}, {"runs", 2}, {"post_evaluations", 3}}}};
-  Storage one(tempDb("1")), two(tempDb("2"));
+  Storage one(tempDb("1")), two(tempDb("2")), four(tempDb("4"));
   for (const json& spec : {sweep, evo}) {
     const Csv a = csvOf(one, runToEnd(one, spec, 1)), b = csvOf(two, runToEnd(two, spec, 2));
+    // more workers than cores: the scheduler, the commits and the evolution's barriers
+    // interleave every way (the ThreadSanitizer build runs this too)
+    const Csv c = csvOf(four, runToEnd(four, spec, 4));
     EXPECT_EQ(a.trials, b.trials);
     EXPECT_EQ(a.cells, b.cells);
     EXPECT_EQ(a.generations, b.generations);
+    EXPECT_EQ(a.trials, c.trials);
+    EXPECT_EQ(a.cells, c.cells);
+    EXPECT_EQ(a.generations, c.generations);
   }
   // the evolution's final controller was saved under a generated name
   const auto saved = one.controller("evolved-2");
@@ -216,6 +227,102 @@ TEST(Pool, EventsReportProgressStatusAndGenerations) {
   EXPECT_EQ(gens, 2);
   EXPECT_EQ(done, 1);
   EXPECT_EQ(last, 2 * 4 + 2);
+}
+
+// Issue 12: a job's lock was held across its commits and listener calls while the
+// scheduler, under the pool's lock, waited for it in next(); one slow commit or listener
+// held up every worker. Here a listener blocks on an evolution's first generation: the
+// other worker must still finish a second experiment meanwhile.
+TEST(Pool, ASlowListenerHoldsUpNoOtherExperiment) {
+  Storage s(tempDb());
+  PoolOptions o;
+  o.workers = 2;
+  Pool pool(s, o);
+  std::mutex m;
+  std::condition_variable cv;
+  bool blocked = false, release = false;
+  pool.subscribe([&](const Event& e) {
+    if (e.type != Event::Type::kGeneration) return;
+    std::unique_lock<std::mutex> lock(m);
+    if (blocked) return;
+    blocked = true;
+    cv.notify_all();
+    cv.wait_for(lock, std::chrono::seconds(60), [&] { return release; });  // bounded, should the test fail
+  });
+  const long evo = pool.submit({{"kind", "evolution"},
+                                {"params", {{"generations", 4}, {"population", 4}, {"trials", 1}, {"duration", 5}, {"runs", 1}, {"post_evaluations", 2}}}});
+  {
+    std::unique_lock<std::mutex> lock(m);
+    ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(30), [&] { return blocked; }));
+  }
+  const long other = pool.submit({{"kind", "evaluation"}, {"params", {{"trials", 6}, {"duration", 5}}}});
+  // wait() would block behind the stuck listener too if the scheduler did: poll storage
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (s.experiment(other)->status != Status::kDone && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_EQ(s.experiment(other)->status, Status::kDone);
+  {
+    std::lock_guard<std::mutex> lock(m);
+    release = true;
+  }
+  cv.notify_all();
+  EXPECT_EQ(pool.wait(evo), Status::kDone);
+  EXPECT_EQ(s.generations(evo).size(), 4u);  // the queued commits all went in, in order
+}
+
+// Issue 12, hole 5: a database another process held locked for longer than SQLite's
+// busy timeout failed the running experiment for good. Now it waits: the experiment ends
+// done, with the same bytes as one that was never held up.
+TEST(Pool, ABusyDatabaseDelaysAnExperimentButNeverFailsIt) {
+  const json sweep = {{"kind", "sweep"}, {"seed", 5},
+                      {"params", {{"controllers", {"A", "P"}}, {"parameters", {{"sensor_half_angle", {0, 2.5}}}}, {"trials", 20}, {"duration", 10}}}};
+  const json evo = {{"kind", "evolution"}, {"seed", 5},
+                    {"params", {{"generations", 4}, {"population", 4}, {"trials", 1}, {"duration", 10}, {"runs", 2}, {"post_evaluations", 3}}}};
+  Storage ref(tempDb("ref"));
+  const Csv expected_sweep = csvOf(ref, runToEnd(ref, sweep)), expected_evo = csvOf(ref, runToEnd(ref, evo));
+
+  const std::string path = tempDb("busy");
+  Storage s(path, StorageOptions{std::chrono::milliseconds(200)});  // gives up quickly: the pool must retry
+  Pool pool(s, PoolOptions{});
+  Database other(path);
+  const long a = pool.submit(sweep), b = pool.submit(evo);
+  // hold the database for 1.5 s, seven times the storage's own wait, once trials are committed
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (s.experiment(a)->trials_done == 0 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  other.exec("BEGIN EXCLUSIVE");
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  EXPECT_FALSE(isFinal(s.experiment(a)->status));
+  other.exec("COMMIT");
+  EXPECT_EQ(pool.wait(a), Status::kDone) << s.experiment(a)->error;
+  EXPECT_EQ(pool.wait(b), Status::kDone) << s.experiment(b)->error;
+  // (both databases number them 1 and 2)
+  const Csv got_sweep = csvOf(s, a), got_evo = csvOf(s, b);
+  EXPECT_EQ(got_sweep.trials, expected_sweep.trials);
+  EXPECT_EQ(got_sweep.cells, expected_sweep.cells);
+  EXPECT_EQ(got_evo.trials, expected_evo.trials);
+  EXPECT_EQ(got_evo.generations, expected_evo.generations);
+}
+
+// POST /trials runs its trials on the pool: the same outcomes as `herdlab simulate`,
+// and a request given up (its client left) stops at once.
+TEST(Pool, SynchronousTrialsRunOnTheWorkersAndStopWhenAbandoned) {
+  Storage s(tempDb());
+  Pool pool(s, PoolOptions{});
+  SimulateRequest req = parseSimulateRequest({{"controller", "P"}, {"trials", 3}, {"duration", 20}, {"seed", 9}});
+  const auto results = pool.runTrials(req.world, trialSetups(req));
+  ASSERT_TRUE(results);
+  EXPECT_EQ(summarize(req, *results).summary, simulate(req, 1).summary);
+
+  // 2 x 1 h of simulated time would take minutes; abandoned after 0.2 s it returns at once
+  SimulateRequest long_req = parseSimulateRequest({{"trials", 2}, {"duration", 3600}});
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto gone = pool.runTrials(long_req.world, trialSetups(long_req),
+                                   [&] { return std::chrono::steady_clock::now() - t0 > std::chrono::milliseconds(200); });
+  EXPECT_FALSE(gone);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(5));
+  // and the workers are free again
+  EXPECT_TRUE(pool.runTrials(req.world, trialSetups(req)));
 }
 
 }  // namespace

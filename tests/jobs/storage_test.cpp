@@ -2,8 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <ctime>
 #include <filesystem>
+#include <thread>
 
 #include "herdlab/jobs/migrations.h"
 #include "herdlab/jobs/results.h"
@@ -173,6 +175,79 @@ TEST(Storage, ControllerNamesAreUnique) {
   EXPECT_EQ(s.controller("mine")->values[7], 1.0);
   EXPECT_EQ(s.controller("mine")->values[0], 0.0);
   EXPECT_FALSE(s.controller("A")->experiment_id.has_value());
+}
+
+// Issue 12, hole 4: deleting the newest experiment handed its id to the next one.
+TEST(Storage, IdsAreNeverReusedAfterADelete) {
+  const std::string path = tempDb();
+  long newest = 0;
+  {
+    Storage s(path);
+    s.createExperiment("a", "ratio", {}, {}, "ha", 1, nullptr);
+    newest = s.createExperiment("b", "ratio", {}, {}, "hb", 1, nullptr);
+    ASSERT_TRUE(s.deleteExperiment(newest));
+    EXPECT_EQ(s.createExperiment("c", "ratio", {}, {}, "hc", 1, nullptr), newest + 1);
+    ASSERT_TRUE(s.deleteExperiment(newest + 1));
+  }
+  Storage again(path);  // remembered across processes too
+  EXPECT_EQ(again.createExperiment("d", "ratio", {}, {}, "hd", 1, nullptr), newest + 2);
+}
+
+// Migration 3 rebuilds the experiments table: every row keeps its id and everything that
+// points to it (trials, an evolved controller), and the largest id is never given again.
+TEST(Storage, MigrationToUniqueIdsKeepsEveryRowAndReference) {
+  const std::string path = tempDb();
+  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
+  {
+    // as schema version 2 left it: experiments 1 and 5 (2 to 4 were deleted), with trials
+    Database old(path);
+    old.exec(migrations().at(0).sql);
+    old.exec(migrations().at(1).sql);
+    old.exec("PRAGMA user_version = 2");
+    for (const char* id : {"1", "5"})
+      old.exec(std::string("INSERT INTO experiments (id, name, kind, spec, resolved, spec_hash, status, created_at, "
+                           "trials_total, trials_done, resumed_done) VALUES (") + id +
+               ", 'e', 'ratio', '{}', '{}', 'h', 'done', '2026-12-01T00:00:00.000Z', 2, 2, 2)");
+    old.exec("INSERT INTO trials VALUES (5, 0, 0, '7', 1, 3.5, 10, NULL), (5, 0, 1, '8', 0.5, NULL, 20, NULL)");
+    old.exec("INSERT INTO controllers VALUES ('evolved-5', '[0,0,0,0,0,0,0,0]', 'evolved', 5, '', '2026-12-01T00:00:00.000Z')");
+  }
+  Storage s(path);
+  EXPECT_EQ(s.integrityCheck(), "ok");
+  EXPECT_EQ(s.experiment(1)->name, "e");
+  EXPECT_EQ(s.experiment(5)->trials_done, 2);
+  EXPECT_EQ(s.experiment(5)->resumed_done, 2);
+  ASSERT_EQ(s.trials(5).size(), 2u);
+  EXPECT_EQ(s.trials(5)[1].seed, 8u);
+  EXPECT_EQ(s.controller("evolved-5")->experiment_id, 5);
+  ASSERT_TRUE(s.deleteExperiment(5));
+  EXPECT_TRUE(s.trials(5).empty());  // foreign keys are back on: deleting still cascades
+  EXPECT_FALSE(s.controller("evolved-5")->experiment_id.has_value());
+  EXPECT_EQ(s.createExperiment("new", "ratio", {}, {}, "hn", 1, nullptr), 6);
+}
+
+// Issue 12, hole 5: another process holding the database (`BEGIN EXCLUSIVE` in the
+// sqlite3 shell) made writes fail at once with SQL text. A write now waits for it.
+TEST(Storage, AWriteWaitsForABusyDatabaseThenSaysItIsBusy) {
+  const std::string path = tempDb();
+  Storage s(path, StorageOptions{std::chrono::milliseconds(400)});
+  const long id = s.createExperiment("x", "ratio", {}, {}, "h", 1, nullptr);
+  Database other(path);
+  other.exec("BEGIN EXCLUSIVE");
+  // released within the wait: the write goes through
+  std::thread release([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(150));
+    other.exec("COMMIT");
+  });
+  s.setStatus(id, Status::kRunning);
+  release.join();
+  EXPECT_EQ(s.experiment(id)->status, Status::kRunning);
+  // held for longer: DatabaseBusy, after about the wait, and nothing written
+  other.exec("BEGIN EXCLUSIVE");
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_THROW(s.setStatus(id, Status::kDone), DatabaseBusy);
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(400));
+  other.exec("ROLLBACK");
+  EXPECT_EQ(s.experiment(id)->status, Status::kRunning);
 }
 
 }  // namespace

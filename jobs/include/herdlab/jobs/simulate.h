@@ -53,6 +53,10 @@ struct SimulateResult {
 
 // Runs the trials on `threads` threads; trial i has seed trialSeed(seed, 0, i).
 SimulateResult simulate(const SimulateRequest& request, int threads);
+// The same in two halves, for trials run elsewhere (POST /trials: on the worker pool):
+// the setups of the request's trials, and the result of their outcomes (in that order).
+std::vector<TrialSetup> trialSetups(const SimulateRequest& request);
+SimulateResult summarize(const SimulateRequest& request, std::vector<TrialResult> results);
 
 // A trajectory for replay: {"every", "dt", "radius", "goal", "goal_region_radius",
 // "kinds", "frames": [{"t", "poses": [[x, y, heading], ...], "readings": [...]}]}.

@@ -1,5 +1,7 @@
 // A thin RAII layer over SQLite 3: a connection, prepared statements and transactions.
-// Failures throw SqliteError naming the statement and SQLite's message.
+// Failures throw SqliteError naming the statement and SQLite's message; a database that
+// another connection holds locked (SQLITE_BUSY, SQLITE_LOCKED) throws DatabaseBusy, so
+// that callers can wait and try again instead of failing.
 #pragma once
 
 #include <cstdint>
@@ -15,6 +17,13 @@ namespace herdlab::jobs {
 class SqliteError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
+};
+
+// The database is locked by another connection (another process's write, or its
+// `BEGIN EXCLUSIVE`) for longer than the connection's busy timeout.
+class DatabaseBusy : public SqliteError {
+ public:
+  using SqliteError::SqliteError;
 };
 
 class Database {

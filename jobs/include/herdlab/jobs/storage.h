@@ -1,12 +1,16 @@
 // herdlab's SQLite store: experiments, trials, cells, generations, runs, controllers.
 //
-// One writing connection in WAL mode with a busy timeout; every write is a BEGIN
-// IMMEDIATE transaction under the store's mutex, so there is one writer. Reads use a pool
+// One writing connection in WAL mode; every write is a BEGIN IMMEDIATE transaction under
+// the store's mutex, so there is one writer. A database that another process holds
+// locked is waited for (retried with backoff, up to StorageOptions::busy_wait), then
+// DatabaseBusy is thrown: never a failed experiment (the pool tries again), and for the
+// API a 503. Reads use a pool
 // of read-only connections (WAL readers do not wait for the writer, nor for each other). Migrations (schema/) are
 // applied at open, each in a transaction, and recorded in PRAGMA user_version. Storage
 // errors throw (SqliteError).
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -16,6 +20,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <thread>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -113,11 +118,17 @@ struct ExperimentFilter {
   int limit = 50, offset = 0;
 };
 
+struct StorageOptions {
+  // how long one write waits for a database that another connection holds locked
+  // before it throws DatabaseBusy
+  std::chrono::milliseconds busy_wait{5000};
+};
+
 class Storage {
  public:
   // Opens or creates the database at `path` (parent directories are created), migrates
   // it and seeds the preset controllers.
-  explicit Storage(const std::string& path);
+  explicit Storage(const std::string& path, StorageOptions options = {});
   static int schemaVersion();  // the newest migration
 
   long createExperiment(const std::string& name, const std::string& kind, const nlohmann::json& spec,
@@ -195,10 +206,26 @@ class Storage {
   ReadLease readLease();
 
   void migrate();
+  long busyTimeoutMs() const;  // SQLite's own wait per statement (at most busy_wait)
   // Every write: `fn` under the writer's lock, in one BEGIN IMMEDIATE transaction that is
   // committed when it returns (rolled back if it throws); returns what `fn` returns.
+  // While the database is busy (another process writes, or holds `BEGIN EXCLUSIVE`) the
+  // whole transaction is tried again, with the lock released between tries and a
+  // growing pause, until options_.busy_wait has passed; then DatabaseBusy is thrown.
   template <typename Fn>
   auto write(Fn&& fn) {
+    const auto give_up = std::chrono::steady_clock::now() + options_.busy_wait;
+    for (std::chrono::milliseconds pause{10};; pause = std::min(pause * 2, std::chrono::milliseconds(500))) {
+      try {
+        return writeOnce(fn);
+      } catch (const DatabaseBusy&) {
+        if (std::chrono::steady_clock::now() + pause > give_up) throw;
+      }
+      std::this_thread::sleep_for(pause);
+    }
+  }
+  template <typename Fn>
+  auto writeOnce(Fn& fn) {
     std::lock_guard<std::mutex> lock(mutex_);
     Transaction tx(*db_);
     if constexpr (std::is_void_v<std::invoke_result_t<Fn&>>) {
@@ -218,9 +245,10 @@ class Storage {
   void insertRun(long id, const RunRow& r);
   bool insertController(const ControllerRow& c);
   std::string path_;
-  std::mutex mutex_;
+  const StorageOptions options_;
+  std::mutex mutex_;  // the writer: guards db_ (and every statement on it)
   std::unique_ptr<Database> db_;
-  std::mutex readers_mutex_;
+  std::mutex readers_mutex_;  // guards readers_ (idle read connections)
   std::vector<std::unique_ptr<Database>> readers_;
 };
 
