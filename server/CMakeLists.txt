@@ -1,8 +1,20 @@
 # server: the `herdlab` executable. Thin: parse the command line or an HTTP request, call
 # jobs, serialise the answer. No SQL and no simcore includes here.
 add_library(herdlab_server STATIC
-  src/api.cpp
-  src/http_server.cpp
+  src/api.cpp                 # the route table and the one dispatch
+  src/downloads.cpp           # CSV downloads, streamed
+  src/events.cpp              # Server-Sent Events
+  src/http_codec.cpp          # HTTP/1.x framing, bytes in and out (no sockets)
+  src/http_server.cpp         # sockets, connection threads, limits, stop
+  src/metrics.cpp             # request counts and latency for /metrics
+  src/responses.cpp           # JSON answers and the error format
+  src/routes_controllers.cpp
+  src/routes_experiments.cpp
+  src/routes_service.cpp      # /health, /metrics, /openapi.json, /presets
+  src/routes_trials.cpp       # POST /trials, on the worker pool
+  src/security.cpp            # Host, Origin, Content-Type, token
+  src/static_files.cpp        # the dashboard's files, allowlisted
+  src/target.cpp              # request targets: decoding, route patterns
 )
 target_include_directories(herdlab_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(herdlab_server PUBLIC jobs Boost::headers Threads::Threads PRIVATE herdlab_warnings)

@@ -44,13 +44,14 @@ else()
 endif()
 
 herdlab_test(server_tests
-  SOURCES server/server_test.cpp server/test_server.cpp cli/run_process.cpp
-  LIBS nlohmann_json::nlohmann_json Boost::headers Threads::Threads)
+  SOURCES server/server_test.cpp server/security_test.cpp server/http_test.cpp server/trials_test.cpp
+          server/recovery_test.cpp server/serve_test.cpp server/test_server.cpp cli/run_process.cpp
+  LIBS nlohmann_json::nlohmann_json Boost::headers Threads::Threads SQLite::SQLite3)
 target_compile_definitions(server_tests PRIVATE HERDLAB_BIN="$<TARGET_FILE:herdlab>")
 add_dependencies(server_tests herdlab)
 
 herdlab_test(api_tests
-  SOURCES server/openapi_test.cpp
+  SOURCES server/openapi_test.cpp server/api_test.cpp
   LIBS herdlab_server)
 target_compile_definitions(api_tests PRIVATE HERDLAB_OPENAPI="${PROJECT_SOURCE_DIR}/schema/openapi.json")
 

@@ -1,121 +1,106 @@
 // The REST API as a pure handler: a parsed request in, a response out (Beast's
-// handle_request pattern). Sessions in http_server.cpp only move bytes. Nothing here
-// knows sockets; streaming responses (CSV, Server-Sent Events) write through a Sink.
+// http_server_async handle_request). The route table (Api::routes) is the only dispatch:
+// a request matches one of its {method, pattern, handler, query} rows or gets 404/405
+// (GET of anything else: the dashboard's static files); the OpenAPI test checks the
+// table against schema/openapi.json. Nothing here knows sockets; streamed responses (CSV,
+// Server-Sent Events) write through a Sink. The handlers live in routes_*.cpp, events.cpp
+// and downloads.cpp, one subject each.
 #pragma once
 
+#include <atomic>
 #include <chrono>
-#include <functional>
 #include <map>
-#include <mutex>
-#include <nlohmann/json.hpp>
 #include <string>
-#include <string_view>
-#include <utility>
 #include <vector>
 
 #include "herdlab/jobs/pool.h"
 #include "herdlab/jobs/storage.h"
+#include "message.h"
+#include "metrics.h"
+#include "security.h"
+#include "static_files.h"
 
 namespace herdlab::server {
 
-struct Request {
-  std::string method;  // "GET", "POST", ...
-  std::string target;  // path and query, as sent
-  std::map<std::string, std::string> headers;  // names in lower case
-  std::string body;
-  std::string header(const std::string& lower_name) const {
-    auto it = headers.find(lower_name);
-    return it == headers.end() ? std::string() : it->second;
-  }
+struct ApiOptions {
+  AccessPolicy access;        // token, and the names Host may carry
+  std::string web_dir;        // the dashboard's files; empty: none
+  int workers = 2;
+  int max_trial_requests = 8;  // POST /trials running at once; more get 503
 };
 
-// Where a streaming response writes; write() is false once the client has gone.
-class Sink {
- public:
-  virtual ~Sink() = default;
-  virtual bool write(std::string_view data) = 0;
-  virtual bool stopping() const = 0;  // the server is shutting down
+// What a handler gets: the request, its path parameters and its query (each name once,
+// only names the route takes).
+struct Call {
+  const Request& request;
+  std::map<std::string, std::string> params;  // {id}, {name}
+  std::map<std::string, std::string> query;   // a bare "?name" has the value ""
+  long id = 0;                                // {id}, checked to be a positive integer
 };
 
-struct Response {
-  int status = 200;
-  std::string content_type = "application/json";
-  std::string body;
-  std::vector<std::pair<std::string, std::string>> headers;
-  // set for streamed bodies (chunked): called once the headers are sent
-  std::function<void(Sink&)> stream;
-  std::string route;  // the matched route pattern, for metrics ("/experiments/{id}")
-};
+class Api;
 
 struct Route {
   std::string method;
   std::string pattern;  // OpenAPI style: /experiments/{id}
+  Response (Api::*handler)(const Call&);
+  std::vector<std::string> query;  // the query parameters it takes; any other is a 400
 };
 
-struct ApiOptions {
-  std::string token;    // empty: no authentication
-  std::string web_dir;  // static files; empty: none
-  int workers = 2;
-};
-
-// Requests by route and status code, and the server's own time per request (from the
-// request read to the response sent) as a histogram by route, for /metrics.
-class HttpMetrics {
- public:
-  void count(const std::string& route, int status);
-  void observe(const std::string& route, double seconds);
-  std::string prometheus() const;
-  static const std::vector<double>& buckets();  // upper bounds in seconds
-
- private:
-  struct Histogram {
-    std::vector<long> counts;  // per bucket, not cumulative; the last is +Inf
-    double sum = 0;
-    long n = 0;
-  };
-  mutable std::mutex mutex_;
-  std::map<std::pair<std::string, int>, long> counts_;
-  std::map<std::string, Histogram> durations_;
-};
+// A synchronous trial request's bound: trials x simulated seconds x bodies.
+inline constexpr double kMaxTrialBodySeconds = 300000;
 
 class Api {
  public:
   Api(jobs::Storage& storage, jobs::Pool& pool, ApiOptions options);
+  // Never throws: every failure is an error response.
   Response handle(const Request& request);
-  // Every API route (the static files under / are not listed).
   static const std::vector<Route>& routes();
   HttpMetrics& metrics() { return metrics_; }
-  // A JSON error response: {"error": {"message", "details": [{"pointer", "problem"}]}}.
-  static Response error(int status, const std::string& message, const jobs::Problems& details = {});
 
  private:
-  Response dispatch(const Request& request, const std::string& path, const std::map<std::string, std::string>& query);
-  Response health();
-  Response metricsText();
-  Response openapi();
-  Response presets();
-  Response listExperiments(const std::map<std::string, std::string>& query);
-  Response createExperiment(const Request& request, const std::map<std::string, std::string>& query);
-  Response getExperiment(long id);
-  Response deleteExperiment(long id);
-  Response cancelExperiment(long id);
-  Response results(long id, const std::map<std::string, std::string>& query);
-  Response csv(long id, const std::string& which);
-  Response events(long id);
-  Response listControllers();
-  Response getController(const std::string& name);
-  Response createController(const Request& request);
-  Response trial(const Request& request);
-  Response staticFile(const std::string& path);
+  Response dispatch(const Request& request, std::string& route);
+
+  // routes_service.cpp
+  Response health(const Call& c);
+  Response metricsText(const Call& c);
+  Response openapi(const Call& c);
+  Response presets(const Call& c);
+  // routes_experiments.cpp
+  Response listExperiments(const Call& c);
+  Response createExperiment(const Call& c);
+  Response getExperiment(const Call& c);
+  Response deleteExperiment(const Call& c);
+  Response cancelExperiment(const Call& c);
+  Response resumeExperiment(const Call& c);
+  Response results(const Call& c);
+  // downloads.cpp
+  Response trialsCsv(const Call& c);
+  Response cellsCsv(const Call& c);
+  Response generationsCsv(const Call& c);
+  Response csv(const Call& c, const std::string& which);
+  // events.cpp
+  Response events(const Call& c);
+  // routes_controllers.cpp
+  Response listControllers(const Call& c);
+  Response getController(const Call& c);
+  Response createController(const Call& c);
+  // routes_trials.cpp
+  Response runTrials(const Call& c);
 
   jobs::Storage& storage_;
   jobs::Pool& pool_;
-  ApiOptions options_;
+  const ApiOptions options_;
+  const Guard guard_;
+  const StaticFiles static_files_;
   HttpMetrics metrics_;
-  std::chrono::steady_clock::time_point started_;
+  const std::chrono::steady_clock::time_point started_;
+  // POST /trials: how many run now, and how each ended (for /metrics)
+  std::atomic<int> trial_requests_running_{0};
+  std::atomic<long> trial_requests_done_{0}, trial_requests_refused_{0}, trial_requests_abandoned_{0};
 };
 
-// Percent-decodes a path or query component; false on a malformed escape or a NUL.
-bool percentDecode(std::string_view in, std::string& out, bool plus_is_space);
+// A query flag: "", 1/0, true/false, yes/no, on/off in any case; nullopt for anything else.
+std::optional<bool> parseFlag(const std::string& value);
 
 }  // namespace herdlab::server

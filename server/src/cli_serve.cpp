@@ -4,6 +4,7 @@
 #include <signal.h>
 
 #include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -13,6 +14,7 @@
 #include "herdlab/jobs/pool.h"
 #include "herdlab/jobs/storage.h"
 #include "http_server.h"
+#include "security.h"
 
 #ifndef HERDLAB_DEFAULT_WEB_DIR
 #define HERDLAB_DEFAULT_WEB_DIR ""
@@ -27,7 +29,10 @@ struct ServeFlags {
   std::string db = "data/herdlab.db";
   int workers = 2;
   std::string web = HERDLAB_DEFAULT_WEB_DIR;
+  bool web_given = false;  // --web on the command line (the default may be missing: then no dashboard)
   std::string token;
+  std::vector<std::string> allow_hosts;
+  int max_trial_requests = 8;
   int max_connections = 256;
   double request_timeout_s = 10;
   int http_nice = 0;
@@ -47,15 +52,42 @@ int runServe(const ServeFlags& f) {
     std::cerr << "herdlab serve: --workers: must be in [1, 256]\n";
     return kExitUsage;
   }
+  if (f.max_trial_requests < 1) {
+    std::cerr << "herdlab serve: --max-trial-requests: must be >= 1\n";
+    return kExitUsage;
+  }
   std::string token = f.token;
   if (token.empty())
     if (const char* env = std::getenv("HERDLAB_TOKEN")) token = env;
+  boost::asio::ip::address address;
+  try {
+    address = server::resolveHost(f.host);
+  } catch (const std::exception& e) {
+    std::cerr << "herdlab serve: " << e.what() << "\n";
+    return kExitUsage;
+  }
   // beyond loopback, changes need a token: refuse to serve an open API to the network
-  const bool loopback = f.host == "localhost" || f.host == "::1" || f.host.rfind("127.", 0) == 0;
-  if (!loopback && token.empty()) {
+  if (!address.is_loopback() && token.empty()) {
     std::cerr << "herdlab serve: --host " << f.host
               << ": serving beyond loopback needs a token (--token or HERDLAB_TOKEN) for every change\n";
     return kExitUsage;
+  }
+  std::string web = f.web;
+  std::error_code ec;
+  if (!web.empty() && !std::filesystem::is_directory(web, ec)) {
+    if (f.web_given) {
+      std::cerr << "herdlab serve: --web " << web << ": no such folder (the dashboard's files: index.html, css/, js/, vendor/)\n";
+      return kExitUsage;
+    }
+    std::cerr << "herdlab serve: note: no dashboard (" << web << " is not there; --web DIR names its folder); serving the API only\n";
+    web.clear();
+  }
+  for (const std::string& h : f.allow_hosts) {
+    std::string name, port;
+    if (!server::splitAuthority(h, name, port) || !port.empty()) {
+      std::cerr << "herdlab serve: --allow-host " << h << ": must be a host name or address, without a port\n";
+      return kExitUsage;
+    }
   }
 
   // SIGINT and SIGTERM are taken by sigwait below, in this thread only
@@ -66,19 +98,27 @@ int runServe(const ServeFlags& f) {
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   signal(SIGPIPE, SIG_IGN);
 
-  jobs::Storage storage(f.db);  // created and migrated
+  // a request waits at most about 2 s for a database another process holds (then 503);
+  // the workers wait as long as it takes
+  jobs::Storage storage(f.db, jobs::StorageOptions{std::chrono::milliseconds(2000)});  // created and migrated
   jobs::PoolOptions po;
   po.workers = f.workers;
   po.worker_nice = f.worker_nice;
   jobs::Pool pool(storage, po);
   const int resumed = pool.resumeUnfinished();
   server::ApiOptions ao;
-  ao.token = token;
-  ao.web_dir = f.web;
+  ao.access.token = token;
+  // Host may name the address it listens on (as given and as resolved), and the --allow-host names
+  ao.access.hosts = f.allow_hosts;
+  ao.access.hosts.push_back(f.host);
+  ao.access.hosts.push_back(address.to_string());
+  ao.access.any_ip = address.is_unspecified();
+  ao.web_dir = web;
   ao.workers = f.workers;
+  ao.max_trial_requests = f.max_trial_requests;
   server::Api api(storage, pool, ao);
   server::ServerOptions so;
-  so.host = f.host;
+  so.host = address.to_string();
   so.port = static_cast<unsigned short>(f.port);
   so.max_connections = f.max_connections;
   so.request_timeout_ms = static_cast<int>(f.request_timeout_s * 1000);
@@ -91,8 +131,11 @@ int runServe(const ServeFlags& f) {
     return kExitFailure;
   }
   std::ostringstream line;  // one write: readers of the log see the whole line at once
-  line << "herdlab: serving on http://" << f.host << ":" << http.port() << " (database " << storage.path() << ", " << f.workers
-       << " workers, " << resumed << " experiments resumed" << (token.empty() ? "" : ", token required for changes") << ")\n";
+  const std::string url_host = f.host.find(':') != std::string::npos ? "[" + f.host + "]" : f.host;  // IPv6 in brackets
+  line << "herdlab: serving on http://" << url_host << ":" << http.port() << " (database " << storage.path() << ", "
+       << f.workers << (f.workers == 1 ? " worker, " : " workers, ") << resumed
+       << (resumed == 1 ? " experiment resumed" : " experiments resumed") << (token.empty() ? "" : ", token required for changes")
+       << (web.empty() ? ", no dashboard" : "") << ")\n";
   std::cerr << line.str() << std::flush;
 
   int sig = 0;
@@ -113,7 +156,14 @@ std::function<int()> addServeCommand(CLI::App& app) {
   cmd->add_option("--port", f->port, "Port (0: any free port, printed at start)")->capture_default_str();
   cmd->add_option("--db", f->db, "SQLite database (created and migrated if missing)")->capture_default_str();
   cmd->add_option("--workers", f->workers, "Simulation worker threads")->capture_default_str();
-  cmd->add_option("--web", f->web, "Folder of the dashboard's static files")->capture_default_str();
+  cmd->add_option_function<std::string>(
+         "--web", [f](const std::string& dir) { f->web = dir, f->web_given = true; }, "Folder of the dashboard's static files")
+      ->default_str(f->web);
+  cmd->add_option("--allow-host", f->allow_hosts,
+                  "A name this server may be reached by, besides localhost and its address (repeatable; e.g. behind a proxy)")
+      ->allow_extra_args(false);
+  cmd->add_option("--max-trial-requests", f->max_trial_requests, "POST /trials requests running at once (more get 503)")
+      ->capture_default_str();
   cmd->add_option("--token", f->token, "Require 'Authorization: Bearer TOKEN' for changes (or set HERDLAB_TOKEN)");
   cmd->add_option("--max-connections", f->max_connections, "Open connections at most")->capture_default_str();
   cmd->add_option("--request-timeout", f->request_timeout_s, "Seconds a request may take to arrive (slow clients are dropped)")

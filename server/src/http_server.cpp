@@ -1,5 +1,7 @@
 #include "http_server.h"
 
+#include <fcntl.h>
+#include <netdb.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
@@ -7,36 +9,41 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
-#include <boost/asio.hpp>
-#include <boost/beast/core.hpp>
-#include <boost/beast/http.hpp>
+#include <algorithm>
+#include <boost/asio/ip/tcp.hpp>
 #include <cerrno>
 #include <chrono>
-#include <cstdio>
-#include <iostream>
-#include <sstream>
+#include <cstring>
+#include <stdexcept>
+
+#include "responses.h"
 
 namespace herdlab::server {
 
 namespace net = boost::asio;
-namespace beast = boost::beast;
-namespace http = beast::http;
-using tcp = net::ip::tcp;
 using Clock = std::chrono::steady_clock;
 
-struct HttpServer::Impl {
-  net::io_context io;
-  tcp::acceptor acceptor{io};
+struct HttpServer::Connection {
+  int fd = -1;          // closed by its own thread as it ends, under mutex_
+  std::thread thread;   // set under mutex_ before the thread can end
+  bool idle = true;     // waiting for a request, nothing of one received yet
+  Clock::time_point idle_since = Clock::now();
+  bool evicted = false;  // closed to make room for a new connection
+  bool done = false;     // its thread has ended (join it)
 };
 
 namespace {
 
+constexpr int kWriteTimeoutMs = 30000;
+constexpr std::size_t kMaxRejected = 64;
+
 int msLeft(Clock::time_point deadline) {
-  return static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count());
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
+  return static_cast<int>(std::clamp<long long>(ms, 0, 1 << 30));
 }
 
 // Sends everything before the deadline (poll + send: a reader that stalls is dropped).
-bool sendAll(int fd, std::string_view data, Clock::time_point deadline) {
+bool sendAll(int fd, std::string_view data, Clock::time_point deadline = Clock::now() + std::chrono::milliseconds(kWriteTimeoutMs)) {
   while (!data.empty()) {
     const int left = msLeft(deadline);
     if (left <= 0) return false;
@@ -54,253 +61,298 @@ bool sendAll(int fd, std::string_view data, Clock::time_point deadline) {
   return true;
 }
 
-constexpr int kWriteTimeoutMs = 30000;
+// The client closed its end (or the connection broke): nobody reads an answer.
+bool peerGone(int fd) {
+  pollfd p{fd, POLLRDHUP, 0};
+  return ::poll(&p, 1, 0) > 0 && (p.revents & (POLLRDHUP | POLLHUP | POLLERR | POLLNVAL));
+}
 
-// Writes chunks of a streamed body (chunked transfer encoding).
+// Writes a streamed body: chunks for HTTP/1.1, the bare bytes for HTTP/1.0.
 class SocketSink : public Sink {
  public:
-  SocketSink(int fd, const std::atomic<bool>& stopping) : fd_(fd), stopping_(stopping) {}
+  SocketSink(int fd, Framing framing, const std::atomic<bool>& stopping) : fd_(fd), framing_(framing), stopping_(stopping) {}
   bool write(std::string_view data) override {
     if (failed_ || data.empty()) return !failed_;
-    char size[24];
-    std::snprintf(size, sizeof size, "%zx\r\n", data.size());
-    const auto deadline = Clock::now() + std::chrono::milliseconds(kWriteTimeoutMs);
-    failed_ = !(sendAll(fd_, size, deadline) && sendAll(fd_, data, deadline) && sendAll(fd_, "\r\n", deadline));
+    failed_ = !sendAll(fd_, framing_ == Framing::kChunked ? std::string_view(chunk(data)) : data);
     return !failed_;
   }
-  bool finish() { return !failed_ && sendAll(fd_, "0\r\n\r\n", Clock::now() + std::chrono::milliseconds(kWriteTimeoutMs)); }
+  bool finish() { return !failed_ && (framing_ != Framing::kChunked || sendAll(fd_, kLastChunk)); }
   bool stopping() const override { return stopping_.load(); }
-  bool failed() const { return failed_; }
 
  private:
   int fd_;
+  Framing framing_;
   const std::atomic<bool>& stopping_;
   bool failed_ = false;
 };
 
-template <class Body>
-void addHeaders(http::response<Body>& res, const Response& r) {
-  res.set(http::field::server, "herdlab");
-  if (!r.content_type.empty()) res.set(http::field::content_type, r.content_type);
-  for (const auto& [k, v] : r.headers) res.set(k, v);
-}
-
-template <class Message>
-std::string serialize(const Message& m) {
-  std::ostringstream o;
-  o << m;
-  return o.str();
+// An error answer, then a lingering close: take (and drop) what the client still sends
+// for a moment, so that it reads this answer instead of a connection reset.
+void answerAndClose(int fd, const Response& r, std::size_t drain_limit) {
+  const ResponseHead h = responseHead(r, 11, false, false);
+  sendAll(fd, h.bytes + r.body);
+  ::shutdown(fd, SHUT_WR);
+  const auto until = Clock::now() + std::chrono::seconds(2);
+  std::size_t drained = 0;
+  char sink[16384];
+  while (drained < drain_limit && msLeft(until) > 0) {
+    pollfd p{fd, POLLIN, 0};
+    if (::poll(&p, 1, msLeft(until)) <= 0) break;
+    const ssize_t n = ::recv(fd, sink, sizeof sink, MSG_DONTWAIT);
+    if (n <= 0) break;
+    drained += static_cast<std::size_t>(n);
+  }
 }
 
 }  // namespace
 
-HttpServer::HttpServer(Api& api, ServerOptions options) : api_(api), options_(std::move(options)), impl_(std::make_unique<Impl>()) {}
+net::ip::address resolveHost(const std::string& host) {
+  boost::system::error_code ec;
+  const net::ip::address address = net::ip::make_address(host, ec);
+  if (!ec) return address;
+  addrinfo hints{};
+  hints.ai_family = AF_UNSPEC;
+  hints.ai_socktype = SOCK_STREAM;
+  addrinfo* found = nullptr;
+  if (::getaddrinfo(host.c_str(), nullptr, &hints, &found) != 0 || !found)
+    throw std::runtime_error("--host '" + host + "' is neither an IP address nor a name this machine resolves");
+  std::optional<net::ip::address> v4, v6;
+  for (const addrinfo* a = found; a; a = a->ai_next) {
+    if (a->ai_family == AF_INET && !v4) {
+      const auto* in = reinterpret_cast<const sockaddr_in*>(a->ai_addr);
+      v4 = net::ip::address_v4(ntohl(in->sin_addr.s_addr));
+    } else if (a->ai_family == AF_INET6 && !v6) {
+      const auto* in6 = reinterpret_cast<const sockaddr_in6*>(a->ai_addr);
+      net::ip::address_v6::bytes_type bytes;
+      std::memcpy(bytes.data(), in6->sin6_addr.s6_addr, bytes.size());
+      v6 = net::ip::address_v6(bytes);
+    }
+  }
+  ::freeaddrinfo(found);
+  if (v4) return *v4;
+  if (v6) return *v6;
+  throw std::runtime_error("--host '" + host + "' resolves to no IP address");
+}
 
-HttpServer::~HttpServer() { stop(); }
+HttpServer::HttpServer(Api& api, ServerOptions options) : api_(api), options_(std::move(options)) {}
+
+HttpServer::~HttpServer() {
+  stop();
+  for (int fd : stop_pipe_)
+    if (fd >= 0) ::close(fd);
+}
 
 void HttpServer::start() {
-  beast::error_code ec;
-  const auto address = net::ip::make_address(options_.host, ec);
-  if (ec) throw std::runtime_error("invalid --host '" + options_.host + "': " + ec.message());
-  const tcp::endpoint endpoint(address, options_.port);
-  tcp::acceptor& a = impl_->acceptor;
-  a.open(endpoint.protocol(), ec);
-  if (!ec) a.set_option(net::socket_base::reuse_address(true), ec);
-  if (!ec) a.bind(endpoint, ec);
-  if (!ec) a.listen(net::socket_base::max_listen_connections, ec);
-  if (ec) throw std::runtime_error("cannot listen on " + options_.host + ":" + std::to_string(options_.port) + ": " + ec.message());
-  port_ = a.local_endpoint().port();
+  const net::ip::address address = resolveHost(options_.host);
+  const bool v6 = address.is_v6();
+  listen_fd_ = ::socket(v6 ? AF_INET6 : AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (listen_fd_ < 0) throw std::runtime_error(std::string("cannot open a socket: ") + std::strerror(errno));
+  const int one = 1;
+  ::setsockopt(listen_fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+  const net::ip::tcp::endpoint endpoint(address, options_.port);
+  if (::bind(listen_fd_, endpoint.data(), static_cast<socklen_t>(endpoint.size())) != 0 || ::listen(listen_fd_, SOMAXCONN) != 0)
+    throw std::runtime_error("cannot listen on " + options_.host + ":" + std::to_string(options_.port) + ": " + std::strerror(errno));
+  net::ip::tcp::endpoint bound;
+  socklen_t len = static_cast<socklen_t>(bound.capacity());
+  ::getsockname(listen_fd_, bound.data(), &len);
+  bound.resize(len);
+  port_ = bound.port();
+  if (::pipe2(stop_pipe_, O_CLOEXEC) != 0) throw std::runtime_error(std::string("cannot make a pipe: ") + std::strerror(errno));
   acceptor_thread_ = std::thread([this] { acceptLoop(); });
 }
 
 void HttpServer::acceptLoop() {
   for (;;) {
-    tcp::socket socket(impl_->io);
-    beast::error_code ec;
-    impl_->acceptor.accept(socket, ec);
-    if (stopping_) return;
-    if (ec) {
-      if (ec == net::error::no_descriptors) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-      continue;
+    reapFinished();
+    std::vector<pollfd> fds = {{listen_fd_, POLLIN, 0}, {stop_pipe_[0], POLLIN, 0}};
+    int timeout = 1000;
+    for (const Rejected& r : rejected_) {
+      fds.push_back({r.fd, POLLIN, 0});
+      timeout = std::min(timeout, msLeft(r.until));
     }
-    const int fd = socket.release(ec);
-    if (ec) continue;
-    std::unique_lock<std::mutex> lock(mutex_);
-    if (sessions_ >= options_.max_connections) {
-      lock.unlock();
-      static const char busy[] =
-          "HTTP/1.1 503 Service Unavailable\r\nContent-Type: application/json\r\nConnection: close\r\nContent-Length: 75\r\n\r\n"
-          "{\"error\":{\"message\":\"too many connections; try again\",\"details\":[]}}   \n";
-      [[maybe_unused]] ssize_t n = ::send(fd, busy, sizeof busy - 1, MSG_NOSIGNAL);
-      ::close(fd);
-      continue;
-    }
-    ++sessions_;
-    open_fds_.insert(fd);
-    lock.unlock();
-    std::thread([this, fd] {
-      try {
-        session(fd);
-      } catch (const std::exception& e) {
-        std::cerr << "herdlab: connection error: " << e.what() << "\n";
+    if (::poll(fds.data(), fds.size(), timeout) < 0 && errno != EINTR) break;
+    if (stopping_) break;
+    // the rejected: drained until they close or their time is up
+    for (std::size_t i = rejected_.size(); i-- > 0;) {
+      Rejected& r = rejected_[i];
+      bool close_it = msLeft(r.until) <= 0;
+      if (fds[2 + i].revents) {
+        char sink[4096];
+        const ssize_t n = ::recv(r.fd, sink, sizeof sink, MSG_DONTWAIT);
+        close_it = close_it || n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR);
       }
-      std::lock_guard<std::mutex> l(mutex_);
-      open_fds_.erase(fd);
-      ::close(fd);
-      --sessions_;
-      sessions_done_.notify_all();
-    }).detach();
+      if (close_it) {
+        ::close(r.fd);
+        rejected_.erase(rejected_.begin() + static_cast<long>(i));
+      }
+    }
+    if (!(fds[0].revents & POLLIN)) continue;
+    const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC);
+    if (fd < 0) {
+      if (errno == EMFILE || errno == ENFILE || errno == ENOBUFS || errno == ENOMEM)
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));  // out of descriptors: let some close
+      continue;
+    }
+    admit(fd);
   }
+  for (const Rejected& r : rejected_) ::close(r.fd);
+  rejected_.clear();
 }
 
-void HttpServer::session(int fd) {
+void HttpServer::admit(int fd) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  int open = 0;
+  Connection* oldest_idle = nullptr;
+  for (const auto& c : connections_) {
+    if (c->done || c->evicted) continue;
+    ++open;
+    if (c->idle && (!oldest_idle || c->idle_since < oldest_idle->idle_since)) oldest_idle = c.get();
+  }
+  if (open >= options_.max_connections) {
+    if (oldest_idle) {
+      // the connection idle longest makes room (a keep-alive client just reconnects)
+      oldest_idle->evicted = true;
+      ::shutdown(oldest_idle->fd, SHUT_RDWR);
+    } else {
+      // every connection is busy: a well-formed 503, and a lingering close from this
+      // thread (non-blocking: the answer fits the socket's buffer)
+      lock.unlock();
+      Response r = unavailable("all " + std::to_string(options_.max_connections) + " connections are busy; try again shortly", 1);
+      const ResponseHead h = responseHead(r, 11, false, false);
+      const std::string bytes = h.bytes + r.body;
+      [[maybe_unused]] const ssize_t n = ::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+      ::shutdown(fd, SHUT_WR);
+      api_.metrics().count("connections", 503);
+      if (rejected_.size() < kMaxRejected) rejected_.push_back({fd, Clock::now() + std::chrono::seconds(2)});
+      else ::close(fd);
+      return;
+    }
+  }
+  connections_.push_back(std::make_unique<Connection>());
+  Connection& c = *connections_.back();
+  c.fd = fd;
+  c.thread = std::thread([this, &c] {
+    try {
+      session(c);
+    } catch (const std::exception& e) {
+      logInternal(std::string("connection error: ") + e.what());
+    }
+    std::lock_guard<std::mutex> l(mutex_);
+    ::close(c.fd);
+    c.fd = -1;
+    c.done = true;
+    connection_ended_.notify_all();
+  });
+}
+
+void HttpServer::setIdle(Connection& c, bool idle) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (idle && !c.idle) c.idle_since = Clock::now();
+  c.idle = idle;
+}
+
+void HttpServer::reapFinished() {
+  std::list<std::unique_ptr<Connection>> finished;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (auto it = connections_.begin(); it != connections_.end();) {
+      auto next = std::next(it);
+      if ((*it)->done) finished.splice(finished.end(), connections_, it);
+      it = next;
+    }
+  }
+  for (auto& c : finished) c->thread.join();
+}
+
+bool HttpServer::allDoneLocked() const {
+  return std::all_of(connections_.begin(), connections_.end(), [](const auto& c) { return c->done; });
+}
+
+void HttpServer::session(Connection& c) {
+  const int fd = c.fd;  // stays open while this thread runs (only it closes it)
   // a connection thread may yield the CPU to the simulation workers (Linux: per thread)
   if (options_.connection_nice != 0) setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), options_.connection_nice);
-  // plain descriptors and poll(): every read and write has a deadline of its own, which
-  // blocking socket calls cannot give
   const int one = 1;
   setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-  beast::flat_buffer buffer(options_.header_limit + 16384);
-
-  auto send = [&](const std::string& bytes) {
-    return sendAll(fd, bytes, Clock::now() + std::chrono::milliseconds(kWriteTimeoutMs));
-  };
-  auto sendError = [&](int status, const std::string& message) {
-    const Response r = Api::error(status, message);
-    http::response<http::string_body> res{static_cast<http::status>(status), 11};
-    addHeaders(res, r);
-    res.set(http::field::connection, "close");
-    res.body() = r.body;
-    res.prepare_payload();
-    send(serialize(res));
+  RequestReader reader(options_.limits);
+  auto fail = [&](int status, const std::string& message) {
+    answerAndClose(fd, errorResponse(status, message), 4 * options_.limits.body_limit);
     api_.metrics().count("invalid", status);
-    // lingering close: take (and drop) what the client is still sending for a moment, so
-    // that it reads this answer instead of a connection reset
-    ::shutdown(fd, SHUT_WR);
-    const auto until = Clock::now() + std::chrono::seconds(2);
-    std::size_t drained = 0;
-    char sink[16384];
-    while (drained < 4 * options_.body_limit && msLeft(until) > 0) {
-      pollfd p{fd, POLLIN, 0};
-      if (::poll(&p, 1, msLeft(until)) <= 0) break;
-      const ssize_t n = ::recv(fd, sink, sizeof sink, MSG_DONTWAIT);
-      if (n <= 0) break;
-      drained += static_cast<std::size_t>(n);
-    }
   };
-
   bool first = true;
   while (!stopping_) {
-    // read one request; the whole of it must arrive before the deadline
-    http::request_parser<http::string_body> parser;
-    parser.header_limit(static_cast<std::uint32_t>(options_.header_limit));
-    parser.body_limit(options_.body_limit);
-    const bool pending = buffer.size() > 0;
-    const auto deadline = Clock::now() + std::chrono::milliseconds(first || pending ? options_.request_timeout_ms : options_.idle_timeout_ms);
-    bool got_bytes = pending, timed_out = false, closed = false;
-    beast::error_code ec;
-    for (;;) {
-      // feed what is buffered to the parser (a put() may stop after the header)
-      while (buffer.size() > 0 && !parser.is_done()) {
-        const std::size_t used = parser.put(buffer.data(), ec);
-        buffer.consume(used);
-        if (ec == http::error::need_more) ec = {};
-        if (ec || used == 0) break;
-      }
-      if (ec || parser.is_done()) break;
-      const int left = msLeft(deadline);
-      if (left <= 0) {
-        timed_out = true;
-        break;
-      }
-      pollfd p{fd, POLLIN, 0};
-      const int pr = ::poll(&p, 1, std::min(left, 1000));
-      if (pr < 0 && errno != EINTR) {
-        closed = true;
-        break;
-      }
+    // 1. one request; plain descriptors and poll(), so that every wait has a deadline
+    // and wakes at stop()
+    RequestReader::Result in = reader.next();
+    const auto idle_deadline = Clock::now() + std::chrono::milliseconds(first ? options_.request_timeout_ms : options_.idle_timeout_ms);
+    auto request_deadline = Clock::now() + std::chrono::milliseconds(options_.request_timeout_ms);
+    while (in.kind == RequestReader::Result::Kind::kNeedMore) {
+      const bool started = reader.pending();
+      setIdle(c, !started);
+      pollfd p[2] = {{fd, POLLIN, 0}, {stop_pipe_[0], POLLIN, 0}};
+      const int pr = ::poll(p, 2, msLeft(started ? request_deadline : idle_deadline));
       if (stopping_) return;
-      if (pr <= 0) continue;
-      if (buffer.size() >= buffer.max_size()) {
-        ec = http::error::header_limit;
-        break;
+      if (pr < 0 && errno == EINTR) continue;
+      if (pr < 0) return;
+      if (pr == 0) {
+        if (started) fail(408, "the request did not arrive within " + std::to_string(options_.request_timeout_ms) + " ms");
+        return;  // the client stayed silent: close
       }
-      const std::size_t room = std::min<std::size_t>(16384, buffer.max_size() - buffer.size());
-      auto space = buffer.prepare(room);
-      const ssize_t n = ::recv(fd, space.data(), space.size(), MSG_DONTWAIT);
+      char buf[16384];
+      const ssize_t n = ::recv(fd, buf, std::min(sizeof buf, reader.room()), MSG_DONTWAIT);
       if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) continue;
-      if (n <= 0) {
-        closed = true;
-        break;
-      }
-      buffer.commit(static_cast<std::size_t>(n));
-      got_bytes = true;
+      if (n <= 0) return;  // closed (or evicted)
+      if (!started) request_deadline = Clock::now() + std::chrono::milliseconds(options_.request_timeout_ms);
+      setIdle(c, false);
+      reader.append(std::string_view(buf, static_cast<std::size_t>(n)));
+      in = reader.next();
     }
     first = false;
-    if (closed || (timed_out && !got_bytes)) return;  // the client closed, or stayed silent
-    if (timed_out) return sendError(408, "the request did not arrive within " + std::to_string(options_.request_timeout_ms) + " ms");
-    if (ec) {
-      if (ec == http::error::body_limit) return sendError(413, "the request body exceeds 1 MiB");
-      if (ec == http::error::header_limit || ec == http::error::buffer_overflow)
-        return sendError(431, "the request headers exceed 16 KiB");
-      return sendError(400, "malformed HTTP request: " + ec.message());
-    }
+    if (in.kind == RequestReader::Result::Kind::kError) return fail(in.status, in.message);
 
-    const http::request<http::string_body>& req = parser.get();
-    Request request;
-    request.method = std::string(req.method_string());
-    request.target = std::string(req.target());
-    for (const auto& f : req) {
-      std::string name(f.name_string());
-      std::transform(name.begin(), name.end(), name.begin(), ::tolower);
-      request.headers[name] = std::string(f.value());
-    }
-    request.body = req.body();
-    const bool keep_alive = req.keep_alive();
-    const bool head = req.method() == http::verb::head;
-
+    // 2. the answer: Api::handle decides it, this only frames and sends it
+    Request& request = in.request;
+    request.abandoned = [&] { return stopping_.load() || peerGone(fd); };
     const auto handling = Clock::now();
     Response r = api_.handle(request);
-    if (r.stream) {
-      http::response<http::empty_body> res{static_cast<http::status>(r.status), req.version()};
-      addHeaders(res, r);
-      res.chunked(true);
-      res.keep_alive(keep_alive);
-      if (!send(serialize(res.base()))) return;
-      SocketSink sink(fd, stopping_);
-      if (!head) {
-        try {
-          r.stream(sink);
-        } catch (const std::exception&) {
-          return;  // the client went away mid-stream, or the stream failed: end it
-        }
+    const ResponseHead head = responseHead(r, request.version, request.method == "HEAD", in.keep_alive && !stopping_);
+    if (!sendAll(fd, head.bytes)) return;
+    if (head.body && r.stream) {
+      SocketSink sink(fd, head.framing, stopping_);
+      try {
+        r.stream(sink);
+      } catch (const std::exception&) {
+        return;  // the client went away mid-stream, or the stream failed: cut it off
       }
-      if (!sink.finish() || !keep_alive) return;
-      continue;
+      if (!sink.finish()) return;
+    } else if (head.body && !sendAll(fd, r.body)) {
+      return;
     }
-    http::response<http::string_body> res{static_cast<http::status>(r.status), req.version()};
-    addHeaders(res, r);
-    res.keep_alive(keep_alive);
-    if (r.status != 204 && r.status != 304) {
-      res.body() = std::move(r.body);
-      res.prepare_payload();
-    }
-    const bool sent = head ? send(serialize(res.base())) : send(serialize(res));
     api_.metrics().observe(r.route, std::chrono::duration<double>(Clock::now() - handling).count());
-    if (!sent || !keep_alive) return;
+    if (!head.keep_alive) return;
   }
 }
 
 void HttpServer::stop() {
   if (stopping_.exchange(true)) return;
-  beast::error_code ec;
-  if (impl_->acceptor.is_open()) ::shutdown(impl_->acceptor.native_handle(), SHUT_RDWR);
+  if (stop_pipe_[1] >= 0) {
+    [[maybe_unused]] const ssize_t n = ::write(stop_pipe_[1], "x", 1);
+  }
   if (acceptor_thread_.joinable()) acceptor_thread_.join();
-  impl_->acceptor.close(ec);
-  // wake every connection blocked in a read or write, then wait for its thread
-  std::unique_lock<std::mutex> lock(mutex_);
-  for (int fd : open_fds_) ::shutdown(fd, SHUT_RDWR);
-  sessions_done_.wait_for(lock, std::chrono::seconds(3), [this] { return sessions_ == 0; });
+  if (listen_fd_ >= 0) ::close(listen_fd_);
+  listen_fd_ = -1;
+  {
+    std::unique_lock<std::mutex> lock(mutex_);
+    // idle connections have left; answers and streams end themselves within the grace
+    connection_ended_.wait_for(lock, std::chrono::milliseconds(options_.stop_grace_ms), [this] { return allDoneLocked(); });
+    // what still runs is cut off: every read and write on it fails from now on, and every
+    // handler gives up within its own bound (trial requests at once, a busy database's
+    // wait at most), so this wait ends
+    for (const auto& c : connections_)
+      if (c->fd >= 0) ::shutdown(c->fd, SHUT_RDWR);
+    connection_ended_.wait(lock, [this] { return allDoneLocked(); });
+  }
+  reapFinished();
 }
 
 }  // namespace herdlab::server

@@ -1,56 +1,82 @@
-// The HTTP/1.1 transport on Boost.Beast: an accept thread and one thread per connection
-// (bounded), apart from the simulation workers, so a busy pool never slows the API.
-// Sessions only move bytes; Api::handle decides everything.
+// The HTTP/1.1 transport: an accept thread and one thread per connection (bounded),
+// apart from the simulation workers, so a busy pool never slows the API. Sessions only
+// move bytes (http_codec.h frames them); Api::handle decides everything.
 #pragma once
 
 #include <atomic>
+#include <boost/asio/ip/address.hpp>
 #include <condition_variable>
+#include <list>
 #include <memory>
 #include <mutex>
-#include <set>
 #include <string>
 #include <thread>
 
 #include "api.h"
+#include "http_codec.h"
 
 namespace herdlab::server {
 
 struct ServerOptions {
   std::string host = "127.0.0.1";
-  unsigned short port = 8080;          // 0: any free port (see port())
-  int max_connections = 256;           // more are answered 503 and closed
-  int request_timeout_ms = 10000;      // the whole request must arrive within this
-  int idle_timeout_ms = 30000;         // a keep-alive connection idle this long is closed
-  std::size_t header_limit = 16 * 1024;
-  std::size_t body_limit = 1024 * 1024;  // 1 MiB: larger bodies get 413
-  int connection_nice = 0;             // niceness of connection threads (> 0: the simulation workers come first)
+  unsigned short port = 8080;      // 0: any free port (see port())
+  // At most this many open connections. One more arriving closes the one idle longest
+  // (waiting for a request); when none is idle it is answered 503 with Retry-After.
+  int max_connections = 256;
+  int request_timeout_ms = 10000;  // a request must arrive within this from its first byte
+  int idle_timeout_ms = 30000;     // a keep-alive connection idle this long is closed
+  int stop_grace_ms = 5000;        // at stop(), how long answers in progress may take to finish
+  HttpLimits limits;
+  int connection_nice = 0;         // niceness of connection threads (> 0: the simulation workers come first)
 };
+
+// --host: an IPv4 or IPv6 address, or a name (such as localhost) resolved to its first
+// IPv4 address (else its first IPv6 one). Throws std::runtime_error naming it.
+boost::asio::ip::address resolveHost(const std::string& host);
 
 class HttpServer {
  public:
   HttpServer(Api& api, ServerOptions options);
-  ~HttpServer();
+  ~HttpServer();  // stop()
+  HttpServer(const HttpServer&) = delete;
+  HttpServer& operator=(const HttpServer&) = delete;
   // Binds and listens (throws std::runtime_error naming the address on failure), then
   // accepts on a thread of its own.
   void start();
   unsigned short port() const { return port_; }
-  // Stops accepting, closes open connections (streams end), and waits for their threads.
+  // Stops accepting. Connections waiting for a request close at once; answers being
+  // written finish, event streams send `end` and their last chunk, trial requests stop
+  // (503), all within stop_grace_ms; what still runs then is cut off. Returns once every
+  // connection's thread has ended, so nothing touches the Api afterwards.
   void stop();
 
  private:
-  struct Impl;
+  struct Connection;
   void acceptLoop();
-  void session(int fd);
+  void admit(int fd);
+  void session(Connection& c);
+  void setIdle(Connection& c, bool idle);
+  void reapFinished();
+  bool allDoneLocked() const;  // under mutex_
+
   Api& api_;
-  ServerOptions options_;
-  std::unique_ptr<Impl> impl_;
+  const ServerOptions options_;
+  int listen_fd_ = -1;
+  int stop_pipe_[2] = {-1, -1};  // stop() writes a byte: every poll() of every thread wakes
   unsigned short port_ = 0;
   std::thread acceptor_thread_;
   std::atomic<bool> stopping_{false};
-  std::mutex mutex_;
-  std::condition_variable sessions_done_;
-  std::set<int> open_fds_;
-  int sessions_ = 0;
+
+  std::mutex mutex_;  // guards connections_, and each Connection's fd, idle, idle_since, evicted
+  std::condition_variable connection_ended_;
+  std::list<std::unique_ptr<Connection>> connections_;
+  // answered 503 (every connection busy), being drained before they close; the accept
+  // thread's own
+  struct Rejected {
+    int fd;
+    std::chrono::steady_clock::time_point until;
+  };
+  std::vector<Rejected> rejected_;
 };
 
 }  // namespace herdlab::server

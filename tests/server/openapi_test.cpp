@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "api.h"
+#include "target.h"
 
 namespace herdlab::server {
 namespace {

@@ -15,40 +15,12 @@
 #include <boost/asio.hpp>
 #include <chrono>
 
-#include "../cli/run_process.h"
-#include "test_server.h"
+#include "fixture.h"
 
 namespace herdlab::testing {
 namespace {
 
 using nlohmann::json;
-
-struct Fixture {
-  std::string dir = makeTempDir();
-  std::string db = dir + "/h.db";
-  std::string web = dir + "/web";
-  Fixture() {
-    std::filesystem::create_directories(web + "/js");
-    std::ofstream(web + "/index.html") << "<!doctype html><title>t</title>";
-    std::ofstream(web + "/js/app.js") << "export const x = 1;";
-    std::ofstream(dir + "/secret.txt") << "not for the web";
-  }
-};
-
-json body(const HttpReply& r) { return json::parse(r.body); }
-
-// Waits for an experiment to end by reading its event stream to the end.
-std::string waitForEnd(unsigned short port, long id) {
-  return httpGet(port, "/experiments/" + std::to_string(id) + "/events").body;
-}
-
-long submit(unsigned short port, const json& spec, const std::map<std::string, std::string>& headers = {}) {
-  const HttpReply r = httpPostJson(port, "/experiments", spec.dump(), headers);
-  EXPECT_EQ(r.status, 201) << r.body;
-  return body(r)["id"].get<long>();
-}
-
-std::size_t countLines(const std::string& s) { return static_cast<std::size_t>(std::count(s.begin(), s.end(), '\n')); }
 
 TEST(Server, SubmitWatchResultsAndEveryCsv) {
   Fixture f;
@@ -82,7 +54,8 @@ TEST(Server, SubmitWatchResultsAndEveryCsv) {
   const HttpReply trials = httpGet(port, "/experiments/1/trials.csv");
   EXPECT_EQ(trials.status, 200);
   EXPECT_EQ(trials.header("content-type"), "text/csv; charset=utf-8");
-  EXPECT_EQ(trials.header("content-disposition"), "attachment; filename=\"experiment-1-speed_test-trials.csv\"");
+  EXPECT_EQ(trials.header("content-disposition"),
+            "attachment; filename=\"experiment-1-speed_test-trials.csv\"; filename*=UTF-8''experiment-1-speed_test-trials.csv");
   EXPECT_EQ(trials.body.substr(0, trials.body.find('\n')),
             "experiment_id,kind,cell,controller,scenario,m,n_a,n_p,active_speed,trial,seed,success,completion_time,fitness");
   EXPECT_EQ(countLines(trials.body), 7u);
@@ -94,7 +67,7 @@ TEST(Server, SubmitWatchResultsAndEveryCsv) {
   EXPECT_EQ(list["total"], 1);
   EXPECT_EQ(list["experiments"][0]["id"], 1);
   EXPECT_EQ(body(httpGet(port, "/experiments?kind=ratio"))["total"], 0);
-  EXPECT_EQ(httpRequest(port, "DELETE", "/experiments/1").status, 204);
+  EXPECT_EQ(httpChange(port, "DELETE", "/experiments/1").status, 204);
   EXPECT_EQ(httpGet(port, "/experiments/1").status, 404);
 }
 
@@ -160,7 +133,7 @@ TEST(Server, CancelsAnExperimentNobodyRuns) {
   const HttpReply cancel = httpPostJson(port, "/experiments/1/cancel", "");
   EXPECT_EQ(cancel.status, 200) << cancel.body;
   EXPECT_EQ(body(httpGet(port, "/experiments/1"))["status"], "cancelled");
-  EXPECT_EQ(httpRequest(port, "DELETE", "/experiments/1").status, 204);  // and then delete it
+  EXPECT_EQ(httpChange(port, "DELETE", "/experiments/1").status, 204);  // and then delete it
 }
 
 TEST(Server, EvolutionStreamsGenerationsAndSavesItsController) {
@@ -237,11 +210,11 @@ TEST(Server, EveryErrorCodeWithItsJsonBody) {
 
   // a running experiment can be cancelled, not deleted
   const long id = submit(port, {{"kind", "ratio"}, {"params", {{"trials", 100}, {"duration", 1500}}}});
-  expectError(httpRequest(port, "DELETE", "/experiments/" + std::to_string(id)), 409);
-  EXPECT_EQ(httpRequest(port, "POST", "/experiments/" + std::to_string(id) + "/cancel").status, 202);
+  expectError(httpChange(port, "DELETE", "/experiments/" + std::to_string(id)), 409);
+  EXPECT_EQ(httpChange(port, "POST", "/experiments/" + std::to_string(id) + "/cancel").status, 202);
   EXPECT_NE(waitForEnd(port, id).find("\"status\":\"cancelled\""), std::string::npos);
-  expectError(httpRequest(port, "POST", "/experiments/" + std::to_string(id) + "/cancel"), 409);
-  EXPECT_EQ(httpRequest(port, "DELETE", "/experiments/" + std::to_string(id)).status, 204);
+  expectError(httpChange(port, "POST", "/experiments/" + std::to_string(id) + "/cancel"), 409);
+  EXPECT_EQ(httpChange(port, "DELETE", "/experiments/" + std::to_string(id)).status, 204);
 
   // controllers
   EXPECT_EQ(body(httpGet(port, "/controllers"))["controllers"].size(), 3u);
@@ -293,7 +266,7 @@ TEST(Server, StaticFilesWithoutEscape) {
   EXPECT_EQ(httpGet(port, "/js/app.js").header("content-type"), "text/javascript; charset=utf-8");
   for (const std::string target : {"/../secret.txt", "/js/../../secret.txt", "/%2e%2e/secret.txt", "/js/%2E%2E/%2e%2e/secret.txt",
                                    "/..%2fsecret.txt", "/js/..%5c..%5csecret.txt"}) {
-    const std::string reply = rawExchange(port, "GET " + target + " HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+    const std::string reply = rawExchange(port, "GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
     EXPECT_EQ(reply.substr(0, 12), "HTTP/1.1 404") << target << ": " << reply.substr(0, 40);
     EXPECT_EQ(reply.find("not for the web"), std::string::npos) << target;
   }
@@ -306,7 +279,7 @@ TEST(Server, MalformedHttpGets400AndAClosedConnection) {
   const std::string reply = rawExchange(server.port(), "THIS IS NOT HTTP\r\n\r\n");
   EXPECT_EQ(reply.substr(0, 12), "HTTP/1.1 400");
   EXPECT_NE(reply.find("Connection: close"), std::string::npos);
-  const std::string bad_length = rawExchange(server.port(), "POST /experiments HTTP/1.1\r\nHost: x\r\nContent-Length: zz\r\n\r\n");
+  const std::string bad_length = rawExchange(server.port(), "POST /experiments HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: zz\r\n\r\n");
   EXPECT_EQ(bad_length.substr(0, 12), "HTTP/1.1 400");
   const std::string huge_header = rawExchange(server.port(), "GET / HTTP/1.1\r\nX: " + std::string(20000, 'a') + "\r\n\r\n");
   EXPECT_EQ(huge_header.substr(0, 12), "HTTP/1.1 431");
@@ -314,38 +287,16 @@ TEST(Server, MalformedHttpGets400AndAClosedConnection) {
   EXPECT_EQ(httpGet(server.port(), "/health").status, 200);
 }
 
-TEST(Server, SlowClientsAreDroppedAndConnectionsBounded) {
+TEST(Server, SlowClientsAreDropped) {
   Fixture f;
-  ServerProcess server(f.db, f.web, {"--request-timeout", "1", "--max-connections", "4"});
+  ServerProcess server(f.db, f.web, {"--request-timeout", "1"});
   // half a request, then silence: 408 and a closed connection after the timeout
   const auto t0 = std::chrono::steady_clock::now();
-  const std::string reply = rawExchange(server.port(), "GET /health HTTP/1.1\r\nHost: x\r\n");
+  const std::string reply = rawExchange(server.port(), "GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\n");
   const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_EQ(reply.substr(0, 12), "HTTP/1.1 408") << reply;
   EXPECT_LT(waited, 5.0);  // dropped, not held for the client's 10 s
-  // four idle connections fill the server; a fifth is turned away with 503
-  namespace net = boost::asio;
-  net::io_context io;
-  std::vector<net::ip::tcp::socket> idle;
-  for (int i = 0; i < 4; ++i) {
-    idle.emplace_back(io);
-    idle.back().connect({net::ip::make_address("127.0.0.1"), server.port()});
-  }
-  std::string turned_away;
-  for (int attempt = 0; attempt < 50 && turned_away.substr(0, 12) != "HTTP/1.1 503"; ++attempt)
-    turned_away = rawExchange(server.port(), "GET /health HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
-  EXPECT_EQ(turned_away.substr(0, 12), "HTTP/1.1 503") << turned_away;
-  idle.clear();  // once they are gone (or time out) it serves again
-  int status = 0;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while (status != 200 && std::chrono::steady_clock::now() < deadline) {
-    try {
-      status = httpGet(server.port(), "/health").status;
-    } catch (const std::exception&) {
-    }
-    if (status != 200) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  EXPECT_EQ(status, 200);
+  EXPECT_EQ(httpGet(server.port(), "/health").status, 200);
 }
 
 TEST(Server, TokenGuardsChangesNotReads) {
@@ -361,7 +312,7 @@ TEST(Server, TokenGuardsChangesNotReads) {
   EXPECT_EQ(httpGet(port, "/controllers").status, 200);
   const long id = submit(port, {{"kind", "evaluation"}, {"params", {{"trials", 2}, {"duration", 5}}}}, {{"Authorization", "Bearer s3cret"}});
   EXPECT_EQ(id, 1);
-  EXPECT_EQ(httpRequest(port, "DELETE", "/experiments/1").status, 401);
+  EXPECT_EQ(httpChange(port, "DELETE", "/experiments/1").status, 401);
 }
 
 TEST(Server, BeyondLoopbackOnlyWithAToken) {
@@ -434,7 +385,7 @@ void interruptAndResume(int sig) {
     }
   }
   ServerProcess again(f.db, f.web);
-  EXPECT_NE(again.log().find("1 experiments resumed"), std::string::npos) << again.log();
+  EXPECT_NE(again.log().find("1 experiment resumed"), std::string::npos) << again.log();
   const json before = body(httpGet(again.port(), "/experiments/1"));
   EXPECT_GT(before["progress"]["done"].get<long>(), 0);
   EXPECT_NE(waitForEnd(again.port(), 1).find("\"status\":\"done\""), std::string::npos);

@@ -2,6 +2,7 @@
 
 #include <poll.h>
 #include <utility>
+#include <cerrno>
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
@@ -28,7 +29,7 @@ HttpReply httpRequest(unsigned short port, const std::string& method, const std:
   net::io_context io;
   beast::tcp_stream stream(io);
   http::request<http::string_body> req{http::string_to_verb(method), target, 11};
-  req.set(http::field::host, "127.0.0.1");
+  req.set(http::field::host, "127.0.0.1:" + std::to_string(port));
   for (const auto& [k, v] : headers) req.set(k, v);
   req.body() = body;
   req.prepare_payload();
@@ -71,35 +72,114 @@ HttpReply httpPostJson(unsigned short port, const std::string& target, const std
   return httpRequest(port, "POST", target, json, h);
 }
 
-std::string rawExchange(unsigned short port, const std::string& bytes) {
+HttpReply httpChange(unsigned short port, const std::string& method, const std::string& target, const std::string& json,
+                     const std::map<std::string, std::string>& headers) {
+  std::map<std::string, std::string> h = headers;
+  h.emplace("Content-Type", "application/json");
+  return httpRequest(port, method, target, json, h);
+}
+
+RawConnection::RawConnection(unsigned short port, const std::string& address) {
   net::io_context io;
   tcp::socket socket(io);
-  socket.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
-  const int fd = socket.native_handle();
-  [[maybe_unused]] const ssize_t sent = ::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL);
-  std::string out;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  for (;;) {
+  const auto a = net::ip::make_address(address);
+  socket.connect(tcp::endpoint(a, port));
+  fd_ = socket.release();
+}
+
+RawConnection::~RawConnection() { close(); }
+
+void RawConnection::close() {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+}
+
+void RawConnection::send(const std::string& bytes) {
+  std::string_view rest = bytes;
+  while (!rest.empty()) {
+    const ssize_t n = ::send(fd_, rest.data(), rest.size(), MSG_NOSIGNAL);
+    if (n <= 0) return;  // the server closed: what it answered is still there to read
+    rest.remove_prefix(static_cast<std::size_t>(n));
+  }
+}
+
+const std::string& RawConnection::readUntil(const std::function<bool(const std::string&)>& done, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (!closed_ && !(done && done(received_))) {
     const int left = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count());
     if (left <= 0) break;
-    pollfd p{fd, POLLIN, 0};
-    if (::poll(&p, 1, left) <= 0) break;
-    char buf[4096];
-    const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
-    if (n <= 0) break;
-    out.append(buf, static_cast<std::size_t>(n));
+    pollfd p{fd_, POLLIN, 0};
+    if (::poll(&p, 1, left) <= 0) continue;
+    char buf[16384];
+    const ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      closed_ = true;
+      reset_ = n < 0 && errno == ECONNRESET;
+      break;
+    }
+    received_.append(buf, static_cast<std::size_t>(n));
   }
+  return received_;
+}
+
+const std::string& RawConnection::readToClose(std::chrono::milliseconds timeout) { return readUntil({}, timeout); }
+
+std::optional<ParsedReply> parseReply(const std::string& bytes, bool head) {
+  http::response_parser<http::string_body> parser;
+  parser.eager(true);
+  parser.body_limit(1024 * 1024 * 1024);
+  if (head) parser.skip(true);
+  beast::error_code ec;
+  std::size_t used = 0;
+  while (used < bytes.size() && !parser.is_done()) {
+    const std::size_t n = parser.put(net::buffer(bytes.data() + used, bytes.size() - used), ec);
+    used += n;
+    if (ec == http::error::need_more && n > 0) continue;
+    if (ec || n == 0) break;
+  }
+  if (!parser.is_done()) {
+    // a body that runs to the connection's end (HTTP/1.0 streams) ends with the bytes
+    if (!parser.is_header_done() || parser.need_eof() == false) return std::nullopt;
+    parser.put_eof(ec);
+    if (ec) return std::nullopt;
+  }
+  ParsedReply out;
+  out.size = used;
+  out.reply.status = static_cast<int>(parser.get().result_int());
+  for (const auto& f : parser.get()) {
+    std::string name(f.name_string());
+    for (auto& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    out.reply.headers[name] = std::string(f.value());
+  }
+  out.reply.body = parser.get().body();
   return out;
 }
 
-ServerProcess::ServerProcess(const std::string& db, const std::string& web, const std::vector<std::string>& extra) {
+bool waitFor(const std::function<bool()>& condition, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  for (;;) {
+    if (condition()) return true;
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
+std::string rawExchange(unsigned short port, const std::string& bytes) {
+  RawConnection c(port);
+  c.send(bytes);
+  return c.readToClose();
+}
+
+ServerProcess::ServerProcess(const std::string& db, const std::string& web, const std::vector<std::string>& extra,
+                             const std::string& host) {
   int err[2];
   if (pipe(err) != 0) throw std::runtime_error("pipe");
   pid_ = fork();
   if (pid_ == 0) {
     dup2(err[1], 2);
     close(err[0]);
-    std::vector<std::string> args = {HERDLAB_BIN, "serve", "--host", "127.0.0.1", "--port", "0", "--db", db, "--web", web};
+    std::vector<std::string> args = {HERDLAB_BIN, "serve", "--host", host, "--port", "0", "--db", db, "--web", web};
     args.insert(args.end(), extra.begin(), extra.end());
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
@@ -111,7 +191,7 @@ ServerProcess::ServerProcess(const std::string& db, const std::string& web, cons
   err_fd_ = err[0];
   // read stderr until the "serving on" line (at most 30 s)
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  const std::regex re("serving on http://127\\.0\\.0\\.1:(\\d+)[^\n]*\n");  // the whole line
+  const std::regex re("serving on http://(\\[[^\\]]*\\]|[^:/ ]+):(\\d+)[^\n]*\n");  // the whole line
   std::smatch m;
   while (!std::regex_search(log_, m, re)) {
     const int left = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count());
@@ -123,7 +203,23 @@ ServerProcess::ServerProcess(const std::string& db, const std::string& web, cons
     if (n <= 0) throw std::runtime_error("herdlab serve exited: " + log_);
     log_.append(buf, static_cast<std::size_t>(n));
   }
-  port_ = static_cast<unsigned short>(std::stoi(m[1]));
+  port_ = static_cast<unsigned short>(std::stoi(m[2]));
+}
+
+void ServerProcess::drainLog() {
+  // keep draining the log so the server never blocks on a full pipe
+  pollfd p{err_fd_, POLLIN, 0};
+  while (err_fd_ >= 0 && poll(&p, 1, 0) > 0) {
+    char buf[1024];
+    const ssize_t n = read(err_fd_, buf, sizeof buf);
+    if (n <= 0) break;
+    log_.append(buf, static_cast<std::size_t>(n));
+  }
+}
+
+const std::string& ServerProcess::log() {
+  drainLog();
+  return log_;
 }
 
 int ServerProcess::stop(int sig, int seconds) {
@@ -133,14 +229,7 @@ int ServerProcess::stop(int sig, int seconds) {
   for (;;) {
     int status = 0;
     const pid_t r = waitpid(pid_, &status, WNOHANG);
-    // keep draining the log so the server never blocks on a full pipe
-    pollfd p{err_fd_, POLLIN, 0};
-    while (poll(&p, 1, 0) > 0) {
-      char buf[1024];
-      const ssize_t n = read(err_fd_, buf, sizeof buf);
-      if (n <= 0) break;
-      log_.append(buf, static_cast<std::size_t>(n));
-    }
+    drainLog();
     if (r == pid_) {
       pid_ = -1;
       return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);

@@ -15,7 +15,8 @@ export async function postJson(path, data) {
 }
 
 export async function del(path) {
-  const r = await fetch(path, { method: 'DELETE' });
+  // every change is JSON (the server refuses others: an HTML form cannot send it)
+  const r = await fetch(path, { method: 'DELETE', headers: { 'Content-Type': 'application/json' } });
   if (!r.ok) throw new Error((await r.json()).error?.message || r.statusText);
 }
 

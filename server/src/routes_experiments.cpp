@@ -1,0 +1,156 @@
+// /experiments: submit (or estimate), list, read, cancel, resume, delete, results.
+#include <algorithm>
+#include <cctype>
+#include <optional>
+
+#include "api.h"
+#include "herdlab/jobs/results.h"
+#include "herdlab/jobs/spec.h"
+#include "responses.h"
+
+namespace herdlab::server {
+
+using nlohmann::json;
+
+namespace {
+std::optional<int> parseInt(const std::string& s, int lo, int hi) {
+  if (s.empty() || s.size() > 9 || !std::all_of(s.begin(), s.end(), ::isdigit)) return std::nullopt;
+  const long v = std::stol(s);
+  if (v < lo || v > hi) return std::nullopt;
+  return static_cast<int>(v);
+}
+
+// cancel, resume and delete take no body; an empty one, or any JSON (such as {}), is fine
+std::optional<Response> refuseBody(const Call& c) {
+  if (!c.request.body.empty() && !json::accept(c.request.body)) return errorResponse(400, "the body is not valid JSON");
+  return std::nullopt;
+}
+
+std::string name(long id) { return "experiment " + std::to_string(id); }
+
+json linksOf(long id, const std::string& kind) {
+  const std::string self = "/experiments/" + std::to_string(id);
+  json links = {{"self", self}, {"results", self + "/results"}, {"events", self + "/events"}, {"cancel", self + "/cancel"},
+                {"resume", self + "/resume"}, {"trials_csv", self + "/trials.csv"}};
+  if (kind == "evolution") links["generations_csv"] = self + "/generations.csv";
+  else links["cells_csv"] = self + "/cells.csv";
+  return links;
+}
+}  // namespace
+
+Response Api::listExperiments(const Call& c) {
+  jobs::ExperimentFilter f;
+  jobs::Problems problems;
+  if (auto it = c.query.find("kind"); it != c.query.end()) {
+    if (!jobs::kindFromName(it->second)) problems.push_back({"kind", "must be one of evolution, generalization, ratio, speed, noise, evaluation, sweep"});
+    f.kind = it->second;
+  }
+  if (auto it = c.query.find("status"); it != c.query.end()) {
+    if (!jobs::statusFromName(it->second)) problems.push_back({"status", "must be one of queued, running, done, failed, cancelled"});
+    f.status = it->second;
+  }
+  if (auto it = c.query.find("name"); it != c.query.end()) f.name_contains = it->second;
+  if (auto it = c.query.find("limit"); it != c.query.end()) {
+    if (auto v = parseInt(it->second, 1, 1000)) f.limit = *v;
+    else problems.push_back({"limit", "must be an integer in [1, 1000]"});
+  }
+  if (auto it = c.query.find("offset"); it != c.query.end()) {
+    if (auto v = parseInt(it->second, 0, 1000000000)) f.offset = *v;
+    else problems.push_back({"offset", "must be an integer >= 0"});
+  }
+  if (!problems.empty()) return errorResponse(400, "invalid query", problems);
+  json items = json::array();
+  for (const jobs::ExperimentRow& e : storage_.experiments(f)) items.push_back(jobs::experimentToJson(e));
+  return jsonResponse(200, {{"experiments", items}, {"total", storage_.countExperiments(f)}, {"limit", f.limit}, {"offset", f.offset}});
+}
+
+Response Api::createExperiment(const Call& c) {
+  const json spec = json::parse(c.request.body, nullptr, false);
+  if (spec.is_discarded()) return errorResponse(400, "the body is not valid JSON");
+  bool dry = false;
+  if (auto it = c.query.find("dry_run"); it != c.query.end()) {
+    const std::optional<bool> flag = parseFlag(it->second);
+    if (!flag) return errorResponse(400, "invalid query", {{"dry_run", "must be true or false (or 1/0, yes/no, on/off; bare ?dry_run is true)"}});
+    dry = *flag;
+  }
+  if (dry) {
+    const jobs::ExperimentSpec parsed = jobs::parseSpec(spec, pool_.controllerLookup());
+    return jsonResponse(200, {{"valid", true}, {"estimate", jobs::estimateToJson(jobs::estimate(parsed, options_.workers))},
+                              {"resolved", parsed.resolved}});
+  }
+  const long id = pool_.submit(spec);
+  const jobs::ExperimentRow row = *storage_.experiment(id);
+  Response r = jsonResponse(201, {{"id", id}, {"status", jobs::statusName(row.status)}, {"estimate", row.estimate},
+                                  {"links", linksOf(id, row.kind)}});
+  r.headers.emplace_back("Location", "/experiments/" + std::to_string(id));
+  return r;
+}
+
+Response Api::getExperiment(const Call& c) {
+  const auto row = storage_.experiment(c.id);
+  if (!row) return errorResponse(404, "no " + name(c.id));
+  json j = jobs::experimentToJson(*row);
+  j["spec"] = row->resolved;
+  j["submitted"] = row->spec;
+  return jsonResponse(200, j);
+}
+
+Response Api::deleteExperiment(const Call& c) {
+  if (auto bad = refuseBody(c)) return *bad;
+  const auto row = storage_.experiment(c.id);
+  if (!row) return errorResponse(404, "no " + name(c.id));
+  if (!jobs::isFinal(row->status) || pool_.isActive(c.id))
+    return errorResponse(409, name(c.id) + " is " + jobs::statusName(row->status) + "; cancel it first");
+  storage_.deleteExperiment(c.id);
+  Response r;
+  r.status = 204;
+  r.content_type.clear();
+  return r;
+}
+
+Response Api::cancelExperiment(const Call& c) {
+  if (auto bad = refuseBody(c)) return *bad;
+  const auto row = storage_.experiment(c.id);
+  if (!row) return errorResponse(404, "no " + name(c.id));
+  if (jobs::isFinal(row->status)) return errorResponse(409, name(c.id) + " is " + jobs::statusName(row->status) + " already");
+  if (pool_.cancel(c.id)) return jsonResponse(202, {{"id", c.id}, {"status", "cancelling"}});
+  // not this server's: another process may run it (herdlab run, MPI rank 0)
+  if (!storage_.claim(c.id))
+    return errorResponse(409, name(c.id) + " is being run by another process on this database (herdlab run); stop that process to stop it");
+  storage_.setStatus(c.id, jobs::Status::kCancelled);  // nobody runs it
+  return jsonResponse(200, {{"id", c.id}, {"status", "cancelled"}});
+}
+
+Response Api::resumeExperiment(const Call& c) {
+  if (auto bad = refuseBody(c)) return *bad;
+  const auto row = storage_.experiment(c.id);
+  if (!row) return errorResponse(404, "no " + name(c.id));
+  if (row->status == jobs::Status::kDone) return errorResponse(409, name(c.id) + " is done; there is nothing to resume");
+  if (pool_.isActive(c.id)) return errorResponse(409, name(c.id) + " is " + jobs::statusName(row->status) + " on this server already");
+  try {
+    // failed, cancelled, or left running by a process that died: on from what was committed
+    pool_.resume(c.id);
+  } catch (const jobs::RunElsewhere&) {
+    return errorResponse(409, name(c.id) + " is being run by another process on this database (herdlab run)");
+  }
+  const auto now = storage_.experiment(c.id);
+  return jsonResponse(202, {{"id", c.id}, {"status", jobs::statusName(now ? now->status : jobs::Status::kQueued)},
+                            {"progress", {{"done", row->trials_done}, {"total", row->trials_total}}},
+                            {"links", linksOf(c.id, row->kind)}});
+}
+
+Response Api::results(const Call& c) {
+  const auto row = storage_.experiment(c.id);
+  if (!row) return errorResponse(404, "no " + name(c.id));
+  int since = -1;
+  if (auto it = c.query.find("since"); it != c.query.end()) {
+    auto v = parseInt(it->second, 0, 1000000000);
+    if (!v) return errorResponse(400, "invalid query", {{"since", "must be an integer >= 0 (the last cell or generation index seen)"}});
+    since = *v;
+  }
+  json j = jobs::resultsToJson(storage_, *row, since);
+  j["experiment"] = jobs::experimentToJson(*row);
+  return jsonResponse(200, j);
+}
+
+}  // namespace herdlab::server

@@ -1,0 +1,81 @@
+// The service itself: /health, /metrics, /openapi.json, /presets.
+#include <sstream>
+
+#include "api.h"
+#include "herdlab/jobs/embedded.h"
+#include "herdlab/jobs/spec.h"
+#include "responses.h"
+
+namespace herdlab::server {
+
+using nlohmann::json;
+// compiled in by schema/embed.cmake: schema/openapi.json, and presets/ (with quick/)
+const std::vector<jobs::EmbeddedFile>& embeddedOpenApi();
+const std::vector<jobs::EmbeddedFile>& embeddedPresets();
+
+Response Api::health(const Call&) {
+  const double up = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+  return jsonResponse(200, {{"status", "ok"}, {"uptime_seconds", up}, {"schema_version", jobs::Storage::schemaVersion()},
+                            {"workers", options_.workers}});
+}
+
+Response Api::metricsText(const Call&) {
+  std::ostringstream o;
+  o << "# HELP herdlab_experiments Experiments by status.\n# TYPE herdlab_experiments gauge\n";
+  for (const auto& [status, n] : storage_.countByStatus()) o << "herdlab_experiments{status=\"" << status << "\"} " << n << "\n";
+  const jobs::Pool::Stats s = pool_.stats();
+  o << "# HELP herdlab_trials_done_total Trials finished by this server since it started.\n"
+       "# TYPE herdlab_trials_done_total counter\nherdlab_trials_done_total "
+    << s.trials_done << "\n";
+  o << "# HELP herdlab_trials_per_second Trial throughput over the last minute.\n"
+       "# TYPE herdlab_trials_per_second gauge\nherdlab_trials_per_second "
+    << s.trials_per_second << "\n";
+  o << "# HELP herdlab_queue_length Experiments waiting for a slot.\n# TYPE herdlab_queue_length gauge\nherdlab_queue_length "
+    << s.queued << "\n";
+  o << "# HELP herdlab_running_experiments Experiments running.\n# TYPE herdlab_running_experiments gauge\n"
+       "herdlab_running_experiments "
+    << s.running << "\n";
+  o << "# HELP herdlab_workers Simulation worker threads.\n# TYPE herdlab_workers gauge\nherdlab_workers " << s.workers << "\n";
+  o << "# HELP herdlab_trial_requests_running POST /trials requests running now.\n"
+       "# TYPE herdlab_trial_requests_running gauge\nherdlab_trial_requests_running "
+    << trial_requests_running_.load() << "\n";
+  o << "# HELP herdlab_trial_requests_total POST /trials requests that ran, by how they ended: done, refused (too many "
+       "at once), abandoned (the client left or the server stopped; their trials stopped).\n"
+       "# TYPE herdlab_trial_requests_total counter\n"
+    << "herdlab_trial_requests_total{outcome=\"done\"} " << trial_requests_done_.load() << "\n"
+    << "herdlab_trial_requests_total{outcome=\"refused\"} " << trial_requests_refused_.load() << "\n"
+    << "herdlab_trial_requests_total{outcome=\"abandoned\"} " << trial_requests_abandoned_.load() << "\n";
+  o << metrics_.prometheus();
+  Response r;
+  r.content_type = "text/plain; version=0.0.4; charset=utf-8";
+  r.body = o.str();
+  return r;
+}
+
+Response Api::openapi(const Call&) {
+  Response r;
+  r.body = std::string(embeddedOpenApi().front().text);
+  return r;
+}
+
+Response Api::presets(const Call&) {
+  json titles = json::object();
+  for (const jobs::EmbeddedFile& f : embeddedPresets())
+    if (f.path == "titles.json") titles = json::parse(f.text);
+  json items = json::array();
+  // presets/NAME.json at the published scale, presets/quick/NAME.json reduced
+  for (const bool quick : {false, true})
+    for (const jobs::EmbeddedFile& f : embeddedPresets()) {
+      const bool in_quick = f.path.rfind("quick/", 0) == 0;
+      if (f.path == "titles.json" || in_quick != quick) continue;
+      const std::string file(f.path.substr(in_quick ? 6 : 0));
+      const std::string name = file.substr(0, file.size() - 5);
+      const json spec = json::parse(f.text);
+      const jobs::ExperimentSpec parsed = jobs::parseSpec(spec);
+      items.push_back({{"name", name}, {"quick", quick}, {"title", titles.value(name, name)}, {"kind", spec["kind"]}, {"spec", spec},
+                       {"estimate", jobs::estimateToJson(jobs::estimate(parsed, options_.workers))}});
+    }
+  return jsonResponse(200, {{"presets", items}});
+}
+
+}  // namespace herdlab::server

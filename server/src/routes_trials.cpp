@@ -1,0 +1,68 @@
+// POST /trials: a few trials someone waits for (the dashboard's replay and compare).
+// They run on the simulation workers, ahead of the experiments' trials, never on the
+// connection's thread; a request is bounded in compute (kMaxTrialBodySeconds), at most
+// max_trial_requests run at once (503 beyond), and its trials stop as soon as its client
+// goes away or the server stops.
+#include "api.h"
+#include "herdlab/jobs/simulate.h"
+#include "responses.h"
+
+namespace herdlab::server {
+
+using nlohmann::json;
+
+namespace {
+constexpr std::size_t kMaxTrialBodies = 250;
+constexpr double kMaxTrialDuration = 1500;
+
+// 300000 -> "300,000"
+std::string thousands(double v) {
+  const std::string digits = std::to_string(static_cast<long long>(v));
+  std::string out;
+  for (std::size_t i = 0; i < digits.size(); ++i) {
+    if (i > 0 && (digits.size() - i) % 3 == 0) out.push_back(',');
+    out.push_back(digits[i]);
+  }
+  return out;
+}
+}  // namespace
+
+Response Api::runTrials(const Call& c) {
+  const json body = json::parse(c.request.body, nullptr, false);
+  if (body.is_discarded()) return errorResponse(400, "the body is not valid JSON");
+  const jobs::SimulateRequest sim = jobs::parseSimulateRequest(body, pool_.controllerLookup(), 10);
+  jobs::Problems problems;
+  const double bodies = sim.shepherds + sim.active + sim.passive;
+  if (sim.duration_s > kMaxTrialDuration)
+    problems.push_back({"/duration", "must be at most 1500 s for a synchronous trial (use POST /experiments)"});
+  if (bodies > kMaxTrialBodies) problems.push_back({"/shepherds", "at most 250 bodies in a synchronous trial"});
+  const double cost = sim.trials * sim.duration_s * bodies;
+  if (problems.empty() && cost > kMaxTrialBodySeconds)
+    problems.push_back({"/trials", "trials x duration x bodies is " + thousands(cost) + " body-seconds; a synchronous request may have " +
+                                       thousands(kMaxTrialBodySeconds) + " (fewer trials, a shorter duration or fewer bodies; or POST /experiments)"});
+  if (!problems.empty()) return errorResponse(400, "invalid trial", problems);
+
+  // at most max_trial_requests at once: the rest are told to come back
+  struct Slot {
+    std::atomic<int>& running;
+    ~Slot() { --running; }
+  } slot{trial_requests_running_};
+  if (++trial_requests_running_ > options_.max_trial_requests) {
+    ++trial_requests_refused_;
+    return unavailable(std::to_string(options_.max_trial_requests) + " trial requests are running, as many as this server runs at once; try again shortly", 1);
+  }
+  const std::vector<TrialSetup> setups = jobs::trialSetups(sim);
+  std::optional<std::vector<TrialResult>> results =
+      pool_.runTrials(sim.world, setups, [&] { return c.request.abandoned && c.request.abandoned(); });
+  if (!results) {
+    ++trial_requests_abandoned_;  // the trials have stopped; a client that left reads nothing
+    return unavailable("the trials were stopped: the server is stopping", 1);
+  }
+  ++trial_requests_done_;
+  const jobs::SimulateResult out = jobs::summarize(sim, std::move(*results));
+  json j = out.summary;
+  if (out.trajectory) j["trajectory"] = jobs::trajectoryToJson(*out.trajectory, sim.world);
+  return jsonResponse(200, j);
+}
+
+}  // namespace herdlab::server

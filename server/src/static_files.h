@@ -1,0 +1,28 @@
+// The dashboard's own files from the --web folder, and nothing else there: index.html
+// (for "/") at the top, and under css/, js/ and vendor/ only files of the kinds a page
+// loads (.css, .js, .mjs, .map, .svg, .png, .ico, .woff2). No dotfiles, no other folder
+// (package.json, node_modules/, scripts/ stay private). Each path component is opened
+// below the folder's own descriptor with O_NOFOLLOW, so no '..', absolute path or link
+// (inside the folder or out of it) leads anywhere else.
+#pragma once
+
+#include <optional>
+#include <string>
+
+#include "message.h"
+
+namespace herdlab::server {
+
+class StaticFiles {
+ public:
+  explicit StaticFiles(std::string root);  // "": none served
+  // The file for a decoded request path, or nullopt (the caller answers 404).
+  std::optional<Response> serve(const std::string& path) const;
+  // Whether `path` is one a page may load (whether or not it exists).
+  static bool allowed(const std::string& path);
+
+ private:
+  std::string root_;
+};
+
+}  // namespace herdlab::server

@@ -1,0 +1,155 @@
+// In process, without sockets: the one route table is the only dispatch (every row
+// answers through its own handler), and the HTTP layer frames raw bytes as RFC 9112
+// says, however they are split.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "api.h"
+#include "herdlab/jobs/pool.h"
+#include "http_codec.h"
+
+namespace herdlab::server {
+namespace {
+
+using nlohmann::json;
+
+struct InProcess {
+  jobs::Storage storage{":memory:"};
+  jobs::Pool pool{storage, {}};
+  std::unique_ptr<Api> api;
+  InProcess() {
+    pool.shutdown();  // submissions are stored, never run
+    api = std::make_unique<Api>(storage, pool, ApiOptions{});
+  }
+  Response call(const std::string& method, const std::string& target, const std::string& body = "") {
+    Request r;
+    r.method = method;
+    r.target = target;
+    r.headers["host"] = "127.0.0.1:8080";
+    if (method == "POST" || method == "DELETE") r.headers["content-type"] = "application/json";
+    r.body = body;
+    return api->handle(r);
+  }
+};
+
+// The old router had a table and an if chain that had to agree by hand; a route missing
+// from the chain answered an empty 200.
+TEST(Routes, EveryRowOfTheTableAnswersThroughItsHandler) {
+  InProcess w;
+  ASSERT_EQ(w.call("POST", "/experiments", R"({"kind":"evaluation","params":{"trials":1,"duration":5}})").status, 201);
+  for (const Route& rt : Api::routes()) {
+    std::string path = rt.pattern;
+    if (auto at = path.find("{id}"); at != std::string::npos) path.replace(at, 4, "1");
+    if (auto at = path.find("{name}"); at != std::string::npos) path.replace(at, 6, "A");
+    const Response r = w.call(rt.method, path, rt.method == "POST" ? "{}" : "");
+    EXPECT_EQ(r.route, rt.pattern) << rt.method << " " << path;
+    EXPECT_NE(r.status, 405) << rt.method << " " << path;
+    EXPECT_TRUE(r.status == 204 || !r.body.empty() || r.stream) << rt.method << " " << path << ": an empty " << r.status;
+    if (r.status == 404) {
+      EXPECT_EQ(r.body.find("no route"), std::string::npos) << rt.method << " " << path << ": " << r.body;
+    }
+  }
+  const Response wrong = w.call("PUT", "/experiments/1");
+  EXPECT_EQ(wrong.status, 405);
+  ASSERT_EQ(wrong.headers.size(), 1u);
+  EXPECT_EQ(wrong.headers[0], std::make_pair(std::string("Allow"), std::string("GET, DELETE")));
+  EXPECT_EQ(w.call("POST", "/nowhere", "{}").status, 404);
+  EXPECT_EQ(w.call("GET", "/nowhere").route, "static");
+}
+
+std::vector<Request> readAll(const std::string& bytes, std::size_t piece, std::vector<int>* errors = nullptr) {
+  RequestReader reader;
+  std::vector<Request> out;
+  for (std::size_t at = 0; at < bytes.size(); at += piece) {
+    reader.append(std::string_view(bytes).substr(at, piece));
+    for (;;) {
+      RequestReader::Result r = reader.next();
+      if (r.kind == RequestReader::Result::Kind::kNeedMore) break;
+      if (r.kind == RequestReader::Result::Kind::kError) {
+        if (errors) errors->push_back(r.status);
+        return out;
+      }
+      out.push_back(std::move(r.request));
+    }
+  }
+  return out;
+}
+
+TEST(HttpCodec, RequestsSplitAnywhereParseTheSame) {
+  const std::string bytes =
+      "GET /health HTTP/1.1\r\nHost: a\r\n\r\n"
+      "POST /experiments?dry_run HTTP/1.1\r\nHost: a\r\nContent-Type: application/json\r\nContent-Length: 2\r\n\r\n{}"
+      "POST /trials HTTP/1.1\r\nHost: a\r\nTransfer-Encoding: chunked\r\nX-A: 1\r\nx-a: 2\r\n\r\n3\r\n{\"d\r\n2\r\n\":\r\n1\r\n1\r\n1\r\n}\r\n0\r\n\r\n"
+      "GET http://a/health HTTP/1.0\r\n\r\n";
+  for (std::size_t piece : {bytes.size(), std::size_t(1), std::size_t(7), std::size_t(64)}) {
+    const std::vector<Request> got = readAll(bytes, piece);
+    ASSERT_EQ(got.size(), 4u) << piece;
+    EXPECT_EQ(got[0].target, "/health");
+    EXPECT_EQ(got[1].body, "{}");
+    EXPECT_EQ(got[2].body, "{\"d\":1}");
+    EXPECT_EQ(got[2].header("x-a"), "1, 2");  // repeated fields joined
+    EXPECT_EQ(got[3].target, "http://a/health");
+    EXPECT_EQ(got[3].version, 10);
+  }
+}
+
+TEST(HttpCodec, FramingItCannotTrustEndsTheConnection) {
+  const std::string host = "Host: a\r\n";
+  const std::vector<std::pair<std::string, int>> cases = {
+      {"POST / HTTP/1.1\r\n" + host + "Transfer-Encoding: xchunked\r\n\r\nGET / HTTP/1.1\r\n\r\n", 501},
+      {"POST / HTTP/1.1\r\n" + host + "Transfer-Encoding: gzip, chunked\r\n\r\n0\r\n\r\n", 501},
+      {"POST / HTTP/1.1\r\n" + host + "Transfer-Encoding: chunked\r\nTransfer-Encoding: chunked\r\n\r\n0\r\n\r\n", 400},
+      {"POST / HTTP/1.1\r\n" + host + "Transfer-Encoding: chunked\r\nContent-Length: 3\r\n\r\n0\r\n\r\n", 400},
+      {"POST / HTTP/1.1\r\n" + host + "Content-Length: 3\r\nContent-Length: 4\r\n\r\nabcd", 400},
+      {"GET / HTTP/1.1\r\n" + host + host + "\r\n", 400},
+      {"GET /" + std::string(9000, 'a') + " HTTP/1.1\r\n" + host + "\r\n", 414},
+      {"GET / HTTP/1.1\r\n" + host + "X: " + std::string(20000, 'a') + "\r\n\r\n", 431},
+      {"POST / HTTP/1.1\r\n" + host + "Content-Length: 2000000\r\n\r\n", 413},
+      {"GET / HTTP/2.0\r\n" + host + "\r\n", 505},
+      {"GET /a b HTTP/1.1\r\n" + host + "\r\n", 400},
+      {"NOT HTTP\r\n\r\n", 400},
+  };
+  for (const auto& [bytes, status] : cases) {
+    for (std::size_t piece : {bytes.size(), std::size_t(1)}) {
+      std::vector<int> errors;
+      const std::vector<Request> got = readAll(bytes, piece, &errors);
+      EXPECT_TRUE(got.empty()) << bytes.substr(0, 60);
+      ASSERT_EQ(errors.size(), 1u) << bytes.substr(0, 60);
+      EXPECT_EQ(errors[0], status) << bytes.substr(0, 60);
+    }
+  }
+}
+
+TEST(HttpCodec, ResponsesFramedForTheirClient) {
+  Response stream;
+  stream.stream = [](Sink&) {};
+  const ResponseHead chunked = responseHead(stream, 11, false, true);
+  EXPECT_EQ(chunked.framing, Framing::kChunked);
+  EXPECT_NE(chunked.bytes.find("Transfer-Encoding: chunked\r\n"), std::string::npos);
+  EXPECT_TRUE(chunked.keep_alive);
+  const ResponseHead head = responseHead(stream, 11, true, true);  // HEAD: the same fields, no body
+  EXPECT_EQ(head.bytes, chunked.bytes);
+  EXPECT_FALSE(head.body);
+  const ResponseHead old = responseHead(stream, 10, false, true);  // HTTP/1.0: no chunks, close ends it
+  EXPECT_EQ(old.framing, Framing::kUntilClose);
+  EXPECT_FALSE(old.keep_alive);
+  EXPECT_EQ(old.bytes.find("Transfer-Encoding"), std::string::npos);
+  EXPECT_EQ(old.bytes.substr(0, 13), "HTTP/1.0 200 ");
+  Response plain;
+  plain.body = "{}";
+  plain.headers.emplace_back("X-Evil", "a\r\nSet-Cookie: b");
+  const ResponseHead p = responseHead(plain, 11, false, false);
+  EXPECT_NE(p.bytes.find("Content-Length: 2\r\n"), std::string::npos);
+  EXPECT_NE(p.bytes.find("Connection: close\r\n"), std::string::npos);
+  EXPECT_EQ(p.bytes.find("\r\nSet-Cookie"), std::string::npos);
+  Response none;
+  none.status = 204;
+  none.content_type.clear();
+  EXPECT_EQ(responseHead(none, 11, false, true).bytes.find("Content-Length"), std::string::npos);
+  EXPECT_EQ(chunk(""), "");
+  EXPECT_EQ(chunk("abc"), "3\r\nabc\r\n");
+}
+
+}  // namespace
+}  // namespace herdlab::server

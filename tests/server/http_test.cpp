@@ -1,0 +1,219 @@
+// Issue 12, holes 7, 8 and 9, and stopping: HTTP as RFC 9112 frames it, at the limit of
+// connections, and while the server stops. Raw sockets throughout: an HTTP library would
+// hide exactly these bytes.
+#include <signal.h>
+
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "fixture.h"
+
+namespace herdlab::testing {
+namespace {
+
+using nlohmann::json;
+
+std::string headOf(const std::string& reply) { return reply.substr(0, reply.find("\r\n\r\n") + 4); }
+
+// A finished experiment with a few trials, for the CSV downloads.
+long finishedExperiment(unsigned short port) {
+  const long id = submit(port, {{"kind", "evaluation"}, {"params", {{"trials", 3}, {"duration", 5}}}});
+  waitForEnd(port, id);
+  return id;
+}
+
+// Hole 8: HEAD on a streamed answer sent "0\r\n\r\n" as a body, which a keep-alive client
+// then read as the start of the next answer.
+TEST(Http, HeadOfAStreamedAnswerHasNoBody) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const long id = finishedExperiment(server.port());
+  RawConnection c(server.port());
+  c.send("HEAD /experiments/" + std::to_string(id) + "/trials.csv HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"
+         "GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+  const std::string all = c.readToClose();
+  const std::string head = headOf(all);
+  EXPECT_EQ(head.substr(0, 12), "HTTP/1.1 200") << all;
+  EXPECT_NE(head.find("Content-Type: text/csv"), std::string::npos) << head;
+  // the next answer follows the head at once
+  EXPECT_EQ(all.substr(head.size(), 12), "HTTP/1.1 200") << all;
+  const auto health = parseReply(all.substr(head.size()));
+  ASSERT_TRUE(health) << all;
+  EXPECT_NE(health->reply.body.find("\"status\":\"ok\""), std::string::npos);
+}
+
+// Hole 8: HTTP/1.0 clients got Transfer-Encoding: chunked, which HTTP/1.0 does not have.
+TEST(Http, Http10ClientsGetStreamsWithoutChunks) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const long id = finishedExperiment(server.port());
+  const std::string target = "/experiments/" + std::to_string(id) + "/trials.csv";
+  const std::string csv = httpGet(server.port(), target).body;
+  ASSERT_EQ(countLines(csv), 4u);
+  RawConnection c(server.port());
+  c.send("GET " + target + " HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n");
+  const std::string all = c.readToClose();
+  const std::string head = headOf(all);
+  EXPECT_EQ(head.substr(0, 12), "HTTP/1.0 200") << all;
+  EXPECT_EQ(head.find("Transfer-Encoding"), std::string::npos) << head;
+  EXPECT_NE(head.find("Connection: close"), std::string::npos) << head;
+  EXPECT_EQ(all.substr(head.size()), csv);  // the bytes as they are, up to the close
+  EXPECT_TRUE(c.closed());
+  EXPECT_FALSE(c.reset());
+  // without Host, HTTP/1.0 is still served
+  EXPECT_EQ(rawExchange(server.port(), "GET /health HTTP/1.0\r\n\r\n").substr(0, 12), "HTTP/1.0 200");
+}
+
+// Hole 8: "Transfer-Encoding: xchunked" was taken for no body, so the body was parsed as
+// a second request; "gzip, chunked" was accepted. Both are 501, and the connection ends.
+TEST(Http, TransferCodingsOtherThanChunkedAre501) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  for (const std::string coding : {"xchunked", "gzip, chunked", "chunked, gzip", "identity"}) {
+    RawConnection c(server.port());
+    c.send("POST /experiments?dry_run=true HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+           "Transfer-Encoding: " + coding + "\r\n\r\n"
+           "GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+    const std::string all = c.readToClose();
+    EXPECT_EQ(all.substr(0, 12), "HTTP/1.1 501") << coding << ": " << all;
+    EXPECT_EQ(all.find("HTTP/1.1 200"), std::string::npos) << coding << ": the body was read as a request";
+    EXPECT_TRUE(c.closed());
+  }
+  // chunked itself works, and the connection goes on
+  RawConnection c(server.port());
+  const std::string spec = R"({"kind":"evaluation"})";
+  char size[16];
+  std::snprintf(size, sizeof size, "%zx", spec.size());
+  c.send("POST /experiments?dry_run=true HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+         "Transfer-Encoding: chunked\r\n\r\n" + std::string(size) + "\r\n" + spec + "\r\n0\r\n\r\n"
+         "GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+  const std::string all = c.readToClose();
+  const auto first = parseReply(all);
+  ASSERT_TRUE(first) << all;
+  EXPECT_EQ(first->reply.status, 200) << all;
+  EXPECT_EQ(all.substr(first->size, 12), "HTTP/1.1 200");
+}
+
+// Hole 8: HTTP/1.1 without Host was served; absolute-form targets were refused; the
+// Bearer scheme was case-sensitive; a 100 KB URL got 431 instead of 414.
+TEST(Http, HostTargetsSchemesAndLongUrlsAsTheRfcsSay) {
+  Fixture f;
+  ServerProcess server(f.db, f.web, {"--token", "s3cret"});
+  const unsigned short port = server.port();
+  const std::string p = std::to_string(port);
+  EXPECT_EQ(rawExchange(port, "GET /health HTTP/1.1\r\nConnection: close\r\n\r\n").substr(0, 12), "HTTP/1.1 400");
+  EXPECT_EQ(rawExchange(port, "GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n").substr(0, 12),
+            "HTTP/1.1 400");
+  // absolute form: served, and its authority is what must name this server
+  const std::string absolute = rawExchange(port, "GET http://127.0.0.1:" + p + "/health HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+  EXPECT_EQ(absolute.substr(0, 12), "HTTP/1.1 200") << absolute;
+  EXPECT_EQ(rawExchange(port, "GET http://evil.example/health HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n").substr(0, 12),
+            "HTTP/1.1 421");
+  // RFC 7235: the scheme is case-insensitive
+  for (const std::string scheme : {"Bearer", "bearer", "BEARER"}) {
+    const HttpReply r = httpPostJson(port, "/experiments?dry_run=1", R"({"kind":"evaluation"})", {{"Authorization", scheme + " s3cret"}});
+    EXPECT_EQ(r.status, 200) << scheme << ": " << r.body;
+  }
+  EXPECT_EQ(httpPostJson(port, "/experiments?dry_run=1", R"({"kind":"evaluation"})", {{"Authorization", "Basic s3cret"}}).status, 401);
+  // a URL of 100 KB: 414 (the headers are small)
+  const std::string huge = rawExchange(port, "GET /experiments?name=" + std::string(100 * 1024, 'a') + " HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+  EXPECT_EQ(huge.substr(0, 12), "HTTP/1.1 414") << huge.substr(0, 200);
+  // and HTTP/2 without an upgrade: 505
+  EXPECT_EQ(rawExchange(port, "GET /health HTTP/2.0\r\nHost: 127.0.0.1\r\n\r\n").substr(0, 12), "HTTP/1.1 505");
+}
+
+// Hole 7: with every connection open and idle, each request (/health too) waited up to
+// 10 s, and the 503 declared 75 bytes but sent 72, then reset. Now the connection idle
+// longest makes room; only when all are busy is a new one refused, with a whole 503.
+TEST(Http, AtTheConnectionLimitTheOldestIdleConnectionMakesRoom) {
+  Fixture f;
+  ServerProcess server(f.db, f.web, {"--max-connections", "4"});
+  const unsigned short port = server.port();
+  std::vector<std::unique_ptr<RawConnection>> idle;
+  for (int i = 0; i < 4; ++i) {
+    idle.push_back(std::make_unique<RawConnection>(port));
+    // one request each, so that the server has taken them all up before the next one
+    idle.back()->send("GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+    idle.back()->readUntil([](const std::string& s) { return parseReply(s).has_value(); });
+  }
+  for (int k = 0; k < 4; ++k) {
+    const auto t0 = std::chrono::steady_clock::now();
+    EXPECT_EQ(httpGet(port, "/health").status, 200);
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(2));
+  }
+  // the first of them (idle longest) was closed to make room
+  idle[0]->readToClose(std::chrono::seconds(5));
+  EXPECT_TRUE(idle[0]->closed());
+
+  // every connection busy (event streams of a running experiment): a well-formed 503
+  const long id = submit(port, longSpec());
+  std::vector<std::unique_ptr<RawConnection>> streams;
+  for (int i = 0; i < 4; ++i) {
+    streams.push_back(std::make_unique<RawConnection>(port));
+    streams.back()->send("GET /experiments/" + std::to_string(id) + "/events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+    ASSERT_NE(streams.back()->readUntil([](const std::string& s) { return s.find("event: status") != std::string::npos; })
+                  .find("event: status"),
+              std::string::npos);
+  }
+  RawConnection refused(port);
+  refused.send("GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+  const std::string reply = refused.readToClose();
+  const std::optional<ParsedReply> parsed = parseReply(reply);
+  ASSERT_TRUE(parsed) << reply;  // complete: as many body bytes as Content-Length says
+  EXPECT_EQ(parsed->reply.status, 503);
+  EXPECT_EQ(parsed->size, reply.size());
+  EXPECT_EQ(parsed->reply.header("retry-after"), "1");
+  EXPECT_TRUE(json::parse(parsed->reply.body)["error"]["message"].is_string());
+  EXPECT_TRUE(refused.closed());
+  EXPECT_FALSE(refused.reset());
+  streams.clear();
+  EXPECT_TRUE(waitFor([&] { return httpGet(port, "/health").status == 200; }));
+}
+
+// Hole 9: SIGTERM cut open event streams without an `end` event or the last chunk
+// (curl: "transfer closed with outstanding read data").
+TEST(Http, SigtermEndsEventStreamsWithEndAndTheLastChunk) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const long id = submit(server.port(), longSpec());
+  RawConnection c(server.port());
+  c.send("GET /experiments/" + std::to_string(id) + "/events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+  c.readUntil([](const std::string& s) { return s.find("event: status") != std::string::npos; });
+  ASSERT_EQ(::kill(server.pid(), SIGTERM), 0);
+  const std::string all = c.readToClose(std::chrono::seconds(15));
+  const std::optional<ParsedReply> parsed = parseReply(all);
+  ASSERT_TRUE(parsed) << all;  // a complete chunked body: the last chunk came
+  EXPECT_EQ(all.substr(all.size() - 5), "0\r\n\r\n");
+  EXPECT_NE(parsed->reply.body.find("event: end"), std::string::npos) << parsed->reply.body;
+  EXPECT_FALSE(c.reset());
+  EXPECT_EQ(server.stop(SIGTERM, 15), 0) << server.log();
+}
+
+// Stopping waited 3 s, then left a long POST /trials running on a detached thread that
+// touched destroyed members. Now stop() stops the trials, answers 503, and joins.
+TEST(Http, StoppingAnswersEveryConnectionAndWaitsForIt) {
+  Fixture f;
+  ServerProcess server(f.db, f.web, {"--workers", "1"});
+  RawConnection c(server.port());
+  const std::string trial = R"({"trials":10,"duration":1500,"shepherds":10,"active":5,"passive":5})";  // 300,000 body-seconds
+  c.send("POST /trials HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: " + std::to_string(trial.size()) +
+         "\r\n\r\n" + trial);
+  ASSERT_TRUE(waitFor([&] {
+    return httpGet(server.port(), "/metrics").body.find("herdlab_trial_requests_running 1") != std::string::npos;
+  }));
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_EQ(::kill(server.pid(), SIGTERM), 0);
+  const std::string reply = c.readToClose(std::chrono::seconds(15));
+  const std::optional<ParsedReply> parsed = parseReply(reply);
+  ASSERT_TRUE(parsed) << reply;
+  EXPECT_EQ(parsed->reply.status, 503);
+  EXPECT_NE(parsed->reply.header("retry-after"), "");
+  EXPECT_EQ(server.stop(SIGTERM, 15), 0) << server.log();
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(10));
+  EXPECT_NE(server.log().find("herdlab: stopped"), std::string::npos) << server.log();
+}
+
+}  // namespace
+}  // namespace herdlab::testing
