@@ -3,12 +3,16 @@
 #   bash .ci/sanitize.sh thread    ThreadSanitizer (tests/sanitizers/tsan.supp: Box2D's counters)
 #   bash .ci/sanitize.sh address   AddressSanitizer and UndefinedBehaviorSanitizer
 # The first finding stops the test, or the `herdlab serve` it runs, with an error. Built at
-# -O1 with line tables (no NDEBUG: assertions stay on), only what these tests need.
+# -O1 with line tables (no NDEBUG: assertions stay on), only what these tests need, and
+# as unity builds (a few sources per compiler run: the JSON and HTTP headers are compiled
+# far fewer times), which keeps both builds within minutes on two cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 kind="${1:?thread or address}"
 dir="build-$kind"
-cmake -S . -B "$dir" -DHERDLAB_SANITIZE="$kind" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g1" \
+cmake -S . -B "$dir" -DHERDLAB_SANITIZE="$kind" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g1" -DCMAKE_UNITY_BUILD=ON \
       -DHERDLAB_MPI=OFF -DHERDLAB_BUILD_BENCHMARKS=OFF >/dev/null
 cmake --build "$dir" -j2 --target herdlab jobs_tests server_tests
-ctest --test-dir "$dir" --output-on-failure -j2 -R '^(Storage|Pool|Server|Security|Http|Trials|Recovery|Serve)\.'
+# (not the presets' test: their wall-time estimates time this build's own, slower, simulation)
+ctest --test-dir "$dir" --output-on-failure -j2 -R '^(Storage|Pool|Server|Security|Http|Trials|Recovery|Serve)\.' \
+      -E '^Server\.PresetsOfThePublishedStudy$'

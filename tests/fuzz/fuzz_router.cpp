@@ -15,7 +15,7 @@ struct World {
   std::unique_ptr<herdlab::server::Api> api;
   World() {
     pool.shutdown();  // submissions are stored, never run
-    api = std::make_unique<herdlab::server::Api>(storage, pool, herdlab::server::ApiOptions{"", "", 2});
+    api = std::make_unique<herdlab::server::Api>(storage, pool, herdlab::server::ApiOptions{});
   }
 };
 }  // namespace
@@ -40,7 +40,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     r.headers[h.substr(0, colon)] = colon == std::string::npos ? "" : h.substr(colon + 1);
   }
   r.body = pos < in.size() ? in.substr(pos) : "";
-  if (r.target.rfind("/trials", 0) == 0) return 0;  // a synchronous simulation: too slow to fuzz
+  // as a browser on this machine would send it, unless the input says otherwise
+  r.headers.emplace("host", "127.0.0.1:8080");
+  r.headers.emplace("content-type", "application/json");
+  // (POST /trials answers 503 at once: the pool runs nothing)
   const herdlab::server::Response resp = world.api->handle(r);
   if (resp.status < 100 || resp.status > 599) __builtin_trap();
   return 0;
