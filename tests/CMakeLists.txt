@@ -13,6 +13,8 @@ endif()
 function(herdlab_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
+  # test files repeat helper names (tempDb, ...) in their anonymous namespaces: never unity builds
+  set_target_properties(${name} PROPERTIES UNITY_BUILD OFF)
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main herdlab_warnings)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${herdlab_test_env}")
 endfunction()
@@ -23,10 +25,15 @@ herdlab_test(simcore_tests
           simcore/box2d_timer_test.cpp simcore/cmaes_test.cpp
   LIBS simcore box2d::box2d)
 
-herdlab_test(jobs_tests
-  SOURCES jobs/stats_test.cpp jobs/simulate_test.cpp jobs/world_json_test.cpp jobs/evolution_test.cpp
-          jobs/spec_test.cpp jobs/storage_test.cpp jobs/pool_test.cpp
-  LIBS jobs)
+if(HERDLAB_SANITIZE)
+  # a sanitizer build runs only the storage, pool and server tests (.ci/sanitize.sh)
+  herdlab_test(jobs_tests SOURCES jobs/storage_test.cpp jobs/pool_test.cpp LIBS jobs)
+else()
+  herdlab_test(jobs_tests
+    SOURCES jobs/stats_test.cpp jobs/simulate_test.cpp jobs/world_json_test.cpp jobs/evolution_test.cpp
+            jobs/spec_test.cpp jobs/storage_test.cpp jobs/pool_test.cpp
+    LIBS jobs)
+endif()
 target_compile_definitions(jobs_tests PRIVATE HERDLAB_PRESETS_DIR="${PROJECT_SOURCE_DIR}/presets")
 
 herdlab_test(cli_tests
