@@ -4,8 +4,9 @@
 #   bash .ci/sanitize.sh address   AddressSanitizer and UndefinedBehaviorSanitizer
 # The first finding stops the test, or the `herdlab serve` it runs, with an error. Built at
 # -O1 with line tables (no NDEBUG: assertions stay on), only what these tests need, and
-# as unity builds (a few sources per compiler run: the JSON and HTTP headers are compiled
-# far fewer times), which keeps both builds within minutes on two cores.
+# as unity builds (up to 8 sources per compiler run, so that the JSON and HTTP headers are
+# compiled far fewer times; sources of one target therefore keep distinct names even in
+# their anonymous namespaces), which keeps both builds within minutes on two cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 kind="${1:?thread or address}"

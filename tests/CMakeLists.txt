@@ -13,8 +13,6 @@ endif()
 function(herdlab_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
-  # test files repeat helper names (tempDb, ...) in their anonymous namespaces: never unity builds
-  set_target_properties(${name} PROPERTIES UNITY_BUILD OFF)
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main herdlab_warnings)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${herdlab_test_env}")
 endfunction()

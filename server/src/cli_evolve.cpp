@@ -25,7 +25,7 @@ struct EvolveFlags {
   std::string csv, out;
 };
 
-const FlagMap kFlags = {
+const FlagMap kEvolveFlags = {
     {"/params/scenario", "--scenario"},     {"/params/active", "--active"},
     {"/params/passive", "--passive"},       {"/params/shepherds", "--shepherds"},
     {"/params/generations", "--generations"}, {"/params/population", "--population"},
@@ -63,7 +63,7 @@ int runEvolve(const EvolveFlags& f) {
     problems.insert(problems.end(), e.problems().begin(), e.problems().end());
   }
   if (!problems.empty()) {
-    printProblems("evolve", problems, kFlags);
+    printProblems("evolve", problems, kEvolveFlags);
     return kExitUsage;
   }
 

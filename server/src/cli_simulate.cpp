@@ -21,7 +21,7 @@ struct SimulateFlags {
   std::string noise, trajectory, world;
 };
 
-const FlagMap kFlags = {
+const FlagMap kSimulateFlags = {
     {"/controller", "--controller"},
     {"/shepherds", "--shepherds"},
     {"/active", "--active"},
@@ -124,7 +124,7 @@ int runSimulate(const SimulateFlags& f) {
     problems.insert(problems.end(), e.problems().begin(), e.problems().end());
   }
   if (!problems.empty()) {
-    printProblems("simulate", problems, kFlags);
+    printProblems("simulate", problems, kSimulateFlags);
     return kExitUsage;
   }
   jobs::SimulateResult result;

@@ -18,7 +18,7 @@ namespace {
 
 using nlohmann::json;
 
-std::string tempDb(const std::string& tag = "") {
+std::string freshDb(const std::string& tag = "") {
   const auto dir = std::filesystem::temp_directory_path() /
                    ("herdlab-pool-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + tag);
   std::filesystem::remove_all(dir);
@@ -74,7 +74,7 @@ long runToEnd(Storage& s, const json& spec, int workers = 2) {
 }
 
 TEST(Pool, EveryKindEndToEnd) {
-  Storage s(tempDb());
+  Storage s(freshDb());
   struct Case {
     json spec;
     std::size_t cells;
@@ -120,7 +120,7 @@ TEST(Pool, EveryKindEndToEnd) {
 TEST(Pool, NothingMovesWhenNothingCanMove) {
   // shepherds standing still, active elements with speed 0: f(t) is the same every
   // second, so F over 20 s is exactly (1+...+20)/(1+...+10) = 210/55 times F over 10 s
-  Storage s(tempDb());
+  Storage s(freshDb());
   auto spec = [](int duration) {
     return json{{"kind", "speed"}, {"seed", 4},
                 {"params", {{"controllers", {{0, 0, 0, 0, 0, 0, 0, 0}}}, {"active", 10}, {"passive", 0},
@@ -133,7 +133,7 @@ TEST(Pool, NothingMovesWhenNothingCanMove) {
 }
 
 TEST(Pool, NoiseAtZeroEqualsNoNoise) {
-  Storage s(tempDb());
+  Storage s(freshDb());
   const json common = {{"trials", 3}, {"duration", 20}};
   json noise = {{"kind", "noise"}, {"seed", 8},
                 {"params", {{"controllers", {"A+P"}}, {"scenarios", {"combined"}}, {"conditions", {{{"goal", "fp"}, {"element", "fn"}}}},
@@ -154,7 +154,7 @@ TEST(Pool, OneTwoAndFourWorkersGiveIdenticalResults) {
                       {"params", {{"controllers", {"A", "P"}}, {"parameters", {{"sensor_half_angle", {0, 2.5}}}}, {"trials", 4}, {"duration", 15}}}};
   const json evo = {{"kind", "evolution"}, {"seed", 12},
                     {"params", {{"generations", 3}, {"population", 5}, {"trials", 2}, {"duration", 10}, {"runs", 2}, {"post_evaluations", 3}}}};
-  Storage one(tempDb("1")), two(tempDb("2")), four(tempDb("4"));
+  Storage one(freshDb("1")), two(freshDb("2")), four(freshDb("4"));
   for (const json& spec : {sweep, evo}) {
     const Csv a = csvOf(one, runToEnd(one, spec, 1)), b = csvOf(two, runToEnd(two, spec, 2));
     // more workers than cores: the scheduler, the commits and the evolution's barriers
@@ -175,7 +175,7 @@ TEST(Pool, OneTwoAndFourWorkersGiveIdenticalResults) {
 }
 
 TEST(Pool, ASmallExperimentIsNotStarvedAndCancelStopsALongOne) {
-  Storage s(tempDb());
+  Storage s(freshDb());
   Pool pool(s, PoolOptions{});
   const long big = pool.submit({{"kind", "ratio"}, {"params", {{"trials", 200}, {"duration", 200}}}});  // 6,600 trials
   const long small = pool.submit({{"kind", "evaluation"}, {"params", {{"trials", 4}, {"duration", 50}}}});
@@ -190,7 +190,7 @@ TEST(Pool, ASmallExperimentIsNotStarvedAndCancelStopsALongOne) {
 }
 
 TEST(Pool, AFailingExperimentLeavesTheOthersRunning) {
-  Storage s(tempDb());
+  Storage s(freshDb());
   Pool pool(s, PoolOptions{});
   // a 20 cm square lies inside the goal object's exclusion disc: no body can be placed
   const long bad = pool.submit({{"kind", "evaluation"}, {"world", {{"init_region", {{"side", 20}}}}},
@@ -202,7 +202,7 @@ TEST(Pool, AFailingExperimentLeavesTheOthersRunning) {
 }
 
 TEST(Pool, EventsReportProgressStatusAndGenerations) {
-  Storage s(tempDb());
+  Storage s(freshDb());
   Pool pool(s, PoolOptions{});
   std::mutex m;
   std::vector<Event> events;
@@ -234,7 +234,7 @@ TEST(Pool, EventsReportProgressStatusAndGenerations) {
 // held up every worker. Here a listener blocks on an evolution's first generation: the
 // other worker must still finish a second experiment meanwhile.
 TEST(Pool, ASlowListenerHoldsUpNoOtherExperiment) {
-  Storage s(tempDb());
+  Storage s(freshDb());
   PoolOptions o;
   o.workers = 2;
   Pool pool(s, o);
@@ -278,10 +278,10 @@ TEST(Pool, ABusyDatabaseDelaysAnExperimentButNeverFailsIt) {
                       {"params", {{"controllers", {"A", "P"}}, {"parameters", {{"sensor_half_angle", {0, 2.5}}}}, {"trials", 20}, {"duration", 10}}}};
   const json evo = {{"kind", "evolution"}, {"seed", 5},
                     {"params", {{"generations", 4}, {"population", 4}, {"trials", 1}, {"duration", 10}, {"runs", 2}, {"post_evaluations", 3}}}};
-  Storage ref(tempDb("ref"));
+  Storage ref(freshDb("ref"));
   const Csv expected_sweep = csvOf(ref, runToEnd(ref, sweep)), expected_evo = csvOf(ref, runToEnd(ref, evo));
 
-  const std::string path = tempDb("busy");
+  const std::string path = freshDb("busy");
   Storage s(path, StorageOptions{std::chrono::milliseconds(200)});  // gives up quickly: the pool must retry
   Pool pool(s, PoolOptions{});
   Database other(path);
@@ -307,7 +307,7 @@ TEST(Pool, ABusyDatabaseDelaysAnExperimentButNeverFailsIt) {
 // POST /trials runs its trials on the pool: the same outcomes as `herdlab simulate`,
 // and a request given up (its client left) stops at once.
 TEST(Pool, SynchronousTrialsRunOnTheWorkersAndStopWhenAbandoned) {
-  Storage s(tempDb());
+  Storage s(freshDb());
   Pool pool(s, PoolOptions{});
   SimulateRequest req = parseSimulateRequest({{"controller", "P"}, {"trials", 3}, {"duration", 20}, {"seed", 9}});
   const auto results = pool.runTrials(req.world, trialSetups(req));
