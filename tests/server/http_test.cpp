@@ -147,7 +147,7 @@ TEST(Http, AtTheConnectionLimitTheOldestIdleConnectionMakesRoom) {
   // idle ones were closed to make room (the one idle longest first; which one that is
   // depends on when each session thread got to mark itself idle, so any will do here)
   EXPECT_TRUE(waitFor([&] {
-    for (auto& c : idle) c->readUntil({}, std::chrono::milliseconds(1));
+    for (auto& c : idle) c->readUntil({}, std::chrono::milliseconds(20));
     return std::any_of(idle.begin(), idle.end(), [](const auto& c) { return c->closed() && !c->reset(); });
   }, std::chrono::seconds(5)));
 

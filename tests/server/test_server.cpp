@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <boost/asio.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
@@ -105,11 +106,12 @@ void RawConnection::send(const std::string& bytes) {
 
 const std::string& RawConnection::readUntil(const std::function<bool(const std::string&)>& done, std::chrono::milliseconds timeout) {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
-  while (!closed_ && !(done && done(received_))) {
+  for (bool once = true; !closed_ && !(done && done(received_)); once = false) {
+    // (at least one look, however short the timeout)
     const int left = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count());
-    if (left <= 0) break;
+    if (left <= 0 && !once) break;
     pollfd p{fd_, POLLIN, 0};
-    if (::poll(&p, 1, left) <= 0) continue;
+    if (::poll(&p, 1, std::max(left, 0)) <= 0) continue;
     char buf[16384];
     const ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
     if (n < 0 && errno == EINTR) continue;
