@@ -1,11 +1,20 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Sanitizer builds (HERDLAB_SANITIZE): the first finding ends the process with an error,
+# in the test and in every `herdlab` it starts (they inherit the environment).
+set(herdlab_test_env "")
+if(HERDLAB_SANITIZE STREQUAL "thread")
+  set(herdlab_test_env "TSAN_OPTIONS=halt_on_error=1 second_deadlock_stack=1 suppressions=${CMAKE_CURRENT_SOURCE_DIR}/sanitizers/tsan.supp")
+elseif(HERDLAB_SANITIZE STREQUAL "address")
+  set(herdlab_test_env "ASAN_OPTIONS=detect_leaks=1 abort_on_error=0;UBSAN_OPTIONS=print_stacktrace=1 halt_on_error=1")
+endif()
+
 function(herdlab_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main herdlab_warnings)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${herdlab_test_env}")
 endfunction()
 
 herdlab_test(simcore_tests
@@ -14,10 +23,15 @@ herdlab_test(simcore_tests
           simcore/box2d_timer_test.cpp simcore/cmaes_test.cpp simcore/engagement_test.cpp
   LIBS simcore box2d::box2d)
 
-herdlab_test(jobs_tests
-  SOURCES jobs/stats_test.cpp jobs/simulate_test.cpp jobs/world_json_test.cpp jobs/evolution_test.cpp
-          jobs/spec_test.cpp jobs/storage_test.cpp jobs/pool_test.cpp
-  LIBS jobs)
+if(HERDLAB_SANITIZE)
+  # a sanitizer build runs only the storage, pool and server tests (.ci/sanitize.sh)
+  herdlab_test(jobs_tests SOURCES jobs/storage_test.cpp jobs/pool_test.cpp LIBS jobs)
+else()
+  herdlab_test(jobs_tests
+    SOURCES jobs/stats_test.cpp jobs/simulate_test.cpp jobs/world_json_test.cpp jobs/evolution_test.cpp
+            jobs/spec_test.cpp jobs/storage_test.cpp jobs/pool_test.cpp
+    LIBS jobs)
+endif()
 target_compile_definitions(jobs_tests PRIVATE HERDLAB_PRESETS_DIR="${PROJECT_SOURCE_DIR}/presets")
 
 herdlab_test(cli_tests
@@ -35,13 +49,14 @@ else()
 endif()
 
 herdlab_test(server_tests
-  SOURCES server/server_test.cpp server/test_server.cpp cli/run_process.cpp
-  LIBS nlohmann_json::nlohmann_json Boost::headers Threads::Threads)
+  SOURCES server/server_test.cpp server/security_test.cpp server/http_test.cpp server/trials_test.cpp
+          server/recovery_test.cpp server/serve_test.cpp server/test_server.cpp cli/run_process.cpp
+  LIBS nlohmann_json::nlohmann_json Boost::headers Threads::Threads SQLite::SQLite3)
 target_compile_definitions(server_tests PRIVATE HERDLAB_BIN="$<TARGET_FILE:herdlab>")
 add_dependencies(server_tests herdlab)
 
 herdlab_test(api_tests
-  SOURCES server/openapi_test.cpp
+  SOURCES server/openapi_test.cpp server/api_test.cpp
   LIBS herdlab_server)
 target_compile_definitions(api_tests PRIVATE HERDLAB_OPENAPI="${PROJECT_SOURCE_DIR}/schema/openapi.json")
 
