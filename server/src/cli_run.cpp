@@ -134,13 +134,12 @@ int runExperiment(const RunFlags& f, Farm* farm) {
       std::cerr << f.me() << "experiment " << *id << " (" << spec->totalTrials() << " trials) in " << f.db << "\n";
     }
     const long before = storage->experiment(*id)->trials_done;
-    Progress progress("run", storage->experiment(*id)->trials_total);
-    for (long k = 0; k < before; ++k) progress.tick();
+    Progress progress("herdlab " + f.command, storage->experiment(*id)->trials_total, before);
+    progress.committed(before);
     const int token = pool.subscribe([&](const jobs::Event& e) {
       if (e.experiment != *id) return;
       if (e.type == jobs::Event::Type::kProgress) {
-        // ticks are trials; jump to the committed count
-        progress.note("committed " + std::to_string(e.done));
+        progress.committed(e.done);
       }
       if (e.type == jobs::Event::Type::kGeneration)
         progress.note("run " + std::to_string(e.data["run"].get<int>() + 1) + " gen " +

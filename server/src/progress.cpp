@@ -2,15 +2,22 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <iomanip>
 #include <sstream>
 
 namespace herdlab::cli {
 
-Progress::Progress(std::string label, long total)
-    : label_(std::move(label)), total_(total), tty_(isatty(STDERR_FILENO) == 1), start_(std::chrono::steady_clock::now()) {
-  if (tty_) drawer_ = std::thread([this] { drawLoop(); });
+Progress::Progress(std::string label, long total, long already)
+    : label_(std::move(label)),
+      total_(total),
+      already_(already),
+      done_(already),
+      tty_(isatty(STDERR_FILENO) == 1),
+      start_(std::chrono::steady_clock::now()) {
+  drawer_ = std::thread([this] { tty_ ? drawLoop() : lineLoop(); });
 }
 
 Progress::~Progress() {
@@ -19,11 +26,12 @@ Progress::~Progress() {
     stop_ = true;
   }
   cv_.notify_all();
-  if (drawer_.joinable()) {
-    drawer_.join();
-    std::fprintf(stderr, "\r%s\n", status().c_str());
-  }
+  drawer_.join();
+  if (tty_) std::fprintf(stderr, "\r%s\n", status().c_str());
 }
+
+// trials are counted by polling, commits by events: never show fewer done than committed
+long Progress::shownDone() const { return std::max(done_.load(), committed_.load()); }
 
 void Progress::note(const std::string& text) {
   std::lock_guard<std::mutex> lock(mutex_);
@@ -41,10 +49,12 @@ std::string Progress::formatDuration(double s) {
 }
 
 std::string Progress::status() const {
-  const long done = done_.load();
+  const long done = shownDone();
   const double frac = total_ > 0 ? static_cast<double>(done) / static_cast<double>(total_) : 1.0;
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  const double eta = done > 0 ? elapsed * static_cast<double>(total_ - done) / static_cast<double>(done) : NAN;
+  // throughput and ETA from what this process did
+  const double rate = elapsed > 0 ? static_cast<double>(done - already_) / elapsed : 0.0;
+  const double eta = rate > 0 ? static_cast<double>(total_ - done) / rate : NAN;
   std::ostringstream o;
   if (tty_) {
     const int width = 24, filled = static_cast<int>(frac * width);
@@ -52,8 +62,10 @@ std::string Progress::status() const {
   } else {
     o << label_ << ": ";
   }
-  o << static_cast<int>(frac * 100) << "% " << done << "/" << total_ << " trials, elapsed "
-    << formatDuration(elapsed) << ", ETA " << (done >= total_ ? "0s" : formatDuration(eta));
+  o << static_cast<int>(frac * 100) << "% " << done << "/" << total_ << " trials";
+  if (const long c = committed_.load(); c >= 0) o << ", " << c << " committed";
+  o << ", " << std::setprecision(3) << rate << " trials/s, elapsed " << formatDuration(elapsed) << ", ETA "
+    << (done >= total_ ? "0s" : formatDuration(eta));
   std::lock_guard<std::mutex> lock(mutex_);
   if (!note_.empty()) o << " | " << note_;
   return o.str();
@@ -71,6 +83,26 @@ void Progress::drawLoop() {
     std::fflush(stderr);
     lock.lock();
     cv_.wait_for(lock, std::chrono::milliseconds(250), [this] { return stop_; });
+  }
+}
+
+void Progress::lineLoop() {
+  // the step (of kLineStep of the total) the last line was written in
+  auto step = [this] {
+    return total_ > 0 ? static_cast<long>(static_cast<double>(shownDone()) / static_cast<double>(total_) / kLineStep) : 0L;
+  };
+  long last_step = step();
+  auto last_line = std::chrono::steady_clock::now();
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (!cv_.wait_for(lock, std::chrono::milliseconds(100), [this] { return stop_; })) {
+    const auto now = std::chrono::steady_clock::now();
+    const long s = step();
+    if (s == last_step && now - last_line < kLineEvery) continue;
+    last_step = s;
+    last_line = now;
+    lock.unlock();
+    line();
+    lock.lock();
   }
 }
 

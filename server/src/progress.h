@@ -1,5 +1,7 @@
-// Progress on stderr for long CLI runs: a redrawn bar with ETA when stderr is a terminal,
-// plain lines otherwise (logs, CI), at most one every `interval`.
+// Progress on stderr for long CLI runs. On a terminal: a bar redrawn four times a second.
+// Otherwise (a Slurm log, nohup, CI): a plain line every 30 s or whenever another 5 % of
+// the trials is done, whichever comes first, and one at the end. Each says trials done and
+// total, committed, throughput and ETA.
 #pragma once
 
 #include <atomic>
@@ -13,27 +15,39 @@ namespace herdlab::cli {
 
 class Progress {
  public:
-  Progress(std::string label, long total);
-  ~Progress();  // stops the bar and ends its line
+  // already: units done before this process started (a resumed run); they count towards
+  // the percentage but not the throughput.
+  Progress(std::string label, long total, long already = 0);
+  ~Progress();  // stops the bar or the lines, and writes the last one
   Progress(const Progress&) = delete;
   Progress& operator=(const Progress&) = delete;
 
   // Thread-safe: one more unit done.
   void tick() { done_.fetch_add(1, std::memory_order_relaxed); }
-  // Set the note shown after the bar (e.g. "run 2/30 gen 14: best 1.2e9").
+  // Thread-safe: units stored durably so far (shown as "N committed").
+  void committed(long n) { committed_.store(n, std::memory_order_relaxed); }
+  // Set the note shown after the counts (e.g. "run 2/30 gen 14: best 1.2e9").
   void note(const std::string& text);
   // A plain line now (non-terminal mode), with the current counts.
   void line();
 
   static std::string formatDuration(double seconds);
+  // How often a plain line is written at the latest, and the share of the total that
+  // brings one on sooner.
+  static constexpr std::chrono::seconds kLineEvery{30};
+  static constexpr double kLineStep = 0.05;
 
  private:
   void drawLoop();
+  void lineLoop();
   std::string status() const;
+  long shownDone() const;
 
   const std::string label_;
   const long total_;
-  std::atomic<long> done_{0};
+  const long already_;
+  std::atomic<long> done_;
+  std::atomic<long> committed_{-1};
   const bool tty_;
   const std::chrono::steady_clock::time_point start_;
   mutable std::mutex mutex_;

@@ -234,6 +234,36 @@ TEST(RunCli, ResumeFinishesAStoredExperimentWithoutItsSpecFile) {
   EXPECT_FALSE(fs::exists(dir + "/missing.db"));
 }
 
+// stderr into a file (a Slurm log): plain lines, one whenever another 5 % is done (or
+// every 30 s), each with the counts, what is committed, throughput and ETA
+TEST(RunCli, ALogGetsAPlainProgressLineEveryFivePercent) {
+  const std::string dir = makeTempDir();
+  const std::string spec = writeSpec(dir, "s.json", {{"kind", "evaluation"}, {"seed", 4},
+                                                     {"params", {{"trials", 400}, {"duration", 100}}}});
+  const ProcessResult r = herdlabRun({spec, "--db", dir + "/h.db", "--threads", "1"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.err.find('\r'), std::string::npos);
+  EXPECT_EQ(r.err.find("\x1b["), std::string::npos);
+  const std::regex line_re(R"(^herdlab run: (\d+)% (\d+)/400 trials, (\d+) committed, [0-9.e+-]+ trials/s, elapsed \S+, ETA \S+$)");
+  std::istringstream in(r.err);
+  std::string text;
+  std::vector<int> percents;
+  while (std::getline(in, text)) {
+    std::smatch m;
+    if (!std::regex_search(text, m, std::regex("trials/s"))) continue;
+    ASSERT_TRUE(std::regex_match(text, m, line_re)) << text;
+    percents.push_back(std::stoi(m[1]));
+    EXPECT_LE(std::stol(m[3]), std::stol(m[2])) << text;  // committed never ahead of done
+  }
+  ASSERT_FALSE(percents.empty()) << r.err;
+  EXPECT_EQ(percents.back(), 100) << r.err;
+  EXPECT_TRUE(std::is_sorted(percents.begin(), percents.end())) << r.err;
+  // lines while it ran, not only the last, and none twice in one 5 % step (the last line,
+  // written at the end, may share the step of the one before)
+  EXPECT_GE(percents.size(), 4u) << r.err;
+  for (std::size_t i = 1; i + 1 < percents.size(); ++i) EXPECT_NE(percents[i] / 5, percents[i - 1] / 5) << r.err;
+}
+
 // docs/herdlab.sbatch's recipe: a VACUUM INTO snapshot taken while herdlab run writes is a
 // consistent database, and a run resumed from it ends as an uninterrupted one.
 TEST(RunCli, ASnapshotTakenWhileRunningResumesToTheSameCsv) {
