@@ -2,6 +2,7 @@
 add_library(jobs STATIC
   src/archive.cpp
   src/cmaes_json.cpp
+  src/cost_model.cpp
   src/evolution.cpp
   src/evolution_json.cpp
   src/identity.cpp

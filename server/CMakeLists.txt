@@ -28,6 +28,7 @@ add_executable(herdlab
   src/main.cpp
   src/cli_common.cpp
   src/cli_evolve.cpp
+  src/cli_calibrate.cpp
   src/cli_import.cpp
   src/cli_run.cpp
   src/cli_serve.cpp

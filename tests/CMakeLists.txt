@@ -29,7 +29,7 @@ if(HERDLAB_SANITIZE)
 else()
   herdlab_test(jobs_tests
     SOURCES jobs/stats_test.cpp jobs/simulate_test.cpp jobs/world_json_test.cpp jobs/evolution_test.cpp
-            jobs/spec_test.cpp jobs/storage_test.cpp jobs/pool_test.cpp
+            jobs/spec_test.cpp jobs/storage_test.cpp jobs/pool_test.cpp jobs/cost_model_test.cpp
     LIBS jobs)
 endif()
 target_compile_definitions(jobs_tests PRIVATE HERDLAB_PRESETS_DIR="${PROJECT_SOURCE_DIR}/presets")

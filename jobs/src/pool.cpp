@@ -1,5 +1,7 @@
 #include "herdlab/jobs/pool.h"
 
+#include "herdlab/jobs/cost_model.h"
+
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -567,6 +569,11 @@ Pool::Pool(Storage& storage, PoolOptions options) : storage_(storage), options_(
 
 Pool::~Pool() { shutdown(); }
 
+CostModel Pool::costModel() {
+  std::call_once(cost_model_once_, [this] { cost_model_.emplace(costModelFor(storage_)); });
+  return *cost_model_;
+}
+
 ControllerLookup Pool::controllerLookup() {
   return [this](const std::string& name) -> std::optional<Controller> {
     if (auto c = storage_.controller(name)) return c->values;
@@ -579,7 +586,7 @@ long Pool::submit(const json& spec_json) {
   // resuming parses the resolved spec: it must give the same experiment
   if (parseSpec(spec.resolved, controllerLookup()).resolved != spec.resolved)
     throw std::logic_error("internal error: the resolved spec does not parse back to itself");
-  const Estimate est = estimate(spec, options_.workers);
+  const Estimate est = estimate(spec, options_.workers, costModel());
   const long id = storage_.createExperiment(spec.name, kindName(spec.kind), spec_json, spec.resolved,
                                             specHash(spec.resolved), spec.totalTrials(), estimateToJson(est));
   resume(id);

@@ -140,6 +140,13 @@ std::optional<double> etaSeconds(const ExperimentRow& e, std::optional<double> n
   return std::nullopt;
 }
 
+std::optional<double> estimateError(const ExperimentRow& e) {
+  if (e.status != Status::kDone || !e.wall_seconds || *e.wall_seconds <= 0 || !e.estimate.is_object()) return std::nullopt;
+  const auto it = e.estimate.find("wall_seconds");
+  if (it == e.estimate.end() || !it->is_number()) return std::nullopt;
+  return it->get<double>() / *e.wall_seconds - 1.0;
+}
+
 json experimentToJson(const ExperimentRow& e) {
   auto orNull = [](const std::string& s) { return s.empty() ? json(nullptr) : json(s); };
   const std::optional<double> eta = etaSeconds(e);
@@ -154,6 +161,8 @@ json experimentToJson(const ExperimentRow& e) {
       {"finished_at", orNull(e.finished_at)},
       {"error", orNull(e.error)},
       {"estimate", e.estimate},
+      {"wall_seconds", e.wall_seconds ? json(*e.wall_seconds) : json(nullptr)},
+      {"estimate_error", estimateError(e) ? json(*estimateError(e)) : json(nullptr)},
       {"summary", e.summary},
   };
 }

@@ -481,46 +481,6 @@ std::string specHash(const json& resolved) {
   return buf;
 }
 
-double measuredThroughput(int bodies) {
-  // two calibration points, a small and a crowded world, measured once per process;
-  // cost per simulated second is interpolated linearly in the number of bodies
-  static std::once_flag once;
-  static double cost_small = 0, cost_large = 0;  // wall seconds per simulated second
-  static constexpr int kSmall = 13, kLarge = 125;
-  std::call_once(once, [] {
-    const WorldConfig world;
-    auto cost = [&](int m, int na, int np, double duration) {
-      const TrialSetup s{.shepherds = m, .active = na, .passive = np, .duration_s = duration,
-                         .controller = *findPreset("A+P"), .seed = trialSeed(0, 0, 0)};
-      const auto t0 = std::chrono::steady_clock::now();
-      runTrial(world, s);
-      return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / duration;
-    };
-    cost_small = cost(3, 5, 5, 60);
-    cost_large = cost(25, 50, 50, 6);
-  });
-  const double c = cost_small + (cost_large - cost_small) * (bodies - kSmall) / double(kLarge - kSmall);
-  return 1.0 / std::max(c, cost_small * 0.5);
-}
-
-Estimate estimate(const ExperimentSpec& spec, int workers) {
-  Estimate e;
-  e.workers = std::max(1, workers);
-  e.trials = spec.totalTrials();
-  e.simulated_s = spec.simulatedSeconds();
-  double wall = 0;
-  if (spec.evolution) {
-    const EvolutionConfig& c = spec.evolution->config;
-    wall = c.simulatedSeconds() / measuredThroughput(c.shepherds + c.active + c.passive);
-  } else {
-    for (const Cell& cell : spec.cells)
-      wall += spec.trials * spec.duration_s / measuredThroughput(cell.shepherds + cell.active + cell.passive);
-  }
-  // two workers reach about 1.8x one (bench_trial)
-  e.wall_s = wall / (e.workers == 1 ? 1.0 : 0.9 * e.workers);
-  return e;
-}
-
 json estimateToJson(const Estimate& e) {
   return {{"trials", e.trials}, {"simulated_seconds", e.simulated_s}, {"wall_seconds", e.wall_s}, {"workers", e.workers}};
 }

@@ -53,7 +53,7 @@ void bindFilter(Statement& s, const ExperimentFilter& f) {
 
 constexpr const char* kExperimentColumns =
     "id, name, kind, spec, resolved, spec_hash, status, created_at, started_at, finished_at, trials_total, "
-    "trials_done, estimate, error, summary, resumed_at, resumed_done";
+    "trials_done, estimate, error, summary, resumed_at, resumed_done, wall_seconds";
 
 // Listings skip the two specs (the largest columns, and unused there).
 ExperimentRow readExperiment(Statement& s, bool with_specs = true) {
@@ -77,6 +77,7 @@ ExperimentRow readExperiment(Statement& s, bool with_specs = true) {
   r.summary = parseOr(s.columnText(14));
   r.resumed_at = s.columnText(15);
   r.resumed_done = static_cast<long>(s.columnInt(16));
+  if (!s.columnIsNull(17)) r.wall_seconds = s.columnDouble(17);
   return r;
 }
 
@@ -288,6 +289,14 @@ std::vector<long> Storage::unfinished() {
 
 void Storage::setStatus(long id, Status status, const std::string& error) {
   write([&] {
+    // the time it runs: from here to its last commit or status change (wall_seconds)
+    if (status == Status::kRunning) {
+      Statement base(*db_, "SELECT coalesce(wall_seconds, 0) FROM experiments WHERE id = ?1");
+      base.bind(1, id);
+      running_[id] = {std::chrono::steady_clock::now(), base.step() ? base.columnDouble(0) : 0.0};
+    } else {
+      storeWallSeconds(id);  // (forgotten below, once this has been committed)
+    }
     const char* sql =
         status == Status::kRunning
             ? "UPDATE experiments SET status = ?2, started_at = coalesce(started_at, ?3), resumed_at = ?3, "
@@ -303,6 +312,10 @@ void Storage::setStatus(long id, Status status, const std::string& error) {
     }
     s.run();
   });
+  if (status != Status::kRunning) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    running_.erase(id);
+  }
 }
 
 void Storage::setSummary(long id, const json& summary) {
@@ -335,6 +348,7 @@ void Storage::commitTrials(long id, const std::vector<TrialRow>& trials, long tr
   write([&] {
     insertTrials(id, trials);
     setTrialsDone(id, trials_done);
+    storeWallSeconds(id);
   });
 }
 
@@ -342,6 +356,47 @@ void Storage::setTrialsDone(long id, long trials_done) {
   Statement up(*db_, "UPDATE experiments SET trials_done = ?2 WHERE id = ?1");
   up.bind(1, id).bind(2, trials_done);
   up.run();
+}
+
+void Storage::storeWallSeconds(long id) {
+  const auto it = running_.find(id);
+  if (it == running_.end()) return;
+  const double s = it->second.second + std::chrono::duration<double>(std::chrono::steady_clock::now() - it->second.first).count();
+  Statement up(*db_, "UPDATE experiments SET wall_seconds = ?2 WHERE id = ?1");
+  up.bind(1, id).bind(2, s);
+  up.run();
+}
+
+std::vector<std::pair<double, double>> Storage::estimatesAndActuals(int last, double min_seconds) {
+  ReadLease lease = readLease();
+  Statement s(lease.db(),
+              "SELECT json_extract(estimate, '$.wall_seconds'), wall_seconds FROM experiments "
+              "WHERE status = 'done' AND wall_seconds >= ?2 AND json_valid(estimate) "
+              "AND json_type(estimate, '$.wall_seconds') IN ('real', 'integer') ORDER BY finished_at DESC, id DESC LIMIT ?1");
+  s.bind(1, last).bind(2, min_seconds);
+  std::vector<std::pair<double, double>> out;
+  while (s.step()) out.emplace_back(s.columnDouble(0), s.columnDouble(1));
+  return out;
+}
+
+std::optional<Calibration> Storage::calibration(const std::string& machine, const std::string& binary) {
+  ReadLease lease = readLease();
+  Statement s(lease.db(), "SELECT model FROM calibrations WHERE machine = ?1 AND binary = ?2");
+  s.bind(1, machine).bind(2, binary);
+  if (!s.step()) return std::nullopt;
+  try {
+    return Calibration::fromJson(json::parse(s.columnText(0)));
+  } catch (const std::exception&) {
+    return std::nullopt;  // unreadable: measured again
+  }
+}
+
+void Storage::saveCalibration(const Calibration& c) {
+  write([&] {
+    Statement s(*db_, "INSERT OR REPLACE INTO calibrations (machine, binary, measured_at, model) VALUES (?1, ?2, ?3, ?4)");
+    s.bind(1, c.machine).bind(2, c.binary).bind(3, c.measured_at).bind(4, c.toJson().dump());
+    s.run();
+  });
 }
 
 void Storage::insertTrials(long id, const std::vector<TrialRow>& trials) {
@@ -445,6 +500,7 @@ void Storage::commitGeneration(long id, const GenerationRow& g, long trials_done
   write([&] {
     insertGeneration(id, g);
     setTrialsDone(id, trials_done);
+    storeWallSeconds(id);
   });
 }
 

@@ -16,6 +16,7 @@
 #include "herdlab/jobs/results.h"
 #include "herdlab/jobs/spec.h"
 #include "herdlab/jobs/storage.h"
+#include "herdlab/jobs/cost_model.h"
 #include "progress.h"
 #ifdef HERDLAB_HAVE_MPI
 #include "herdlab/jobs/mpi.h"
@@ -94,7 +95,9 @@ int runExperiment(const RunFlags& f, Farm* farm) {
     return kExitUsage;
   }
   if (f.estimate_only) {
-    std::cout << jobs::estimateToJson(jobs::estimate(*spec, workers)).dump(2) << "\n";
+    // this machine's calibration, from the database if there is one (and stored there)
+    const jobs::CostModel model = storage ? jobs::costModelFor(*storage) : jobs::costModelHere();
+    std::cout << jobs::estimateToJson(jobs::estimate(*spec, workers, model)).dump(2) << "\n";
     return kExitOk;
   }
   if (!f.csv_dir.empty()) std::filesystem::create_directories(f.csv_dir);

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "cli_common.h"
+#include "cli_calibrate.h"
 #include "cli_evolve.h"
 #include "cli_import.h"
 #include "cli_run.h"
@@ -27,6 +28,7 @@ int main(int argc, char** argv) {
   add(herdlab::cli::addResumeCommand);
   add(herdlab::cli::addServeCommand);
   add(herdlab::cli::addImportCommand);
+  add(herdlab::cli::addCalibrateCommand);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

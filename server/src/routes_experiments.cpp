@@ -75,7 +75,7 @@ Response Api::createExperiment(const Call& c) {
   }
   if (dry) {
     const jobs::ExperimentSpec parsed = jobs::parseSpec(spec, pool_.controllerLookup());
-    return jsonResponse(200, {{"valid", true}, {"estimate", jobs::estimateToJson(jobs::estimate(parsed, options_.workers))},
+    return jsonResponse(200, {{"valid", true}, {"estimate", jobs::estimateToJson(jobs::estimate(parsed, options_.workers, pool_.costModel()))},
                               {"resolved", parsed.resolved}});
   }
   const long id = pool_.submit(spec);

@@ -1,4 +1,5 @@
 // The service itself: /health, /metrics, /openapi.json, /presets.
+#include <cmath>
 #include <sstream>
 
 #include "api.h"
@@ -45,6 +46,22 @@ Response Api::metricsText(const Call&) {
     << "herdlab_trial_requests_total{outcome=\"done\"} " << trial_requests_done_.load() << "\n"
     << "herdlab_trial_requests_total{outcome=\"refused\"} " << trial_requests_refused_.load() << "\n"
     << "herdlab_trial_requests_total{outcome=\"abandoned\"} " << trial_requests_abandoned_.load() << "\n";
+  // the cost model against what happened: the last 20 experiments that ran 1 s or more
+  const std::vector<std::pair<double, double>> runs = storage_.estimatesAndActuals(20, 1.0);
+  double sum = 0, sum_abs = 0;
+  for (const auto& [estimated, actual] : runs) {
+    sum += estimated / actual - 1;
+    sum_abs += std::abs(estimated / actual - 1);
+  }
+  const double n = std::max<double>(1.0, static_cast<double>(runs.size()));
+  o << "# HELP herdlab_estimate_error Estimated / actual wall time - 1 over the last finished experiments that ran 1 s "
+       "or more (at most 20): mean (its sign: estimates too long or too short) and mean absolute.\n"
+       "# TYPE herdlab_estimate_error gauge\n"
+    << "herdlab_estimate_error{stat=\"mean\"} " << sum / n << "\n"
+    << "herdlab_estimate_error{stat=\"mean_abs\"} " << sum_abs / n << "\n";
+  o << "# HELP herdlab_estimate_experiments The experiments herdlab_estimate_error is over.\n"
+       "# TYPE herdlab_estimate_experiments gauge\nherdlab_estimate_experiments "
+    << runs.size() << "\n";
   o << metrics_.prometheus();
   Response r;
   r.content_type = "text/plain; version=0.0.4; charset=utf-8";
@@ -73,7 +90,7 @@ Response Api::presets(const Call&) {
       const json spec = json::parse(f.text);
       const jobs::ExperimentSpec parsed = jobs::parseSpec(spec);
       items.push_back({{"name", name}, {"quick", quick}, {"title", titles.value(name, name)}, {"kind", spec["kind"]}, {"spec", spec},
-                       {"estimate", jobs::estimateToJson(jobs::estimate(parsed, options_.workers))}});
+                       {"estimate", jobs::estimateToJson(jobs::estimate(parsed, options_.workers, pool_.costModel()))}});
     }
   return jsonResponse(200, {{"presets", items}});
 }

@@ -1,5 +1,7 @@
 #include "herdlab/jobs/spec.h"
 
+#include "herdlab/jobs/cost_model.h"
+
 #include <gtest/gtest.h>
 
 #include <set>
@@ -164,12 +166,13 @@ TEST(Spec, ControllersByNameStoredOrInline) {
 
 TEST(Spec, EstimateCountsTrialsAndTime) {
   const ExperimentSpec s = parseSpec(json{{"kind", "ratio"}, {"params", {{"trials", 10}, {"duration", 100}}}});
-  const Estimate e = estimate(s, 2);
+  const CostModel model = costModelHere();
+  const Estimate e = estimate(s, 2, model);
   EXPECT_EQ(e.trials, 330);
   EXPECT_DOUBLE_EQ(e.simulated_s, 33000);
   EXPECT_GT(e.wall_s, 0);
   EXPECT_LT(e.wall_s, e.simulated_s);  // faster than real time by far
-  EXPECT_LT(estimate(s, 2).wall_s, estimate(s, 1).wall_s);
+  EXPECT_LT(estimate(s, 2, model).wall_s, estimate(s, 1, model).wall_s);
 }
 
 }  // namespace

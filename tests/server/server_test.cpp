@@ -46,6 +46,14 @@ TEST(Server, SubmitWatchResultsAndEveryCsv) {
   EXPECT_EQ(e["progress"]["eta_seconds"], 0.0);
   EXPECT_EQ(e["spec"]["params"]["active_speeds"], json({0.5, 1.0}));
   EXPECT_FALSE(e["finished_at"].is_null());
+  // what it took beside what was estimated, and /metrics's running error over such runs
+  ASSERT_TRUE(e["wall_seconds"].is_number()) << e;
+  const double wall = e["wall_seconds"];
+  EXPECT_GT(wall, 0.0);
+  EXPECT_NEAR(e["estimate_error"].get<double>(), e["estimate"]["wall_seconds"].get<double>() / wall - 1, 1e-9);
+  const std::string metrics = httpGet(port, "/metrics").body;
+  EXPECT_NE(metrics.find("herdlab_estimate_error{stat=\"mean_abs\"} "), std::string::npos) << metrics;
+  EXPECT_NE(metrics.find("herdlab_estimate_experiments " + std::string(wall >= 1 ? "1" : "0") + "\n"), std::string::npos) << metrics;
 
   const json results = body(httpGet(port, "/experiments/1/results"));
   ASSERT_EQ(results["cells"].size(), 2u);

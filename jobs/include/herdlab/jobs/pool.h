@@ -63,6 +63,9 @@ class Pool {
 
   // Stored controllers for spec parsing (presets included).
   ControllerLookup controllerLookup();
+  // The cost model estimates use: this machine's calibration from the database, measured
+  // (about a second) and stored on the first call if there is none for this binary.
+  CostModel costModel();
 
   // Parses, validates and stores a spec as a queued experiment, and schedules it.
   // Throws ValidationError (and DatabaseBusy). Returns the experiment's id.
@@ -138,6 +141,8 @@ class Pool {
   // happens under mutex_ or a Job::mutex_: what is to be written is copied out under the
   // lock, the lock released, then written (one thread at a time per job, in order; see
   // Job in pool.cpp). Storage's own locks are taken after these, never before.
+  std::once_flag cost_model_once_;
+  std::optional<CostModel> cost_model_;  // set once under cost_model_once_
   std::mutex mutex_;  // the scheduler's lock: guards every field down to recent_, and Job::in_flight
   std::condition_variable work_cv_;      // a task may be there (workers wait on it)
   std::condition_variable done_cv_;      // an experiment left the pool (wait() waits on it)

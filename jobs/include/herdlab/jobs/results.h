@@ -31,6 +31,8 @@ void writeGenerationsCsv(Storage& storage, const ExperimentRow& e, std::ostream&
 std::optional<double> etaSeconds(const ExperimentRow& e, std::optional<double> now = std::nullopt);
 // The experiment as JSON: id, name, kind, status, progress, timestamps, error, estimate.
 nlohmann::json experimentToJson(const ExperimentRow& e);
+// Of a finished experiment: estimated wall time / actual - 1 (+0.1: estimated 10 % long).
+std::optional<double> estimateError(const ExperimentRow& e);
 // Its results: the resolved spec, cells (only those with index > since_cell), and for an
 // evolution generations (after since_generation rows), runs and the final controller.
 nlohmann::json resultsToJson(Storage& storage, const ExperimentRow& e, int since = -1);

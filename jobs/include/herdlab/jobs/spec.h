@@ -61,15 +61,11 @@ struct ExperimentSpec {
 // `lookup` resolves stored controller names (presets are always known).
 ExperimentSpec parseSpec(const nlohmann::json& spec, const ControllerLookup& lookup = {});
 
-// Cost before running, from the measured throughput of this machine.
-Estimate estimate(const ExperimentSpec& spec, int workers);
+// The estimate itself: jobs/cost_model.h.
 nlohmann::json estimateToJson(const Estimate& e);
 
 // A stable hash of the resolved spec (hex), identifying an experiment for `herdlab run`.
 std::string specHash(const nlohmann::json& resolved);
 
-// Simulated seconds per wall-clock second on one thread for a trial with `bodies` bodies,
-// measured on this machine once per process (a few short trials, ~0.1 s).
-double measuredThroughput(int bodies);
 
 }  // namespace herdlab::jobs

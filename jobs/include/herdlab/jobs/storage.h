@@ -25,6 +25,7 @@
 #include <utility>
 #include <vector>
 
+#include "herdlab/jobs/cost_model.h"
 #include "herdlab/jobs/sqlite.h"
 #include "herdlab/jobs/stats.h"
 #include "herdlab/simcore/controller.h"
@@ -48,6 +49,8 @@ struct ExperimentRow {
   // when this process took it up (the latest start or resume), and trials_done then
   std::string resumed_at;
   long resumed_done = 0;
+  // how long it has run, over every process that ran it (up to its last commit)
+  std::optional<double> wall_seconds;
 };
 
 struct TrialRow {
@@ -181,6 +184,13 @@ class Storage {
   // process, or another claim in this one). Always granted for an in-memory database.
   std::optional<ExperimentClaim> claim(long id);
 
+  // The estimated and actual wall seconds of the last `last` finished experiments that
+  // ran for at least `min_seconds`, newest first.
+  std::vector<std::pair<double, double>> estimatesAndActuals(int last, double min_seconds);
+  // This machine's calibration of the cost model for this executable, if measured.
+  std::optional<Calibration> calibration(const std::string& machine, const std::string& binary);
+  void saveCalibration(const Calibration& c);
+
   std::string integrityCheck();
   std::string path() const { return path_; }
 
@@ -240,6 +250,7 @@ class Storage {
   // statements of the writes above, without the lock or a transaction (write() holds both)
   void insertTrials(long id, const std::vector<TrialRow>& trials);
   void setTrialsDone(long id, long trials_done);
+  void storeWallSeconds(long id);  // of a running experiment: wall_seconds up to now
   void insertCell(long id, const CellRow& c);
   void insertGeneration(long id, const GenerationRow& g);
   void insertRun(long id, const RunRow& r);
@@ -248,6 +259,8 @@ class Storage {
   const StorageOptions options_;
   std::mutex mutex_;  // the writer: guards db_ (and every statement on it)
   std::unique_ptr<Database> db_;
+  // experiments this object set running: since when, and their wall_seconds then (mutex_)
+  std::map<long, std::pair<std::chrono::steady_clock::time_point, double>> running_;
   std::mutex readers_mutex_;  // guards readers_ (idle read connections)
   std::vector<std::unique_ptr<Database>> readers_;
 };

@@ -1,0 +1,110 @@
+// What an experiment will cost before it runs: wall time on this machine's workers.
+//
+// A trial's cost is not proportional to its bodies alone. With free flight (docs/model.md
+// §10) a body that is far from every other costs a few additions a step, and one that
+// touches another goes through Box2D: a trial is cheap while its elements are spread out
+// and several times dearer once they are herded into a clump. So the model has two parts:
+//
+// - a reference profile, the same on every machine: the CPU cost of a trial after t
+//   simulated seconds, for shepherd counts m, element counts n and active shares, with
+//   the published controller A+P (elements get herded) and with candidates of a first
+//   CMA-ES generation (they mostly are not), measured on the development machine by
+//   bench/cost_table and shipped in jobs/src/cost_reference.inc;
+// - a calibration of this machine: a few short trials of a few sizes, timed here and
+//   divided by the reference's figures for the same trials. It is measured once per
+//   machine and binary, stored in the database (table calibrations) and re-measured by
+//   `herdlab calibrate` or when either changes.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "herdlab/simcore/config.h"
+#include "herdlab/simcore/trial.h"
+
+namespace herdlab::jobs {
+
+struct ExperimentSpec;
+struct Estimate;
+class Storage;
+
+// What the reference profile is looked up by.
+struct TrialShape {
+  int shepherds = 3, active = 5, passive = 5;
+  double duration_s = 600;
+  bool evolving = false;  // candidates of an evolution rather than a finished controller
+};
+
+// This machine's speed relative to the reference, at a few body counts.
+struct Calibration {
+  std::string machine;      // host name, CPU model and cores
+  std::string binary;       // hash of the running executable
+  std::string measured_at;  // ISO 8601 UTC
+  std::vector<int> bodies;        // the calibration sizes, ascending
+  std::vector<double> factors;    // measured CPU time / the reference's, one per size
+  double two_worker_efficiency = 0.95;  // trials per second on 2 workers / (2 x on 1)
+
+  nlohmann::json toJson() const;
+  static Calibration fromJson(const nlohmann::json& j);  // throws on a malformed one
+};
+
+class CostModel {
+ public:
+  explicit CostModel(Calibration c) : calibration_(std::move(c)) {}
+  // CPU seconds one worker of this machine spends on one trial of this shape.
+  double trialSeconds(const TrialShape& shape) const;
+  // The same on the reference machine (no calibration).
+  static double referenceSeconds(const TrialShape& shape);
+  const Calibration& calibration() const { return calibration_; }
+
+ private:
+  double factor(int bodies) const;
+  // one of the table's two profiles (0: A+P, 1: first-generation candidates)
+  static double profileSeconds(const TrialShape& shape, int profile);
+  Calibration calibration_;
+};
+
+// Identifies this machine and this executable (a calibration holds for both).
+std::string machineId();
+std::string binaryId();
+
+// The calibration's trials: reference trial 0 of a table point (active share 0.5, A+P)
+// up to a checkpoint. bench/cost_table times them for the reference too.
+struct CalibrationPoint {
+  int shepherds, elements, checkpoint;
+};
+const std::vector<CalibrationPoint>& calibrationPoints();
+double calibrationTrialSeconds(const CalibrationPoint& p);  // CPU seconds here
+
+// Runs the calibration trials here (about a third of a second of CPU).
+Calibration calibrate();
+
+// The model for this machine and binary: from the database, or calibrated now and stored
+// (once per process and database; `recalibrate` measures again whatever is stored).
+CostModel costModelFor(Storage& storage, bool recalibrate = false);
+// Without a database (e.g. `herdlab run --estimate` before one exists): calibrated once
+// per process.
+CostModel costModelHere();
+
+// Expected wall time of the experiment on `workers` workers of this machine.
+Estimate estimate(const ExperimentSpec& spec, int workers, const CostModel& model);
+
+// CPU seconds of this thread at each checkpoint (simulated seconds, ascending) of one
+// trial run to the last checkpoint. What the reference table and calibration measure.
+std::vector<double> trialCostProfile(const WorldConfig& world, TrialSetup setup, const std::vector<int>& checkpoints_s);
+
+// The reference table's axes (bench/cost_table measures each combination).
+struct ReferenceAxes {
+  static const std::vector<int>& shepherds();
+  static const std::vector<int>& elements();
+  static const std::vector<double>& activeShares();
+  static const std::vector<int>& checkpoints();
+  static constexpr int kTrialsPerPoint = 2;
+};
+// The setup of reference trial `trial` of a table point: A+P, or a candidate sampled from
+// a first CMA-ES generation (z ~ N(0, 0.72^2), one per trial).
+TrialSetup referenceSetup(int shepherds, int elements, double active_share, bool evolving, int trial);
+
+}  // namespace herdlab::jobs
