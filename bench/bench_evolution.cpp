@@ -12,7 +12,7 @@ namespace {
 using namespace herdlab;
 
 void BM_DefaultGeneration(benchmark::State& state) {
-  jobs::EvolutionConfig c;  // SPEC 6 defaults
+  jobs::EvolutionConfig c;  // docs/model.md §6 defaults
   c.generations = 1;
   c.runs = 1;
   c.post_evaluations = 0;

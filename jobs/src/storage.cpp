@@ -171,7 +171,7 @@ Storage::Storage(const std::string& path, StorageOptions options) : path_(path),
   db_->exec("PRAGMA synchronous = NORMAL");
   db_->exec("PRAGMA foreign_keys = ON");
   migrate();
-  // the presets of SPEC 5, always present
+  // the presets of docs/model.md §5, always present
   for (const NamedController& p : presetControllers()) {
     ControllerRow c{p.name, p.values, "preset", std::nullopt, p.description, now()};
     addController(c);

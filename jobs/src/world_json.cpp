@@ -27,7 +27,7 @@ std::string quotedList(const std::vector<std::string>& names) {
   return out;
 }
 
-// The one list of world fields, SPEC 7's names: visited to read, to write and to look up
+// The one list of world fields, the names of docs/model.md §7: visited to read, to write and to look up
 // a field by path. V provides num(key, double&), choice(key, E&) for the enums above and
 // group(key, fn).
 template <class V>

@@ -117,7 +117,7 @@ int runEvolve(const EvolveFlags& f) {
 
 std::function<int()> addEvolveCommand(CLI::App& app) {
   auto f = std::make_shared<EvolveFlags>();
-  CLI::App* cmd = app.add_subcommand("evolve", "Evolve controllers with CMA-ES (SPEC 6) and print the study as JSON");
+  CLI::App* cmd = app.add_subcommand("evolve", "Evolve controllers with CMA-ES (docs/model.md §6) and print the study as JSON");
   cmd->add_option("--scenario", f->scenario, "active | passive | combined (10 elements; default combined)");
   cmd->add_option("--active", f->active, "Active elements (instead of --scenario)");
   cmd->add_option("--passive", f->passive, "Passive elements (instead of --scenario)");

@@ -275,7 +275,7 @@ std::function<int()> addResumeCommand(CLI::App& app) {
 
 std::function<int()> addRunCommand(CLI::App& app) {
   auto f = std::make_shared<RunFlags>();
-  CLI::App* cmd = app.add_subcommand("run", "Run an experiment spec (SPEC 7) to completion, resuming it if it was interrupted");
+  CLI::App* cmd = app.add_subcommand("run", "Run an experiment spec (docs/model.md §7) to completion, resuming it if it was interrupted");
   cmd->add_option("spec", f->spec_path, "The experiment spec (JSON file)")->required();
   CLI::Option* threads = addRunFlags(cmd, *f);
   cmd->add_flag("--estimate", f->estimate_only, "Print the cost (trials, simulated and wall seconds) and exit");

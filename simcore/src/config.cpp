@@ -6,7 +6,7 @@
 namespace herdlab {
 namespace {
 
-// Collects field errors with the JSON names of SPEC.md section 7.
+// Collects field errors with the JSON names of docs/model.md §7.
 class Checker {
  public:
   explicit Checker(FieldErrors& out) : out_(out) {}

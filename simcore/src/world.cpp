@@ -27,7 +27,7 @@ float toBox2d(double cm) { return static_cast<float>(cm * kUnitsPerCm); }
 [[maybe_unused]] const int kTimerLinked = detail::box2dTimerDisabled();
 
 // One active element's wheel from its force term, random walk, motor factor and limit
-// (SPEC 3), in the order the world asks for.
+// (docs/model.md §3), in the order the world asks for.
 double activeWheel(WalkOrder order, double base, double eta, double motor, double limit) {
   switch (order) {
     case WalkOrder::kMotorWalkClamp: return std::clamp(base * motor + eta, -limit, limit);
@@ -205,7 +205,7 @@ Reading World::trueReading(int shepherd) const {
 void World::setWheels(int body, double wl, double wr) {
   Drive& d = drive_[body];
   d.wheels = WheelSpeeds{wl, wr};
-  // differential drive (SPEC 2): forward (wl + wr)/2, omega = (wr - wl)/L
+  // differential drive (docs/model.md §2): forward (wl + wr)/2, omega = (wr - wl)/L
   d.forward_cm_s = 0.5 * (wl + wr);
   d.omega_rad_s = (wr - wl) / config_.wheel_base_cm;
   const double half = 0.5 * d.omega_rad_s * config_.physics_dt_s;
@@ -238,7 +238,7 @@ void World::controlTick(const Controller& controller) {
     setWheels(i, std::clamp(wl, -s, s), std::clamp(wr, -s, s));
   }
 
-  // active elements: flee (SPEC 3), in the element's own frame
+  // active elements: flee (docs/model.md §3), in the element's own frame
   const double limit = c.active.speed * s;
   const double d_el2 = c.active.d_el_cm * c.active.d_el_cm;
   const double d_sh2 = c.active.d_sh_cm * c.active.d_sh_cm;
@@ -450,7 +450,7 @@ void World::physicsStep() {
     if (s.engaged)
       bodies_[i]->SetLinearVelocity(toBox2d(s.vx, s.vy));
   }
-  // passive elements: Enki's ground friction, a capped impulse each step (SPEC 3) that
+  // passive elements: Enki's ground friction, a capped impulse each step (docs/model.md §3) that
   // stops a body rather than reversing it; Box2D adds the viscous damping to engaged ones
   const double dv = c.passive.mu * kEnkiGravity * dt;
   for (int i = robots; i < n; ++i) {

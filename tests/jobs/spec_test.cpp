@@ -71,7 +71,7 @@ TEST(Spec, PublishedDefaultsForEveryKind) {
   EXPECT_EQ(v.totalTrials(), 30L * (500 * 20 * 20 + 100));
 }
 
-// a sweep over fields with named values (SPEC 7 generalised: the readings presets)
+// a sweep over fields with named values (docs/model.md §7 generalised: the readings presets)
 TEST(Spec, SweepOverNamedValues) {
   const ExperimentSpec w = parseSpec(json{
       {"kind", "sweep"},

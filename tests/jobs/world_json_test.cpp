@@ -36,7 +36,7 @@ TEST(WorldJson, RoundTripOfEveryField) {
   EXPECT_EQ(j["init_region"]["shape"], "disk");
 }
 
-// the random walk in normalised wheel units (SPEC 3): 12.8 cm/s, and 1 cm/s one override away
+// the random walk in normalised wheel units (docs/model.md §3): 12.8 cm/s, and 1 cm/s one override away
 TEST(WorldJson, TheRandomWalkDefaultsTo12Point8AndOneIsAnOverride) {
   EXPECT_EQ(worldToJson(WorldConfig{})["active"]["wheel_noise_std"], 12.8);
   WorldConfig w;

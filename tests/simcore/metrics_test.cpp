@@ -1,4 +1,4 @@
-// SPEC 4 outcomes on scripted positions, against values worked out by hand.
+// docs/model.md §4 outcomes on scripted positions, against values worked out by hand.
 #include "herdlab/simcore/metrics.h"
 
 #include <gtest/gtest.h>

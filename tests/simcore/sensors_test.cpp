@@ -1,4 +1,4 @@
-// SPEC 2 sensors on hand-placed scenes: a shepherd at the origin looking along +x.
+// docs/model.md §2 sensors on hand-placed scenes: a shepherd at the origin looking along +x.
 #include "herdlab/simcore/sensors.h"
 
 #include <gtest/gtest.h>
@@ -93,7 +93,7 @@ TEST(Sensors, WorldReadsTheSameScene) {
   EXPECT_EQ(w.trueReading(0).value(), 0);
 }
 
-// noise: each probability over 10,000 control steps of a fixed scene (SPEC 2)
+// noise: each probability over 10,000 control steps of a fixed scene (docs/model.md §2)
 double fractionOnes(double goal_fp, double goal_fn, double el_fp, double el_fn, bool goal_seen, bool el_seen,
                     bool goal_bit) {
   WorldConfig cfg;

@@ -1,4 +1,4 @@
-// SPEC 2-3 dynamics: differential drive, active elements' flight, passive friction.
+// docs/model.md §2–3 dynamics: differential drive, active elements' flight, passive friction.
 #include "herdlab/simcore/world.h"
 
 #include <gtest/gtest.h>
@@ -115,7 +115,7 @@ TEST_P(ActiveFlees, WithTheRandomWalkEndsFartherOnAverageAndRespectsSpeedLimit) 
 }
 INSTANTIATE_TEST_SUITE_P(LeftRightFrontBack, ActiveFlees, ::testing::Values(0, 1, 2, 3));
 
-// The four orders of random walk, motor noise and clamp (SPEC 3; docs: readings) draw the
+// The four orders of random walk, motor noise and clamp (docs/model.md §3; docs: readings) draw the
 // same random numbers and differ only in how they combine them.
 std::vector<WheelSpeeds> activeWheels(const WorldConfig& cfg, int ticks) {
   World w(cfg, 1, 1, 0, 21);
@@ -199,7 +199,7 @@ TEST(Active, ZeroSpeedNeverMoves) {
   EXPECT_EQ(w.pose(2).x, 8.0);
 }
 
-// SPEC 2: a robot is never slowed by friction and pushes a passive element at nearly its
+// docs/model.md §2: a robot is never slowed by friction and pushes a passive element at nearly its
 // own speed; Enki's figure is 12.66 of 12.8 cm/s. herdlab's Box2D contact (restitution
 // 0.81 against the element's friction each step) gives 12.55; within 1 % of Enki's.
 TEST(Passive, PushedAtEnkisSpeed) {

@@ -1,4 +1,4 @@
-// The new-experiment form: one field list per kind with SPEC 7's defaults (the published
+// The new-experiment form: one field list per kind with the defaults of docs/model.md §7 (the published
 // study's values), short help, and the reduced values of the "quick" toggle.
 const controllers = { key: 'controllers', label: 'Controllers', type: 'strs', value: 'A, P, A+P', quick: 'A, P, A+P',
   help: 'preset (A, P, A+P), stored or evolved names, comma separated' };

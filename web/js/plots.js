@@ -1,4 +1,5 @@
-// Results per kind, drawn as the published figures are (SPEC 9). Each draw function takes
+// Results per kind, drawn as the published figures are (docs/model.md §7: what each kind
+// reports). Each draw function takes
 // the /experiments/{id}/results JSON and a container, and (re)draws in place so that the
 // plots update while the experiment runs.
 import { el } from './api.js';
@@ -46,7 +47,7 @@ export function drawEvolution(results, container) {
   Plotly.react(panel(container, 'sigma'), sig, layout('σ', { xaxis: { title: 'generation' } }), config);
 }
 
-// in the layout of SPEC 5: one column per reading I, each (vl, vr)
+// in the layout of docs/model.md §5: one column per reading I, each (vl, vr)
 export function controllerTable(values, name) {
   const cells = [0, 1, 2, 3].map((I) => el('td', {}, `(${values[2 * I].toFixed(3)}, ${values[2 * I + 1].toFixed(3)})`));
   return el('table', { class: 'controller', 'aria-label': `controller ${name || ''}` },

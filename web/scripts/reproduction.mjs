@@ -39,7 +39,7 @@ function evolutionTables(r) {
     r.runs.map((o) => [o.run, o.generations, o.stop_reason, sci(o.best.fitness), sci(o.post_evaluation.mean_fitness),
       fmt(o.post_evaluation.mean_success), `${o.post_evaluation.completed} / ${o.post_evaluation.trials}`]));
   const fc = r.final_controller;
-  return `${runs}\n\nFinal controller \`${fc.name}\` (run ${fc.run}; v0 … v7, SPEC 5's order): ` +
+  return `${runs}\n\nFinal controller \`${fc.name}\` (run ${fc.run}; v0 … v7, the order of docs/model.md §5): ` +
     `\`[${fc.values.map((v) => v.toFixed(3)).join(', ')}]\``;
 }
 
@@ -56,7 +56,7 @@ function sweepTables(name, r) {
   if (name === 'speed') return 'Mean success / median completion time (s), per active-element speed (of the shepherds\' speed):\n\n' +
     pivot(cells, (c) => v(c).active_speed, (c) => v(c).controller, successAndMedian, 'speed');
   return 'Mean success per noise level p (columns), for each controller, scenario and condition (goal sensor / element sensor). ' +
-    'At p = 0 the four conditions are the same noise-free world, but each cell draws its own initial states (SPEC 8: a seed per ' +
+    'At p = 0 the four conditions are the same noise-free world, but each cell draws its own initial states (docs/model.md §8: a seed per ' +
     'cell and trial), so their spread at p = 0 is the sampling error of 5 trials:\n\n' +
     pivot(cells, (c) => `${v(c).controller}, ${v(c).scenario}, ${v(c).noise_goal}/${v(c).noise_element}`, (c) => v(c).p, (c) => fmt(c.mean_success), 'controller, scenario, goal/element');
 }
@@ -111,7 +111,7 @@ The quick presets are far smaller than the study (2 CMA-ES runs of 20 generation
 λ = 10 and 3 trials of 300 s, instead of 30 runs of 500 generations; 5–10 trials per cell
 instead of 100; 600 s trials instead of 1,500 s): they show that every analysis runs end
 to end and what its output looks like, not the published effect sizes. The sweeps use the
-published controllers A, P and A+P (SPEC 5); the evolutions evolve their own.
+published controllers A, P and A+P (docs/model.md §5); the evolutions evolve their own.
 
 | preset | what | trials | estimated (\`--estimate\`) | wall time (2 threads) |
 |---|---|---|---|---|

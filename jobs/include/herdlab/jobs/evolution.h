@@ -1,4 +1,4 @@
-// The evolution study of SPEC 6: `runs` independent CMA-ES runs on one scenario, each
+// The evolution study of docs/model.md §6: `runs` independent CMA-ES runs on one scenario, each
 // candidate's fitness the mean F over `trials` fresh trials, the trials of a generation
 // spread over worker threads; the best candidate of each run post-evaluated, and the run
 // whose best post-evaluates lowest gives the final controller.
@@ -44,7 +44,7 @@ struct EvolutionConfig {
   double simulatedSeconds() const;
 };
 
-// Sets counts from a scenario name of SPEC 6 with n elements: active (n_a = n), passive
+// Sets counts from a scenario name of docs/model.md §6 with n elements: active (n_a = n), passive
 // (n_p = n), combined (n_a = n_p = n/2, the odd one active). False for an unknown name.
 bool applyScenario(const std::string& scenario, int elements, int& active, int& passive);
 
@@ -119,7 +119,7 @@ class EvolutionStudy {
   static GenerationReport report(int run, const Cmaes& es, const std::vector<double>& f);
   static RunOutcome outcome(int run, const Cmaes& es, PostEvaluation post);
 
-  // Seeds (SPEC 8): an evaluation trial from (seed, run, generation, candidate, trial),
+  // Seeds (docs/model.md §8): an evaluation trial from (seed, run, generation, candidate, trial),
   // a post-evaluation trial from (seed, "post", run, trial), a run's CMA-ES from (seed, run).
   std::uint64_t evaluationSeed(int run, int generation, int candidate, int trial) const;
   std::uint64_t postEvaluationSeed(int run, int trial) const;

@@ -1,4 +1,4 @@
-// The evolution study's parameters and results as JSON and CSV (SPEC 7 names).
+// The evolution study's parameters and results as JSON and CSV (docs/model.md §7 names).
 #pragma once
 
 #include <nlohmann/json.hpp>

@@ -22,7 +22,7 @@ class ObjectReader {
  public:
   // `j` must be an object; if not, one problem is recorded and every read is a no-op.
   ObjectReader(const json& j, std::string pointer, Problems& problems);
-  // Reports every field that was not read (unknown fields are an error, SPEC 7).
+  // Reports every field that was not read (unknown fields are an error, docs/model.md §7).
   ~ObjectReader();
   ObjectReader(const ObjectReader&) = delete;
   ObjectReader& operator=(const ObjectReader&) = delete;

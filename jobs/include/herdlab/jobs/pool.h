@@ -1,4 +1,4 @@
-// The worker pool (SPEC 9): experiments are split into trial tasks that N worker threads
+// The worker pool: experiments are split into trial tasks that N worker threads
 // take in turn from every running experiment (round robin, so a long experiment does not
 // starve a short one submitted after it). An evolution runs its generations in order and
 // spreads each generation's trials over all workers. Results are committed to Storage in

@@ -1,4 +1,4 @@
-// Experiment specs (SPEC 7): the JSON a researcher submits, parsed into typed structs
+// Experiment specs (docs/model.md §7): the JSON a researcher submits, parsed into typed structs
 // with every default filled in, validated with every problem at its JSON pointer, and
 // expanded into cells x trials.
 #pragma once

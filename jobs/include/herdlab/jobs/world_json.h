@@ -1,4 +1,4 @@
-// The `world` object of a spec (SPEC 7) <-> herdlab::WorldConfig.
+// The `world` object of a spec (docs/model.md §7) <-> herdlab::WorldConfig.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -11,7 +11,7 @@
 
 namespace herdlab::jobs {
 
-// Every world field with its resolved value, in SPEC 7's names.
+// Every world field with its resolved value, in the names of docs/model.md §7.
 nlohmann::json worldToJson(const WorldConfig& world);
 
 // Applies the overrides in `j` (an object, possibly partial) to `world`. Wrong types and

@@ -1,4 +1,4 @@
-// World and trial configuration: every parameter of SPEC.md sections 1-4, with the
+// World and trial configuration: every parameter of docs/model.md §1–4, with the
 // published default and its unit. Units everywhere: centimetres, seconds, grams.
 #pragma once
 
@@ -22,20 +22,20 @@ struct Vec2d {
   double y = 0.0;
 };
 
-// SPEC 1: the static goal cylinder.
+// docs/model.md §1: the static goal cylinder.
 struct GoalConfig {
   double x_cm = 0.0;         // centre x
   double y_cm = 0.0;         // centre y
   double radius_cm = 12.5;   // radius of the goal object
 };
 
-// SPEC 1: every mobile body is the same cylinder (an e-puck).
+// docs/model.md §2: every mobile body is the same cylinder (an e-puck).
 struct BodyConfig {
   double radius_cm = 3.7;  // r
   double mass_g = 152.0;   // mass
 };
 
-// SPEC 2: sensor noise, each bit separately, independently at every control step.
+// docs/model.md §2: sensor noise, each bit separately, independently at every control step.
 struct SensorNoiseConfig {
   double goal_fp = 0.0;     // P(goal bit reads 1 | true 0)
   double goal_fn = 0.0;     // P(goal bit reads 0 | true 1)
@@ -54,7 +54,7 @@ enum class WalkOrder {
   kWalkClamp,       // "walk-clamp": clamp(C1 f + eta), no motor noise on elements
 };
 
-// SPEC 3: active elements' flight rule.
+// docs/model.md §3: active elements' flight rule.
 struct ActiveConfig {
   double k_el = 100.0;               // repulsion gain from other elements (cm^2 units)
   double k_sh = 500.0;               // repulsion gain from shepherds
@@ -69,13 +69,13 @@ struct ActiveConfig {
   WalkOrder order = WalkOrder::kWalkMotorClamp;  // random walk, motor noise and clamp
 };
 
-// SPEC 3: passive elements' ground friction (Enki's model).
+// docs/model.md §3: passive elements' ground friction (Enki's model).
 struct PassiveConfig {
   double mu = 2.5;               // friction coefficient; deceleration mu * 9.81 cm/s^2
   double viscous_per_s = 0.01;   // viscous damping, linear and angular, 1/s
 };
 
-// SPEC 1: contact restitution (Box2D combines with max()).
+// docs/model.md §2: contact restitution (Box2D combines with max()).
 struct RestitutionConfig {
   double mobile = 0.81;  // mobile fixtures
   double goal = 0.9;     // the goal object
@@ -83,7 +83,7 @@ struct RestitutionConfig {
 
 enum class RegionShape { kSquare, kDisk };
 
-// SPEC 4: where bodies start.
+// docs/model.md §4: where bodies start.
 struct InitRegionConfig {
   RegionShape shape = RegionShape::kSquare;
   double side_cm = 300.0;    // side of the square (shape = square)
@@ -103,7 +103,7 @@ struct SolverConfig {
   bool free_flight = true;
 };
 
-// SPEC 1-3: the whole world. Read-only during a trial.
+// docs/model.md §1–3: the whole world. Read-only during a trial.
 struct WorldConfig {
   double physics_dt_s = 0.01;          // physics step
   double control_dt_s = 0.1;           // sensing / control / actuation period
@@ -126,9 +126,9 @@ struct WorldConfig {
   FieldErrors validate() const;
 };
 
-// Earth's gravity in Enki's own length unit (SPEC 3: mu * 9.81 with lengths in cm).
+// Earth's gravity in Enki's own length unit (docs/model.md §3: mu * 9.81 with lengths in cm).
 inline constexpr double kEnkiGravity = 9.81;
-// Box2D restitution threshold: "near 0 so that slow contacts still bounce" (SPEC 1), cm/s.
+// Box2D restitution threshold: 0.01 cm/s, so that slow contacts bounce too (docs/model.md §2).
 inline constexpr double kRestitutionThresholdCmS = 0.01;
 
 }  // namespace herdlab

@@ -1,4 +1,4 @@
-// SPEC 2: the reactive controller, and SPEC 5: the published reference controllers.
+// docs/model.md §2: the reactive controller, and docs/model.md §5: the published reference controllers.
 #pragma once
 
 #include <array>
@@ -18,11 +18,11 @@ struct NamedController {
   std::string description;
 };
 
-// The presets A, P and A+P of SPEC 5, in that order.
+// The presets A, P and A+P of docs/model.md §5, in that order.
 const std::vector<NamedController>& presetControllers();
 std::optional<Controller> findPreset(std::string_view name);
 
-// SPEC 6: genotype z in R^8 -> controller, v_k = (1 - e^-z_k) / (1 + e^-z_k) = tanh(z_k / 2).
+// docs/model.md §6: genotype z in R^8 -> controller, v_k = (1 - e^-z_k) / (1 + e^-z_k) = tanh(z_k / 2).
 Controller controllerFromGenotype(const std::array<double, 8>& z);
 
 // Whether every value lies in [-1, 1] (and is finite).

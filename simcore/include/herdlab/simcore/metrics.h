@@ -1,4 +1,4 @@
-// SPEC 4: the outcomes of a trial, computed from element positions.
+// docs/model.md §4: the outcomes of a trial, computed from element positions.
 #pragma once
 
 #include <optional>
@@ -18,7 +18,7 @@ struct SecondSample {
   double f = 0;                     // f(t) = dispersion * |x_bar - g|^2
 };
 
-// f(t) of SPEC 4 and its parts, for one set of element positions.
+// f(t) of docs/model.md §4 and its parts, for one set of element positions.
 SecondSample fitnessTerm(std::span<const Vec2d> elements, Vec2d goal, double radius_cm);
 
 // Fraction of elements whose centre lies in the goal region (distance <= region radius).

@@ -1,4 +1,4 @@
-// Randomness as SPEC.md section 8: every draw of a trial comes from a stream seeded by a
+// Randomness as docs/model.md §8: every draw of a trial comes from a stream seeded by a
 // value derived with SplitMix64 from (experiment seed, cell, trial) and the stream's id.
 // The generators and distributions are written out here (not <random>'s distributions,
 // whose algorithms differ between standard libraries) so results are bit-identical

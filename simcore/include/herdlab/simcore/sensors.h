@@ -1,4 +1,4 @@
-// SPEC 2: the two line-of-sight sensors of a shepherd (goal bit, element bit).
+// docs/model.md §2: the two line-of-sight sensors of a shepherd (goal bit, element bit).
 #pragma once
 
 #include <cstdint>
@@ -23,7 +23,7 @@ struct Disk {
 struct Reading {
   bool goal = false;     // g
   bool element = false;  // e
-  // I = e + 2 g (SPEC 2)
+  // I = e + 2 g (docs/model.md §2)
   int value() const { return (element ? 1 : 0) + (goal ? 2 : 0); }
 };
 
@@ -41,7 +41,7 @@ class SensorGeometry {
   double cos_a_, sin_a_;
 };
 
-// SPEC 2 noise: each bit flips independently, true 0 -> 1 with p_fp, true 1 -> 0 with p_fn.
+// docs/model.md §2 noise: each bit flips independently, true 0 -> 1 with p_fp, true 1 -> 0 with p_fn.
 // Draws exactly two uniforms from `rng` (goal bit first), whatever the reading.
 Reading applySensorNoise(Reading truth, const SensorNoiseConfig& noise, Rng& rng);
 

@@ -1,4 +1,4 @@
-// SPEC 4: one trial, from a random initial state to its outcomes.
+// docs/model.md §4: one trial, from a random initial state to its outcomes.
 #pragma once
 
 #include <cstdint>

@@ -1,7 +1,7 @@
-// SPEC 1-3: the shepherding world in Box2D 2.4, in centimetres.
+// docs/model.md §1–3: the shepherding world in Box2D 2.4, in centimetres.
 //
 // Bodies are indexed shepherds first, then active elements, then passive elements. The
-// world owns one Box2D world and the per-trial random streams (SPEC 8); it reads its
+// world owns one Box2D world and the per-trial random streams (docs/model.md §8); it reads its
 // WorldConfig and never changes it.
 #pragma once
 
@@ -31,14 +31,14 @@ struct WheelSpeeds {
 class World {
  public:
   // The goal object, and m + n_a + n_p bodies parked far apart (call placeRandomly() or
-  // setPose()). `trial_seed` seeds the four streams of SPEC 8.
+  // setPose()). `trial_seed` seeds the four streams of docs/model.md §8.
   World(const WorldConfig& config, int shepherds, int active, int passive,
         std::uint64_t trial_seed);
   ~World();
   World(const World&) = delete;
   World& operator=(const World&) = delete;
 
-  // SPEC 4: every body uniformly at random in the initialisation region, overlapping
+  // docs/model.md §4: every body uniformly at random in the initialisation region, overlapping
   // nothing, with a uniform heading; from the initial-state stream. False if some body
   // could not be placed (the region is too crowded).
   bool placeRandomly();
@@ -47,7 +47,7 @@ class World {
   // overwritten at every physics step).
   void setVelocity(int body, double vx_cm_s, double vy_cm_s, double omega_rad_s = 0);
 
-  // One control tick, in SPEC 2's order: read the sensors, pick the wheel speeds, draw
+  // One control tick, in the order of docs/model.md §2: read the sensors, pick the wheel speeds, draw
   // the motor noise. The new speeds drive the very next physics step.
   void controlTick(const Controller& controller);
   // One physics step: robots' velocities set from their wheels (no slip), Box2D steps.
