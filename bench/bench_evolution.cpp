@@ -4,7 +4,7 @@
 //   build/bench/bench_evolution
 #include <benchmark/benchmark.h>
 
-#include "herdlab/jobs/evolution.h"
+#include "herdlab/jobs/evolution/evolution.h"
 #include "herdlab/simcore/cmaes.h"
 
 namespace {

@@ -7,7 +7,7 @@
 //   build/bench/bench_trial
 #include <benchmark/benchmark.h>
 
-#include "herdlab/jobs/parallel.h"
+#include "herdlab/jobs/running/parallel.h"
 #include "herdlab/simcore/rng.h"
 #include "herdlab/simcore/trial.h"
 

@@ -4,8 +4,8 @@
 #include <cctype>
 #include <optional>
 
-#include "herdlab/jobs/problems.h"
-#include "herdlab/jobs/sqlite.h"
+#include "herdlab/jobs/spec/problems.h"
+#include "herdlab/jobs/storage/sqlite.h"
 #include "responses.h"
 #include "target.h"
 

@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "herdlab/jobs/pool.h"
-#include "herdlab/jobs/storage.h"
+#include "herdlab/jobs/running/pool.h"
+#include "herdlab/jobs/storage/storage.h"
 #include "message.h"
 #include "metrics.h"
 #include "security.h"

@@ -7,7 +7,7 @@
 #include <optional>
 #include <string>
 
-#include "herdlab/jobs/problems.h"
+#include "herdlab/jobs/spec/problems.h"
 
 namespace herdlab::cli {
 

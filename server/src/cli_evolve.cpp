@@ -8,7 +8,7 @@
 #include <sstream>
 
 #include "cli_common.h"
-#include "herdlab/jobs/evolution_json.h"
+#include "herdlab/jobs/evolution/evolution_json.h"
 #include "progress.h"
 
 namespace herdlab::cli {

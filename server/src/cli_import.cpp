@@ -4,8 +4,8 @@
 #include <memory>
 
 #include "cli_common.h"
-#include "herdlab/jobs/archive.h"
-#include "herdlab/jobs/storage.h"
+#include "herdlab/jobs/results/archive.h"
+#include "herdlab/jobs/storage/storage.h"
 
 namespace herdlab::cli {
 namespace {

@@ -10,15 +10,15 @@
 #include <thread>
 
 #include "cli_common.h"
-#include "herdlab/jobs/archive.h"
-#include "herdlab/jobs/identity.h"
-#include "herdlab/jobs/pool.h"
-#include "herdlab/jobs/results.h"
-#include "herdlab/jobs/spec.h"
-#include "herdlab/jobs/storage.h"
+#include "herdlab/jobs/results/archive.h"
+#include "herdlab/jobs/spec/identity.h"
+#include "herdlab/jobs/running/pool.h"
+#include "herdlab/jobs/results/results.h"
+#include "herdlab/jobs/spec/spec.h"
+#include "herdlab/jobs/storage/storage.h"
 #include "progress.h"
 #ifdef HERDLAB_HAVE_MPI
-#include "herdlab/jobs/mpi.h"
+#include "herdlab/jobs/running/mpi.h"
 #endif
 
 namespace herdlab::cli {

@@ -11,8 +11,8 @@
 
 #include "api.h"
 #include "cli_common.h"
-#include "herdlab/jobs/pool.h"
-#include "herdlab/jobs/storage.h"
+#include "herdlab/jobs/running/pool.h"
+#include "herdlab/jobs/storage/storage.h"
 #include "http_server.h"
 #include "security.h"
 

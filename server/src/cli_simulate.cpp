@@ -7,7 +7,7 @@
 #include <sstream>
 
 #include "cli_common.h"
-#include "herdlab/jobs/simulate.h"
+#include "herdlab/jobs/running/simulate.h"
 
 namespace herdlab::cli {
 namespace {

@@ -6,7 +6,7 @@
 #include <mutex>
 
 #include "api.h"
-#include "herdlab/jobs/results.h"
+#include "herdlab/jobs/results/results.h"
 #include "responses.h"
 
 namespace herdlab::server {

@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "herdlab/jobs/problems.h"
+#include "herdlab/jobs/spec/problems.h"
 #include "message.h"
 
 namespace herdlab::server {

@@ -3,8 +3,8 @@
 #include <cctype>
 
 #include "api.h"
-#include "herdlab/jobs/json_reader.h"
-#include "herdlab/jobs/simulate.h"
+#include "herdlab/jobs/spec/json_reader.h"
+#include "herdlab/jobs/running/simulate.h"
 #include "responses.h"
 
 namespace herdlab::server {

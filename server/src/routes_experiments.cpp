@@ -4,8 +4,8 @@
 #include <optional>
 
 #include "api.h"
-#include "herdlab/jobs/results.h"
-#include "herdlab/jobs/spec.h"
+#include "herdlab/jobs/results/results.h"
+#include "herdlab/jobs/spec/spec.h"
 #include "responses.h"
 
 namespace herdlab::server {

@@ -3,7 +3,7 @@
 
 #include "api.h"
 #include "herdlab/jobs/embedded.h"
-#include "herdlab/jobs/spec.h"
+#include "herdlab/jobs/spec/spec.h"
 #include "responses.h"
 
 namespace herdlab::server {

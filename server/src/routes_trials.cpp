@@ -4,7 +4,7 @@
 // max_trial_requests run at once (503 beyond), and its trials stop as soon as its client
 // goes away or the server stops.
 #include "api.h"
-#include "herdlab/jobs/simulate.h"
+#include "herdlab/jobs/running/simulate.h"
 #include "responses.h"
 
 namespace herdlab::server {

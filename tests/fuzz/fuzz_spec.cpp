@@ -4,9 +4,9 @@
 #include <cstdint>
 #include <nlohmann/json.hpp>
 
-#include "herdlab/jobs/cmaes_json.h"
-#include "herdlab/jobs/simulate.h"
-#include "herdlab/jobs/spec.h"
+#include "herdlab/jobs/evolution/cmaes_json.h"
+#include "herdlab/jobs/running/simulate.h"
+#include "herdlab/jobs/spec/spec.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const nlohmann::json j = nlohmann::json::parse(data, data + size, nullptr, false);

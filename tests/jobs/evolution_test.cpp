@@ -1,10 +1,10 @@
-#include "herdlab/jobs/evolution.h"
+#include "herdlab/jobs/evolution/evolution.h"
 
 #include <gtest/gtest.h>
 
-#include "herdlab/jobs/cmaes_json.h"
-#include "herdlab/jobs/evolution_json.h"
-#include "herdlab/jobs/simulate.h"
+#include "herdlab/jobs/evolution/cmaes_json.h"
+#include "herdlab/jobs/evolution/evolution_json.h"
+#include "herdlab/jobs/running/simulate.h"
 
 namespace herdlab::jobs {
 namespace {

@@ -1,5 +1,5 @@
 // The worker pool end to end on real (tiny) experiments of every kind.
-#include "herdlab/jobs/pool.h"
+#include "herdlab/jobs/running/pool.h"
 
 #include <gtest/gtest.h>
 
@@ -9,9 +9,9 @@
 #include <sstream>
 #include <thread>
 
-#include "herdlab/jobs/results.h"
-#include "herdlab/jobs/simulate.h"
-#include "herdlab/jobs/sqlite.h"
+#include "herdlab/jobs/results/results.h"
+#include "herdlab/jobs/running/simulate.h"
+#include "herdlab/jobs/storage/sqlite.h"
 
 namespace herdlab::jobs {
 namespace {

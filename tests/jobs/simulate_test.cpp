@@ -1,4 +1,4 @@
-#include "herdlab/jobs/simulate.h"
+#include "herdlab/jobs/running/simulate.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "herdlab/jobs/spec.h"
+#include "herdlab/jobs/spec/spec.h"
 
 #include <gtest/gtest.h>
 

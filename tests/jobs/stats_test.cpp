@@ -1,4 +1,4 @@
-#include "herdlab/jobs/stats.h"
+#include "herdlab/jobs/results/stats.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "herdlab/jobs/storage.h"
+#include "herdlab/jobs/storage/storage.h"
 
 #include <gtest/gtest.h>
 
@@ -7,9 +7,9 @@
 #include <filesystem>
 #include <thread>
 
-#include "herdlab/jobs/migrations.h"
-#include "herdlab/jobs/results.h"
-#include "herdlab/jobs/sqlite.h"
+#include "herdlab/jobs/storage/migrations.h"
+#include "herdlab/jobs/results/results.h"
+#include "herdlab/jobs/storage/sqlite.h"
 
 namespace herdlab::jobs {
 namespace {

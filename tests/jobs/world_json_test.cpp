@@ -1,11 +1,11 @@
-#include "herdlab/jobs/world_json.h"
+#include "herdlab/jobs/spec/world_json.h"
 
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 
-#include "herdlab/jobs/spec.h"
+#include "herdlab/jobs/spec/spec.h"
 #include "herdlab/simcore/trial.h"
 
 namespace herdlab::jobs {

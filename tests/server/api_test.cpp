@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "api.h"
-#include "herdlab/jobs/pool.h"
+#include "herdlab/jobs/running/pool.h"
 #include "http_codec.h"
 
 namespace herdlab::server {

@@ -1,0 +1,35 @@
+// The evolution study's parameters and results as JSON and CSV (docs/model.md §7 names).
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <string>
+
+#include "herdlab/jobs/evolution/evolution.h"
+
+namespace herdlab::jobs {
+
+// `params` of an evolution spec: scenario (active | passive | combined) or active +
+// passive, shepherds, generations, population, sigma0, trials, duration, runs,
+// post_evaluations, controller_name. `world` may be null. Throws ValidationError with
+// every problem (pointers under /params and /world).
+struct EvolutionSpec {
+  EvolutionConfig config;
+  std::string scenario;         // "active", "passive", "combined", or "" for explicit counts
+  std::string controller_name;  // where to save the final controller ("" = generated)
+};
+EvolutionSpec parseEvolutionParams(const nlohmann::json& params, const nlohmann::json* world, std::uint64_t seed);
+
+nlohmann::json evolutionSetupToJson(const EvolutionSpec& spec);
+nlohmann::json runOutcomeToJson(const RunOutcome& r);
+nlohmann::json postEvaluationToJson(const PostEvaluation& p);
+nlohmann::json evolutionResultToJson(const EvolutionSpec& spec, const EvolutionResult& result);
+
+// generations.csv: run, generation, best, median, mean, sigma, v0 .. v7 (best so far)
+void writeGenerationCsvHeader(std::ostream& out);
+void writeGenerationCsvRow(std::ostream& out, const GenerationReport& g);
+
+// A double as CSV text: shortest form that reads back exactly; empty for none.
+std::string csvNumber(double x);
+
+}  // namespace herdlab::jobs

@@ -1,0 +1,38 @@
+// An experiment's results as tidy CSV and JSON, read from storage.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <ostream>
+
+#include "herdlab/jobs/spec/spec.h"
+#include "herdlab/jobs/storage/storage.h"
+
+namespace herdlab::jobs {
+
+// A cell's variables in column order: controller, scenario, m, n_a, n_p, then the kind's.
+nlohmann::ordered_json cellVars(const Cell& cell);
+// "A+P", or the 8 values joined by ';' for an inline controller.
+std::string controllerLabel(const ControllerRef& c);
+
+// trials.csv: experiment_id, kind, cell, controller, scenario, m, n_a, n_p, <kind vars>,
+// trial, seed, success, completion_time, fitness. For an evolution: the post-evaluation
+// trials, with `run` for the cell and the run's best controller.
+void writeTrialsCsv(Storage& storage, const ExperimentRow& e, const ExperimentSpec& spec, std::ostream& out);
+// cells.csv: the same cell columns, then trials, mean_success, std_success, completed,
+// completion_q1, completion_median, completion_q3, mean_fitness.
+void writeCellsCsv(Storage& storage, const ExperimentRow& e, const ExperimentSpec& spec, std::ostream& out);
+// generations.csv: experiment_id, run, generation, best, median, mean, sigma, v0 .. v7.
+void writeGenerationsCsv(Storage& storage, const ExperimentRow& e, std::ostream& out);
+
+// Seconds left: from the throughput since the experiment was last started or resumed,
+// or the estimate before a trial finished since; 0 when done, none when failed or
+// cancelled. `now`: seconds since the epoch (default: the clock).
+std::optional<double> etaSeconds(const ExperimentRow& e, std::optional<double> now = std::nullopt);
+// The experiment as JSON: id, name, kind, status, progress, timestamps, error, estimate.
+nlohmann::json experimentToJson(const ExperimentRow& e);
+// Its results: the resolved spec, cells (only those with index > since_cell), and for an
+// evolution generations (after since_generation rows), runs and the final controller.
+nlohmann::json resultsToJson(Storage& storage, const ExperimentRow& e, int since = -1);
+
+}  // namespace herdlab::jobs

@@ -1,0 +1,56 @@
+// Reads a JSON object field by field into typed values, collecting every problem (wrong
+// type, unknown field) with its JSON pointer instead of stopping at the first.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <initializer_list>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <set>
+#include <string>
+
+#include "herdlab/jobs/spec/problems.h"
+
+namespace herdlab::jobs {
+
+using nlohmann::json;
+
+std::string jsonTypeName(const json& j);
+
+class ObjectReader {
+ public:
+  // `j` must be an object; if not, one problem is recorded and every read is a no-op.
+  ObjectReader(const json& j, std::string pointer, Problems& problems);
+  // Reports every field that was not read (unknown fields are an error, docs/model.md §7).
+  ~ObjectReader();
+  ObjectReader(const ObjectReader&) = delete;
+  ObjectReader& operator=(const ObjectReader&) = delete;
+
+  bool ok() const { return obj_ != nullptr; }
+  bool has(const char* key) const;
+  const std::string& pointer() const { return pointer_; }
+  std::string pointerOf(const char* key) const { return pointer_ + "/" + key; }
+
+  // Each leaves `out` unchanged when the field is absent; records a problem when it has
+  // the wrong type. Return whether a value was read.
+  bool number(const char* key, double& out);
+  bool integer(const char* key, int& out, long lo = -2147483647L, long hi = 2147483647L);
+  bool uint64(const char* key, std::uint64_t& out);
+  bool boolean(const char* key, bool& out);
+  bool string(const char* key, std::string& out);
+  // The raw value, marked as read (nullptr if absent).
+  const json* field(const char* key);
+  // A nested object: calls `read` with a reader for it.
+  void object(const char* key, const std::function<void(ObjectReader&)>& read);
+
+  void problem(const std::string& pointer, std::string what);
+
+ private:
+  const json* obj_ = nullptr;
+  std::string pointer_;
+  Problems& problems_;
+  std::set<std::string> seen_;
+};
+
+}  // namespace herdlab::jobs

@@ -1,0 +1,255 @@
+// herdlab's SQLite store: experiments, trials, cells, generations, runs, controllers.
+//
+// One writing connection in WAL mode; every write is a BEGIN IMMEDIATE transaction under
+// the store's mutex, so there is one writer. A database that another process holds
+// locked is waited for (retried with backoff, up to StorageOptions::busy_wait), then
+// DatabaseBusy is thrown: never a failed experiment (the pool tries again), and for the
+// API a 503. Reads use a pool
+// of read-only connections (WAL readers do not wait for the writer, nor for each other). Migrations (schema/) are
+// applied at open, each in a transaction, and recorded in PRAGMA user_version. Storage
+// errors throw (SqliteError).
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <set>
+#include <string>
+#include <thread>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include "herdlab/jobs/storage/sqlite.h"
+#include "herdlab/jobs/results/stats.h"
+#include "herdlab/simcore/controller.h"
+
+namespace herdlab::jobs {
+
+enum class Status { kQueued, kRunning, kDone, kFailed, kCancelled };
+const char* statusName(Status s);
+std::optional<Status> statusFromName(const std::string& s);
+bool isFinal(Status s);
+
+struct ExperimentRow {
+  long id = 0;
+  std::string name, kind;
+  nlohmann::json spec, resolved, estimate, summary;
+  std::string spec_hash;
+  Status status = Status::kQueued;
+  std::string created_at, started_at, finished_at;  // empty when not yet
+  long trials_total = 0, trials_done = 0;
+  std::string error;
+  // when this process took it up (the latest start or resume), and trials_done then
+  std::string resumed_at;
+  long resumed_done = 0;
+};
+
+struct TrialRow {
+  int cell = 0, trial = 0;
+  std::uint64_t seed = 0;
+  double success = 0;
+  std::optional<double> completion_time;
+  double fitness = 0;
+  std::string warning;
+};
+
+struct CellRow {
+  int cell = 0;
+  nlohmann::ordered_json vars;
+  CellStats stats;
+};
+
+struct GenerationRow {
+  int run = 0, generation = 0;
+  double best = 0, median = 0, mean = 0, sigma = 0;
+  Controller best_so_far{};
+  double best_so_far_fitness = 0;
+  nlohmann::json state;  // CMA-ES state
+};
+
+struct RunRow {
+  int run = 0;
+  nlohmann::json outcome;
+};
+
+struct ControllerRow {
+  std::string name;
+  Controller values{};
+  std::string source;  // preset | stored | evolved
+  std::optional<long> experiment_id;
+  std::string description;
+  std::string created_at;
+};
+
+// A whole finished experiment, as `herdlab import` loads it (jobs/results/archive.h).
+struct ExperimentArchive {
+  ExperimentRow experiment;  // its id is not kept
+  std::vector<TrialRow> trials;
+  std::vector<CellRow> cells;
+  std::vector<GenerationRow> generations;  // with their states
+  std::vector<RunRow> runs;
+  std::optional<ControllerRow> controller;  // the evolved controller, if any
+};
+
+// Who runs an experiment: held by the one process that runs it (herdlab run, or herdlab
+// serve's pool), released when it is destroyed or the process ends, however it ends. An
+// open-file-description lock on byte <id> of "<db>-lock", next to the database.
+class ExperimentClaim {
+ public:
+  explicit ExperimentClaim(int fd = -1) : fd_(fd) {}
+  ~ExperimentClaim();
+  ExperimentClaim(ExperimentClaim&& o) noexcept : fd_(std::exchange(o.fd_, -1)) {}
+  ExperimentClaim& operator=(ExperimentClaim&& o) noexcept;
+  ExperimentClaim(const ExperimentClaim&) = delete;
+  ExperimentClaim& operator=(const ExperimentClaim&) = delete;
+
+ private:
+  int fd_;
+};
+
+struct ExperimentFilter {
+  std::optional<std::string> kind, status, name_contains;
+  int limit = 50, offset = 0;
+};
+
+struct StorageOptions {
+  // how long one write waits for a database that another connection holds locked
+  // before it throws DatabaseBusy
+  std::chrono::milliseconds busy_wait{5000};
+};
+
+class Storage {
+ public:
+  // Opens or creates the database at `path` (parent directories are created), migrates
+  // it and seeds the preset controllers.
+  explicit Storage(const std::string& path, StorageOptions options = {});
+  static int schemaVersion();  // the newest migration
+
+  long createExperiment(const std::string& name, const std::string& kind, const nlohmann::json& spec,
+                        const nlohmann::json& resolved, const std::string& spec_hash, long trials_total,
+                        const nlohmann::json& estimate);
+  std::optional<ExperimentRow> experiment(long id);
+  // A page of experiments, newest first, without their specs (spec and resolved are null).
+  std::vector<ExperimentRow> experiments(const ExperimentFilter& filter);
+  long countExperiments(const ExperimentFilter& filter);
+  // The newest experiment with this resolved-spec hash.
+  std::optional<long> findByHash(const std::string& hash);
+  // Every experiment of this kind and name, newest first, with its specs.
+  std::vector<ExperimentRow> experimentsNamed(const std::string& kind, const std::string& name);
+  // Experiments still queued or running (to resume), oldest first.
+  std::vector<long> unfinished();
+  void setStatus(long id, Status status, const std::string& error = "");
+  void setSummary(long id, const nlohmann::json& summary);
+  // Removes an experiment and everything it owns. False if there is none.
+  bool deleteExperiment(long id);
+  std::map<std::string, long> countByStatus();
+
+  // Commits a batch of trials (one transaction) and the experiment's trials_done.
+  void commitTrials(long id, const std::vector<TrialRow>& trials, long trials_done);
+  std::set<std::pair<int, int>> committedTrials(long id);
+  std::vector<TrialRow> trials(long id, std::optional<int> cell = std::nullopt);
+  // Streams every trial in (cell, trial) order without holding them all in memory.
+  void forEachTrial(long id, const std::function<void(const TrialRow&)>& fn);
+
+  void putCell(long id, const CellRow& cell);
+  std::vector<CellRow> cells(long id, int since = -1);
+
+  // A generation and the experiment's trials_done, in one transaction.
+  void commitGeneration(long id, const GenerationRow& g, long trials_done);
+  std::vector<GenerationRow> generations(long id, bool with_state = false);
+  // The last committed generation of a run (with its state).
+  std::optional<GenerationRow> lastGeneration(long id, int run);
+  void commitRun(long id, const RunRow& r);
+  std::vector<RunRow> runs(long id);
+
+  std::vector<ControllerRow> controllers();
+  std::optional<ControllerRow> controller(const std::string& name);
+  // False if the name exists already.
+  bool addController(const ControllerRow& c);
+
+  // Stores an archive as a new experiment, all in one transaction; returns its id. An
+  // evolved controller whose name is taken is stored as "<name>-<id>".
+  long importExperiment(ExperimentArchive archive);
+
+  // The claim to run experiment `id`; nullopt while another one holds it (another
+  // process, or another claim in this one). Always granted for an in-memory database.
+  std::optional<ExperimentClaim> claim(long id);
+
+  std::string integrityCheck();
+  std::string path() const { return path_; }
+
+  static std::string now();  // ISO 8601 UTC with milliseconds
+
+ private:
+  // a read connection from the pool for the lease's lifetime (the writer's, under its
+  // lock, for an in-memory database)
+  class ReadLease {
+   public:
+    explicit ReadLease(Storage& s);
+    ~ReadLease();
+    ReadLease(ReadLease&& o) noexcept
+        : storage_(o.storage_), db_(std::exchange(o.db_, nullptr)), writer_lock_(std::move(o.writer_lock_)) {}
+    ReadLease(const ReadLease&) = delete;
+    Database& db() { return *db_; }
+
+   private:
+    Storage* storage_;
+    Database* db_ = nullptr;
+    std::unique_lock<std::mutex> writer_lock_;
+  };
+  ReadLease readLease();
+
+  void migrate();
+  long busyTimeoutMs() const;  // SQLite's own wait per statement (at most busy_wait)
+  // Every write: `fn` under the writer's lock, in one BEGIN IMMEDIATE transaction that is
+  // committed when it returns (rolled back if it throws); returns what `fn` returns.
+  // While the database is busy (another process writes, or holds `BEGIN EXCLUSIVE`) the
+  // whole transaction is tried again, with the lock released between tries and a
+  // growing pause, until options_.busy_wait has passed; then DatabaseBusy is thrown.
+  template <typename Fn>
+  auto write(Fn&& fn) {
+    const auto give_up = std::chrono::steady_clock::now() + options_.busy_wait;
+    for (std::chrono::milliseconds pause{10};; pause = std::min(pause * 2, std::chrono::milliseconds(500))) {
+      try {
+        return writeOnce(fn);
+      } catch (const DatabaseBusy&) {
+        if (std::chrono::steady_clock::now() + pause > give_up) throw;
+      }
+      std::this_thread::sleep_for(pause);
+    }
+  }
+  template <typename Fn>
+  auto writeOnce(Fn& fn) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    Transaction tx(*db_);
+    if constexpr (std::is_void_v<std::invoke_result_t<Fn&>>) {
+      fn();
+      tx.commit();
+    } else {
+      auto result = fn();
+      tx.commit();
+      return result;
+    }
+  }
+  // statements of the writes above, without the lock or a transaction (write() holds both)
+  void insertTrials(long id, const std::vector<TrialRow>& trials);
+  void setTrialsDone(long id, long trials_done);
+  void insertCell(long id, const CellRow& c);
+  void insertGeneration(long id, const GenerationRow& g);
+  void insertRun(long id, const RunRow& r);
+  bool insertController(const ControllerRow& c);
+  std::string path_;
+  const StorageOptions options_;
+  std::mutex mutex_;  // the writer: guards db_ (and every statement on it)
+  std::unique_ptr<Database> db_;
+  std::mutex readers_mutex_;  // guards readers_ (idle read connections)
+  std::vector<std::unique_ptr<Database>> readers_;
+};
+
+}  // namespace herdlab::jobs

@@ -1,0 +1,249 @@
+#include "herdlab/jobs/results/archive.h"
+
+#include <set>
+
+#include "herdlab/jobs/spec/json_reader.h"
+#include "herdlab/jobs/results/results.h"
+#include "herdlab/jobs/spec/spec.h"
+
+namespace herdlab::jobs {
+
+namespace {
+
+json optional(const std::optional<double>& x) { return x ? json(*x) : json(nullptr); }
+json textOrNull(const std::string& s) { return s.empty() ? json(nullptr) : json(s); }
+
+// Rows are arrays, in these column orders.
+constexpr const char* kTrialColumns = "[cell, trial, seed, success, completion_time|null, fitness, warning|null]";
+constexpr const char* kCellColumns =
+    "[cell, trials, mean_success, std_success, completed, completion_q1|null, completion_median|null, "
+    "completion_q3|null, mean_fitness]";
+
+// a row of the wrong shape (as nlohmann's type errors and std::stoull's)
+struct BadRow : std::exception {};
+
+std::optional<double> optionalAt(const json& row, std::size_t i) {
+  if (row.at(i).is_null()) return std::nullopt;
+  return row.at(i).get<double>();
+}
+
+// Reads row `i` of array field `key` with `read`; a row of the wrong shape is one problem.
+template <typename Row>
+std::vector<Row> readRows(ObjectReader& r, const char* key, const char* shape,
+                          const std::function<Row(const json&)>& read, Problems& problems) {
+  std::vector<Row> out;
+  const json* rows = r.field(key);
+  if (!rows) {
+    r.problem(r.pointerOf(key), "missing");
+    return out;
+  }
+  if (!rows->is_array()) {
+    r.problem(r.pointerOf(key), "must be an array, not " + jsonTypeName(*rows));
+    return out;
+  }
+  int bad = 0;
+  for (std::size_t i = 0; i < rows->size(); ++i) {
+    try {
+      out.push_back(read((*rows)[i]));
+    } catch (const std::exception&) {
+      if (++bad <= 5) problems.push_back({r.pointerOf(key) + "/" + std::to_string(i), std::string("must be ") + shape});
+    }
+  }
+  if (bad > 5) problems.push_back({r.pointerOf(key), std::to_string(bad) + " rows have the wrong shape"});
+  return out;
+}
+
+}  // namespace
+
+json archiveToJson(Storage& storage, const ExperimentRow& e) {
+  json trials = json::array();
+  storage.forEachTrial(e.id, [&](const TrialRow& t) {
+    trials.push_back({t.cell, t.trial, std::to_string(t.seed), t.success, optional(t.completion_time), t.fitness,
+                      textOrNull(t.warning)});
+  });
+  json cells = json::array();
+  for (const CellRow& c : storage.cells(e.id)) {
+    const CellStats& s = c.stats;
+    cells.push_back({c.cell, s.trials, s.mean_success, s.std_success, s.completed, optional(s.completion_q1),
+                     optional(s.completion_median), optional(s.completion_q3), s.mean_fitness});
+  }
+  json generations = json::array();
+  for (const GenerationRow& g : storage.generations(e.id, true))
+    generations.push_back({{"run", g.run}, {"generation", g.generation}, {"best", g.best}, {"median", g.median},
+                           {"mean", g.mean}, {"sigma", g.sigma}, {"best_so_far", g.best_so_far},
+                           {"best_so_far_fitness", g.best_so_far_fitness}, {"state", g.state}});
+  json runs = json::array();
+  for (const RunRow& r : storage.runs(e.id)) runs.push_back(r.outcome);
+  json controller = nullptr;
+  if (e.summary.is_object() && e.summary.contains("final_controller"))
+    if (auto c = storage.controller(e.summary["final_controller"]["name"].get<std::string>()))
+      controller = {{"name", c->name}, {"values", c->values}, {"description", c->description}};
+  return {{"format", kArchiveFormat},
+          {"version", kArchiveVersion},
+          {"experiment",
+           {{"name", e.name}, {"kind", e.kind}, {"spec", e.spec}, {"resolved", e.resolved}, {"spec_hash", e.spec_hash},
+            {"status", statusName(e.status)}, {"created_at", e.created_at}, {"started_at", textOrNull(e.started_at)},
+            {"finished_at", textOrNull(e.finished_at)}, {"trials_total", e.trials_total},
+            {"trials_done", e.trials_done}, {"estimate", e.estimate}, {"summary", e.summary}}},
+          {"trials", std::move(trials)},
+          {"cells", std::move(cells)},
+          {"generations", std::move(generations)},
+          {"runs", std::move(runs)},
+          {"controller", controller}};
+}
+
+ExperimentArchive archiveFromJson(const json& j, const std::string& pointer) {
+  Problems problems;
+  ExperimentArchive a;
+  ExperimentRow& e = a.experiment;
+  {
+    ObjectReader r(j, pointer, problems);
+    if (!r.ok()) throw ValidationError(problems);
+    std::string format;
+    int version = 0;
+    if (!r.string("format", format) || format != kArchiveFormat) {
+      throw ValidationError({{r.pointerOf("format"), std::string("must be \"") + kArchiveFormat +
+                                                         "\": this is not a file written by herdlab run --out"}});
+    }
+    if (!r.integer("version", version) || version != kArchiveVersion)
+      r.problem(r.pointerOf("version"), "must be " + std::to_string(kArchiveVersion) + " (this herdlab reads version " +
+                                            std::to_string(kArchiveVersion) + ")");
+    r.object("experiment", [&](ObjectReader& x) {
+      std::string status;
+      x.string("name", e.name);
+      x.string("kind", e.kind);
+      x.string("spec_hash", e.spec_hash);
+      if (x.string("status", status) && status != "done")
+        x.problem(x.pointerOf("status"), "is \"" + status + "\": only a finished (done) experiment can be imported");
+      e.status = Status::kDone;
+      x.string("created_at", e.created_at);
+      for (auto [key, out] : {std::pair{"started_at", &e.started_at}, std::pair{"finished_at", &e.finished_at}})
+        if (const json* v = x.field(key); v && !v->is_null()) {
+          if (v->is_string()) *out = v->get<std::string>();
+          else x.problem(x.pointerOf(key), "must be a string or null");
+        }
+      int total = 0, done = 0;
+      x.integer("trials_total", total, 0);
+      x.integer("trials_done", done, 0);
+      e.trials_total = total;
+      e.trials_done = done;
+      for (auto [key, out] : {std::pair{"spec", &e.spec}, std::pair{"resolved", &e.resolved},
+                              std::pair{"estimate", &e.estimate}, std::pair{"summary", &e.summary}})
+        if (const json* v = x.field(key)) *out = *v;
+      if (!e.resolved.is_object()) x.problem(x.pointerOf("resolved"), "must be the resolved spec (an object)");
+    });
+    a.trials = readRows<TrialRow>(r, "trials", kTrialColumns, [](const json& row) {
+      if (!row.is_array() || row.size() != 7) throw BadRow();
+      TrialRow t;
+      t.cell = row.at(0).get<int>();
+      t.trial = row.at(1).get<int>();
+      t.seed = std::stoull(row.at(2).get<std::string>());
+      t.success = row.at(3).get<double>();
+      t.completion_time = optionalAt(row, 4);
+      t.fitness = row.at(5).get<double>();
+      if (!row.at(6).is_null()) t.warning = row.at(6).get<std::string>();
+      return t;
+    }, problems);
+    a.cells = readRows<CellRow>(r, "cells", kCellColumns, [](const json& row) {
+      if (!row.is_array() || row.size() != 9) throw BadRow();
+      CellRow c;
+      c.cell = row.at(0).get<int>();
+      c.stats.trials = row.at(1).get<int>();
+      c.stats.mean_success = row.at(2).get<double>();
+      c.stats.std_success = row.at(3).get<double>();
+      c.stats.completed = row.at(4).get<int>();
+      c.stats.completion_q1 = optionalAt(row, 5);
+      c.stats.completion_median = optionalAt(row, 6);
+      c.stats.completion_q3 = optionalAt(row, 7);
+      c.stats.mean_fitness = row.at(8).get<double>();
+      return c;
+    }, problems);
+    a.generations = readRows<GenerationRow>(r, "generations", "a generation object", [](const json& row) {
+      GenerationRow g;
+      g.run = row.at("run").get<int>();
+      g.generation = row.at("generation").get<int>();
+      g.best = row.at("best").get<double>();
+      g.median = row.at("median").get<double>();
+      g.mean = row.at("mean").get<double>();
+      g.sigma = row.at("sigma").get<double>();
+      g.best_so_far = row.at("best_so_far").get<Controller>();
+      g.best_so_far_fitness = row.at("best_so_far_fitness").get<double>();
+      g.state = row.at("state");
+      return g;
+    }, problems);
+    a.runs = readRows<RunRow>(r, "runs", "a run outcome object", [](const json& row) {
+      if (!row.is_object()) throw BadRow();
+      return RunRow{row.at("run").get<int>(), row};
+    }, problems);
+    if (const json* c = r.field("controller"); c && !c->is_null()) {
+      try {
+        a.controller = ControllerRow{c->at("name").get<std::string>(), c->at("values").get<Controller>(), "evolved",
+                                     std::nullopt, c->at("description").get<std::string>(), ""};
+      } catch (const json::exception&) {
+        problems.push_back({r.pointerOf("controller"), "must be null or {name, values (8 numbers), description}"});
+      }
+    }
+  }
+  if (!problems.empty()) throw ValidationError(problems);
+
+  // the resolved spec says what the experiment is made of
+  const std::string at = pointer + "/experiment";
+  ExperimentSpec spec;
+  try {
+    spec = parseSpec(e.resolved);
+  } catch (const ValidationError& v) {
+    for (const Problem& p : v.problems()) problems.push_back({at + "/resolved" + p.pointer, p.problem});
+    throw ValidationError(problems);
+  }
+  // the hash of the resolved spec as it was written (an archive of an older herdlab keeps
+  // its resolved spec as that one wrote it, which this one reads with the same meaning)
+  if (specHash(e.resolved) != e.spec_hash)
+    problems.push_back({at + "/spec_hash", "does not match the resolved spec (the file was edited)"});
+  if (e.kind != kindName(spec.kind)) problems.push_back({at + "/kind", std::string("must be \"") + kindName(spec.kind) + "\", the resolved spec's"});
+  if (e.trials_total != spec.totalTrials())
+    problems.push_back({at + "/trials_total", "must be " + std::to_string(spec.totalTrials()) + ", as the spec makes"});
+  std::set<std::pair<int, int>> seen;
+  int cells_expected = static_cast<int>(spec.cells.size()), trials_per = spec.trials;
+  if (spec.evolution) {
+    cells_expected = 0;
+    trials_per = spec.evolution->config.post_evaluations;
+  }
+  const int trial_cells = spec.evolution ? spec.evolution->config.runs : cells_expected;
+  for (std::size_t i = 0; i < a.trials.size(); ++i) {
+    const TrialRow& t = a.trials[i];
+    if (t.cell < 0 || t.cell >= trial_cells || t.trial < 0 || t.trial >= trials_per || !seen.insert({t.cell, t.trial}).second) {
+      problems.push_back({pointer + "/trials/" + std::to_string(i), "is not a trial of this spec, or a repeated one"});
+      break;
+    }
+  }
+  if (seen.size() != static_cast<std::size_t>(trial_cells) * static_cast<std::size_t>(trials_per))
+    problems.push_back({pointer + "/trials", "holds " + std::to_string(a.trials.size()) + " trials; the spec makes " +
+                                                 std::to_string(trial_cells * trials_per)});
+  std::set<int> cells_seen;
+  for (CellRow& c : a.cells) {
+    if (c.cell < 0 || c.cell >= cells_expected || !cells_seen.insert(c.cell).second) {
+      problems.push_back({pointer + "/cells", "cell " + std::to_string(c.cell) + " is not a cell of this spec, or repeated"});
+      break;
+    }
+    c.vars = cellVars(spec.cells[static_cast<std::size_t>(c.cell)]);
+  }
+  if (static_cast<int>(cells_seen.size()) != cells_expected)
+    problems.push_back({pointer + "/cells", "holds " + std::to_string(a.cells.size()) + " cells; the spec makes " +
+                                                std::to_string(cells_expected)});
+  if (spec.evolution) {
+    const int runs = spec.evolution->config.runs;
+    std::set<int> runs_seen;
+    for (const RunRow& r : a.runs)
+      if (r.run >= 0 && r.run < runs) runs_seen.insert(r.run);
+    if (static_cast<int>(runs_seen.size()) != runs || static_cast<int>(a.runs.size()) != runs)
+      problems.push_back({pointer + "/runs", "must hold runs 0 .. " + std::to_string(runs - 1) + " once each"});
+    if (!a.controller) problems.push_back({pointer + "/controller", "missing: an evolution's final controller"});
+  } else if (!a.generations.empty() || !a.runs.empty()) {
+    problems.push_back({pointer + "/generations", "must be empty: a " + e.kind + " has no generations or runs"});
+  }
+  if (!problems.empty()) throw ValidationError(problems);
+  e.trials_done = e.trials_total;
+  return a;
+}
+
+}  // namespace herdlab::jobs

@@ -1,0 +1,193 @@
+#include "herdlab/jobs/results/results.h"
+
+#include <chrono>
+#include <cstdlib>
+#include <ctime>
+#include <sstream>
+
+namespace herdlab::jobs {
+
+using nlohmann::json;
+using ojson = nlohmann::ordered_json;
+
+namespace {
+
+std::string csvCell(const ojson& v) {
+  if (v.is_null()) return "";
+  if (v.is_string()) {
+    const std::string s = v.get<std::string>();
+    if (s.find_first_of(",\"\n") == std::string::npos) return s;
+    std::string q = "\"";
+    for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+    return q + "\"";
+  }
+  return v.dump();
+}
+
+std::string opt(const std::optional<double>& x) { return x ? csvNumber(*x) : ""; }
+
+const std::vector<std::string> kBaseColumns = {"controller", "scenario", "m", "n_a", "n_p"};
+
+void writeVarsHeader(std::ostream& out, const ExperimentSpec& spec) {
+  for (const auto& c : kBaseColumns) out << ',' << c;
+  for (const auto& c : spec.var_columns) out << ',' << c;
+}
+
+void writeVars(std::ostream& out, const ojson& vars, const ExperimentSpec& spec) {
+  for (const auto& c : kBaseColumns) out << ',' << csvCell(vars.value(c, ojson()));
+  for (const auto& c : spec.var_columns) out << ',' << csvCell(vars.value(c, ojson()));
+}
+
+}  // namespace
+
+std::string controllerLabel(const ControllerRef& c) {
+  if (!c.name.empty()) return c.name;
+  std::string s;
+  for (std::size_t k = 0; k < 8; ++k) {
+    if (k) s += ';';
+    s += csvNumber(c.values[k]);
+  }
+  return s;
+}
+
+ojson cellVars(const Cell& cell) {
+  ojson v = ojson::object();
+  v["controller"] = controllerLabel(cell.controller);
+  v["scenario"] = cell.scenario.empty() ? ojson(nullptr) : ojson(cell.scenario);
+  v["m"] = cell.shepherds;
+  v["n_a"] = cell.active;
+  v["n_p"] = cell.passive;
+  for (auto it = cell.vars.begin(); it != cell.vars.end(); ++it) v[it.key()] = it.value();
+  return v;
+}
+
+void writeTrialsCsv(Storage& storage, const ExperimentRow& e, const ExperimentSpec& spec, std::ostream& out) {
+  if (spec.evolution) {
+    const EvolutionConfig& c = spec.evolution->config;
+    out << "experiment_id,kind,run,m,n_a,n_p,trial,seed,success,completion_time,fitness\n";
+    storage.forEachTrial(e.id, [&](const TrialRow& t) {
+      out << e.id << ',' << e.kind << ',' << t.cell << ',' << c.shepherds << ',' << c.active << ',' << c.passive << ','
+          << t.trial << ',' << t.seed << ',' << csvNumber(t.success) << ',' << opt(t.completion_time) << ','
+          << csvNumber(t.fitness) << '\n';
+    });
+    return;
+  }
+  out << "experiment_id,kind,cell";
+  writeVarsHeader(out, spec);
+  out << ",trial,seed,success,completion_time,fitness\n";
+  std::vector<ojson> vars;
+  vars.reserve(spec.cells.size());
+  for (const Cell& c : spec.cells) vars.push_back(cellVars(c));
+  storage.forEachTrial(e.id, [&](const TrialRow& t) {
+    out << e.id << ',' << e.kind << ',' << t.cell;
+    writeVars(out, vars.at(t.cell), spec);
+    out << ',' << t.trial << ',' << t.seed << ',' << csvNumber(t.success) << ',' << opt(t.completion_time) << ','
+        << csvNumber(t.fitness) << '\n';
+  });
+}
+
+void writeCellsCsv(Storage& storage, const ExperimentRow& e, const ExperimentSpec& spec, std::ostream& out) {
+  out << "experiment_id,kind,cell";
+  writeVarsHeader(out, spec);
+  out << ",trials,mean_success,std_success,completed,completion_q1,completion_median,completion_q3,mean_fitness\n";
+  for (const CellRow& c : storage.cells(e.id)) {
+    out << e.id << ',' << e.kind << ',' << c.cell;
+    writeVars(out, c.vars, spec);
+    const CellStats& s = c.stats;
+    out << ',' << s.trials << ',' << csvNumber(s.mean_success) << ',' << csvNumber(s.std_success) << ',' << s.completed
+        << ',' << opt(s.completion_q1) << ',' << opt(s.completion_median) << ',' << opt(s.completion_q3) << ','
+        << csvNumber(s.mean_fitness) << '\n';
+  }
+}
+
+void writeGenerationsCsv(Storage& storage, const ExperimentRow& e, std::ostream& out) {
+  out << "experiment_id,run,generation,best,median,mean,sigma,v0,v1,v2,v3,v4,v5,v6,v7\n";
+  for (const GenerationRow& g : storage.generations(e.id)) {
+    out << e.id << ',' << g.run << ',' << g.generation << ',' << csvNumber(g.best) << ',' << csvNumber(g.median)
+        << ',' << csvNumber(g.mean) << ',' << csvNumber(g.sigma);
+    for (double v : g.best_so_far) out << ',' << csvNumber(v);
+    out << '\n';
+  }
+}
+
+namespace {
+// seconds since the epoch of an ISO 8601 UTC time as Storage::now() writes it
+std::optional<double> parseTime(const std::string& iso) {
+  std::tm tm{};
+  const char* rest = strptime(iso.c_str(), "%Y-%m-%dT%H:%M:%S", &tm);
+  if (!rest) return std::nullopt;
+  double frac = 0;
+  if (*rest == '.') frac = std::atof(rest);
+  return static_cast<double>(timegm(&tm)) + frac;
+}
+}  // namespace
+
+std::optional<double> etaSeconds(const ExperimentRow& e, std::optional<double> now) {
+  if (e.status == Status::kDone) return 0.0;
+  if (isFinal(e.status)) return std::nullopt;
+  const double left = static_cast<double>(e.trials_total - e.trials_done);
+  // from the throughput since this process took it up, once there is some (time spent
+  // stopped before a restart does not count); before that, the estimate
+  const bool resumed = !e.resumed_at.empty();
+  const auto since = parseTime(resumed ? e.resumed_at : e.started_at);
+  const long done_since = e.trials_done - (resumed ? e.resumed_done : 0);
+  if (since && done_since > 0) {
+    if (!now) now = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    return std::max(0.0, (*now - *since) * left / static_cast<double>(done_since));
+  }
+  if (e.estimate.is_object() && e.estimate.contains("wall_seconds") && e.trials_total > 0)
+    return e.estimate["wall_seconds"].get<double>() * left / static_cast<double>(e.trials_total);
+  return std::nullopt;
+}
+
+json experimentToJson(const ExperimentRow& e) {
+  auto orNull = [](const std::string& s) { return s.empty() ? json(nullptr) : json(s); };
+  const std::optional<double> eta = etaSeconds(e);
+  return {
+      {"id", e.id},
+      {"name", e.name},
+      {"kind", e.kind},
+      {"status", statusName(e.status)},
+      {"progress", {{"done", e.trials_done}, {"total", e.trials_total}, {"eta_seconds", eta ? json(*eta) : json(nullptr)}}},
+      {"created_at", e.created_at},
+      {"started_at", orNull(e.started_at)},
+      {"finished_at", orNull(e.finished_at)},
+      {"error", orNull(e.error)},
+      {"estimate", e.estimate},
+      {"summary", e.summary},
+  };
+}
+
+json resultsToJson(Storage& storage, const ExperimentRow& e, int since) {
+  json out = {{"id", e.id}, {"kind", e.kind}, {"status", statusName(e.status)}, {"spec", e.resolved}};
+  auto opt_json = [](const std::optional<double>& x) { return x ? json(*x) : json(nullptr); };
+  if (e.kind == "evolution") {
+    json gens = json::array();
+    const std::vector<GenerationRow> rows = storage.generations(e.id);
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      if (static_cast<int>(i) <= since) continue;
+      const GenerationRow& g = rows[i];
+      gens.push_back({{"index", i}, {"run", g.run}, {"generation", g.generation}, {"best", g.best}, {"median", g.median},
+                      {"mean", g.mean}, {"sigma", g.sigma}, {"best_so_far", g.best_so_far},
+                      {"best_so_far_fitness", g.best_so_far_fitness}});
+    }
+    out["generations"] = std::move(gens);
+    json runs = json::array();
+    for (const RunRow& r : storage.runs(e.id)) runs.push_back(r.outcome);
+    out["runs"] = runs;
+    out["final_controller"] = e.summary.is_object() ? e.summary.value("final_controller", json(nullptr)) : json(nullptr);
+    return out;
+  }
+  json cells = json::array();
+  for (const CellRow& c : storage.cells(e.id, since)) {
+    const CellStats& s = c.stats;
+    cells.push_back({{"cell", c.cell}, {"vars", c.vars}, {"trials", s.trials}, {"mean_success", s.mean_success},
+                     {"std_success", s.std_success}, {"completed", s.completed},
+                     {"completion_q1", opt_json(s.completion_q1)}, {"completion_median", opt_json(s.completion_median)},
+                     {"completion_q3", opt_json(s.completion_q3)}, {"mean_fitness", s.mean_fitness}});
+  }
+  out["cells"] = std::move(cells);
+  return out;
+}
+
+}  // namespace herdlab::jobs

@@ -1,0 +1,120 @@
+#include "herdlab/jobs/storage/sqlite.h"
+
+#include <sqlite3.h>
+
+namespace herdlab::jobs {
+
+namespace {
+// SqliteError, or DatabaseBusy for the result codes that mean "locked by someone else"
+[[noreturn]] void fail(int rc, const std::string& message) {
+  const int primary = rc & 0xff;
+  if (primary == SQLITE_BUSY || primary == SQLITE_LOCKED) throw DatabaseBusy(message);
+  throw SqliteError(message);
+}
+}  // namespace
+
+Database::Database(const std::string& path) {
+  const int rc = sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr);
+  if (rc != SQLITE_OK) {
+    const std::string msg = db_ ? sqlite3_errmsg(db_) : "out of memory";
+    sqlite3_close(db_);
+    db_ = nullptr;
+    throw SqliteError("cannot open database " + path + ": " + msg);
+  }
+  sqlite3_extended_result_codes(db_, 1);
+}
+
+Database::~Database() { sqlite3_close_v2(db_); }
+
+void Database::exec(const std::string& sql) {
+  char* err = nullptr;
+  const int rc = sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err);
+  if (rc != SQLITE_OK) {
+    const std::string msg = err ? err : sqlite3_errmsg(db_);
+    sqlite3_free(err);
+    fail(rc, "SQL failed (" + sql.substr(0, 60) + "): " + msg);
+  }
+}
+
+long long Database::lastInsertId() const { return sqlite3_last_insert_rowid(db_); }
+int Database::changes() const { return sqlite3_changes(db_); }
+
+Statement::Statement(Database& db, const char* sql) : db_(db.handle()), sql_(sql) {
+  if (const int rc = sqlite3_prepare_v2(db_, sql, -1, &stmt_, nullptr); rc != SQLITE_OK)
+    fail(rc, "cannot prepare (" + sql_.substr(0, 60) + "): " + sqlite3_errmsg(db_));
+}
+
+Statement::~Statement() { sqlite3_finalize(stmt_); }
+
+#define HERDLAB_BIND(call)                                                                    \
+  if ((call) != SQLITE_OK) throw SqliteError("cannot bind parameter " + std::to_string(i) + \
+                                             " of (" + sql_.substr(0, 60) + "): " + sqlite3_errmsg(db_));
+
+Statement& Statement::bind(int i, long long v) {
+  HERDLAB_BIND(sqlite3_bind_int64(stmt_, i, v));
+  return *this;
+}
+Statement& Statement::bind(int i, double v) {
+  HERDLAB_BIND(sqlite3_bind_double(stmt_, i, v));
+  return *this;
+}
+Statement& Statement::bind(int i, const std::string& v) {
+  HERDLAB_BIND(sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
+  return *this;
+}
+Statement& Statement::bind(int i, std::optional<double> v) { return v ? bind(i, *v) : bindNull(i); }
+Statement& Statement::bindNull(int i) {
+  HERDLAB_BIND(sqlite3_bind_null(stmt_, i));
+  return *this;
+}
+#undef HERDLAB_BIND
+
+bool Statement::step() {
+  const int rc = sqlite3_step(stmt_);
+  if (rc == SQLITE_ROW) return true;
+  if (rc == SQLITE_DONE) return false;
+  fail(rc, "SQL failed (" + sql_.substr(0, 60) + "): " + sqlite3_errmsg(db_));
+}
+
+void Statement::run() {
+  while (step()) {
+  }
+  reset();
+}
+
+void Statement::reset() {
+  sqlite3_reset(stmt_);
+  sqlite3_clear_bindings(stmt_);
+}
+
+long long Statement::columnInt(int i) const { return sqlite3_column_int64(stmt_, i); }
+double Statement::columnDouble(int i) const { return sqlite3_column_double(stmt_, i); }
+std::string Statement::columnText(int i) const {
+  const unsigned char* t = sqlite3_column_text(stmt_, i);
+  return t ? std::string(reinterpret_cast<const char*>(t), static_cast<std::size_t>(sqlite3_column_bytes(stmt_, i))) : std::string();
+}
+bool Statement::columnIsNull(int i) const { return sqlite3_column_type(stmt_, i) == SQLITE_NULL; }
+std::optional<double> Statement::columnOptionalDouble(int i) const {
+  if (columnIsNull(i)) return std::nullopt;
+  return columnDouble(i);
+}
+
+Transaction::Transaction(Database& db) : db_(db) { db_.exec("BEGIN IMMEDIATE"); }
+
+Transaction::~Transaction() {
+  if (!done_) {
+    try {
+      db_.exec("ROLLBACK");
+    } catch (...) {
+      // the transaction is gone already (e.g. SQLite rolled it back itself)
+    }
+  }
+}
+
+void Transaction::commit() {
+  if (done_) throw SqliteError("transaction already finished");
+  done_ = true;
+  db_.exec("COMMIT");
+}
+
+}  // namespace herdlab::jobs

@@ -1,0 +1,631 @@
+#include "herdlab/jobs/storage/storage.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
+#include <cstdio>
+#include <map>
+
+#include "herdlab/jobs/storage/migrations.h"
+
+namespace herdlab::jobs {
+
+using nlohmann::json;
+
+namespace {
+// SQLite's own wait for a lock, per statement; write() tries again after it, up to
+// StorageOptions::busy_wait in all
+constexpr int kBusyTimeoutMs = 1000;
+
+const char* kStatusNames[] = {"queued", "running", "done", "failed", "cancelled"};
+
+json parseOr(const std::string& text, json fallback = nullptr) {
+  if (text.empty()) return fallback;
+  return json::parse(text, nullptr, false);
+}
+
+Controller controllerFrom(const std::string& text) {
+  Controller c{};
+  const json j = json::parse(text);
+  for (std::size_t k = 0; k < 8 && k < j.size(); ++k) c[k] = j[k].get<double>();
+  return c;
+}
+
+std::string filterSql(const ExperimentFilter& f) {
+  std::string where = " WHERE 1";
+  if (f.kind) where += " AND kind = ?1";
+  if (f.status) where += " AND status = ?2";
+  if (f.name_contains) where += " AND instr(name, ?3) > 0";
+  return where;
+}
+
+void bindFilter(Statement& s, const ExperimentFilter& f) {
+  if (f.kind) s.bind(1, *f.kind);
+  if (f.status) s.bind(2, *f.status);
+  if (f.name_contains) s.bind(3, *f.name_contains);
+}
+
+constexpr const char* kExperimentColumns =
+    "id, name, kind, spec, resolved, spec_hash, status, created_at, started_at, finished_at, trials_total, "
+    "trials_done, estimate, error, summary, resumed_at, resumed_done";
+
+// Listings skip the two specs (the largest columns, and unused there).
+ExperimentRow readExperiment(Statement& s, bool with_specs = true) {
+  ExperimentRow r;
+  r.id = static_cast<long>(s.columnInt(0));
+  r.name = s.columnText(1);
+  r.kind = s.columnText(2);
+  if (with_specs) {
+    r.spec = parseOr(s.columnText(3));
+    r.resolved = parseOr(s.columnText(4));
+  }
+  r.spec_hash = s.columnText(5);
+  r.status = statusFromName(s.columnText(6)).value_or(Status::kFailed);
+  r.created_at = s.columnText(7);
+  r.started_at = s.columnText(8);
+  r.finished_at = s.columnText(9);
+  r.trials_total = static_cast<long>(s.columnInt(10));
+  r.trials_done = static_cast<long>(s.columnInt(11));
+  r.estimate = parseOr(s.columnText(12));
+  r.error = s.columnText(13);
+  r.summary = parseOr(s.columnText(14));
+  r.resumed_at = s.columnText(15);
+  r.resumed_done = static_cast<long>(s.columnInt(16));
+  return r;
+}
+
+// columns: run, generation, best, median, mean, sigma, best_so_far, best_so_far_fitness, state
+GenerationRow readGeneration(Statement& s, bool with_state) {
+  GenerationRow g;
+  g.run = static_cast<int>(s.columnInt(0));
+  g.generation = static_cast<int>(s.columnInt(1));
+  g.best = s.columnDouble(2);
+  g.median = s.columnDouble(3);
+  g.mean = s.columnDouble(4);
+  g.sigma = s.columnDouble(5);
+  g.best_so_far = controllerFrom(s.columnText(6));
+  g.best_so_far_fitness = s.columnDouble(7);
+  if (with_state) g.state = json::parse(s.columnText(8));
+  return g;
+}
+
+TrialRow readTrial(Statement& s) {
+  TrialRow t;
+  t.cell = static_cast<int>(s.columnInt(0));
+  t.trial = static_cast<int>(s.columnInt(1));
+  t.seed = std::stoull(s.columnText(2));
+  t.success = s.columnDouble(3);
+  t.completion_time = s.columnOptionalDouble(4);
+  t.fitness = s.columnDouble(5);
+  t.warning = s.columnText(6);
+  return t;
+}
+}  // namespace
+
+const char* statusName(Status s) { return kStatusNames[static_cast<int>(s)]; }
+std::optional<Status> statusFromName(const std::string& s) {
+  for (int i = 0; i < 5; ++i)
+    if (s == kStatusNames[i]) return static_cast<Status>(i);
+  return std::nullopt;
+}
+bool isFinal(Status s) { return s == Status::kDone || s == Status::kFailed || s == Status::kCancelled; }
+
+std::string Storage::now() {
+  const auto t = std::chrono::system_clock::now();
+  const std::time_t secs = std::chrono::system_clock::to_time_t(t);
+  const long ms = static_cast<long>(std::chrono::duration_cast<std::chrono::milliseconds>(t.time_since_epoch()).count() % 1000);
+  std::tm tm{};
+  gmtime_r(&secs, &tm);
+  char buf[40];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
+  char out[48];
+  std::snprintf(out, sizeof out, "%s.%03ldZ", buf, ms);
+  return out;
+}
+
+Storage::ReadLease::ReadLease(Storage& s) : storage_(&s) {
+  if (s.path_ == ":memory:") {
+    // one in-memory database per connection: read through the writer's
+    writer_lock_ = std::unique_lock<std::mutex>(s.mutex_);
+    db_ = s.db_.get();
+    return;
+  }
+  std::lock_guard<std::mutex> lock(s.readers_mutex_);
+  if (!s.readers_.empty()) {
+    db_ = s.readers_.back().release();
+    s.readers_.pop_back();
+  }
+  if (!db_) {
+    db_ = new Database(s.path_);
+    db_->exec("PRAGMA busy_timeout = " + std::to_string(s.busyTimeoutMs()));
+    db_->exec("PRAGMA query_only = ON");
+  }
+}
+
+Storage::ReadLease::~ReadLease() {
+  if (writer_lock_.owns_lock() || !db_) return;
+  std::lock_guard<std::mutex> lock(storage_->readers_mutex_);
+  storage_->readers_.emplace_back(db_);
+}
+
+Storage::ReadLease Storage::readLease() { return ReadLease(*this); }
+
+long Storage::busyTimeoutMs() const { return std::min<long>(kBusyTimeoutMs, static_cast<long>(options_.busy_wait.count())); }
+
+int Storage::schemaVersion() { return migrations().empty() ? 0 : migrations().back().version; }
+
+Storage::Storage(const std::string& path, StorageOptions options) : path_(path), options_(options) {
+  if (path != ":memory:") {
+    const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+    if (!parent.empty()) std::filesystem::create_directories(parent);
+  }
+  db_ = std::make_unique<Database>(path);
+  db_->exec("PRAGMA busy_timeout = " + std::to_string(busyTimeoutMs()));
+  db_->exec("PRAGMA journal_mode = WAL");
+  db_->exec("PRAGMA synchronous = NORMAL");
+  db_->exec("PRAGMA foreign_keys = ON");
+  migrate();
+  // the presets of docs/model.md §5, always present
+  for (const NamedController& p : presetControllers()) {
+    ControllerRow c{p.name, p.values, "preset", std::nullopt, p.description, now()};
+    addController(c);
+  }
+}
+
+void Storage::migrate() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto userVersion = [&] {
+    Statement v(*db_, "PRAGMA user_version");
+    v.step();
+    return static_cast<int>(v.columnInt(0));
+  };
+  const int current = userVersion();
+  if (current > schemaVersion())
+    throw SqliteError("database " + path_ + " has schema version " + std::to_string(current) +
+                      ", newer than this herdlab (" + std::to_string(schemaVersion()) + ")");
+  if (current == schemaVersion()) return;
+  // a migration may rebuild a table that others reference (003): with foreign keys on,
+  // dropping the old one would delete every row that points to it. The pragma has no
+  // effect inside a transaction, so it is set around them; each migration checks that
+  // every reference still holds before it commits.
+  db_->exec("PRAGMA foreign_keys = OFF");
+  struct KeysBackOn {
+    Database& db;
+    ~KeysBackOn() {
+      try {
+        db.exec("PRAGMA foreign_keys = ON");
+      } catch (...) {
+      }
+    }
+  } keys_back_on{*db_};
+  for (const Migration& m : migrations()) {
+    Transaction tx(*db_);
+    // read again under the write lock: another process may have migrated meanwhile
+    if (m.version <= userVersion()) continue;
+    db_->exec(m.sql);
+    Statement check(*db_, "PRAGMA foreign_key_check");
+    if (check.step()) throw SqliteError("migration " + m.name + " broke a reference in table " + check.columnText(0));
+    db_->exec("PRAGMA user_version = " + std::to_string(m.version));
+    tx.commit();
+  }
+}
+
+long Storage::createExperiment(const std::string& name, const std::string& kind, const json& spec,
+                               const json& resolved, const std::string& spec_hash, long trials_total,
+                               const json& estimate) {
+  return write([&] {
+    Statement s(*db_,
+                "INSERT INTO experiments (name, kind, spec, resolved, spec_hash, status, created_at, trials_total, estimate) "
+                "VALUES (?1, ?2, ?3, ?4, ?5, 'queued', ?6, ?7, ?8)");
+    s.bind(1, name).bind(2, kind).bind(3, spec.dump()).bind(4, resolved.dump()).bind(5, spec_hash).bind(6, now());
+    s.bind(7, trials_total).bind(8, estimate.dump());
+    s.run();
+    return static_cast<long>(db_->lastInsertId());
+  });
+}
+
+std::optional<ExperimentRow> Storage::experiment(long id) {
+  ReadLease lease = readLease();
+  Statement s(lease.db(), (std::string("SELECT ") + kExperimentColumns + " FROM experiments WHERE id = ?1").c_str());
+  s.bind(1, id);
+  if (!s.step()) return std::nullopt;
+  return readExperiment(s);
+}
+
+std::vector<ExperimentRow> Storage::experiments(const ExperimentFilter& f) {
+  ReadLease lease = readLease();
+  const std::string sql = std::string("SELECT ") + kExperimentColumns + " FROM experiments" + filterSql(f) +
+                          " ORDER BY id DESC LIMIT ?4 OFFSET ?5";
+  Statement s(lease.db(), sql.c_str());
+  bindFilter(s, f);
+  s.bind(4, f.limit).bind(5, f.offset);
+  std::vector<ExperimentRow> out;
+  while (s.step()) out.push_back(readExperiment(s, false));
+  return out;
+}
+
+long Storage::countExperiments(const ExperimentFilter& f) {
+  ReadLease lease = readLease();
+  const std::string sql = "SELECT count(*) FROM experiments" + filterSql(f);
+  Statement s(lease.db(), sql.c_str());
+  bindFilter(s, f);
+  s.step();
+  return static_cast<long>(s.columnInt(0));
+}
+
+std::optional<long> Storage::findByHash(const std::string& hash) {
+  ReadLease lease = readLease();
+  Statement s(lease.db(), "SELECT id FROM experiments WHERE spec_hash = ?1 ORDER BY id DESC LIMIT 1");
+  s.bind(1, hash);
+  if (!s.step()) return std::nullopt;
+  return static_cast<long>(s.columnInt(0));
+}
+
+std::vector<ExperimentRow> Storage::experimentsNamed(const std::string& kind, const std::string& name) {
+  ReadLease lease = readLease();
+  const std::string sql = std::string("SELECT ") + kExperimentColumns +
+                          " FROM experiments WHERE kind = ?1 AND name = ?2 ORDER BY id DESC";
+  Statement s(lease.db(), sql.c_str());
+  s.bind(1, kind).bind(2, name);
+  std::vector<ExperimentRow> out;
+  while (s.step()) out.push_back(readExperiment(s));
+  return out;
+}
+
+std::vector<long> Storage::unfinished() {
+  ReadLease lease = readLease();
+  Statement s(lease.db(), "SELECT id FROM experiments WHERE status IN ('queued', 'running') ORDER BY id");
+  std::vector<long> out;
+  while (s.step()) out.push_back(static_cast<long>(s.columnInt(0)));
+  return out;
+}
+
+void Storage::setStatus(long id, Status status, const std::string& error) {
+  write([&] {
+    const char* sql =
+        status == Status::kRunning
+            ? "UPDATE experiments SET status = ?2, started_at = coalesce(started_at, ?3), resumed_at = ?3, "
+              "resumed_done = trials_done, error = NULL WHERE id = ?1"
+        : isFinal(status) ? "UPDATE experiments SET status = ?2, finished_at = ?3, error = ?4 WHERE id = ?1"
+                          : "UPDATE experiments SET status = ?2, finished_at = NULL, error = NULL WHERE id = ?1";
+    Statement s(*db_, sql);
+    s.bind(1, id).bind(2, statusName(status));
+    if (status != Status::kQueued) s.bind(3, now());
+    if (isFinal(status)) {
+      if (error.empty()) s.bindNull(4);
+      else s.bind(4, error);
+    }
+    s.run();
+  });
+}
+
+void Storage::setSummary(long id, const json& summary) {
+  write([&] {
+    Statement s(*db_, "UPDATE experiments SET summary = ?2 WHERE id = ?1");
+    s.bind(1, id).bind(2, summary.dump());
+    s.run();
+  });
+}
+
+bool Storage::deleteExperiment(long id) {
+  return write([&] {
+    Statement s(*db_, "DELETE FROM experiments WHERE id = ?1");
+    s.bind(1, id);
+    s.run();
+    return db_->changes() > 0;
+  });
+}
+
+std::map<std::string, long> Storage::countByStatus() {
+  ReadLease lease = readLease();
+  std::map<std::string, long> out;
+  for (const char* n : kStatusNames) out[n] = 0;
+  Statement s(lease.db(), "SELECT status, count(*) FROM experiments GROUP BY status");
+  while (s.step()) out[s.columnText(0)] = static_cast<long>(s.columnInt(1));
+  return out;
+}
+
+void Storage::commitTrials(long id, const std::vector<TrialRow>& trials, long trials_done) {
+  write([&] {
+    insertTrials(id, trials);
+    setTrialsDone(id, trials_done);
+  });
+}
+
+void Storage::setTrialsDone(long id, long trials_done) {
+  Statement up(*db_, "UPDATE experiments SET trials_done = ?2 WHERE id = ?1");
+  up.bind(1, id).bind(2, trials_done);
+  up.run();
+}
+
+void Storage::insertTrials(long id, const std::vector<TrialRow>& trials) {
+  Statement ins(*db_,
+                "INSERT INTO trials (experiment_id, cell, trial, seed, success, completion_time, fitness, warning) "
+                "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)");
+  for (const TrialRow& t : trials) {
+    ins.bind(1, id).bind(2, t.cell).bind(3, t.trial).bind(4, std::to_string(t.seed)).bind(5, t.success);
+    ins.bind(6, t.completion_time).bind(7, t.fitness);
+    if (t.warning.empty()) ins.bindNull(8);
+    else ins.bind(8, t.warning);
+    ins.run();
+  }
+}
+
+std::set<std::pair<int, int>> Storage::committedTrials(long id) {
+  ReadLease lease = readLease();
+  Statement s(lease.db(), "SELECT cell, trial FROM trials WHERE experiment_id = ?1");
+  s.bind(1, id);
+  std::set<std::pair<int, int>> out;
+  while (s.step()) out.emplace(static_cast<int>(s.columnInt(0)), static_cast<int>(s.columnInt(1)));
+  return out;
+}
+
+std::vector<TrialRow> Storage::trials(long id, std::optional<int> cell) {
+  std::vector<TrialRow> out;
+  ReadLease lease = readLease();
+  Statement s(lease.db(), cell ? "SELECT cell, trial, seed, success, completion_time, fitness, warning FROM trials "
+                           "WHERE experiment_id = ?1 AND cell = ?2 ORDER BY cell, trial"
+                         : "SELECT cell, trial, seed, success, completion_time, fitness, warning FROM trials "
+                           "WHERE experiment_id = ?1 ORDER BY cell, trial");
+  s.bind(1, id);
+  if (cell) s.bind(2, *cell);
+  while (s.step()) out.push_back(readTrial(s));
+  return out;
+}
+
+void Storage::forEachTrial(long id, const std::function<void(const TrialRow&)>& fn) {
+  // pages of 2,000 rows by key, so memory stays flat and the lock is not held throughout
+  int last_cell = -1, last_trial = -1;
+  for (;;) {
+    std::vector<TrialRow> page;
+    {
+      ReadLease lease = readLease();
+      Statement s(lease.db(),
+                  "SELECT cell, trial, seed, success, completion_time, fitness, warning FROM trials "
+                  "WHERE experiment_id = ?1 AND (cell > ?2 OR (cell = ?2 AND trial > ?3)) "
+                  "ORDER BY cell, trial LIMIT 2000");
+      s.bind(1, id).bind(2, last_cell).bind(3, last_trial);
+      while (s.step()) page.push_back(readTrial(s));
+    }
+    if (page.empty()) return;
+    for (const TrialRow& t : page) fn(t);
+    last_cell = page.back().cell;
+    last_trial = page.back().trial;
+  }
+}
+
+void Storage::putCell(long id, const CellRow& c) {
+  write([&] {
+    insertCell(id, c);
+  });
+}
+
+void Storage::insertCell(long id, const CellRow& c) {
+  Statement s(*db_,
+              "INSERT OR REPLACE INTO cells (experiment_id, cell, vars, trials, mean_success, std_success, completed, "
+              "completion_q1, completion_median, completion_q3, mean_fitness) "
+              "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)");
+  s.bind(1, id).bind(2, c.cell).bind(3, c.vars.dump()).bind(4, c.stats.trials).bind(5, c.stats.mean_success);
+  s.bind(6, c.stats.std_success).bind(7, c.stats.completed).bind(8, c.stats.completion_q1);
+  s.bind(9, c.stats.completion_median).bind(10, c.stats.completion_q3).bind(11, c.stats.mean_fitness);
+  s.run();
+}
+
+std::vector<CellRow> Storage::cells(long id, int since) {
+  ReadLease lease = readLease();
+  Statement s(lease.db(),
+              "SELECT cell, vars, trials, mean_success, std_success, completed, completion_q1, completion_median, "
+              "completion_q3, mean_fitness FROM cells WHERE experiment_id = ?1 AND cell > ?2 ORDER BY cell");
+  s.bind(1, id).bind(2, since);
+  std::vector<CellRow> out;
+  while (s.step()) {
+    CellRow c;
+    c.cell = static_cast<int>(s.columnInt(0));
+    c.vars = nlohmann::ordered_json::parse(s.columnText(1));
+    c.stats.trials = static_cast<int>(s.columnInt(2));
+    c.stats.mean_success = s.columnDouble(3);
+    c.stats.std_success = s.columnDouble(4);
+    c.stats.completed = static_cast<int>(s.columnInt(5));
+    c.stats.completion_q1 = s.columnOptionalDouble(6);
+    c.stats.completion_median = s.columnOptionalDouble(7);
+    c.stats.completion_q3 = s.columnOptionalDouble(8);
+    c.stats.mean_fitness = s.columnDouble(9);
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+void Storage::commitGeneration(long id, const GenerationRow& g, long trials_done) {
+  write([&] {
+    insertGeneration(id, g);
+    setTrialsDone(id, trials_done);
+  });
+}
+
+void Storage::insertGeneration(long id, const GenerationRow& g) {
+  Statement s(*db_,
+              "INSERT INTO generations (experiment_id, run, generation, best, median, mean, sigma, best_so_far, "
+              "best_so_far_fitness, state) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)");
+  s.bind(1, id).bind(2, g.run).bind(3, g.generation).bind(4, g.best).bind(5, g.median).bind(6, g.mean);
+  s.bind(7, g.sigma).bind(8, json(g.best_so_far).dump()).bind(9, g.best_so_far_fitness).bind(10, g.state.dump());
+  s.run();
+}
+
+std::vector<GenerationRow> Storage::generations(long id, bool with_state) {
+  ReadLease lease = readLease();
+  Statement s(lease.db(), with_state ? "SELECT run, generation, best, median, mean, sigma, best_so_far, best_so_far_fitness, state "
+                                 "FROM generations WHERE experiment_id = ?1 ORDER BY run, generation"
+                               : "SELECT run, generation, best, median, mean, sigma, best_so_far, best_so_far_fitness, NULL "
+                                 "FROM generations WHERE experiment_id = ?1 ORDER BY run, generation");
+  s.bind(1, id);
+  std::vector<GenerationRow> out;
+  while (s.step()) out.push_back(readGeneration(s, with_state));
+  return out;
+}
+
+std::optional<GenerationRow> Storage::lastGeneration(long id, int run) {
+  ReadLease lease = readLease();
+  Statement s(lease.db(),
+              "SELECT run, generation, best, median, mean, sigma, best_so_far, best_so_far_fitness, state FROM generations "
+              "WHERE experiment_id = ?1 AND run = ?2 ORDER BY generation DESC LIMIT 1");
+  s.bind(1, id).bind(2, run);
+  if (!s.step()) return std::nullopt;
+  return readGeneration(s, true);
+}
+
+void Storage::commitRun(long id, const RunRow& r) {
+  write([&] {
+    insertRun(id, r);
+  });
+}
+
+void Storage::insertRun(long id, const RunRow& r) {
+  Statement s(*db_, "INSERT INTO runs (experiment_id, run, outcome) VALUES (?1, ?2, ?3)");
+  s.bind(1, id).bind(2, r.run).bind(3, r.outcome.dump());
+  s.run();
+}
+
+std::vector<RunRow> Storage::runs(long id) {
+  ReadLease lease = readLease();
+  Statement s(lease.db(), "SELECT run, outcome FROM runs WHERE experiment_id = ?1 ORDER BY run");
+  s.bind(1, id);
+  std::vector<RunRow> out;
+  while (s.step()) out.push_back({static_cast<int>(s.columnInt(0)), json::parse(s.columnText(1))});
+  return out;
+}
+
+std::vector<ControllerRow> Storage::controllers() {
+  ReadLease lease = readLease();
+  Statement s(lease.db(),
+              "SELECT name, controller, source, experiment_id, description, created_at FROM controllers "
+              "ORDER BY CASE source WHEN 'preset' THEN 0 ELSE 1 END, created_at, name");
+  std::vector<ControllerRow> out;
+  while (s.step()) {
+    ControllerRow c;
+    c.name = s.columnText(0);
+    c.values = controllerFrom(s.columnText(1));
+    c.source = s.columnText(2);
+    if (!s.columnIsNull(3)) c.experiment_id = static_cast<long>(s.columnInt(3));
+    c.description = s.columnText(4);
+    c.created_at = s.columnText(5);
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+std::optional<ControllerRow> Storage::controller(const std::string& name) {
+  for (ControllerRow& c : controllers())
+    if (c.name == name) return c;
+  return std::nullopt;
+}
+
+bool Storage::addController(const ControllerRow& c) {
+  return write([&] {
+    return insertController(c);
+  });
+}
+
+bool Storage::insertController(const ControllerRow& c) {
+  Statement s(*db_,
+              "INSERT OR IGNORE INTO controllers (name, controller, source, experiment_id, description, created_at) "
+              "VALUES (?1, ?2, ?3, ?4, ?5, ?6)");
+  s.bind(1, c.name).bind(2, json(c.values).dump()).bind(3, c.source);
+  if (c.experiment_id) s.bind(4, *c.experiment_id);
+  else s.bindNull(4);
+  s.bind(5, c.description).bind(6, c.created_at.empty() ? now() : c.created_at);
+  s.run();
+  return db_->changes() > 0;
+}
+
+long Storage::importExperiment(ExperimentArchive a) {
+  return write([&] {
+    const ExperimentRow& e = a.experiment;
+    Statement s(*db_,
+                "INSERT INTO experiments (name, kind, spec, resolved, spec_hash, status, created_at, started_at, finished_at, "
+                "trials_total, trials_done, estimate, summary, error) "
+                "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14)");
+    s.bind(1, e.name).bind(2, e.kind).bind(3, e.spec.dump()).bind(4, e.resolved.dump()).bind(5, e.spec_hash);
+    s.bind(6, statusName(e.status)).bind(7, e.created_at);
+    auto textOrNull = [&](int i, const std::string& v) {
+      if (v.empty()) s.bindNull(i);
+      else s.bind(i, v);
+    };
+    textOrNull(8, e.started_at);
+    textOrNull(9, e.finished_at);
+    s.bind(10, e.trials_total).bind(11, e.trials_done).bind(12, e.estimate.dump());
+    s.bindNull(13);
+    textOrNull(14, e.error);
+    s.run();
+    const long id = static_cast<long>(db_->lastInsertId());
+    insertTrials(id, a.trials);
+    for (const CellRow& c : a.cells) insertCell(id, c);
+    for (const GenerationRow& g : a.generations) insertGeneration(id, g);
+    for (const RunRow& r : a.runs) insertRun(id, r);
+    json summary = e.summary;
+    if (a.controller) {
+      ControllerRow c = *a.controller;
+      c.experiment_id = id;
+      // a name taken already (e.g. by the same study run here) gets the new id, as in a rerun
+      if (!insertController(c)) {
+        c.name.push_back('-');  // (not name += "-" + ...: GCC 12 warns wrongly, -Wrestrict)
+        c.name += std::to_string(id);
+        insertController(c);
+      }
+      if (summary.contains("final_controller")) summary["final_controller"]["name"] = c.name;
+    }
+    Statement sum(*db_, "UPDATE experiments SET summary = ?2 WHERE id = ?1");
+    sum.bind(1, id);
+    if (summary.is_null()) sum.bindNull(2);
+    else sum.bind(2, summary.dump());
+    sum.run();
+    return id;
+  });
+}
+
+ExperimentClaim::~ExperimentClaim() {
+  if (fd_ >= 0) close(fd_);
+}
+
+ExperimentClaim& ExperimentClaim::operator=(ExperimentClaim&& o) noexcept {
+  if (this != &o) {
+    if (fd_ >= 0) close(fd_);
+    fd_ = std::exchange(o.fd_, -1);
+  }
+  return *this;
+}
+
+std::optional<ExperimentClaim> Storage::claim(long id) {
+  if (path_ == ":memory:") return ExperimentClaim();
+  const std::string lock_path = path_ + "-lock";
+  const int fd = open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error("cannot open " + lock_path + ": " + std::strerror(errno));
+  struct flock fl {};
+  fl.l_type = F_WRLCK;
+  fl.l_whence = SEEK_SET;
+  fl.l_start = static_cast<off_t>(id);
+  fl.l_len = 1;
+  if (fcntl(fd, F_OFD_SETLK, &fl) == 0) return ExperimentClaim(fd);
+  const int err = errno;
+  close(fd);
+  if (err == EAGAIN || err == EACCES) return std::nullopt;
+  throw std::runtime_error("cannot lock " + lock_path + ": " + std::strerror(err));
+}
+
+std::string Storage::integrityCheck() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  Statement s(*db_, "PRAGMA integrity_check");
+  std::string out;
+  while (s.step()) {
+    if (!out.empty()) out += '\n';
+    out += s.columnText(0);
+  }
+  return out;
+}
+
+}  // namespace herdlab::jobs
