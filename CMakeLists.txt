@@ -89,3 +89,14 @@ endif()
 if(HERDLAB_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+
+# cmake --install build --prefix P: P/bin/herdlab, its data files in P/share/herdlab (the
+# executable finds the dashboard relative to itself: server/src/install_layout.h) and the
+# model document in P/share/doc/herdlab
+install(TARGETS herdlab RUNTIME DESTINATION bin)
+install(FILES web/index.html DESTINATION share/herdlab/web)
+install(DIRECTORY web/css web/js DESTINATION share/herdlab/web)
+install(DIRECTORY web/vendor DESTINATION share/herdlab/web OPTIONAL)  # from npm ci (.ci/setup.sh)
+install(DIRECTORY presets/ DESTINATION share/herdlab/presets FILES_MATCHING PATTERN "*.json")
+install(PROGRAMS docs/herdlab.sbatch DESTINATION share/herdlab)
+install(FILES docs/model.md README.md DESTINATION share/doc/herdlab)

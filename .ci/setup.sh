@@ -15,7 +15,7 @@ packages=(
   libopenmpi-dev openmpi-bin
 )
 command -v npm >/dev/null || packages+=(nodejs npm)
-[ "${1:-}" = "test" ] && packages+=(chromium)
+[ "${1:-}" = "test" ] && packages+=(chromium curl)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -18,7 +18,9 @@
 set -euo pipefail
 spec="$1"
 name="$(basename "$spec" .json)"
-herdlab="${HERDLAB:-$SLURM_SUBMIT_DIR/build/herdlab}"
+# $HERDLAB, else the build tree's herdlab in the submit folder, else the one on PATH (installed)
+herdlab="${HERDLAB:-}"
+[ -n "$herdlab" ] || { [ -x "$SLURM_SUBMIT_DIR/build/herdlab" ] && herdlab="$SLURM_SUBMIT_DIR/build/herdlab"; } || herdlab="$(command -v herdlab)"
 saved="$SLURM_SUBMIT_DIR/$name.db"                   # the snapshot (shared file system)
 live="${TMPDIR:-/tmp}/herdlab-$SLURM_JOB_ID/$name.db" # the live database: this node = rank 0's
 mkdir -p "$(dirname "$live")"

@@ -32,9 +32,13 @@ add_executable(herdlab
   src/cli_run.cpp
   src/cli_serve.cpp
   src/cli_simulate.cpp
+  src/install_layout.cpp      # data files relative to the executable
   src/progress.cpp
 )
-target_compile_definitions(herdlab PRIVATE HERDLAB_DEFAULT_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
+# run from the build tree (and only from there), the executable serves the source tree's web/;
+# installed, it serves PREFIX/share/herdlab/web (install_layout.h)
+set_source_files_properties(src/install_layout.cpp PROPERTIES COMPILE_DEFINITIONS
+  "HERDLAB_BUILD_TREE_BIN_DIR=\"${CMAKE_BINARY_DIR}\";HERDLAB_SOURCE_WEB_DIR=\"${PROJECT_SOURCE_DIR}/web\"")
 target_link_libraries(herdlab PRIVATE herdlab_server jobs CLI11::CLI11 Threads::Threads herdlab_warnings)
 set_target_properties(herdlab PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 if(HERDLAB_HAVE_MPI)

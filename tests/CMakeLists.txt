@@ -70,3 +70,13 @@ if(NODE AND EXISTS /usr/bin/chromium AND EXISTS ${PROJECT_SOURCE_DIR}/web/node_m
 else()
   message(WARNING "the browser tests need node, /usr/bin/chromium and web/node_modules: run bash .ci/setup.sh test")
 endif()
+
+# cmake --install into a temporary prefix, moved; the installed herdlab serves its own
+# dashboard and the presets from any folder (tests/install/install_test.sh)
+find_program(CURL curl)
+if(CURL)
+  add_test(NAME install_and_serve COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(install_and_serve PROPERTIES TIMEOUT 120)
+else()
+  message(WARNING "the install test needs curl: run bash .ci/setup.sh test")
+endif()

@@ -14,11 +14,8 @@
 #include "herdlab/jobs/running/pool.h"
 #include "herdlab/jobs/storage/storage.h"
 #include "http_server.h"
+#include "install_layout.h"
 #include "security.h"
-
-#ifndef HERDLAB_DEFAULT_WEB_DIR
-#define HERDLAB_DEFAULT_WEB_DIR ""
-#endif
 
 namespace herdlab::cli {
 namespace {
@@ -28,7 +25,7 @@ struct ServeFlags {
   int port = 8080;
   std::string db = "data/herdlab.db";
   int workers = 2;
-  std::string web = HERDLAB_DEFAULT_WEB_DIR;
+  std::string web = defaultWebDir();  // next to the executable (install_layout.h)
   bool web_given = false;  // --web on the command line (the default may be missing: then no dashboard)
   std::string token;
   std::vector<std::string> allow_hosts;
@@ -81,6 +78,9 @@ int runServe(const ServeFlags& f) {
     }
     std::cerr << "herdlab serve: note: no dashboard (" << web << " is not there; --web DIR names its folder); serving the API only\n";
     web.clear();
+  } else if (web.empty()) {
+    std::cerr << "herdlab serve: note: no dashboard (none installed next to this executable; --web DIR names its folder); "
+                 "serving the API only\n";
   }
   for (const std::string& h : f.allow_hosts) {
     std::string name, port;
