@@ -3,6 +3,7 @@ add_library(jobs STATIC
   src/evolution/cmaes_json.cpp
   src/evolution/evolution.cpp
   src/evolution/evolution_json.cpp
+  src/provenance.cpp
   src/results/archive.cpp
   src/results/results.cpp
   src/results/stats.cpp
@@ -22,6 +23,19 @@ target_include_directories(jobs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(jobs
   PUBLIC simcore nlohmann_json::nlohmann_json
   PRIVATE Threads::Threads SQLite::SQLite3 herdlab_warnings)
+
+# provenance (jobs/provenance.h): the version, the compiler, and the git commit, looked up
+# at every build (the header changes only when the commit does)
+set(herdlab_git_header ${CMAKE_CURRENT_BINARY_DIR}/generated/herdlab_git_commit.h)
+add_custom_target(herdlab_git_commit
+  COMMAND ${CMAKE_COMMAND} -DSOURCE=${PROJECT_SOURCE_DIR} -DOUTPUT=${herdlab_git_header} -P ${PROJECT_SOURCE_DIR}/cmake/git_commit.cmake
+  BYPRODUCTS ${herdlab_git_header}
+  COMMENT "Looking up the git commit"
+  VERBATIM)
+add_dependencies(jobs herdlab_git_commit)
+target_include_directories(jobs PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+set_source_files_properties(src/provenance.cpp PROPERTIES COMPILE_DEFINITIONS
+  "HERDLAB_VERSION=\"${PROJECT_VERSION}\";HERDLAB_COMPILER=\"${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}\"")
 
 # the SQL migrations of schema/, embedded so the binary needs no files at run time
 file(GLOB herdlab_migrations CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schema/[0-9][0-9][0-9]_*.sql)

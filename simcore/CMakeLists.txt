@@ -2,6 +2,7 @@
 # CMA-ES. No JSON, SQLite, HTTP or threads here.
 add_library(simcore STATIC
   src/box2d_timer.cpp
+  src/box2d_version.cpp
   src/cmaes.cpp
   src/config.cpp
   src/controller.cpp

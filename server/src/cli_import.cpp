@@ -15,6 +15,19 @@ struct ImportFlags {
   std::string db = "data/herdlab.db";
 };
 
+// Says so when the archive was made by another build than this one (its numbers may then
+// differ from what this build would compute for the same spec).
+void noteOtherBuild(const std::string& file, const std::optional<jobs::Provenance>& made_by) {
+  const jobs::Provenance& here = jobs::thisBuild();
+  if (!made_by) {
+    std::cerr << "herdlab import: note: " << file << " does not say which herdlab made it (before herdlab recorded that); this is "
+              << jobs::describe(here) << "\n";
+  } else if (*made_by != here) {
+    std::cerr << "herdlab import: note: " << file << " was made by " << jobs::describe(*made_by) << "; this is "
+              << jobs::describe(here) << "\n";
+  }
+}
+
 int runImport(const ImportFlags& f) {
   const std::optional<nlohmann::json> read = readJsonFile("import", f.file);
   if (!read) return kExitUsage;
@@ -28,8 +41,9 @@ int runImport(const ImportFlags& f) {
     for (const auto& p : e.problems()) std::cerr << "herdlab import: " << f.file << ": " << (p.pointer.empty() ? "/" : p.pointer) << ": " << p.problem << "\n";
     return kExitUsage;
   }
-  jobs::Storage storage(f.db);
   const jobs::ExperimentRow& e = archive->experiment;
+  noteOtherBuild(f.file, e.provenance);
+  jobs::Storage storage(f.db);
   // the same experiment, finished, is there already: importing twice changes nothing
   if (const std::optional<long> id = storage.findByHash(e.spec_hash)) {
     if (storage.experiment(*id)->status == jobs::Status::kDone) {

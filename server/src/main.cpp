@@ -11,9 +11,11 @@
 #include "cli_run.h"
 #include "cli_serve.h"
 #include "cli_simulate.h"
+#include "herdlab/jobs/provenance.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"herdlab: shepherding-swarm experiments (Box2D simulation, CMA-ES)"};
+  app.set_version_flag("--version", herdlab::jobs::describe(herdlab::jobs::thisBuild()));
   app.require_subcommand(1);
   // each subcommand: its parsed App and the function that runs it
   std::vector<std::pair<CLI::App*, std::function<int()>>> commands;
@@ -32,6 +34,8 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     std::cerr << "herdlab: " << e.what() << "\n";

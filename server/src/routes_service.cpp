@@ -3,6 +3,7 @@
 
 #include "api.h"
 #include "herdlab/jobs/embedded.h"
+#include "herdlab/jobs/provenance.h"
 #include "herdlab/jobs/spec/spec.h"
 #include "responses.h"
 
@@ -16,7 +17,7 @@ const std::vector<jobs::EmbeddedFile>& embeddedPresets();
 Response Api::health(const Call&) {
   const double up = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
   return jsonResponse(200, {{"status", "ok"}, {"uptime_seconds", up}, {"schema_version", jobs::Storage::schemaVersion()},
-                            {"workers", options_.workers}});
+                            {"workers", options_.workers}, {"provenance", jobs::provenanceToJson(jobs::thisBuild())}});
 }
 
 Response Api::metricsText(const Call&) {

@@ -103,6 +103,7 @@ void importMatches(const json& spec_json, const std::vector<std::string>& files)
   ASSERT_EQ(imp.exit_code, 0) << imp.err;
   EXPECT_EQ(imp.out, "1\n");
   EXPECT_NE(imp.err.find("experiment 1 (" + spec_json["kind"].get<std::string>() + ", \""), std::string::npos) << imp.err;
+  EXPECT_EQ(imp.err.find("note:"), std::string::npos) << "made by this same build: " << imp.err;
   // herdlab run finds it there, finished: nothing is run, and the CSV files are the same
   const ProcessResult b = herdlabRun({spec, "--db", dir + "/server.db", "--csv", dir + "/server"});
   ASSERT_EQ(b.exit_code, 0) << b.err;
@@ -172,6 +173,48 @@ TEST(ImportCli, BadFilesAreRefusedWithTheirProblemAndWriteNothing) {
   EXPECT_EQ(herdlabImport(dir + "/broken.json", db).exit_code, 2);
   EXPECT_EQ(herdlabImport(dir + "/missing.json", db).exit_code, 2);
   EXPECT_FALSE(fs::exists(db));
+}
+
+// Provenance: `herdlab --version` names the build; the results and the archive record it;
+// an archive made by another build imports with a note saying so, and keeps its own.
+TEST(RunCli, ProvenanceIsRecordedAndAnotherBuildsArchiveIsNoted) {
+  const ProcessResult version = runProcess({HERDLAB_BIN, "--version"});
+  EXPECT_EQ(version.exit_code, 0) << version.err;
+  EXPECT_EQ(version.out.rfind("herdlab ", 0), 0u) << version.out;
+  EXPECT_NE(version.out.find("Box2D 2."), std::string::npos) << version.out;
+  const std::string dir = makeTempDir();
+  const std::string spec = writeSpec(dir, "e.json", {{"kind", "evaluation"}, {"params", {{"trials", 2}, {"duration", 5}}}});
+  const ProcessResult run = herdlabRun({spec, "--db", dir + "/a.db", "--out", dir + "/results.json"});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  json results = json::parse(readFile(dir + "/results.json"));
+  const json made = results["archive"]["experiment"]["provenance"];
+  ASSERT_TRUE(made.is_object()) << results["archive"]["experiment"].dump();
+  EXPECT_EQ(results["provenance"], made);
+  EXPECT_EQ(results["experiment"]["provenance"], made);
+  EXPECT_NE(version.out.find(made["git_commit"].get<std::string>()), std::string::npos) << version.out;
+  // the same experiment from an older build
+  results["archive"]["experiment"]["provenance"]["herdlab_version"] = "0.0.1";
+  results["archive"]["experiment"]["provenance"]["git_commit"] = "0123456789ab";
+  std::ofstream(dir + "/older.json") << results.dump();
+  const ProcessResult imp = herdlabImport(dir + "/older.json", dir + "/b.db");
+  ASSERT_EQ(imp.exit_code, 0) << imp.err;
+  EXPECT_NE(imp.err.find("note: " + dir + "/older.json was made by herdlab 0.0.1 (commit 0123456789ab"), std::string::npos)
+      << imp.err;
+  const ProcessResult again = herdlabRun({spec, "--db", dir + "/b.db"});
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(json::parse(again.out)["experiment"]["provenance"]["herdlab_version"], "0.0.1");  // it keeps its own
+  // an archive from before herdlab recorded provenance
+  results["archive"]["experiment"].erase("provenance");
+  std::ofstream(dir + "/unknown.json") << results.dump();
+  const ProcessResult old = herdlabImport(dir + "/unknown.json", dir + "/c.db");
+  ASSERT_EQ(old.exit_code, 0) << old.err;
+  EXPECT_NE(old.err.find("does not say which herdlab made it"), std::string::npos) << old.err;
+  // a malformed one is refused, naming the field
+  results["archive"]["experiment"]["provenance"] = "yesterday";
+  std::ofstream(dir + "/bad.json") << results.dump();
+  const ProcessResult bad = herdlabImport(dir + "/bad.json", dir + "/d.db");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("/archive/experiment/provenance"), std::string::npos) << bad.err;
 }
 
 // trials_done of experiment 1 in a database another process is writing (WAL: readers

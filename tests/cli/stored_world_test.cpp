@@ -122,6 +122,7 @@ TEST(StoredWorld, AnOlderArchiveImportsWithItsWorld) {
   const std::string dir = makeTempDir();
   const ProcessResult r = herdlab({"import", kFixture + "/eval/results.json", "--db", dir + "/h.db"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("does not say which herdlab made it"), std::string::npos) << r.err;
   const ProcessResult e = herdlab({"resume", "1", "--db", dir + "/h.db", "--csv", dir + "/eval"});
   ASSERT_EQ(e.exit_code, 0) << e.err;
   EXPECT_EQ(readFile(dir + "/eval/trials.csv"), readFile(kFixture + "/eval/trials.csv"));

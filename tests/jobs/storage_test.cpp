@@ -225,6 +225,34 @@ TEST(Storage, MigrationToUniqueIdsKeepsEveryRowAndReference) {
   EXPECT_EQ(s.createExperiment("new", "ratio", {}, {}, "hn", 1, nullptr), 6);
 }
 
+// Migration 4 adds provenance: rows stored before keep everything and have none; a new
+// experiment records this build's.
+TEST(Storage, ProvenanceIsRecordedForNewExperimentsAndUnknownForOldOnes) {
+  const std::string path = tempDb();
+  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
+  {
+    Database old(path);
+    for (int m = 0; m < 3; ++m) old.exec(migrations().at(static_cast<std::size_t>(m)).sql);
+    old.exec("PRAGMA user_version = 3");
+    old.exec("INSERT INTO experiments (name, kind, spec, resolved, spec_hash, status, created_at, trials_total, trials_done) "
+             "VALUES ('old', 'ratio', '{}', '{\"kind\": \"ratio\"}', 'h', 'done', '2026-12-01T00:00:00.000Z', 2, 2)");
+  }
+  Storage s(path);
+  EXPECT_EQ(s.integrityCheck(), "ok");
+  const ExperimentRow old = *s.experiment(1);
+  EXPECT_EQ(old.name, "old");
+  EXPECT_EQ(old.trials_done, 2);
+  EXPECT_EQ(old.resolved["kind"], "ratio");
+  EXPECT_FALSE(old.provenance.has_value());
+  const long id = s.createExperiment("new", "ratio", {}, {}, "hn", 1, nullptr);
+  ASSERT_TRUE(s.experiment(id)->provenance.has_value());
+  EXPECT_EQ(*s.experiment(id)->provenance, thisBuild());
+  EXPECT_FALSE(thisBuild().herdlab_version.empty());
+  EXPECT_FALSE(thisBuild().git_commit.empty());  // a commit, or "unknown" outside a git checkout
+  EXPECT_NE(thisBuild().box2d_version.find("2."), std::string::npos);
+  EXPECT_FALSE(thisBuild().compiler.empty());
+}
+
 // Issue 12, hole 5: another process holding the database (`BEGIN EXCLUSIVE` in the
 // sqlite3 shell) made writes fail at once with SQL text. A write now waits for it.
 TEST(Storage, AWriteWaitsForABusyDatabaseThenSaysItIsBusy) {

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "api.h"
+#include "herdlab/jobs/provenance.h"
 #include "herdlab/jobs/running/pool.h"
 #include "http_codec.h"
 
@@ -13,6 +14,17 @@ namespace herdlab::server {
 namespace {
 
 using nlohmann::json;
+
+// A request as a same-origin client sends it.
+Request request(const std::string& method, const std::string& target, const std::string& body) {
+  Request r;
+  r.method = method;
+  r.target = target;
+  r.headers["host"] = "127.0.0.1:8080";
+  if (method == "POST" || method == "DELETE") r.headers["content-type"] = "application/json";
+  r.body = body;
+  return r;
+}
 
 struct InProcess {
   jobs::Storage storage{":memory:"};
@@ -23,13 +35,7 @@ struct InProcess {
     api = std::make_unique<Api>(storage, pool, ApiOptions{});
   }
   Response call(const std::string& method, const std::string& target, const std::string& body = "") {
-    Request r;
-    r.method = method;
-    r.target = target;
-    r.headers["host"] = "127.0.0.1:8080";
-    if (method == "POST" || method == "DELETE") r.headers["content-type"] = "application/json";
-    r.body = body;
-    return api->handle(r);
+    return api->handle(request(method, target, body));
   }
 };
 
@@ -56,6 +62,81 @@ TEST(Routes, EveryRowOfTheTableAnswersThroughItsHandler) {
   EXPECT_EQ(wrong.headers[0], std::make_pair(std::string("Allow"), std::string("GET, DELETE")));
   EXPECT_EQ(w.call("POST", "/nowhere", "{}").status, 404);
   EXPECT_EQ(w.call("GET", "/nowhere").route, "static");
+}
+
+// The request handler with a running pool (one worker) on an in-memory database: what a
+// client sees for a small experiment, for errors, and for the service itself.
+jobs::PoolOptions oneWorker() {
+  jobs::PoolOptions o;
+  o.workers = 1;
+  return o;
+}
+
+struct Running {
+  jobs::Storage storage{":memory:"};
+  jobs::Pool pool{storage, oneWorker()};
+  Api api{storage, pool, ApiOptions{}};
+  ~Running() { pool.shutdown(); }
+  Response call(const std::string& method, const std::string& target, const std::string& body = "") {
+    return api.handle(request(method, target, body));
+  }
+  json get(const std::string& target, int status = 200) {
+    const Response r = call("GET", target);
+    EXPECT_EQ(r.status, status) << target << ": " << r.body;
+    return json::parse(r.body);
+  }
+};
+
+TEST(Handler, ASmallExperimentRunsToItsResultsWithItsProvenance) {
+  Running w;
+  const Response created = w.call("POST", "/experiments",
+                                  R"({"kind":"evaluation","seed":3,"params":{"trials":2,"duration":5,"active":1,"passive":1}})");
+  ASSERT_EQ(created.status, 201) << created.body;
+  const long id = json::parse(created.body)["id"];
+  EXPECT_EQ(w.pool.wait(id), jobs::Status::kDone);
+  const json e = w.get("/experiments/" + std::to_string(id));
+  EXPECT_EQ(e["status"], "done");
+  EXPECT_EQ(e["progress"]["done"], 2);
+  EXPECT_EQ(e["provenance"], jobs::provenanceToJson(jobs::thisBuild()));
+  const json results = w.get("/experiments/" + std::to_string(id) + "/results");
+  EXPECT_EQ(results["provenance"], e["provenance"]);
+  ASSERT_EQ(results["cells"].size(), 1u);
+  EXPECT_EQ(results["cells"][0]["trials"], 2);
+  EXPECT_EQ(results["spec"]["params"]["controller"]["name"], "A+P");  // the default, resolved
+  // the same spec run again gives the same numbers (trial seeds come from the spec)
+  const Response again = w.call("POST", "/experiments",
+                                R"({"kind":"evaluation","seed":3,"params":{"trials":2,"duration":5,"active":1,"passive":1}})");
+  ASSERT_EQ(again.status, 201);
+  const long id2 = json::parse(again.body)["id"];
+  EXPECT_EQ(w.pool.wait(id2), jobs::Status::kDone);
+  EXPECT_EQ(w.get("/experiments/" + std::to_string(id2) + "/results")["cells"], results["cells"]);
+}
+
+TEST(Handler, BadRequestsGetA4xxNamingTheProblem) {
+  Running w;
+  const Response bad_kind = w.call("POST", "/experiments", R"({"kind":"dance"})");
+  EXPECT_EQ(bad_kind.status, 400);
+  const json b = json::parse(bad_kind.body);
+  ASSERT_FALSE(b["error"]["details"].empty());
+  EXPECT_EQ(b["error"]["details"][0]["pointer"], "/kind");
+  const Response unknown = w.call("POST", "/experiments", R"({"kind":"evaluation","params":{"trails":3}})");
+  EXPECT_EQ(unknown.status, 400);
+  EXPECT_NE(unknown.body.find("/params/trails"), std::string::npos) << unknown.body;
+  EXPECT_EQ(w.call("POST", "/experiments", "{not json").status, 400);
+  const json missing = w.get("/experiments/999", 404);
+  EXPECT_NE(missing["error"]["message"].get<std::string>().find("999"), std::string::npos);
+  EXPECT_EQ(w.call("DELETE", "/experiments/999").status, 404);
+  EXPECT_EQ(w.call("GET", "/experiments?limit=many").status, 400);
+}
+
+TEST(Handler, HealthNamesTheBuild) {
+  Running w;
+  const json h = w.get("/health");
+  EXPECT_EQ(h["status"], "ok");
+  EXPECT_EQ(h["provenance"]["herdlab_version"], jobs::thisBuild().herdlab_version);
+  EXPECT_EQ(h["provenance"]["box2d_version"], jobs::thisBuild().box2d_version);
+  EXPECT_EQ(h["provenance"]["git_commit"], jobs::thisBuild().git_commit);
+  EXPECT_EQ(h["provenance"]["compiler"], jobs::thisBuild().compiler);
 }
 
 std::vector<Request> readAll(const std::string& bytes, std::size_t piece, std::vector<int>* errors = nullptr) {

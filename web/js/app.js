@@ -117,7 +117,12 @@ async function experimentView() {
   const csv = ['trials', e.kind === 'evolution' ? 'generations' : 'cells'];
   const links = el('p', { class: 'links' }, csv.map((w) => el('a', { href: `/experiments/${id}/${w}.csv`, download: '' }, `${w}.csv`)),
     el('a', { href: `/experiments/${id}/results` }, 'results.json'));
-  if (!setView(el('h1', {}, `${e.name} `, el('small', {}, `(${e.kind}, #${id})`)), head, links, plots, extra)) return;
+  // provenance: what produced it (null for experiments stored before herdlab recorded it)
+  const pv = e.provenance;
+  const made = el('p', { class: 'provenance' }, pv
+    ? `Made by herdlab ${pv.herdlab_version} (commit ${pv.git_commit}), Box2D ${pv.box2d_version}, ${pv.compiler}`
+    : 'Made by an unknown herdlab version (stored before herdlab recorded it)');
+  if (!setView(el('h1', {}, `${e.name} `, el('small', {}, `(${e.kind}, #${id})`)), head, made, links, plots, extra)) return;
 
   const refresh = async () => {
     const [now, results] = await Promise.all([getJson(`/experiments/${id}`), getJson(`/experiments/${id}/results`)]);

@@ -84,7 +84,8 @@ json archiveToJson(Storage& storage, const ExperimentRow& e) {
            {{"name", e.name}, {"kind", e.kind}, {"spec", e.spec}, {"resolved", e.resolved}, {"spec_hash", e.spec_hash},
             {"status", statusName(e.status)}, {"created_at", e.created_at}, {"started_at", textOrNull(e.started_at)},
             {"finished_at", textOrNull(e.finished_at)}, {"trials_total", e.trials_total},
-            {"trials_done", e.trials_done}, {"estimate", e.estimate}, {"summary", e.summary}}},
+            {"trials_done", e.trials_done}, {"estimate", e.estimate}, {"summary", e.summary},
+            {"provenance", provenanceToJson(e.provenance)}}},
           {"trials", std::move(trials)},
           {"cells", std::move(cells)},
           {"generations", std::move(generations)},
@@ -131,6 +132,12 @@ ExperimentArchive archiveFromJson(const json& j, const std::string& pointer) {
                               std::pair{"estimate", &e.estimate}, std::pair{"summary", &e.summary}})
         if (const json* v = x.field(key)) *out = *v;
       if (!e.resolved.is_object()) x.problem(x.pointerOf("resolved"), "must be the resolved spec (an object)");
+      // what made it; absent or null in archives from before herdlab recorded it
+      if (const json* v = x.field("provenance"); v && !v->is_null()) {
+        e.provenance = provenanceFromJson(*v);
+        if (!e.provenance)
+          x.problem(x.pointerOf("provenance"), "must be null or {herdlab_version, git_commit, box2d_version, compiler} (strings)");
+      }
     });
     a.trials = readRows<TrialRow>(r, "trials", kTrialColumns, [](const json& row) {
       if (!row.is_array() || row.size() != 7) throw BadRow();

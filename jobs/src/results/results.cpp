@@ -155,11 +155,13 @@ json experimentToJson(const ExperimentRow& e) {
       {"error", orNull(e.error)},
       {"estimate", e.estimate},
       {"summary", e.summary},
+      {"provenance", provenanceToJson(e.provenance)},
   };
 }
 
 json resultsToJson(Storage& storage, const ExperimentRow& e, int since) {
-  json out = {{"id", e.id}, {"kind", e.kind}, {"status", statusName(e.status)}, {"spec", e.resolved}};
+  json out = {{"id", e.id}, {"kind", e.kind}, {"status", statusName(e.status)}, {"spec", e.resolved},
+              {"provenance", provenanceToJson(e.provenance)}};
   auto opt_json = [](const std::optional<double>& x) { return x ? json(*x) : json(nullptr); };
   if (e.kind == "evolution") {
     json gens = json::array();

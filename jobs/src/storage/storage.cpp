@@ -53,7 +53,7 @@ void bindFilter(Statement& s, const ExperimentFilter& f) {
 
 constexpr const char* kExperimentColumns =
     "id, name, kind, spec, resolved, spec_hash, status, created_at, started_at, finished_at, trials_total, "
-    "trials_done, estimate, error, summary, resumed_at, resumed_done";
+    "trials_done, estimate, error, summary, resumed_at, resumed_done, herdlab_version, git_commit, box2d_version, compiler";
 
 // Listings skip the two specs (the largest columns, and unused there).
 ExperimentRow readExperiment(Statement& s, bool with_specs = true) {
@@ -77,6 +77,8 @@ ExperimentRow readExperiment(Statement& s, bool with_specs = true) {
   r.summary = parseOr(s.columnText(14));
   r.resumed_at = s.columnText(15);
   r.resumed_done = static_cast<long>(s.columnInt(16));
+  if (!s.columnIsNull(17))
+    r.provenance = Provenance{s.columnText(17), s.columnText(18), s.columnText(19), s.columnText(20)};
   return r;
 }
 
@@ -218,13 +220,16 @@ void Storage::migrate() {
 
 long Storage::createExperiment(const std::string& name, const std::string& kind, const json& spec,
                                const json& resolved, const std::string& spec_hash, long trials_total,
-                               const json& estimate) {
+                               const json& estimate, const Provenance& provenance) {
   return write([&] {
     Statement s(*db_,
-                "INSERT INTO experiments (name, kind, spec, resolved, spec_hash, status, created_at, trials_total, estimate) "
-                "VALUES (?1, ?2, ?3, ?4, ?5, 'queued', ?6, ?7, ?8)");
+                "INSERT INTO experiments (name, kind, spec, resolved, spec_hash, status, created_at, trials_total, estimate, "
+                "herdlab_version, git_commit, box2d_version, compiler) "
+                "VALUES (?1, ?2, ?3, ?4, ?5, 'queued', ?6, ?7, ?8, ?9, ?10, ?11, ?12)");
     s.bind(1, name).bind(2, kind).bind(3, spec.dump()).bind(4, resolved.dump()).bind(5, spec_hash).bind(6, now());
     s.bind(7, trials_total).bind(8, estimate.dump());
+    s.bind(9, provenance.herdlab_version).bind(10, provenance.git_commit).bind(11, provenance.box2d_version);
+    s.bind(12, provenance.compiler);
     s.run();
     return static_cast<long>(db_->lastInsertId());
   });
@@ -548,8 +553,8 @@ long Storage::importExperiment(ExperimentArchive a) {
     const ExperimentRow& e = a.experiment;
     Statement s(*db_,
                 "INSERT INTO experiments (name, kind, spec, resolved, spec_hash, status, created_at, started_at, finished_at, "
-                "trials_total, trials_done, estimate, summary, error) "
-                "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14)");
+                "trials_total, trials_done, estimate, summary, error, herdlab_version, git_commit, box2d_version, compiler) "
+                "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18)");
     s.bind(1, e.name).bind(2, e.kind).bind(3, e.spec.dump()).bind(4, e.resolved.dump()).bind(5, e.spec_hash);
     s.bind(6, statusName(e.status)).bind(7, e.created_at);
     auto textOrNull = [&](int i, const std::string& v) {
@@ -561,6 +566,13 @@ long Storage::importExperiment(ExperimentArchive a) {
     s.bind(10, e.trials_total).bind(11, e.trials_done).bind(12, e.estimate.dump());
     s.bindNull(13);
     textOrNull(14, e.error);
+    // the archive's provenance, or none (an archive from before herdlab recorded it)
+    const Provenance none;
+    const Provenance& p = e.provenance ? *e.provenance : none;
+    textOrNull(15, p.herdlab_version);
+    textOrNull(16, p.git_commit);
+    textOrNull(17, p.box2d_version);
+    textOrNull(18, p.compiler);
     s.run();
     const long id = static_cast<long>(db_->lastInsertId());
     insertTrials(id, a.trials);

@@ -25,8 +25,9 @@
 #include <utility>
 #include <vector>
 
-#include "herdlab/jobs/storage/sqlite.h"
+#include "herdlab/jobs/provenance.h"
 #include "herdlab/jobs/results/stats.h"
+#include "herdlab/jobs/storage/sqlite.h"
 #include "herdlab/simcore/controller.h"
 
 namespace herdlab::jobs {
@@ -48,6 +49,8 @@ struct ExperimentRow {
   // when this process took it up (the latest start or resume), and trials_done then
   std::string resumed_at;
   long resumed_done = 0;
+  // what created it (jobs/provenance.h); none for experiments stored before migration 4
+  std::optional<Provenance> provenance;
 };
 
 struct TrialRow {
@@ -133,7 +136,7 @@ class Storage {
 
   long createExperiment(const std::string& name, const std::string& kind, const nlohmann::json& spec,
                         const nlohmann::json& resolved, const std::string& spec_hash, long trials_total,
-                        const nlohmann::json& estimate);
+                        const nlohmann::json& estimate, const Provenance& provenance = thisBuild());
   std::optional<ExperimentRow> experiment(long id);
   // A page of experiments, newest first, without their specs (spec and resolved are null).
   std::vector<ExperimentRow> experiments(const ExperimentFilter& filter);
