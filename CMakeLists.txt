@@ -20,9 +20,13 @@ set_property(CACHE HERDLAB_SANITIZE PROPERTY STRINGS "" thread address)
 set(HERDLAB_MPI AUTO CACHE STRING "Build herdlab run's MPI mode: AUTO, ON or OFF")
 set_property(CACHE HERDLAB_MPI PROPERTY STRINGS AUTO ON OFF)
 
-# warnings for our own targets only
+# warnings for our own targets only; HERDLAB_WERROR (on in CI, .ci/setup.sh) makes them errors
+option(HERDLAB_WERROR "Treat warnings in herdlab's own code as errors" OFF)
 add_library(herdlab_warnings INTERFACE)
 target_compile_options(herdlab_warnings INTERFACE -Wall -Wextra)
+if(HERDLAB_WERROR)
+  target_compile_options(herdlab_warnings INTERFACE -Werror)
+endif()
 
 find_package(box2d REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

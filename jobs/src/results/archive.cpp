@@ -8,6 +8,8 @@
 
 namespace herdlab::jobs {
 
+using nlohmann::json;
+
 namespace {
 
 json optional(const std::optional<double>& x) { return x ? json(*x) : json(nullptr); }

@@ -10,6 +10,8 @@
 #include "herdlab/simcore/rng.h"
 
 namespace herdlab::jobs {
+
+using nlohmann::json;
 namespace {
 
 bool parseNumberList(const std::string& s, Controller& out) {

@@ -4,6 +4,8 @@
 
 namespace herdlab::jobs {
 
+using nlohmann::json;
+
 std::string jsonTypeName(const json& j) {
   switch (j.type()) {
     case json::value_t::null: return "null";

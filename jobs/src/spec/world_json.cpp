@@ -7,6 +7,8 @@
 #include "herdlab/jobs/spec/json_reader.h"
 
 namespace herdlab::jobs {
+
+using nlohmann::json;
 namespace {
 
 // The names of a world field that takes one of a few values, in enum order.

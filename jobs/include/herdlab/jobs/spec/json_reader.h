@@ -14,14 +14,12 @@
 
 namespace herdlab::jobs {
 
-using nlohmann::json;
-
-std::string jsonTypeName(const json& j);
+std::string jsonTypeName(const nlohmann::json& j);
 
 class ObjectReader {
  public:
   // `j` must be an object; if not, one problem is recorded and every read is a no-op.
-  ObjectReader(const json& j, std::string pointer, Problems& problems);
+  ObjectReader(const nlohmann::json& j, std::string pointer, Problems& problems);
   // Reports every field that was not read (unknown fields are an error, docs/model.md §7).
   ~ObjectReader();
   ObjectReader(const ObjectReader&) = delete;
@@ -40,14 +38,14 @@ class ObjectReader {
   bool boolean(const char* key, bool& out);
   bool string(const char* key, std::string& out);
   // The raw value, marked as read (nullptr if absent).
-  const json* field(const char* key);
+  const nlohmann::json* field(const char* key);
   // A nested object: calls `read` with a reader for it.
   void object(const char* key, const std::function<void(ObjectReader&)>& read);
 
   void problem(const std::string& pointer, std::string what);
 
  private:
-  const json* obj_ = nullptr;
+  const nlohmann::json* obj_ = nullptr;
   std::string pointer_;
   Problems& problems_;
   std::set<std::string> seen_;
