@@ -20,9 +20,13 @@ set_property(CACHE HERDLAB_SANITIZE PROPERTY STRINGS "" thread address)
 set(HERDLAB_MPI AUTO CACHE STRING "Build herdlab run's MPI mode: AUTO, ON or OFF")
 set_property(CACHE HERDLAB_MPI PROPERTY STRINGS AUTO ON OFF)
 
-# warnings for our own targets only
+# warnings for our own targets only; HERDLAB_WERROR (on in CI, .ci/setup.sh) makes them errors
+option(HERDLAB_WERROR "Treat warnings in herdlab's own code as errors" OFF)
 add_library(herdlab_warnings INTERFACE)
 target_compile_options(herdlab_warnings INTERFACE -Wall -Wextra)
+if(HERDLAB_WERROR)
+  target_compile_options(herdlab_warnings INTERFACE -Werror)
+endif()
 
 find_package(box2d REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -89,3 +93,14 @@ endif()
 if(HERDLAB_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+
+# cmake --install build --prefix P: P/bin/herdlab, its data files in P/share/herdlab (the
+# executable finds the dashboard relative to itself: server/src/install_layout.h) and the
+# model document in P/share/doc/herdlab
+install(TARGETS herdlab RUNTIME DESTINATION bin)
+install(FILES web/index.html DESTINATION share/herdlab/web)
+install(DIRECTORY web/css web/js DESTINATION share/herdlab/web)
+install(DIRECTORY web/vendor DESTINATION share/herdlab/web OPTIONAL)  # from npm ci (.ci/setup.sh)
+install(DIRECTORY presets/ DESTINATION share/herdlab/presets FILES_MATCHING PATTERN "*.json")
+install(PROGRAMS docs/herdlab.sbatch DESTINATION share/herdlab)
+install(FILES docs/model.md README.md DESTINATION share/doc/herdlab)

@@ -1,8 +1,8 @@
-// Measures the cost model's reference table (jobs/cost_model.h) on this machine and writes
-// it as jobs/src/cost_reference.inc: for every point of ReferenceAxes (shepherds x
+// Measures the cost model's reference table (jobs/running/cost_model.h) on this machine and writes
+// it as jobs/src/running/cost_reference.inc: for every point of ReferenceAxes (shepherds x
 // elements x active share, with A+P and with first-generation CMA-ES candidates), the
 // mean CPU seconds of ReferenceAxes::kTrialsPerPoint trials after each checkpoint.
-//   build/bench/cost_table [THREADS] > jobs/src/cost_reference.inc
+//   build/bench/cost_table [THREADS] > jobs/src/running/cost_reference.inc
 //   build/bench/cost_table --calibration-only   (the last line alone: after a change that
 //                                                makes the calibration's trials faster)
 // About 4 min of CPU; measured on an otherwise idle machine (it times thread CPU, so a
@@ -16,7 +16,7 @@
 #include <thread>
 #include <vector>
 
-#include "herdlab/jobs/cost_model.h"
+#include "herdlab/jobs/running/cost_model.h"
 
 using herdlab::jobs::ReferenceAxes;
 

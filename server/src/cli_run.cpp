@@ -10,16 +10,16 @@
 #include <thread>
 
 #include "cli_common.h"
-#include "herdlab/jobs/archive.h"
-#include "herdlab/jobs/identity.h"
-#include "herdlab/jobs/pool.h"
-#include "herdlab/jobs/results.h"
-#include "herdlab/jobs/spec.h"
-#include "herdlab/jobs/storage.h"
-#include "herdlab/jobs/cost_model.h"
+#include "herdlab/jobs/results/archive.h"
+#include "herdlab/jobs/spec/identity.h"
+#include "herdlab/jobs/running/pool.h"
+#include "herdlab/jobs/results/results.h"
+#include "herdlab/jobs/spec/spec.h"
+#include "herdlab/jobs/storage/storage.h"
+#include "herdlab/jobs/running/cost_model.h"
 #include "progress.h"
 #ifdef HERDLAB_HAVE_MPI
-#include "herdlab/jobs/mpi.h"
+#include "herdlab/jobs/running/mpi.h"
 #endif
 
 namespace herdlab::cli {
@@ -277,7 +277,7 @@ std::function<int()> addResumeCommand(CLI::App& app) {
 
 std::function<int()> addRunCommand(CLI::App& app) {
   auto f = std::make_shared<RunFlags>();
-  CLI::App* cmd = app.add_subcommand("run", "Run an experiment spec (SPEC 7) to completion, resuming it if it was interrupted");
+  CLI::App* cmd = app.add_subcommand("run", "Run an experiment spec (docs/model.md §7) to completion, resuming it if it was interrupted");
   cmd->add_option("spec", f->spec_path, "The experiment spec (JSON file)")->required();
   CLI::Option* threads = addRunFlags(cmd, *f);
   cmd->add_flag("--estimate", f->estimate_only, "Print the cost (trials, simulated and wall seconds) and exit");

@@ -1,16 +1,16 @@
 // The cost model (jobs/cost_model.h): its arithmetic on the reference table, the machine's
 // calibration stored once in the database, and what an experiment took stored beside it.
-#include "herdlab/jobs/cost_model.h"
+#include "herdlab/jobs/running/cost_model.h"
 
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <filesystem>
 
-#include "herdlab/jobs/pool.h"
-#include "herdlab/jobs/results.h"
-#include "herdlab/jobs/spec.h"
-#include "herdlab/jobs/storage.h"
+#include "herdlab/jobs/running/pool.h"
+#include "herdlab/jobs/results/results.h"
+#include "herdlab/jobs/spec/spec.h"
+#include "herdlab/jobs/storage/storage.h"
 
 namespace herdlab::jobs {
 namespace {

@@ -1,6 +1,6 @@
-#include "herdlab/jobs/spec.h"
+#include "herdlab/jobs/spec/spec.h"
 
-#include "herdlab/jobs/cost_model.h"
+#include "herdlab/jobs/running/cost_model.h"
 
 #include <gtest/gtest.h>
 
@@ -73,7 +73,7 @@ TEST(Spec, PublishedDefaultsForEveryKind) {
   EXPECT_EQ(v.totalTrials(), 30L * (500 * 20 * 20 + 100));
 }
 
-// a sweep over fields with named values (SPEC 7 generalised: the readings presets)
+// a sweep over fields with named values (docs/model.md §7 generalised: the readings presets)
 TEST(Spec, SweepOverNamedValues) {
   const ExperimentSpec w = parseSpec(json{
       {"kind", "sweep"},
