@@ -30,7 +30,7 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 
 # the dashboard: plotting library (and, for the tests, playwright-core) from the lockfile
-if [ ! -f web/vendor/plotly.min.js ] || [ web/package-lock.json -nt web/vendor/plotly.min.js ]; then
+if [ ! -f web/vendor/plotly.min.js.gz ] || [ web/package-lock.json -nt web/vendor/plotly.min.js.gz ]; then
   (cd web && npm ci --no-audit --no-fund --loglevel=error && node scripts/vendor.mjs >/dev/null)
 fi
 

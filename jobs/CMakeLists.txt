@@ -16,6 +16,7 @@ add_library(jobs STATIC
   src/storage.cpp
   src/migrations.cpp
   src/stats.cpp
+  src/compare_stats.cpp
   src/world_json.cpp
 )
 target_include_directories(jobs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

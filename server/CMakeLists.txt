@@ -12,6 +12,7 @@ add_library(herdlab_server STATIC
   src/routes_experiments.cpp
   src/routes_service.cpp      # /health, /metrics, /openapi.json, /presets
   src/routes_trials.cpp       # POST /trials, on the worker pool
+  src/routes_workbench.cpp    # a trial's replay, an experiment's trials, /compare
   src/security.cpp            # Host, Origin, Content-Type, token
   src/static_files.cpp        # the dashboard's files, allowlisted
   src/target.cpp              # request targets: decoding, route patterns

@@ -28,7 +28,7 @@ if(HERDLAB_SANITIZE)
   herdlab_test(jobs_tests SOURCES jobs/storage_test.cpp jobs/pool_test.cpp LIBS jobs)
 else()
   herdlab_test(jobs_tests
-    SOURCES jobs/stats_test.cpp jobs/simulate_test.cpp jobs/world_json_test.cpp jobs/evolution_test.cpp
+    SOURCES jobs/stats_test.cpp jobs/compare_stats_test.cpp jobs/simulate_test.cpp jobs/world_json_test.cpp jobs/evolution_test.cpp
             jobs/spec_test.cpp jobs/storage_test.cpp jobs/pool_test.cpp
     LIBS jobs)
 endif()
@@ -50,7 +50,7 @@ endif()
 
 herdlab_test(server_tests
   SOURCES server/server_test.cpp server/security_test.cpp server/http_test.cpp server/trials_test.cpp
-          server/recovery_test.cpp server/serve_test.cpp server/test_server.cpp cli/run_process.cpp
+          server/recovery_test.cpp server/serve_test.cpp server/workbench_test.cpp server/test_server.cpp cli/run_process.cpp
   LIBS nlohmann_json::nlohmann_json Boost::headers Threads::Threads SQLite::SQLite3)
 target_compile_definitions(server_tests PRIVATE HERDLAB_BIN="$<TARGET_FILE:herdlab>")
 add_dependencies(server_tests herdlab)

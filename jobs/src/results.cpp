@@ -143,7 +143,7 @@ std::optional<double> etaSeconds(const ExperimentRow& e, std::optional<double> n
 json experimentToJson(const ExperimentRow& e) {
   auto orNull = [](const std::string& s) { return s.empty() ? json(nullptr) : json(s); };
   const std::optional<double> eta = etaSeconds(e);
-  return {
+  json j = {
       {"id", e.id},
       {"name", e.name},
       {"kind", e.kind},
@@ -156,6 +156,9 @@ json experimentToJson(const ExperimentRow& e) {
       {"estimate", e.estimate},
       {"summary", e.summary},
   };
+  if (e.mean_success) j["mean_success"] = *e.mean_success;
+  if (e.completed_share) j["completed_share"] = *e.completed_share;
+  return j;
 }
 
 json resultsToJson(Storage& storage, const ExperimentRow& e, int since) {

@@ -199,6 +199,7 @@ json trajectoryToJson(const Trajectory& t, const WorldConfig& world) {
   return {
       {"every", t.every},
       {"dt", world.control_dt_s * t.every},
+      {"sensor_half_angle", world.sensor_half_angle_deg},
       {"radius", world.body.radius_cm},
       {"goal", {{"x", world.goal.x_cm}, {"y", world.goal.y_cm}, {"radius", world.goal.radius_cm}}},
       {"goal_region_radius", world.goal_region_radius_cm},

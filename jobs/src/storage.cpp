@@ -51,6 +51,29 @@ void bindFilter(Statement& s, const ExperimentFilter& f) {
   if (f.name_contains) s.bind(3, *f.name_contains);
 }
 
+// each sort field's SQL expression (a fixed list: nothing from the request reaches SQL)
+const std::vector<std::pair<std::string, std::string>>& sortExpressions() {
+  static const std::vector<std::pair<std::string, std::string>> e = {
+      {"name", "name COLLATE NOCASE"},
+      {"kind", "kind"},
+      {"status", "status"},
+      {"created", "id"},
+      {"started", "started_at"},
+      {"finished", "finished_at"},
+      {"duration", "(julianday(coalesce(finished_at, strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))) - julianday(started_at))"},
+      {"estimate", "json_extract(estimate, '$.wall_seconds')"},
+      {"progress", "(CAST(trials_done AS REAL) / max(trials_total, 1))"},
+      {"trials", "trials_total"},
+      {"mean_success", "mean_success"},
+      {"completed", "completed_share"},
+  };
+  return e;
+}
+
+constexpr const char* kTrialAggregates =
+    ", (SELECT avg(success) FROM trials t WHERE t.experiment_id = experiments.id) AS mean_success"
+    ", (SELECT avg(completion_time IS NOT NULL) FROM trials t WHERE t.experiment_id = experiments.id) AS completed_share";
+
 constexpr const char* kExperimentColumns =
     "id, name, kind, spec, resolved, spec_hash, status, created_at, started_at, finished_at, trials_total, "
     "trials_done, estimate, error, summary, resumed_at, resumed_done";
@@ -238,15 +261,32 @@ std::optional<ExperimentRow> Storage::experiment(long id) {
   return readExperiment(s);
 }
 
+const std::vector<std::string>& experimentSortFields() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n;
+    for (const auto& [name, sql] : sortExpressions()) n.push_back(name);
+    return n;
+  }();
+  return names;
+}
+
 std::vector<ExperimentRow> Storage::experiments(const ExperimentFilter& f) {
+  std::string expr = "id";
+  for (const auto& [name, sql] : sortExpressions())
+    if (name == f.sort) expr = sql;
+  const std::string order = " ORDER BY " + expr + " IS NULL, " + expr + (f.ascending ? " ASC" : " DESC") + ", id DESC";
   ReadLease lease = readLease();
-  const std::string sql = std::string("SELECT ") + kExperimentColumns + " FROM experiments" + filterSql(f) +
-                          " ORDER BY id DESC LIMIT ?4 OFFSET ?5";
+  const std::string sql = std::string("SELECT ") + kExperimentColumns + kTrialAggregates + " FROM experiments" +
+                          filterSql(f) + order + " LIMIT ?4 OFFSET ?5";
   Statement s(lease.db(), sql.c_str());
   bindFilter(s, f);
   s.bind(4, f.limit).bind(5, f.offset);
   std::vector<ExperimentRow> out;
-  while (s.step()) out.push_back(readExperiment(s, false));
+  while (s.step()) {
+    out.push_back(readExperiment(s, false));
+    if (!s.columnIsNull(17)) out.back().mean_success = s.columnDouble(17);
+    if (!s.columnIsNull(18)) out.back().completed_share = s.columnDouble(18);
+  }
   return out;
 }
 

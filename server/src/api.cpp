@@ -25,11 +25,13 @@ const std::vector<Route>& Api::routes() {
       {"GET", "/metrics", &Api::metricsText, {}},
       {"GET", "/openapi.json", &Api::openapi, {}},
       {"GET", "/presets", &Api::presets, {}},
-      {"GET", "/experiments", &Api::listExperiments, {"kind", "status", "name", "limit", "offset"}},
+      {"GET", "/experiments", &Api::listExperiments, {"kind", "status", "name", "limit", "offset", "sort", "order"}},
       {"POST", "/experiments", &Api::createExperiment, {"dry_run"}},
       {"GET", "/experiments/{id}", &Api::getExperiment, {}},
       {"DELETE", "/experiments/{id}", &Api::deleteExperiment, {}},
       {"GET", "/experiments/{id}/results", &Api::results, {"since"}},
+      {"GET", "/experiments/{id}/trials", &Api::experimentTrials, {"cell"}},
+      {"GET", "/experiments/{id}/replay", &Api::replayTrial, {"cell", "trial", "every"}},
       {"GET", "/experiments/{id}/trials.csv", &Api::trialsCsv, {}},
       {"GET", "/experiments/{id}/cells.csv", &Api::cellsCsv, {}},
       {"GET", "/experiments/{id}/generations.csv", &Api::generationsCsv, {}},
@@ -40,6 +42,7 @@ const std::vector<Route>& Api::routes() {
       {"POST", "/controllers", &Api::createController, {}},
       {"GET", "/controllers/{name}", &Api::getController, {}},
       {"POST", "/trials", &Api::runTrials, {}},
+      {"GET", "/compare", &Api::compare, {"ids", "controllers", "format"}},
   };
   return r;
 }
@@ -50,6 +53,13 @@ std::optional<bool> parseFlag(const std::string& value) {
   if (v.empty() || v == "1" || v == "true" || v == "yes" || v == "on") return true;
   if (v == "0" || v == "false" || v == "no" || v == "off") return false;
   return std::nullopt;
+}
+
+std::optional<long> parseQueryInt(const std::string& s, long lo, long hi) {
+  if (s.empty() || s.size() > 9 || !std::all_of(s.begin(), s.end(), ::isdigit)) return std::nullopt;
+  const long v = std::stol(s);
+  if (v < lo || v > hi) return std::nullopt;
+  return v;
 }
 
 namespace {
@@ -116,7 +126,10 @@ Response Api::dispatch(const Request& req, std::string& route) {
     if (req.method != "GET" && req.method != "HEAD") return errorResponse(404, "no route " + req.method + " " + target->path);
     route = "static";
     if (!target->query.empty()) return errorResponse(400, "the dashboard's files take no query parameters");
-    if (auto file = static_files_.serve(target->path)) return *file;
+    std::string accept = req.header("accept-encoding");
+    std::transform(accept.begin(), accept.end(), accept.begin(), [](unsigned char ch) { return std::tolower(ch); });
+    const bool gzip = accept.find("gzip") != std::string::npos && accept.find("gzip;q=0") == std::string::npos;
+    if (auto file = static_files_.serve(target->path, gzip, req.header("if-none-match"))) return *file;
     return errorResponse(404, "not found: " + target->path);
   }
 

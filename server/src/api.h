@@ -87,6 +87,15 @@ class Api {
   Response createController(const Call& c);
   // routes_trials.cpp
   Response runTrials(const Call& c);
+  // `setups` on the simulation workers for a request that waits (at most
+  // max_trial_requests at once); an answer if they did not run (503), else their results
+  std::optional<Response> runOnWorkers(const Call& c, const WorldConfig& world, const std::vector<TrialSetup>& setups,
+                                       std::vector<TrialResult>& out);
+  // routes_workbench.cpp: what the dashboard's run, replay and compare pages read
+  Response experimentTrials(const Call& c);
+  Response replayTrial(const Call& c);
+  Response compare(const Call& c);
+  nlohmann::json partialCells(const jobs::ExperimentRow& row);
 
   jobs::Storage& storage_;
   jobs::Pool& pool_;
@@ -102,5 +111,7 @@ class Api {
 
 // A query flag: "", 1/0, true/false, yes/no, on/off in any case; nullopt for anything else.
 std::optional<bool> parseFlag(const std::string& value);
+// A query integer of at most 9 digits in [lo, hi]; nullopt for anything else.
+std::optional<long> parseQueryInt(const std::string& s, long lo, long hi);
 
 }  // namespace herdlab::server

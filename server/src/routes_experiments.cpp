@@ -14,10 +14,8 @@ using nlohmann::json;
 
 namespace {
 std::optional<int> parseInt(const std::string& s, int lo, int hi) {
-  if (s.empty() || s.size() > 9 || !std::all_of(s.begin(), s.end(), ::isdigit)) return std::nullopt;
-  const long v = std::stol(s);
-  if (v < lo || v > hi) return std::nullopt;
-  return static_cast<int>(v);
+  const std::optional<long> v = parseQueryInt(s, lo, hi);
+  return v ? std::optional<int>(static_cast<int>(*v)) : std::nullopt;
 }
 
 // cancel, resume and delete take no body; an empty one, or any JSON (such as {}), is fine
@@ -57,6 +55,21 @@ Response Api::listExperiments(const Call& c) {
   if (auto it = c.query.find("offset"); it != c.query.end()) {
     if (auto v = parseInt(it->second, 0, 1000000000)) f.offset = *v;
     else problems.push_back({"offset", "must be an integer >= 0"});
+  }
+  if (auto it = c.query.find("sort"); it != c.query.end()) {
+    const auto& fields = jobs::experimentSortFields();
+    if (std::find(fields.begin(), fields.end(), it->second) == fields.end()) {
+      std::string list;
+      for (const auto& n : fields) list += (list.empty() ? "" : ", ") + n;
+      problems.push_back({"sort", "must be one of " + list});
+    }
+    f.sort = it->second;
+    // names read A to Z, numbers and times largest (newest) first, unless `order` says
+    f.ascending = f.sort == "name" || f.sort == "kind" || f.sort == "status";
+  }
+  if (auto it = c.query.find("order"); it != c.query.end()) {
+    if (it->second != "asc" && it->second != "desc") problems.push_back({"order", "must be asc or desc"});
+    f.ascending = it->second == "asc";
   }
   if (!problems.empty()) return errorResponse(400, "invalid query", problems);
   json items = json::array();
@@ -150,6 +163,8 @@ Response Api::results(const Call& c) {
   }
   json j = jobs::resultsToJson(storage_, *row, since);
   j["experiment"] = jobs::experimentToJson(*row);
+  // cells with trials but no aggregate yet (running, cancelled or failed), marked partial
+  if (row->kind != "evolution") j["partial_cells"] = partialCells(*row);
   return jsonResponse(200, j);
 }
 

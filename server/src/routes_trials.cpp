@@ -42,6 +42,16 @@ Response Api::runTrials(const Call& c) {
                                        thousands(kMaxTrialBodySeconds) + " (fewer trials, a shorter duration or fewer bodies; or POST /experiments)"});
   if (!problems.empty()) return errorResponse(400, "invalid trial", problems);
 
+  std::vector<TrialResult> results;
+  if (auto refused = runOnWorkers(c, sim.world, jobs::trialSetups(sim), results)) return *refused;
+  const jobs::SimulateResult out = jobs::summarize(sim, std::move(results));
+  json j = out.summary;
+  if (out.trajectory) j["trajectory"] = jobs::trajectoryToJson(*out.trajectory, sim.world);
+  return jsonResponse(200, j);
+}
+
+std::optional<Response> Api::runOnWorkers(const Call& c, const WorldConfig& world, const std::vector<TrialSetup>& setups,
+                                          std::vector<TrialResult>& out) {
   // at most max_trial_requests at once: the rest are told to come back
   struct Slot {
     std::atomic<int>& running;
@@ -51,18 +61,15 @@ Response Api::runTrials(const Call& c) {
     ++trial_requests_refused_;
     return unavailable(std::to_string(options_.max_trial_requests) + " trial requests are running, as many as this server runs at once; try again shortly", 1);
   }
-  const std::vector<TrialSetup> setups = jobs::trialSetups(sim);
   std::optional<std::vector<TrialResult>> results =
-      pool_.runTrials(sim.world, setups, [&] { return c.request.abandoned && c.request.abandoned(); });
+      pool_.runTrials(world, setups, [&] { return c.request.abandoned && c.request.abandoned(); });
   if (!results) {
     ++trial_requests_abandoned_;  // the trials have stopped; a client that left reads nothing
     return unavailable("the trials were stopped: the server is stopping", 1);
   }
   ++trial_requests_done_;
-  const jobs::SimulateResult out = jobs::summarize(sim, std::move(*results));
-  json j = out.summary;
-  if (out.trajectory) j["trajectory"] = jobs::trajectoryToJson(*out.trajectory, sim.world);
-  return jsonResponse(200, j);
+  out = std::move(*results);
+  return std::nullopt;
 }
 
 }  // namespace herdlab::server

@@ -72,7 +72,29 @@ bool StaticFiles::allowed(const std::string& path) {
   return folders.count(parts[0]) && extension(parts.back()) != ".html" && contentTypes().count(extension(parts.back()));
 }
 
-std::optional<Response> StaticFiles::serve(const std::string& path) const {
+namespace {
+// A regular file below `dir`, opened without following links; its bytes and stat.
+bool readBelow(int dir, const std::string& name, std::string& body, struct stat& st) {
+  const Fd file(::openat(dir, name.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC | O_NONBLOCK));
+  if (file.get() < 0 || ::fstat(file.get(), &st) != 0 || !S_ISREG(st.st_mode) || st.st_size > kMaxFileBytes) return false;
+  body.resize(static_cast<std::size_t>(st.st_size));
+  std::size_t got = 0;
+  while (got < body.size()) {
+    const ssize_t n = ::read(file.get(), body.data() + got, body.size() - got);
+    if (n <= 0) return false;
+    got += static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
+bool namesTag(const std::string& if_none_match, const std::string& etag) {
+  if (if_none_match.empty()) return false;
+  if (if_none_match.find('*') != std::string::npos) return true;
+  return if_none_match.find(etag) != std::string::npos;
+}
+}  // namespace
+
+std::optional<Response> StaticFiles::serve(const std::string& path, bool gzip, const std::string& if_none_match) const {
   if (root_.empty() || !allowed(path)) return std::nullopt;
   const std::vector<std::string> parts = components(path);
   auto dir = std::make_unique<Fd>(::open(root_.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
@@ -82,19 +104,29 @@ std::optional<Response> StaticFiles::serve(const std::string& path) const {
     if (next->get() < 0) return std::nullopt;
     dir = std::move(next);
   }
-  const Fd file(::openat(dir->get(), parts.back().c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC | O_NONBLOCK));
-  struct stat st {};
-  if (file.get() < 0 || ::fstat(file.get(), &st) != 0 || !S_ISREG(st.st_mode) || st.st_size > kMaxFileBytes) return std::nullopt;
   Response r;
-  r.body.resize(static_cast<std::size_t>(st.st_size));
-  std::size_t got = 0;
-  while (got < r.body.size()) {
-    const ssize_t n = ::read(file.get(), r.body.data() + got, r.body.size() - got);
-    if (n <= 0) return std::nullopt;
-    got += static_cast<std::size_t>(n);
-  }
+  struct stat st {};
+  if (!readBelow(dir->get(), parts.back(), r.body, st)) return std::nullopt;
+  // the precompressed copy, if it is at least as new as the file
+  std::string packed;
+  struct stat gz {};
+  const bool use_gz = gzip && readBelow(dir->get(), parts.back() + ".gz", packed, gz) && gz.st_mtime >= st.st_mtime;
+  const std::string etag = "\"" + std::to_string(st.st_size) + "-" + std::to_string(st.st_mtim.tv_sec) + "." +
+                           std::to_string(st.st_mtim.tv_nsec) + (use_gz ? "-gz" : "") + "\"";
+  r.headers.emplace_back("ETag", etag);
+  r.headers.emplace_back("Cache-Control", parts[0] == "vendor" ? "public, max-age=86400" : "no-cache");
+  r.headers.emplace_back("Vary", "Accept-Encoding");
   r.content_type = contentTypes().at(extension(parts.back()));
   r.route = "static";
+  if (namesTag(if_none_match, etag)) {
+    r.status = 304;
+    r.body.clear();
+    return r;
+  }
+  if (use_gz) {
+    r.body = std::move(packed);
+    r.headers.emplace_back("Content-Encoding", "gzip");
+  }
   return r;
 }
 

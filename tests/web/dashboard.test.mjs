@@ -90,7 +90,7 @@ test('tiny experiments of each kind end with their plots drawn', async () => {
       // best and mean per run
       assert.equal(await page.$$eval('[data-plot=fitness] .scatterlayer .trace', (x) => x.length), 4);
       // axis titles are drawn (Plotly 3+ ignores titles given as plain strings)
-      assert.deepEqual(await page.$$eval('[data-plot=fitness] .xtitle, [data-plot=fitness] .ytitle', (x) => x.map((t) => t.textContent)), ['generation', 'F']);
+      assert.deepEqual(await page.$$eval('[data-plot=fitness] .xtitle, [data-plot=fitness] .ytitle', (x) => x.map((t) => t.textContent)), ['generation', 'F (lower is better)']);
       await page.waitForSelector('table.controller');
     }
     if (kind === 'sweep' && panels === 2) assert.equal(await page.$$eval('.plot .heatmaplayer', (x) => x.length), 2);

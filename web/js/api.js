@@ -1,23 +1,56 @@
 // The REST API of herdlab serve (schema/openapi.json), as small promise helpers.
-export async function getJson(path) {
-  const r = await fetch(path);
-  const body = await r.json();
+//
+// Seeds are 64-bit: every "seed" number in an answer is kept as its decimal text (a JS
+// number is exact only up to 2^53), and a seed of digits is sent back as a bare JSON number.
+export function parseJson(text) {
+  // `"seed":` only matches a key: inside a JSON string its quotes are escaped (\")
+  return JSON.parse(text.replace(/"seed":\s*(\d+)/g, '"seed":"$1"'));
+}
+export function toJson(data) {
+  return JSON.stringify(data).replace(/"seed":"(\d+)"/g, '"seed":$1');
+}
+
+async function answer(r) {
+  const text = await r.text();
+  let body = {};
+  try { body = text ? parseJson(text) : {}; } catch { body = { error: { message: text.slice(0, 200) } }; }
   if (!r.ok) throw Object.assign(new Error(body.error?.message || r.statusText), { status: r.status, body });
   return body;
 }
 
+export async function getJson(path) {
+  return answer(await fetch(path));
+}
+
 export async function postJson(path, data) {
-  const r = await fetch(path, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(data) });
-  const text = await r.text();
-  const body = text ? JSON.parse(text) : {};
-  if (!r.ok) throw Object.assign(new Error(body.error?.message || r.statusText), { status: r.status, body });
-  return body;
+  return answer(await fetch(path, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: toJson(data) }));
 }
 
 export async function del(path) {
   // every change is JSON (the server refuses others: an HTML form cannot send it)
   const r = await fetch(path, { method: 'DELETE', headers: { 'Content-Type': 'application/json' } });
-  if (!r.ok) throw new Error((await r.json()).error?.message || r.statusText);
+  if (!r.ok) await answer(r);
+}
+
+// A problem list from an error answer, as one line.
+export function problemText(err) {
+  return (err.body?.error?.details || []).map((d) => `${d.pointer}: ${d.problem}`).join('; ') || err.message;
+}
+
+// Plotly (1.5 MB) is loaded only when a view draws, so the list never waits for it.
+let plotlyLoading = null;
+export function plotly() {
+  if (window.Plotly) return Promise.resolve(window.Plotly);
+  if (!plotlyLoading) {
+    plotlyLoading = new Promise((resolve, reject) => {
+      const s = document.createElement('script');
+      s.src = '/vendor/plotly.min.js';
+      s.onload = () => resolve(window.Plotly);
+      s.onerror = () => { plotlyLoading = null; reject(new Error('the plotting library did not load')); };
+      document.head.append(s);
+    });
+  }
+  return plotlyLoading;
 }
 
 export function fmtDuration(s) {
@@ -27,12 +60,28 @@ export function fmtDuration(s) {
   return `${Math.floor(s / 3600)} h ${Math.round((s % 3600) / 60)} min`;
 }
 
+// seconds an experiment has run: from its start to its end, or to now while it runs
+export function runSeconds(e, now = Date.now()) {
+  if (!e.started_at) return null;
+  return ((e.finished_at ? Date.parse(e.finished_at) : now) - Date.parse(e.started_at)) / 1000;
+}
+
+export function fmt(x, digits = 3) {
+  return x == null ? '—' : typeof x === 'number' ? (Number.isInteger(x) ? String(x) : x.toFixed(digits)) : String(x);
+}
+
 export function el(tag, attrs = {}, ...children) {
   const e = document.createElement(tag);
   for (const [k, v] of Object.entries(attrs)) {
     if (k.startsWith('on')) e.addEventListener(k.slice(2), v);
     else if (v !== undefined && v !== null && v !== false) e.setAttribute(k, v === true ? '' : v);
   }
-  for (const c of children.flat()) e.append(c instanceof Node ? c : document.createTextNode(String(c)));
+  for (const c of children.flat()) if (c != null) e.append(c instanceof Node ? c : document.createTextNode(String(c)));
   return e;
+}
+
+// A CSV file of rows (arrays) for a download link.
+export function csvHref(rows) {
+  const cell = (v) => { const s = v == null ? '' : String(v); return /[",\n]/.test(s) ? `"${s.replace(/"/g, '""')}"` : s; };
+  return URL.createObjectURL(new Blob([rows.map((r) => r.map(cell).join(',')).join('\n') + '\n'], { type: 'text/csv' }));
 }

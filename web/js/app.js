@@ -1,47 +1,29 @@
-// The herdlab dashboard: a hash router over four views. The URL holds each view's state
-// (#/experiments?kind=ratio&offset=50, #/experiment?id=3, #/new?kind=noise&quick=1,
-// #/replay?controller=P&seed=2), so every view has a permalink.
-import { del, el, fmtDuration, getJson, postJson } from './api.js';
+// The herdlab dashboard: a hash router over five views. The URL holds each view's state
+// (#/experiments?kind=ratio&sort=name&order=asc, #/experiment?id=3&cell=2,
+// #/new?kind=noise&quick=1, #/new?preset=noise:quick, #/new?clone=3,
+// #/replay?experiment=3&cell=2&trial=7, #/compare?ids=3,5), so every view has a permalink.
+import { csvHref, del, el, fmt, fmtDuration, getJson, postJson, problemText, runSeconds } from './api.js';
+import { compareView } from './compare.js';
+import { experimentView } from './experiment.js';
 import { KINDS, fieldValue } from './forms.js';
-import { cellTable, controllerTable, draw } from './plots.js';
 import { Replay } from './replay.js';
-
-const view = document.getElementById('view');
-let cleanup = [];  // event sources and timers of the current view
-
-function params() {
-  const q = location.hash.split('?')[1] || '';
-  return Object.fromEntries(new URLSearchParams(q));
-}
-function go(route, p = {}) {
-  const q = new URLSearchParams(Object.entries(p).filter(([, v]) => v !== '' && v != null)).toString();
-  location.hash = `#/${route}${q ? `?${q}` : ''}`;
-}
-// Each navigation has a token; a view that finishes loading after the user moved on
-// (its token is no longer current) must not replace the newer view.
-let currentToken = {};
-function viewSetter() {
-  const token = currentToken;
-  return (...children) => {
-    if (token !== currentToken) return false;
-    cleanup.forEach((f) => f());
-    cleanup = [];
-    view.replaceChildren(...children);
-    return true;
-  };
-}
+import { go, hashOf, newNavigation, onLeave, params, viewSetter } from './view.js';
 
 // ---- experiments -------------------------------------------------------------------
 const PAGE = 20;
+// sortable columns: [query field, label]; names read A to Z first, numbers largest first
+const COLUMNS = [['name', 'Name'], ['kind', 'Kind'], ['status', 'Status'], ['progress', 'Progress'], ['created', 'Created'],
+  ['duration', 'Duration'], ['estimate', 'Estimate'], ['mean_success', 'Success'], ['completed', 'Completed']];
+const ASCENDING_FIRST = new Set(['name', 'kind', 'status']);
 
 async function experimentsView() {
-  const setView = viewSetter();
+  const setView = viewSetter('Experiments');
   const p = params();
   const offset = Number(p.offset || 0);
-  const q = new URLSearchParams({ limit: PAGE, offset });
-  if (p.kind) q.set('kind', p.kind);
-  if (p.status) q.set('status', p.status);
-  if (p.name) q.set('name', p.name);
+  const sort = p.sort || 'created';
+  const order = p.order || (ASCENDING_FIRST.has(sort) ? 'asc' : 'desc');
+  const q = new URLSearchParams({ limit: PAGE, offset, sort, order });
+  for (const k of ['kind', 'status', 'name']) if (p[k]) q.set(k, p[k]);
   const data = await getJson(`/experiments?${q}`);
   const select = (name, options) => el('label', {}, name,
     el('select', { name, onchange: (e) => go('experiments', { ...p, [name]: e.target.value, offset: 0 }) },
@@ -50,188 +32,226 @@ async function experimentsView() {
     select('kind', Object.keys(KINDS)), select('status', ['queued', 'running', 'done', 'failed', 'cancelled']),
     el('label', {}, 'name', el('input', { name: 'name', value: p.name || '', onchange: (e) => go('experiments', { ...p, name: e.target.value, offset: 0 }) })));
 
-  const sortKey = p.sort || 'id';
-  const rows = [...data.experiments].sort((a, b) => {
-    const va = sortKey === 'progress' ? a.progress.done / Math.max(1, a.progress.total) : a[sortKey];
-    const vb = sortKey === 'progress' ? b.progress.done / Math.max(1, b.progress.total) : b[sortKey];
-    return (va > vb ? -1 : va < vb ? 1 : 0) * (p.order === 'asc' ? -1 : 1);
-  });
-  const th = (key, label) => el('th', { scope: 'col' }, el('button', { onclick: () => go('experiments', { ...p, sort: key, order: sortKey === key && p.order !== 'asc' ? 'asc' : '' }) }, label));
+  const th = ([key, label]) => el('th', { scope: 'col', 'aria-sort': key === sort ? (order === 'asc' ? 'ascending' : 'descending') : 'none', 'data-sort': key },
+    el('button', { type: 'button', onclick: () => go('experiments', { ...p, sort: key, offset: 0,
+      order: key === sort ? (order === 'asc' ? 'desc' : 'asc') : (ASCENDING_FIRST.has(key) ? 'asc' : 'desc') }) },
+    label, key === sort ? (order === 'asc' ? ' ▲' : ' ▼') : ''));
   const body = el('tbody');
   const live = [];  // event sources to open once the view is in place
-  for (const e of rows) {
+  const running = [];  // [experiment, duration cell] ticking every second
+  const csvRows = [['id', 'name', 'kind', 'status', 'done', 'total', 'created_at', 'started_at', 'finished_at', 'duration_s', 'estimate_s', 'mean_success', 'completed_share']];
+  for (const e of data.experiments) {
     const bar = el('progress', { max: e.progress.total, value: e.progress.done, 'aria-label': `progress of ${e.name}` });
-    const count = el('span', {}, ` ${e.progress.done}/${e.progress.total}`);
-    const status = el('td', { class: `status-${e.status}` }, e.status);
-    const actions = el('td', {});
+    const count = el('span', { class: 'count' }, ` ${e.progress.done}/${e.progress.total}`);
+    const eta = el('span', { class: 'eta help' }, e.progress.eta_seconds && !['done', 'failed', 'cancelled'].includes(e.status) ? ` ${fmtDuration(e.progress.eta_seconds)} left` : '');
+    const status = el('td', { class: `status-${e.status}`, 'data-label': 'Status' }, e.status);
+    const duration = el('td', { 'data-label': 'Duration', class: 'duration' }, fmtDuration(runSeconds(e)));
+    const actions = el('td', { class: 'actions', 'data-label': 'Actions' },
+      el('a', { href: `/experiments/${e.id}/trials.csv`, download: '', class: 'csv' }, 'trials.csv'));
     if (e.status === 'queued' || e.status === 'running') {
-      actions.append(el('button', { onclick: async () => { await postJson(`/experiments/${e.id}/cancel`, {}); route(); } }, 'Cancel'));
-      // live progress
+      actions.append(el('button', { type: 'button', onclick: async () => { await postJson(`/experiments/${e.id}/cancel`, {}); route(); } }, 'Cancel'));
+      if (e.started_at) running.push([e, duration]);
       live.push(() => {
         const source = new EventSource(`/experiments/${e.id}/events`);
         source.addEventListener('progress', (m) => {
           const d = JSON.parse(m.data);
           bar.max = d.total; bar.value = d.done; count.textContent = ` ${d.done}/${d.total}`;
+          eta.textContent = d.eta_seconds ? ` ${fmtDuration(d.eta_seconds)} left` : '';
         });
         source.addEventListener('status', (m) => {
           const d = JSON.parse(m.data);
           status.textContent = d.status;
           status.className = `status-${d.status}`;
+          if (d.status === 'running' && !e.started_at) { e.started_at = new Date().toISOString(); running.push([e, duration]); }
+          if (['done', 'failed', 'cancelled'].includes(d.status)) { e.finished_at = e.finished_at || new Date().toISOString(); eta.textContent = ''; }
         });
         source.addEventListener('end', () => source.close());
-        cleanup.push(() => source.close());
+        onLeave(() => source.close());
       });
     } else {
-      actions.append(el('button', { onclick: async () => { if (confirm(`Delete experiment ${e.id}?`)) { await del(`/experiments/${e.id}`); route(); } } }, 'Delete'));
+      actions.append(el('button', { type: 'button', onclick: async () => { if (confirm(`Delete experiment ${e.id}?`)) { await del(`/experiments/${e.id}`); route(); } } }, 'Delete'));
     }
-    const duration = e.started_at ? ((e.finished_at ? Date.parse(e.finished_at) : Date.now()) - Date.parse(e.started_at)) / 1000 : null;
-    body.append(el('tr', { 'data-id': e.id },
-      el('td', {}, el('input', { type: 'checkbox', class: 'pick', value: e.id, 'data-kind': e.kind, 'aria-label': `select ${e.name}` }), ' ',
-        el('a', { href: `#/experiment?id=${e.id}` }, e.name)), el('td', {}, e.kind), status,
-      el('td', {}, bar, count), el('td', {}, new Date(e.created_at).toLocaleString()), el('td', {}, fmtDuration(duration)),
-      el('td', {}, fmtDuration(e.estimate?.wall_seconds)), actions));
-    actions.prepend(el('a', { href: `/experiments/${e.id}/trials.csv`, download: '', class: 'csv' }, 'trials.csv'), ' ');
+    body.append(el('tr', { 'data-id': e.id, 'data-status': e.status },
+      el('td', { class: 'name', 'data-label': 'Name' }, el('input', { type: 'checkbox', class: 'pick', value: e.id, 'data-kind': e.kind, 'data-status': e.status, 'aria-label': `select ${e.name}` }), ' ',
+        el('a', { href: `#/experiment?id=${e.id}` }, e.name)),
+      el('td', { 'data-label': 'Kind' }, e.kind), status,
+      el('td', { 'data-label': 'Progress' }, bar, count, eta), el('td', { 'data-label': 'Created' }, new Date(e.created_at).toLocaleString()), duration,
+      el('td', { 'data-label': 'Estimate' }, fmtDuration(e.estimate?.wall_seconds)),
+      el('td', { 'data-label': 'Success' }, fmt(e.mean_success)), el('td', { 'data-label': 'Completed' }, e.completed_share == null ? '—' : `${Math.round(e.completed_share * 100)} %`),
+      actions));
+    csvRows.push([e.id, e.name, e.kind, e.status, e.progress.done, e.progress.total, e.created_at, e.started_at, e.finished_at,
+      runSeconds(e), e.estimate?.wall_seconds, e.mean_success, e.completed_share]);
   }
-  const table = el('table', { class: 'experiments' },
-    el('thead', {}, el('tr', {}, th('name', 'Name'), th('kind', 'Kind'), th('status', 'Status'), th('progress', 'Progress'),
-      th('created_at', 'Created'), el('th', {}, 'Duration'), el('th', {}, 'Estimate'), el('th', {}, ''))), body);
-  const compare = el('button', { id: 'compare', onclick: () => {
-    const ids = [...document.querySelectorAll('input.pick:checked')].map((c) => c.value);
+  // the running ones' durations go on
+  const tick = setInterval(() => { for (const [e, cell] of running) cell.textContent = fmtDuration(runSeconds(e)); }, 1000);
+
+  const filtered = p.kind || p.status || p.name;
+  const empty = data.total === 0 ? el('p', { class: 'empty', id: 'empty' }, filtered ? 'No experiment matches these filters. ' : 'No experiment yet: ',
+    el('a', { href: '#/new' }, 'submit one'), ' or ', el('a', { href: '#/new?preset=ratio:quick' }, 'pick a preset'), '.') : null;
+  const table = data.total === 0 ? null : el('table', { class: 'experiments' },
+    el('thead', {}, el('tr', {}, COLUMNS.map(th), el('th', { scope: 'col' }, 'Actions'))), body);
+  const picked = () => [...document.querySelectorAll('input.pick:checked')];
+  const compare = el('button', { type: 'button', id: 'compare', onclick: () => {
+    const ids = picked().map((c) => c.value);
     if (ids.length) go('compare', { ids: ids.join(',') });
   } }, 'Compare selected');
-  const pager = el('div', { class: 'toolbar' }, compare,
-    el('button', { disabled: offset === 0, onclick: () => go('experiments', { ...p, offset: Math.max(0, offset - PAGE) }) }, '← newer'),
+  const bulk = el('button', { type: 'button', id: 'bulk-delete', onclick: async () => {
+    const ids = picked().filter((c) => ['done', 'failed', 'cancelled'].includes(c.dataset.status)).map((c) => c.value);
+    if (!ids.length || !confirm(`Delete ${ids.length} experiment${ids.length > 1 ? 's' : ''} (${ids.join(', ')})?`)) return;
+    for (const id of ids) await del(`/experiments/${id}`);
+    route();
+  } }, 'Delete selected');
+  const csv = el('a', { id: 'list-csv', href: csvHref(csvRows), download: 'experiments.csv' }, 'this table as CSV');
+  const pager = el('div', { class: 'toolbar' }, compare, bulk, csv,
+    el('button', { type: 'button', disabled: offset === 0, onclick: () => go('experiments', { ...p, offset: Math.max(0, offset - PAGE) }) }, '← previous'),
     el('span', {}, `${data.total ? offset + 1 : 0}–${Math.min(offset + PAGE, data.total)} of ${data.total}`),
-    el('button', { disabled: offset + PAGE >= data.total, onclick: () => go('experiments', { ...p, offset: offset + PAGE }) }, 'older →'));
-  if (setView(el('h1', {}, 'Experiments'), toolbar, el('div', { class: 'table-wrap' }, table), pager)) live.forEach((start) => start());
-}
-
-// ---- one experiment -------------------------------------------------------------------
-async function experimentView() {
-  const setView = viewSetter();
-  const { id } = params();
-  const e = await getJson(`/experiments/${id}`);
-  const head = el('p', { class: 'status' });
-  const plots = el('div', { class: 'plots' });
-  const extra = el('div');
-  const csv = ['trials', e.kind === 'evolution' ? 'generations' : 'cells'];
-  const links = el('p', { class: 'links' }, csv.map((w) => el('a', { href: `/experiments/${id}/${w}.csv`, download: '' }, `${w}.csv`)),
-    el('a', { href: `/experiments/${id}/results` }, 'results.json'));
-  if (!setView(el('h1', {}, `${e.name} `, el('small', {}, `(${e.kind}, #${id})`)), head, links, plots, extra)) return;
-
-  const refresh = async () => {
-    const [now, results] = await Promise.all([getJson(`/experiments/${id}`), getJson(`/experiments/${id}/results`)]);
-    head.textContent = `${now.status}: ${now.progress.done} of ${now.progress.total} trials` +
-      (now.progress.eta_seconds ? `, about ${fmtDuration(now.progress.eta_seconds)} left` : '') + (now.error ? ` (${now.error})` : '');
-    head.className = `status status-${now.status}`;
-    draw(e.kind, results, plots);
-    extra.replaceChildren();
-    if (e.kind === 'evolution' && results.final_controller) {
-      const v = results.final_controller.values;
-      extra.append(el('h2', {}, `Final controller ${results.final_controller.name || ''}`), el('div', { class: 'table-wrap' }, controllerTable(v, results.final_controller.name)),
-        el('p', {}, el('a', { href: `#/replay?controller=${v.map((x) => x.toFixed(4)).join(',')}` }, 'Replay it')));
-    } else if (e.kind !== 'evolution') {
-      extra.append(el('h2', {}, 'Cells'), el('div', { class: 'table-wrap' }, cellTable(results)));
-    }
-  };
-  await refresh();
-  if (e.status === 'queued' || e.status === 'running') {
-    // redraw at most once a second while it runs
-    let pending = null;
-    const source = new EventSource(`/experiments/${id}/events`);
-    const soon = () => { if (!pending) pending = setTimeout(() => { pending = null; refresh(); }, 1000); };
-    for (const t of ['progress', 'generation', 'status']) source.addEventListener(t, soon);
-    source.addEventListener('end', () => { source.close(); refresh(); });
-    cleanup.push(() => { source.close(); clearTimeout(pending); });
+    el('button', { type: 'button', disabled: offset + PAGE >= data.total, onclick: () => go('experiments', { ...p, offset: offset + PAGE }) }, 'next →'));
+  if (setView(el('h1', {}, 'Experiments'), toolbar, empty || el('div', { class: 'table-wrap' }, table), pager)) {
+    live.forEach((start) => start());
+    onLeave(() => clearInterval(tick));
+  } else {
+    clearInterval(tick);
   }
 }
 
 // ---- new experiment -------------------------------------------------------------------
+// what was typed, per kind and field, kept across the kind and quick switches
+const typed = {};
+
+// a spec's value as a field's text
+function textOf(f, v) {
+  if (v == null) return '';
+  if (f.type === 'strs') return v.map((c) => (typeof c === 'string' ? c : Array.isArray(c) ? c.join(';') : c.name || c.values.join(';'))).join(', ');
+  if (f.type === 'json') return JSON.stringify(v);
+  if (f.key === 'controller' && typeof v === 'object') return Array.isArray(v) ? v.join(', ') : v.name || v.values.join(', ');
+  return Array.isArray(v) ? v.join(', ') : String(v);
+}
+
 async function newView() {
-  const setView = viewSetter();
+  const setView = viewSetter('New experiment');
   const p = params();
-  const kind = KINDS[p.kind] ? p.kind : 'evaluation';
-  const quick = p.quick === '1';
+  // a preset (#/new?preset=noise:quick) or a stored experiment (#/new?clone=3) fills the form
+  const presets = await getJson('/presets').then((d) => d.presets).catch(() => []);
+  const presetKey = (pr) => `${pr.name}${pr.quick ? ':quick' : ''}`;
+  const preset = presets.find((pr) => presetKey(pr) === p.preset);
+  let source = preset?.spec;
+  if (p.clone) {
+    const e = await getJson(`/experiments/${encodeURIComponent(p.clone)}`);
+    source = { ...e.submitted, kind: e.kind, name: `${e.name} (clone)`, seed: e.spec.seed };
+  }
+  const kind = KINDS[source?.kind] ? source.kind : KINDS[p.kind] ? p.kind : 'evaluation';
+  const quick = preset ? preset.quick : p.quick === '1';
   const fields = KINDS[kind];
+  const mine = (typed[kind] ||= {});
+  if (source) for (const k of Object.keys(mine)) delete mine[k];
+  const start = (f) => {
+    if (mine[f.key] !== undefined) return mine[f.key];
+    if (source) {
+      const v = f.key === 'world' ? source.world : source.params?.[f.key];
+      return v === undefined ? String(f.value) : textOf(f, v);
+    }
+    return String(quick ? f.quick : f.value);
+  };
   const inputs = {}, problems = {};
-  const general = el('div', { class: 'problem', role: 'alert' });
-  const estimate = el('div', { class: 'estimate', 'aria-live': 'polite' }, '…');
-  const name = el('input', { id: 'f-name', name: 'name', value: `${kind}${quick ? ' (quick)' : ''}` });
-  const seed = el('input', { id: 'f-seed', name: 'seed', type: 'number', value: 1, min: 0 });
+  const general = el('div', { class: 'problem', role: 'alert', id: 'p-general' });
+  const estimate = el('div', { class: 'estimate', 'aria-live': 'polite', id: 'estimate' }, '…');
+  const confirmBox = el('div', { class: 'confirm', id: 'confirm', hidden: true });
+  const field = (key, label, input, help = '') => {
+    inputs[key] = input;
+    problems[key] = el('div', { class: 'problem', id: `p-${key}`, 'data-problem': key });
+    input.setAttribute('aria-describedby', `h-${key} p-${key}`);
+    input.addEventListener('input', () => { mine[key] = input.value; });
+    return el('div', { class: 'field' }, el('label', { for: `f-${key}` }, label, input), el('div', { class: 'help', id: `h-${key}` }, help), problems[key]);
+  };
+  const name = el('input', { id: 'f-name', name: 'name', value: mine.name ?? source?.name ?? `${kind}${quick ? ' (quick)' : ''}` });
+  // a seed is text: 64-bit seeds are exact only as digits (a JS number has 53 bits)
+  const seed = el('input', { id: 'f-seed', name: 'seed', inputmode: 'numeric', autocomplete: 'off', value: mine.seed ?? String(source?.seed ?? 1) });
 
   const kindSelect = el('select', { id: 'f-kind', onchange: (ev) => go('new', { kind: ev.target.value, quick: quick ? 1 : '' }) },
     Object.keys(KINDS).map((k) => el('option', { value: k, selected: k === kind }, k)));
   const quickBox = el('input', { type: 'checkbox', id: 'f-quick', checked: quick, onchange: (ev) => go('new', { kind, quick: ev.target.checked ? 1 : '' }) });
-  const presetSelect = el('select', { id: 'f-preset', onchange: (ev) => { if (ev.target.value) applyPreset(JSON.parse(ev.target.value)); } }, el('option', { value: '' }, '—'));
-  getJson('/presets').then((d) => {
-    for (const pr of d.presets)
-      presetSelect.append(el('option', { value: JSON.stringify(pr.spec) }, `${pr.title}${pr.quick ? ' (quick)' : ''}`));
-  }).catch(() => {});
+  const presetSelect = el('select', { id: 'f-preset', onchange: (ev) => go('new', ev.target.value ? { preset: ev.target.value } : { kind, quick: quick ? 1 : '' }) },
+    el('option', { value: '' }, '—'), presets.map((pr) => el('option', { value: presetKey(pr), selected: pr === preset }, `${pr.title}${pr.quick ? ' (quick)' : ''}`)));
 
   const form = el('form', { novalidate: true, onsubmit: submit },
-    el('div', { class: 'toolbar' }, el('label', {}, 'Kind', kindSelect), el('label', {}, 'Quick first look', quickBox), el('label', {}, 'Published analysis', presetSelect)),
-    el('div', { class: 'field' }, el('label', { for: 'f-name' }, 'Name', name)),
-    el('div', { class: 'field' }, el('label', { for: 'f-seed' }, 'Seed', seed)));
+    el('div', { class: 'toolbar' }, el('label', {}, 'Kind', kindSelect), el('label', { class: 'check' }, quickBox, 'Quick first look'), el('label', {}, 'Published analysis', presetSelect)),
+    field('name', 'Name', name), field('seed', 'Seed', seed, 'the experiment seed, 0 … 18446744073709551615; every trial seed derives from it'));
   for (const f of fields) {
-    const input = el('input', { id: `f-${f.key}`, name: f.key, value: quick ? f.quick : f.value, 'aria-describedby': `h-${f.key}` });
-    inputs[f.key] = input;
-    problems[f.key] = el('div', { class: 'problem', id: `p-${f.key}`, 'data-problem': f.key });
-    form.append(el('div', { class: 'field' }, el('label', { for: `f-${f.key}` }, f.label, input), el('div', { class: 'help', id: `h-${f.key}` }, f.help), problems[f.key]));
+    const attrs = { id: `f-${f.key}`, name: f.key, value: start(f) };
+    if (f.type === 'int' || f.type === 'number') Object.assign(attrs, { type: 'number', step: f.type === 'int' ? 1 : 'any', inputmode: f.type === 'int' ? 'numeric' : 'decimal' });
+    const input = f.type === 'json' ? el('textarea', { ...attrs, rows: 2 }, start(f)) : el('input', attrs);
+    form.append(field(f.key, f.label, input, f.help));
   }
-  form.append(general, estimate, el('button', { type: 'submit' }, 'Submit'));
+  form.append(general, estimate, confirmBox, el('button', { type: 'submit', id: 'f-submit' }, 'Submit'));
   if (!setView(el('h1', {}, 'New experiment'), form)) return;
 
-  function applyPreset(spec) {
-    go('new', { kind: spec.kind, quick: quick ? 1 : '' });
-    setTimeout(() => {
-      for (const [k, v] of Object.entries(spec.params || {})) {
-        const input = document.getElementById(`f-${k}`);
-        if (input) input.value = Array.isArray(v) ? v.join(', ') : typeof v === 'object' ? JSON.stringify(v) : v;
-      }
-      document.getElementById('f-name').value = spec.name;
-      check();
-    }, 50);
-  }
   function spec() {
-    const params_ = {};
+    const out = { kind, name: name.value, seed: seed.value.trim(), params: {} };
     for (const f of fields) {
       const v = fieldValue(f, inputs[f.key].value);
-      if (v !== undefined) params_[f.key] = v;
+      if (v === undefined) continue;
+      if (f.key === 'world') out.world = v;
+      else out.params[f.key] = v;
     }
-    return { kind, name: name.value, seed: Number(seed.value), params: params_ };
+    if (/^\d+$/.test(out.seed)) return out;  // sent as a bare number (api.js toJson)
+    out.seed = out.seed === '' ? undefined : out.seed;  // the server says what is wrong
+    return out;
   }
   function showProblems(err) {
     Object.values(problems).forEach((d) => { d.textContent = ''; });
+    Object.values(inputs).forEach((i) => i.removeAttribute('aria-invalid'));
     general.textContent = '';
     const details = err?.body?.error?.details || [];
     for (const d of details) {
-      const key = d.pointer.split('/')[2];
-      if (d.pointer.startsWith('/params/') && problems[key]) problems[key].textContent += `${d.problem} `;
-      else general.textContent += `${d.pointer || '/'}: ${d.problem} `;
+      const parts = d.pointer.split('/');
+      const key = parts[1] === 'params' ? parts[2] : parts[1];
+      if (problems[key]) {
+        problems[key].textContent += `${parts.length > 3 || parts[1] === 'world' ? `${d.pointer}: ` : ''}${d.problem} `;
+        inputs[key].setAttribute('aria-invalid', 'true');
+      } else general.textContent += `${d.pointer || '/'}: ${d.problem} `;
     }
     if (err && !details.length) general.textContent = err.message;
   }
-  let timer = null;
+  let timer = null, last = null, confirmed = false;
   async function check() {
     try {
       const r = await postJson('/experiments?dry_run=true', spec());
       showProblems(null);
-      const e = r.estimate;
-      estimate.textContent = `${e.trials.toLocaleString()} trials, ${fmtDuration(e.simulated_seconds)} simulated, about ${fmtDuration(e.wall_seconds)} on ${e.workers} workers`;
+      last = r.estimate;
+      estimate.textContent = `${last.trials.toLocaleString('en')} trials, ${fmtDuration(last.simulated_seconds)} simulated, about ${fmtDuration(last.wall_seconds)} on ${last.workers} workers`;
+      return true;
     } catch (err) {
+      last = null;
       estimate.textContent = 'invalid: see the messages';
       showProblems(err);
+      return false;
     }
   }
-  form.addEventListener('input', () => { clearTimeout(timer); timer = setTimeout(check, 300); });
-  cleanup.push(() => clearTimeout(timer));
+  form.addEventListener('input', () => { confirmed = false; confirmBox.hidden = true; clearTimeout(timer); timer = setTimeout(check, 300); });
+  onLeave(() => clearTimeout(timer));
   async function submit(ev) {
     ev.preventDefault();
+    clearTimeout(timer);
+    if (!(await check())) {
+      form.querySelector('[aria-invalid=true]')?.focus();
+      return;
+    }
+    // above 10 minutes, ask first (the defaults are the published scale)
+    if (last && last.wall_seconds > 600 && !confirmed) {
+      confirmBox.replaceChildren(el('p', {}, `This is about ${fmtDuration(last.wall_seconds)} of work (${last.trials.toLocaleString('en')} trials). Queue it anyway?`),
+        el('button', { type: 'button', id: 'f-confirm', onclick: () => { confirmed = true; form.requestSubmit(); } }, 'Queue it'), ' ',
+        el('button', { type: 'button', onclick: () => { confirmBox.hidden = true; quickBox.focus(); } }, 'Not now'));
+      confirmBox.hidden = false;
+      confirmBox.querySelector('#f-confirm').focus();
+      return;
+    }
     try {
       const r = await postJson('/experiments', spec());
+      for (const k of Object.keys(mine)) delete mine[k];
       go('experiment', { id: r.id });
     } catch (err) {
       showProblems(err);
+      form.querySelector('[aria-invalid=true]')?.focus();
     }
   }
   check();
@@ -239,8 +259,9 @@ async function newView() {
 
 // ---- replay ---------------------------------------------------------------------------
 async function replayView() {
-  const setView = viewSetter();
+  const setView = viewSetter('Replay');
   const p = params();
+  const stored = p.experiment != null && p.cell != null && p.trial != null;
   const ctl = await getJson('/controllers').catch(() => ({ controllers: [] }));
   const val = (k, d) => (p[k] !== undefined ? p[k] : d);
   const field = (k, label, d, attrs = {}) => el('label', {}, label, el('input', { id: `r-${k}`, name: k, value: val(k, d), ...attrs }));
@@ -249,126 +270,107 @@ async function replayView() {
   const form = el('form', { class: 'toolbar', onsubmit: (e) => { e.preventDefault(); run(); } },
     el('label', {}, 'Controller', controller, list), field('shepherds', 'Shepherds', 3, { type: 'number', min: 1 }),
     field('active', 'Active', 5, { type: 'number', min: 0 }), field('passive', 'Passive', 5, { type: 'number', min: 0 }),
-    field('seed', 'Seed', 1, { type: 'number', min: 0 }), field('duration', 'Duration (s)', 300, { type: 'number', min: 1 }),
+    field('seed', 'Seed', '1', { inputmode: 'numeric', autocomplete: 'off' }), field('duration', 'Duration (s)', 300, { type: 'number', min: 1 }),
     el('button', { type: 'submit' }, 'Run'));
+  const about = el('div', { id: 'r-about' });
   const problem = el('div', { class: 'problem', role: 'alert' });
-  const canvas = el('canvas', { width: 640, height: 640, 'aria-label': 'replay' });
-  const playBtn = el('button', { id: 'r-play', disabled: true }, 'Play');
+  const canvas = el('canvas', { width: 640, height: 640, role: 'img', 'aria-label': 'the trial replayed' });
+  const playBtn = el('button', { type: 'button', id: 'r-play', disabled: true }, 'Play');
   const speed = el('select', { id: 'r-speed', 'aria-label': 'speed' }, [1, 5, 10, 30, 100].map((s) => el('option', { value: s, selected: s === 10 }, `${s}×`)));
   const scrub = el('input', { id: 'r-scrub', type: 'range', min: 0, max: 0, value: 0, 'aria-label': 'time' });
   const info = el('span', { id: 'r-info' }, '');
   const download = el('a', { id: 'r-csv', download: 'trajectory.csv', hidden: true }, 'trajectory.csv');
-  const shown = setView(el('h1', {}, 'Replay a trial'), form, problem, el('div', { class: 'replay-controls' }, playBtn, speed, scrub, info, download), canvas,
-    el('p', { class: 'help' }, 'shepherds blue, active elements vermillion, passive green; a sensor ray is grey (nothing), orange (element), sky blue (goal) or purple (both)'));
+  const shown = setView(el('h1', {}, 'Replay a trial'), about, form, problem, el('div', { class: 'replay-controls' }, playBtn, speed, scrub, info, download), canvas,
+    el('p', { class: 'help' }, 'shepherds blue, active elements vermillion, passive green; a sensor cone is grey (nothing), orange (element), sky blue (goal) or purple (both); the bar bottom left is to scale'));
   if (!shown) return;
   let replay = null;
-  cleanup.push(() => replay?.pause());
+  onLeave(() => replay?.pause());
   playBtn.addEventListener('click', () => {
     if (!replay) return;
     if (replay.playing) { replay.pause(); playBtn.textContent = 'Play'; } else { replay.play(); playBtn.textContent = 'Pause'; }
   });
   speed.addEventListener('change', () => { if (replay) replay.speed = Number(speed.value); });
   scrub.addEventListener('input', () => replay?.seek(Number(scrub.value)));
+  const value = (k) => document.getElementById(`r-${k}`).value.trim();
+  function show(trajectory) {
+    replay?.pause();
+    replay = new Replay(canvas, trajectory, (frame, t, inside) => {
+      scrub.value = frame;
+      info.textContent = `t = ${t.toFixed(1)} s, inside ${(inside * 100).toFixed(0)} %`;
+      info.dataset.frame = frame;
+    });
+    canvas.dataset.scaleCm = replay.scaleBar.cm;
+    replay.speed = Number(speed.value);
+    scrub.max = trajectory.frames.length - 1;
+    // the frames as tidy CSV: one row per body and frame
+    const rows = [['t', 'body', 'kind', 'x', 'y', 'heading', 'reading']];
+    trajectory.frames.forEach((f) => {
+      let sh = 0;
+      f.poses.forEach(([x, y, h], i) => {
+        const kind = trajectory.kinds[i];
+        rows.push([f.t, i, kind, x, y, h, kind === 'shepherd' ? f.readings[sh++] : '']);
+      });
+    });
+    download.href = csvHref(rows);
+    download.hidden = false;
+    playBtn.disabled = false;
+    playBtn.textContent = 'Play';
+  }
   async function run() {
-    const ctext = controller.value.trim();
+    const ctext = value('controller');
     const body = {
       controller: ctext.includes(',') ? ctext.split(',').map(Number) : ctext,
-      shepherds: Number(document.getElementById('r-shepherds').value), active: Number(document.getElementById('r-active').value),
-      passive: Number(document.getElementById('r-passive').value), seed: Number(document.getElementById('r-seed').value),
-      duration: Number(document.getElementById('r-duration').value), trajectory: { every: 1 },
+      shepherds: Number(value('shepherds')), active: Number(value('active')), passive: Number(value('passive')),
+      seed: value('seed'), duration: Number(value('duration')), trajectory: { every: 1 },
     };
-    history.replaceState(null, '', `#/replay?${new URLSearchParams({ controller: ctext, shepherds: body.shepherds, active: body.active, passive: body.passive, seed: body.seed, duration: body.duration })}`);
+    history.replaceState(null, '', hashOf('replay', { controller: ctext, shepherds: body.shepherds, active: body.active, passive: body.passive, seed: body.seed, duration: body.duration }));
+    about.replaceChildren();
     problem.textContent = '';
     try {
-      const r = await postJson('/trials', body);
-      replay?.pause();
-      replay = new Replay(canvas, r.trajectory, (frame, t, inside) => {
-        scrub.value = frame;
-        info.textContent = `t = ${t.toFixed(1)} s, inside ${(inside * 100).toFixed(0)} %`;
-        info.dataset.frame = frame;
-      });
-      replay.speed = Number(speed.value);
-      scrub.max = r.trajectory.frames.length - 1;
-      // the frames as tidy CSV: one row per body and frame
-      const rows = ['t,body,kind,x,y,heading,reading'];
-      r.trajectory.frames.forEach((f) => {
-        let sh = 0;
-        f.poses.forEach(([x, y, h], i) => {
-          const kind = r.trajectory.kinds[i];
-          rows.push(`${f.t},${i},${kind},${x},${y},${h},${kind === 'shepherd' ? f.readings[sh++] : ''}`);
-        });
-      });
-      download.href = URL.createObjectURL(new Blob([rows.join('\n') + '\n'], { type: 'text/csv' }));
-      download.hidden = false;
-      playBtn.disabled = false;
-      playBtn.textContent = 'Play';
+      show((await postJson('/trials', body)).trajectory);
     } catch (err) {
-      problem.textContent = (err.body?.error?.details || []).map((d) => `${d.pointer}: ${d.problem}`).join('; ') || err.message;
+      problem.textContent = problemText(err);
     }
   }
-  if (p.controller) run();
-}
-
-// ---- compare ---------------------------------------------------------------------------
-// Several experiments side by side: one trace per experiment, cell by cell (or, for
-// evolutions, the best F over generations of each).
-async function compareView() {
-  const setView = viewSetter();
-  const p = params();
-  const ids = (p.ids || '').split(',').filter(Boolean);
-  const plot = el('div', { class: 'plot', 'data-plot': 'compare' });
-  // controllers: the same trials (seeds) for each, through POST /trials
-  const ctlInput = el('input', { id: 'c-controllers', value: p.controllers || 'A, P, A+P', 'aria-label': 'controllers to compare' });
-  const ctlForm = el('form', { class: 'toolbar', onsubmit: (e) => { e.preventDefault(); go('compare', { controllers: ctlInput.value }); } },
-    el('label', {}, 'Controllers (names, or 8 values separated by ;)', ctlInput), el('button', { type: 'submit', id: 'c-go' }, 'Compare controllers'));
-  const problem = el('div', { class: 'problem', role: 'alert' });
-  if (!ids.length) {
-    if (!setView(el('h1', {}, 'Compare'), el('p', { class: 'help' }, 'Tick experiments in the list to compare them, or compare controllers on 10 trials of 3 shepherds, 5 + 5 elements, 600 s:'),
-      ctlForm, problem, plot)) return;
-    if (!p.controllers) return;
-    const names = p.controllers.split(',').map((c) => c.trim()).filter(Boolean);
+  // a stored trial: its own world, setup and seed, from the server
+  async function runStored() {
     try {
-      const runs = await Promise.all(names.map((c) => postJson('/trials', { controller: c.includes(';') ? c.split(';').map(Number) : c, trials: 10, duration: 600, seed: 1 })));
-      Plotly.react(plot, [
-        { type: 'bar', name: 'mean success', x: names, y: runs.map((r) => r.mean_success), error_y: { type: 'data', array: runs.map((r) => r.std_success), visible: true }, marker: { color: '#0072B2' } },
-        { type: 'bar', name: 'completed (of 10)', x: names, y: runs.map((r) => r.completed / 10), marker: { color: '#E69F00' } }],
-      { barmode: 'group', title: { text: 'controllers on the same 10 trials', font: { size: 14 } }, yaxis: { range: [0, 1] }, margin: { l: 55, r: 15, t: 35, b: 45 } }, { responsive: true, displaylogo: false });
+      const r = await getJson(`/experiments/${encodeURIComponent(p.experiment)}/replay?${new URLSearchParams({ cell: p.cell, trial: p.trial })}`);
+      const s = r.setup;
+      controller.value = s.controller.values.join(',');
+      for (const k of ['shepherds', 'active', 'passive', 'seed', 'duration']) document.getElementById(`r-${k}`).value = s[k];
+      const same = r.outcome.fitness === r.stored.fitness && r.outcome.success === r.stored.success && r.outcome.completion_time === r.stored.completion_time;
+      const vars = Object.entries(r.vars).map(([k, v]) => `${k} = ${v}`).join(', ');
+      about.replaceChildren(el('p', {}, 'Trial ', el('strong', {}, r.trial), ` of ${r.kind === 'evolution' ? 'run' : 'cell'} ${r.cell} (${vars}) of `,
+        el('a', { href: `#/experiment?id=${r.experiment_id}&cell=${r.cell}` }, `experiment ${r.experiment_id}`),
+        `: ${s.controller.name || 'controller'}, seed ${s.seed}, ${s.shepherds} shepherds, ${s.active} + ${s.passive} elements, ${s.duration} s, in the experiment's stored world.`),
+      el('p', { id: 'r-check', class: same ? 'ok' : 'problem' }, same
+        ? `The replay reproduces the stored outcome exactly: success ${fmt(r.stored.success)}, completion ${r.stored.completion_time == null ? 'never' : `${r.stored.completion_time} s`}, F ${r.stored.fitness}.`
+        : `The replay differs from the stored outcome (stored F ${r.stored.fitness}, replayed ${r.outcome.fitness}).`));
+      show(r.trajectory);
     } catch (err) {
-      problem.textContent = (err.body?.error?.details || []).map((d) => `${d.pointer}: ${d.problem}`).join('; ') || err.message;
+      problem.textContent = problemText(err);
     }
-    return;
   }
-  const all = await Promise.all(ids.map(async (id) => ({ e: await getJson(`/experiments/${id}`), r: await getJson(`/experiments/${id}/results`) })));
-  const kinds = new Set(all.map((x) => x.e.kind));
-  const note = el('p', { class: 'help' }, kinds.size > 1 ? `different kinds (${[...kinds].join(', ')}): cells are matched by their variables` : '');
-  const links = el('p', { class: 'links' }, all.map(({ e }) => [el('a', { href: `#/experiment?id=${e.id}` }, `${e.name} (#${e.id})`),
-    el('a', { href: `/experiments/${e.id}/trials.csv`, download: '' }, 'trials.csv')]));
-  if (!setView(el('h1', {}, 'Compare'), links, note, plot)) return;
-  const label = (c) => Object.entries(c.vars).filter(([, v]) => v !== null).map(([k, v]) => `${k}=${v}`).join(' ');
-  const traces = all.map(({ e, r }) => {
-    if (e.kind === 'evolution') {
-      const best = new Map();
-      for (const g of r.generations || []) best.set(g.generation, Math.min(best.get(g.generation) ?? Infinity, g.best));
-      return { x: [...best.keys()], y: [...best.values()], name: `${e.name} (#${e.id})`, mode: 'lines' };
-    }
-    return { type: 'bar', x: (r.cells || []).map(label), y: (r.cells || []).map((c) => c.mean_success), name: `${e.name} (#${e.id})` };
-  });
-  const evo = kinds.has('evolution');
-  Plotly.react(plot, traces, { barmode: 'group', margin: { l: 55, r: 15, t: 35, b: 120 },
-    title: { text: evo ? 'best F over generations' : 'success per cell', font: { size: 14 } },
-    yaxis: evo ? { type: 'log' } : { range: [0, 1] } }, { responsive: true, displaylogo: false });
+  if (stored) runStored();
+  else if (p.controller) run();
 }
 
 // ---- router -----------------------------------------------------------------------------
 const ROUTES = { experiments: experimentsView, experiment: experimentView, new: newView, replay: replayView, compare: compareView };
 
 async function route() {
-  currentToken = {};
-  const setView = viewSetter();
+  newNavigation();
+  const setView = viewSetter('Error');
   const name = (location.hash.slice(2).split('?')[0]) || 'experiments';
   const viewFn = ROUTES[name] || experimentsView;
+  // the nav says where we are
+  for (const a of document.querySelectorAll('nav a')) {
+    if (a.getAttribute('href') === `#/${name}` || (name === 'experiment' && a.getAttribute('href') === '#/experiments')) a.setAttribute('aria-current', 'page');
+    else a.removeAttribute('aria-current');
+  }
   try {
-    await viewFn();
+    await viewFn(route);
   } catch (err) {
     setView(el('h1', {}, 'Something went wrong'), el('p', { class: 'problem' }, err.message));
   }

@@ -7,6 +7,10 @@ const scenarios = { key: 'scenarios', label: 'Scenarios', type: 'strs', value: '
 const trials = (v = 100, q = 10) => ({ key: 'trials', label: 'Trials per cell', type: 'int', value: v, quick: q, help: 'independent trials, each from a fresh random start' });
 const duration = (v = 1500, q = 300) => ({ key: 'duration', label: 'Duration (s)', type: 'number', value: v, quick: q, help: 'simulated seconds per trial' });
 
+// every kind: overrides of any world parameter (SPEC 7), as JSON
+const world = { key: 'world', label: 'World overrides', type: 'json', value: '', quick: '',
+  help: 'JSON of any world fields to change, e.g. {"sensor_half_angle": 5, "active": {"speed": 1}}; empty: the defaults' };
+
 export const KINDS = {
   evaluation: [
     { key: 'controller', label: 'Controller', type: 'str', value: 'A+P', quick: 'A+P', help: 'a name, or 8 comma-separated values in [-1, 1]' },
@@ -32,7 +36,9 @@ export const KINDS = {
   noise: [controllers, scenarios,
     { key: 'shepherds', label: 'Shepherds m', type: 'int', value: 3, quick: 3, help: '' },
     { key: 'elements', label: 'Elements n', type: 'int', value: 10, quick: 10, help: '' },
-    { key: 'levels', label: 'Noise levels p', type: 'numbers', value: '0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1', quick: '0, 0.5, 1', help: 'both probabilities of a condition equal p; conditions: the four (goal, element) fp/fn pairs' },
+    { key: 'conditions', label: 'Noise conditions', type: 'json', value: '[{"goal": "fp", "element": "fp"}, {"goal": "fp", "element": "fn"}, {"goal": "fn", "element": "fp"}, {"goal": "fn", "element": "fn"}]',
+      quick: '[{"goal": "fp", "element": "fp"}, {"goal": "fp", "element": "fn"}, {"goal": "fn", "element": "fp"}, {"goal": "fn", "element": "fn"}]', help: 'which bits are noisy and how: goal and element each fp, fn or none' },
+    { key: 'levels', label: 'Noise levels p', type: 'numbers', value: '0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1', quick: '0, 0.5, 1', help: 'both probabilities of a condition equal p' },
     trials(100, 5), duration()],
   sweep: [controllers,
     { key: 'scenarios', label: 'Scenarios', type: 'strs', value: 'combined', quick: 'combined', help: '' },
@@ -53,6 +59,7 @@ export const KINDS = {
     { key: 'post_evaluations', label: 'Post-evaluations', type: 'int', value: 100, quick: 10, help: 'fresh trials for each run\'s best' },
     { key: 'controller_name', label: 'Save as', type: 'str', value: '', quick: '', help: 'name of the final controller (empty: generated)' }],
 };
+for (const fields of Object.values(KINDS)) fields.push(world);
 
 const split = (s) => String(s).split(',').map((x) => x.trim()).filter((x) => x !== '');
 
@@ -63,7 +70,7 @@ export function fieldValue(f, text) {
     case 'int': case 'number': return text.trim() === '' ? undefined : Number(text);
     case 'ints': case 'numbers': return split(text).map(Number);
     case 'strs': return split(text).map((c) => (/^[-\d.]+(;[-\d.]+){7}$/.test(c) ? c.split(';').map(Number) : c));
-    case 'json': try { return JSON.parse(text); } catch { return text; }
+    case 'json': if (text.trim() === '') return undefined; try { return JSON.parse(text); } catch { return text; }
     default: {
       if (f.key === 'controller' && text.includes(',')) return split(text).map(Number);
       return text.trim() === '' ? undefined : text.trim();

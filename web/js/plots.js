@@ -1,20 +1,59 @@
 // Results per kind, drawn as the published figures are (SPEC 9). Each draw function takes
 // the /experiments/{id}/results JSON and a container, and (re)draws in place so that the
-// plots update while the experiment runs.
-import { el } from './api.js';
+// plots update while the experiment runs. Plotly must be loaded (api.js plotly()).
+import { el, fmt } from './api.js';
 
-const COLOURS = ['#0072B2', '#E69F00', '#009E73', '#D55E00', '#CC79A7', '#56B4E9', '#000000', '#F0E442'];
-// Plotly 3+ reads an axis title only as { text }: axis titles given as strings become that
-function layout(title, extra = {}) {
-  const out = { title: { text: title, font: { size: 14 } }, margin: { l: 55, r: 15, t: 35, b: 45 }, ...extra };
+export const COLOURS = ['#0072B2', '#E69F00', '#009E73', '#D55E00', '#CC79A7', '#56B4E9', '#000000', '#F0E442'];
+
+// Axis titles with units; a sweep's parameter path gets a readable name.
+export const AXIS = {
+  success: 'success (fraction in the goal region)',
+  completion: 'completion time (s)',
+  F: 'F (lower is better)',
+  sigma: 'σ (genotype space)',
+  generation: 'generation',
+  m: 'shepherds m',
+  n: 'elements n',
+  n_a: 'active elements n_a',
+  active_speed: 'active element speed (× 12.8 cm/s)',
+  p: 'noise probability p',
+};
+const PATHS = {
+  sensor_half_angle: 'sensor half-angle (°)', 'init_region.side': 'initialisation square side (cm)',
+  'init_region.radius': 'initialisation disk radius (cm)', 'active.speed': 'active speed (× 12.8 cm/s)',
+  'active.wheel_noise_std': 'active random walk σ (cm/s)', 'active.d_sh': 'active flight distance to shepherds (cm)',
+  'active.d_el': 'active repulsion distance to elements (cm)', goal_region_radius: 'goal region radius (cm)',
+  motor_noise: 'motor noise (fraction)', max_wheel_speed: 'top wheel speed (cm/s)',
+};
+export function paramName(path) {
+  if (PATHS[path]) return PATHS[path];
+  if (path.startsWith('sensor_noise.')) return `sensor noise ${path.slice(13).replace('_', ' ')} (probability)`;
+  return path.replace(/[._]/g, ' ');
+}
+
+// the title sits below the toolbar (which takes the top 30 px), so neither covers the other
+export function layout(title, extra = {}) {
+  const out = { title: { text: title, font: { size: 14 }, x: 0, xanchor: 'left', xref: 'paper', y: 1, yref: 'container', yanchor: 'top', pad: { t: 34 } },
+    margin: { l: 60, r: 15, t: 62, b: 55 }, legend: { orientation: 'h', y: -0.25 }, ...extra };
   for (const [k, v] of Object.entries(out))
-    if (/^[xy]axis\d*$/.test(k) && typeof v?.title === 'string') out[k] = { ...v, title: { text: v.title } };
+    if (/^[xy]axis\d*$/.test(k) && typeof v?.title === 'string') out[k] = { automargin: true, ...v, title: { text: v.title } };
   return out;
 }
-const config = { responsive: true, displaylogo: false, toImageButtonOptions: { format: 'svg' } };
+// no upload to Plotly's cloud ("Share chart…") nor its logo: results here are unpublished
+export const CONFIG = { responsive: true, displaylogo: false, showSendToCloud: false, showEditInChartStudio: false, plotlyServerURL: '',
+  modeBarButtonsToRemove: ['sendChartToCloud', 'sendDataToCloud', 'editInChartStudio', 'lasso2d', 'select2d'], toImageButtonOptions: { format: 'svg' } };
 
-function panel(container, id) {
-  let div = container.querySelector(`[data-plot="${id}"]`);
+// Draws and gives the plot an accessible name; its toolbar stays out of the tab order.
+export function react(div, traces, lay) {
+  div.setAttribute('role', 'img');
+  div.setAttribute('aria-label', lay.title?.text || 'plot');
+  const done = Plotly.react(div, traces, lay, CONFIG);
+  for (const a of div.querySelectorAll('.modebar-btn, a')) a.setAttribute('tabindex', '-1');
+  return done;
+}
+
+export function panel(container, id) {
+  let div = container.querySelector(`[data-plot="${CSS.escape(id)}"]`);
   if (!div) {
     div = el('div', { class: 'plot', 'data-plot': id });
     container.append(div);
@@ -22,7 +61,11 @@ function panel(container, id) {
   return div;
 }
 
-function groupBy(items, key) {
+function noData(container, text) {
+  if (!container.querySelector('.no-data')) container.append(el('p', { class: 'no-data help' }, text));
+}
+
+export function groupBy(items, key) {
   const m = new Map();
   for (const it of items) {
     const k = key(it);
@@ -33,71 +76,95 @@ function groupBy(items, key) {
 }
 
 export function drawEvolution(results, container) {
-  const byRun = groupBy(results.generations || [], (g) => g.run);
+  const gens = results.generations || [];
+  if (!gens.length) return noData(container, 'No generation yet: the plots appear with the first.');
+  container.querySelector('.no-data')?.remove();
+  const byRun = groupBy(gens, (g) => g.run);
   const fit = [], sig = [];
-  for (const [run, gens] of byRun) {
+  for (const [run, rows] of byRun) {
     const c = COLOURS[run % COLOURS.length];
-    const x = gens.map((g) => g.generation);
-    fit.push({ x, y: gens.map((g) => g.best), name: `run ${run} best`, mode: 'lines', line: { color: c } });
-    fit.push({ x, y: gens.map((g) => g.mean), name: `run ${run} mean`, mode: 'lines', line: { color: c, dash: 'dot' } });
-    sig.push({ x, y: gens.map((g) => g.sigma), name: `run ${run}`, mode: 'lines', line: { color: c } });
+    const x = rows.map((g) => g.generation);
+    fit.push({ x, y: rows.map((g) => g.best), name: `run ${run} best`, legendgroup: `r${run}`, mode: 'lines', line: { color: c } });
+    fit.push({ x, y: rows.map((g) => g.mean), name: `run ${run} mean`, legendgroup: `r${run}`, mode: 'lines', line: { color: c, dash: 'dot' } });
+    sig.push({ x, y: rows.map((g) => g.sigma), name: `run ${run}`, legendgroup: `r${run}`, showlegend: false, mode: 'lines', line: { color: c } });
   }
-  Plotly.react(panel(container, 'fitness'), fit, layout('F over generations (best, mean)', { yaxis: { type: 'log', title: 'F' }, xaxis: { title: 'generation' } }), config);
-  Plotly.react(panel(container, 'sigma'), sig, layout('σ', { xaxis: { title: 'generation' } }), config);
+  react(panel(container, 'fitness'), fit, layout('F over generations (best, mean)', { yaxis: { type: 'log', title: AXIS.F, dtick: 1, exponentformat: 'power' }, xaxis: { title: AXIS.generation } }));
+  react(panel(container, 'sigma'), sig, layout('step size σ', { yaxis: { title: AXIS.sigma }, xaxis: { title: AXIS.generation } }));
 }
 
 // in the layout of SPEC 5: one column per reading I, each (vl, vr)
 export function controllerTable(values, name) {
   const cells = [0, 1, 2, 3].map((I) => el('td', {}, `(${values[2 * I].toFixed(3)}, ${values[2 * I + 1].toFixed(3)})`));
   return el('table', { class: 'controller', 'aria-label': `controller ${name || ''}` },
-    el('thead', {}, el('tr', {}, el('th', {}, 'name'), [0, 1, 2, 3].map((I) => el('th', {}, `I=${I}`)))),
+    el('thead', {}, el('tr', {}, el('th', { scope: 'col' }, 'name'), [0, 1, 2, 3].map((I) => el('th', { scope: 'col' }, `I=${I}`)))),
     el('tbody', {}, el('tr', {}, el('td', {}, name || '—'), cells)));
 }
 
 export function drawGeneralization(results, container) {
   const cells = results.cells || [];
+  if (!cells.length) return noData(container, 'No cell is complete yet: the heat maps appear as cells finish.');
+  container.querySelector('.no-data')?.remove();
   for (const [key, group] of groupBy(cells, (c) => `${c.vars.controller} · ${c.vars.scenario}`)) {
     const ms = [...new Set(group.map((c) => c.vars.m))].sort((a, b) => a - b);
     const ns = [...new Set(group.map((c) => c.vars.n_a + c.vars.n_p))].sort((a, b) => a - b);
-    const z = ms.map((m) => ns.map((n) => {
-      const c = group.find((g) => g.vars.m === m && g.vars.n_a + g.vars.n_p === n);
-      return c ? c.mean_success : null;
-    }));
-    Plotly.react(panel(container, key), [{ type: 'heatmap', x: ns.map(String), y: ms.map(String), z, zmin: 0, zmax: 1, colorscale: 'Viridis',
-      texttemplate: '%{z:.2f}', hovertemplate: 'm=%{y} n=%{x}: %{z:.3f}<extra></extra>' }],
-    layout(`success: ${key}`, { xaxis: { title: 'n', type: 'category' }, yaxis: { title: 'm', type: 'category' } }), config);
+    const z = ms.map((m) => ns.map((n) => group.find((g) => g.vars.m === m && g.vars.n_a + g.vars.n_p === n)?.mean_success ?? null));
+    react(panel(container, key), [{ type: 'heatmap', x: ns.map(String), y: ms.map(String), z, zmin: 0, zmax: 1, colorscale: 'Viridis',
+      colorbar: { title: { text: 'success' } }, texttemplate: '%{z:.2f}', hovertemplate: 'm=%{y} n=%{x}: %{z:.3f}<extra></extra>' }],
+    layout(`success: ${key}`, { xaxis: { title: AXIS.n, type: 'category' }, yaxis: { title: AXIS.m, type: 'category' } }));
   }
 }
 
-// ratio and speed: completion-time box plots (quartiles of the cell) with success bars
-export function drawCompletion(results, container, xvar) {
-  const cells = results.cells || [];
-  const xOf = (c) => (xvar === 'n_a' ? c.vars.n_a : c.vars.active_speed);
-  const boxes = [], bars = [];
-  let i = 0;
-  for (const [ctrl, group] of groupBy(cells, (c) => c.vars.controller)) {
-    const c = COLOURS[i++ % COLOURS.length];
-    const done = group.filter((g) => g.completion_median != null);
-    boxes.push({ type: 'box', name: ctrl, x: done.map(xOf), q1: done.map((g) => g.completion_q1 ?? g.completion_median),
-      median: done.map((g) => g.completion_median), q3: done.map((g) => g.completion_q3 ?? g.completion_median),
-      lowerfence: done.map((g) => g.completion_q1 ?? g.completion_median), upperfence: done.map((g) => g.completion_q3 ?? g.completion_median),
-      marker: { color: c } });
-    bars.push({ type: 'bar', name: ctrl, x: group.map(xOf), y: group.map((g) => g.mean_success), marker: { color: c } });
-  }
-  const xt = xvar === 'n_a' ? 'active elements n_a' : 'active speed (× shepherd)';
-  Plotly.react(panel(container, 'completion'), boxes, layout('completion time (s), quartiles', { boxmode: 'group', xaxis: { title: xt } }), config);
-  Plotly.react(panel(container, 'success'), bars, layout('success', { barmode: 'group', yaxis: { range: [0, 1] }, xaxis: { title: xt } }), config);
+// ratio and speed: completion-time box plots of the trials themselves (whiskers at
+// 1.5 IQR, Plotly's rule), the count of never-completed trials written on each box, and
+// success bars. `trials`: the experiment's trials (GET /experiments/{id}/trials).
+export function drawCompletion(results, container, xvar, trials = []) {
+  const cells = [...(results.cells || []), ...(results.partial_cells || [])].sort((a, b) => a.cell - b.cell);
+  if (!cells.length) return noData(container, 'No trial is stored yet: the plots appear as trials finish.');
+  container.querySelector('.no-data')?.remove();
+  const xOf = (c) => String(xvar === 'n_a' ? c.vars.n_a : c.vars.active_speed);
+  const byCell = groupBy(trials, (t) => t.cell);
+  const categories = [...new Set(cells.map(xOf))];
+  const groups = [...groupBy(cells, (c) => c.vars.controller)];
+  const boxes = [], bars = [], notes = [];
+  groups.forEach(([ctrl, group], i) => {
+    const colour = COLOURS[i % COLOURS.length];
+    const x = [], y = [];
+    for (const c of group) {
+      const ts = byCell.get(c.cell) || [];
+      for (const t of ts) if (t.completion_time != null) { x.push(xOf(c)); y.push(t.completion_time); }
+      const never = ts.filter((t) => t.completion_time == null).length;
+      // over its box: grouped boxes share a category's width (0.8) evenly
+      const offset = groups.length > 1 ? (i - (groups.length - 1) / 2) * (0.8 / groups.length) : 0;
+      notes.push({ x: categories.indexOf(xOf(c)) + offset, y: 1, xref: 'x', yref: 'paper', yanchor: 'bottom', showarrow: false,
+        text: `never ${never}`, font: { size: 10, color: '#444' }, name: `never-${ctrl}-${c.cell}` });
+    }
+    boxes.push({ type: 'box', name: ctrl, x, y, boxpoints: 'outliers', marker: { color: colour }, legendgroup: ctrl,
+      hovertemplate: `${ctrl}: %{y:.1f} s<extra></extra>` });
+    bars.push({ type: 'bar', name: ctrl, x: group.map(xOf), y: group.map((g) => g.mean_success), marker: { color: colour }, legendgroup: ctrl, showlegend: false });
+  });
+  const xt = AXIS[xvar];
+  react(panel(container, 'completion'), boxes, layout('completion time of the trials that completed', {
+    boxmode: 'group', annotations: notes, margin: { l: 60, r: 15, t: 80, b: 55 },
+    xaxis: { title: xt, type: 'category', categoryarray: categories }, yaxis: { title: AXIS.completion, rangemode: 'tozero' } }));
+  react(panel(container, 'success'), bars, layout('mean success', { barmode: 'group', yaxis: { range: [0, 1], title: AXIS.success },
+    xaxis: { title: xt, type: 'category', categoryarray: categories } }));
 }
 
 export function drawNoise(results, container) {
   const cells = results.cells || [];
+  if (!cells.length) return noData(container, 'No cell is complete yet: the curves appear as cells finish.');
+  container.querySelector('.no-data')?.remove();
+  const conditions = [...new Set(cells.map((c) => `goal ${c.vars.noise_goal}, element ${c.vars.noise_element}`))];
+  let first = true;
   for (const [key, group] of groupBy(cells, (c) => `${c.vars.controller} · ${c.vars.scenario}`)) {
     const traces = [];
-    let i = 0;
     for (const [cond, g] of groupBy(group, (c) => `goal ${c.vars.noise_goal}, element ${c.vars.noise_element}`)) {
-      traces.push({ x: g.map((c) => c.vars.p), y: g.map((c) => c.mean_success), name: cond, mode: 'lines+markers', line: { color: COLOURS[i++ % COLOURS.length] } });
+      // one legend for the whole figure group: the conditions have the same colour in every panel
+      traces.push({ x: g.map((c) => c.vars.p), y: g.map((c) => c.mean_success), name: cond, legendgroup: cond, showlegend: first,
+        mode: 'lines+markers', line: { color: COLOURS[conditions.indexOf(cond) % COLOURS.length] } });
     }
-    Plotly.react(panel(container, key), traces, layout(`success: ${key}`, { xaxis: { title: 'p' }, yaxis: { range: [0, 1], title: 'success' } }), config);
+    react(panel(container, key), traces, layout(`success: ${key}`, { xaxis: { title: AXIS.p }, yaxis: { range: [0, 1], title: AXIS.success } }));
+    first = false;
   }
 }
 
@@ -106,14 +173,15 @@ export function drawNoise(results, container) {
 const BASE_VARS = ['controller', 'scenario', 'm', 'n_a', 'n_p'];
 export function drawCells(results, container) {
   const cells = results.cells || [];
-  if (!cells.length) return;  // the chart's shape follows the first cells
-  const swept = cells.length ? Object.keys(cells[0].vars).filter((k) => !BASE_VARS.includes(k)) : [];
+  if (!cells.length) return noData(container, 'No cell is complete yet: the plot appears as cells finish.');
+  container.querySelector('.no-data')?.remove();
+  const swept = Object.keys(cells[0].vars).filter((k) => !BASE_VARS.includes(k));
   const setup = (c) => `${c.vars.controller}${c.vars.scenario ? ` · ${c.vars.scenario}` : ''}`;
   if (swept.length === 1) {
     const [p] = swept;
     const traces = [...groupBy(cells, setup)].map(([key, g], i) => ({ x: g.map((c) => c.vars[p]), y: g.map((c) => c.mean_success), name: key,
       mode: 'lines+markers', error_y: { type: 'data', array: g.map((c) => c.std_success), visible: true }, line: { color: COLOURS[i % COLOURS.length] } }));
-    Plotly.react(panel(container, 'cells'), traces, layout(`success against ${p} (± std)`, { xaxis: { title: p }, yaxis: { range: [0, 1] } }), config);
+    react(panel(container, 'cells'), traces, layout(`success against ${paramName(p)} (± std)`, { xaxis: { title: paramName(p) }, yaxis: { range: [0, 1], title: AXIS.success } }));
     return;
   }
   if (swept.length === 2) {
@@ -121,32 +189,38 @@ export function drawCells(results, container) {
     for (const [key, g] of groupBy(cells, setup)) {
       const xs = [...new Set(g.map((c) => c.vars[px]))].sort((a, b) => a - b), ys = [...new Set(g.map((c) => c.vars[py]))].sort((a, b) => a - b);
       const z = ys.map((y) => xs.map((x) => g.find((c) => c.vars[px] === x && c.vars[py] === y)?.mean_success ?? null));
-      Plotly.react(panel(container, key), [{ type: 'heatmap', x: xs.map(String), y: ys.map(String), z, zmin: 0, zmax: 1, colorscale: 'Viridis', texttemplate: '%{z:.2f}' }],
-        layout(`success: ${key}`, { xaxis: { title: px, type: 'category' }, yaxis: { title: py, type: 'category' } }), config);
+      react(panel(container, key), [{ type: 'heatmap', x: xs.map(String), y: ys.map(String), z, zmin: 0, zmax: 1, colorscale: 'Viridis',
+        colorbar: { title: { text: 'success' } }, texttemplate: '%{z:.2f}' }],
+      layout(`success: ${key}`, { xaxis: { title: paramName(px), type: 'category' }, yaxis: { title: paramName(py), type: 'category' } }));
     }
     return;
   }
   const label = (c) => Object.entries(c.vars).filter(([k, v]) => v !== null && !['m', 'n_a', 'n_p'].includes(k)).map(([k, v]) => `${k}=${v}`).join(' ');
-  Plotly.react(panel(container, 'cells'), [{ type: 'bar', x: cells.map(label), y: cells.map((c) => c.mean_success),
+  react(panel(container, 'cells'), [{ type: 'bar', x: cells.map(label), y: cells.map((c) => c.mean_success),
     error_y: { type: 'data', array: cells.map((c) => c.std_success), visible: true }, marker: { color: COLOURS[0] } }],
-  layout('success per cell (± std)', { yaxis: { range: [0, 1] } }), config);
+  layout('success per cell (± std)', { yaxis: { range: [0, 1], title: AXIS.success }, xaxis: { title: 'cell' } }));
 }
 
-export function cellTable(results) {
-  const cells = results.cells || [];
-  if (!cells.length) return el('p', {}, 'No cell is complete yet.');
+// The cells (complete, then partial ones of an unfinished experiment), each with a link
+// to its trials. `trialsHref(cell)` gives that link.
+export function cellTable(results, trialsHref) {
+  const cells = [...(results.cells || []), ...(results.partial_cells || [])].sort((a, b) => a.cell - b.cell);
+  if (!cells.length) return el('p', {}, 'No trial is stored yet.');
   const keys = Object.keys(cells[0].vars);
-  const head = el('tr', {}, keys.map((k) => el('th', {}, k)), ['trials', 'success', 'std', 'completed', 'median completion (s)'].map((h) => el('th', {}, h)));
-  const rows = cells.map((c) => el('tr', {}, keys.map((k) => el('td', {}, c.vars[k] ?? '')), el('td', {}, c.trials), el('td', {}, c.mean_success.toFixed(3)),
-    el('td', {}, c.std_success.toFixed(3)), el('td', {}, c.completed), el('td', {}, c.completion_median == null ? 'never' : c.completion_median.toFixed(1))));
+  const head = el('tr', {}, el('th', { scope: 'col' }, 'cell'), keys.map((k) => el('th', { scope: 'col' }, k)),
+    ['trials', 'success', 'std', 'completed', 'median completion (s)'].map((h) => el('th', { scope: 'col' }, h)));
+  const rows = cells.map((c) => el('tr', { 'data-cell': c.cell }, el('td', {}, el('a', { href: trialsHref(c.cell) }, `cell ${c.cell}`)),
+    keys.map((k) => el('td', {}, c.vars[k] ?? '')),
+    el('td', {}, c.partial ? `${c.trials} of ${c.of} (partial)` : c.trials), el('td', {}, c.mean_success.toFixed(3)),
+    el('td', {}, c.std_success.toFixed(3)), el('td', {}, c.completed), el('td', {}, c.completion_median == null ? 'never' : fmt(c.completion_median, 1))));
   return el('table', { class: 'cells' }, el('thead', {}, head), el('tbody', {}, rows));
 }
 
-export function draw(kind, results, container) {
+export function draw(kind, results, container, trials) {
   if (kind === 'evolution') return drawEvolution(results, container);
   if (kind === 'generalization') return drawGeneralization(results, container);
-  if (kind === 'ratio') return drawCompletion(results, container, 'n_a');
-  if (kind === 'speed') return drawCompletion(results, container, 'active_speed');
+  if (kind === 'ratio') return drawCompletion(results, container, 'n_a', trials);
+  if (kind === 'speed') return drawCompletion(results, container, 'active_speed', trials);
   if (kind === 'noise') return drawNoise(results, container);
   return drawCells(results, container);
 }

@@ -48,6 +48,8 @@ struct ExperimentRow {
   // when this process took it up (the latest start or resume), and trials_done then
   std::string resumed_at;
   long resumed_done = 0;
+  // in listings only: over the trials committed so far (nullopt without any)
+  std::optional<double> mean_success, completed_share;
 };
 
 struct TrialRow {
@@ -116,7 +118,14 @@ class ExperimentClaim {
 struct ExperimentFilter {
   std::optional<std::string> kind, status, name_contains;
   int limit = 50, offset = 0;
+  // one of experimentSortFields(); experiments without a value (not started, no trial)
+  // come last in either order, ties newest first
+  std::string sort = "created";
+  bool ascending = false;
 };
+// The fields GET /experiments sorts by: name, kind, status, created, started, finished,
+// duration, estimate, progress, trials, mean_success, completed.
+const std::vector<std::string>& experimentSortFields();
 
 struct StorageOptions {
   // how long one write waits for a database that another connection holds locked
@@ -135,7 +144,8 @@ class Storage {
                         const nlohmann::json& resolved, const std::string& spec_hash, long trials_total,
                         const nlohmann::json& estimate);
   std::optional<ExperimentRow> experiment(long id);
-  // A page of experiments, newest first, without their specs (spec and resolved are null).
+  // A page of experiments in the filter's order, without their specs (spec and resolved
+  // are null), with mean_success and completed_share.
   std::vector<ExperimentRow> experiments(const ExperimentFilter& filter);
   long countExperiments(const ExperimentFilter& filter);
   // The newest experiment with this resolved-spec hash.

@@ -1,0 +1,389 @@
+// What the dashboard's run, replay and compare pages read beyond the results:
+//   GET /experiments/{id}/trials?cell=C      the committed trials (seeds as decimal strings)
+//   GET /experiments/{id}/replay?cell=C&trial=I[&every=K]
+//                                            that very trial again (its stored world, setup
+//                                            and seed), with its frames
+//   GET /compare?ids=A,B[&controllers=X,Y][&format=csv]
+//                                            per cell: success with a Wilson 95 % interval,
+//                                            median completion with a bootstrap 95 %
+//                                            interval, a Mann-Whitney U test of completion
+// and the cells of an unfinished experiment that have some trials but no aggregate yet.
+#include <algorithm>
+#include <cctype>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+
+#include "api.h"
+#include "herdlab/jobs/compare_stats.h"
+#include "herdlab/jobs/evolution_json.h"
+#include "herdlab/jobs/simulate.h"
+#include "herdlab/jobs/spec.h"
+#include "herdlab/jobs/stats.h"
+#include "responses.h"
+
+namespace herdlab::server {
+
+using nlohmann::json;
+using nlohmann::ordered_json;
+
+namespace {
+
+json orNull(const std::optional<double>& x) { return x ? json(*x) : json(nullptr); }
+
+std::vector<std::string> splitList(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  for (std::string item; std::getline(in, item, ',');) {
+    item.erase(0, item.find_first_not_of(' '));
+    item.erase(item.find_last_not_of(' ') + 1);
+    out.push_back(item);
+  }
+  return out;
+}
+
+// The resolved spec as stored (its own world, whatever today's defaults are).
+std::optional<jobs::ExperimentSpec> storedSpec(const jobs::ExperimentRow& row, const jobs::ControllerLookup& lookup) {
+  try {
+    return jobs::parseSpec(row.resolved, lookup);
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
+json trialJson(const jobs::TrialRow& t) {
+  json j = {{"cell", t.cell}, {"trial", t.trial}, {"seed", std::to_string(t.seed)}, {"success", t.success},
+            {"completion_time", orNull(t.completion_time)}, {"fitness", t.fitness}};
+  if (!t.warning.empty()) j["warning"] = t.warning;
+  return j;
+}
+
+jobs::CellStats statsOf(const std::vector<jobs::TrialRow>& trials) {
+  std::vector<double> success, fitness;
+  std::vector<std::optional<double>> completion;
+  for (const jobs::TrialRow& t : trials) {
+    success.push_back(t.success);
+    completion.push_back(t.completion_time);
+    fitness.push_back(t.fitness);
+  }
+  return jobs::cellStats(success, completion, fitness);
+}
+
+// One side of a comparison: an experiment, or one controller's cells of it.
+struct Side {
+  jobs::ExperimentRow row;
+  std::optional<std::string> controller;
+  // cells in order: their variables and their committed trials
+  std::vector<std::pair<ordered_json, std::vector<jobs::TrialRow>>> cells;
+  std::string label() const {
+    return row.name + " (#" + std::to_string(row.id) + ")" + (controller ? " · " + *controller : "");
+  }
+};
+
+json sampleJson(const std::vector<jobs::TrialRow>& trials) {
+  const jobs::CellStats s = statsOf(trials);
+  const jobs::Interval success = jobs::wilsonInterval(s.mean_success, s.trials);
+  const jobs::Interval completed = jobs::wilsonInterval(s.trials ? double(s.completed) / s.trials : 0, s.trials);
+  std::vector<std::optional<double>> times;
+  for (const auto& t : trials) times.push_back(t.completion_time);
+  const jobs::MedianInterval m = jobs::bootstrapMedian(times);
+  return {{"trials", s.trials},
+          {"mean_success", s.mean_success},
+          {"success_ci95", {success.low, success.high}},
+          {"completed", s.completed},
+          {"completed_share", s.trials ? double(s.completed) / s.trials : 0.0},
+          {"completed_ci95", {completed.low, completed.high}},
+          {"completion_median", orNull(m.median)},
+          {"completion_median_ci95", {orNull(m.low), orNull(m.high)}}};
+}
+
+std::string csvNumber(const json& v) { return v.is_null() ? std::string() : v.dump(); }
+
+std::string csvText(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string out = "\"";
+  for (char ch : s) out += ch == '"' ? std::string("\"\"") : std::string(1, ch);
+  return out + "\"";
+}
+
+}  // namespace
+
+Response Api::experimentTrials(const Call& c) {
+  const auto row = storage_.experiment(c.id);
+  if (!row) return errorResponse(404, "no experiment " + std::to_string(c.id));
+  std::optional<int> cell;
+  if (auto it = c.query.find("cell"); it != c.query.end()) {
+    auto v = parseQueryInt(it->second, 0, 100000000);
+    if (!v) return errorResponse(400, "invalid query", {{"cell", "must be an integer >= 0 (a cell index, or for an evolution a run)"}});
+    cell = static_cast<int>(*v);
+  }
+  json trials = json::array();
+  for (const jobs::TrialRow& t : storage_.trials(c.id, cell)) trials.push_back(trialJson(t));
+  return jsonResponse(200, {{"experiment_id", c.id}, {"trials", trials}});
+}
+
+Response Api::replayTrial(const Call& c) {
+  const auto row = storage_.experiment(c.id);
+  if (!row) return errorResponse(404, "no experiment " + std::to_string(c.id));
+  jobs::Problems problems;
+  auto number = [&](const char* name, long lo, long hi, std::optional<long> fallback, const std::string& what) -> long {
+    auto it = c.query.find(name);
+    if (it == c.query.end()) {
+      if (!fallback) problems.push_back({name, "is required: " + what});
+      return fallback.value_or(0);
+    }
+    auto v = parseQueryInt(it->second, lo, hi);
+    if (!v) problems.push_back({name, "must be " + what});
+    return v.value_or(0);
+  };
+  const int cell = static_cast<int>(number("cell", 0, 100000000, std::nullopt, "an integer >= 0 (a cell index, or for an evolution a run)"));
+  const int index = static_cast<int>(number("trial", 0, 100000000, std::nullopt, "an integer >= 0 (the trial's index in its cell)"));
+  const int every = static_cast<int>(number("every", 1, 1000, 1, "an integer in [1, 1000] (control steps between frames)"));
+  if (!problems.empty()) return errorResponse(400, "invalid query", problems);
+
+  std::optional<jobs::TrialRow> stored;
+  for (const jobs::TrialRow& t : storage_.trials(c.id, cell))
+    if (t.trial == index) stored = t;
+  if (!stored)
+    return errorResponse(404, "experiment " + std::to_string(c.id) + " has no stored trial " + std::to_string(index) + " in " +
+                                  (row->kind == "evolution" ? "run " : "cell ") + std::to_string(cell));
+  const std::optional<jobs::ExperimentSpec> spec = storedSpec(*row, pool_.controllerLookup());
+  if (!spec) return errorResponse(409, "experiment " + std::to_string(c.id) + "'s stored spec no longer resolves (a controller it names is gone)");
+
+  TrialSetup setup;
+  WorldConfig world;
+  ordered_json vars = ordered_json::object();
+  jobs::ControllerRef controller;
+  if (spec->evolution) {
+    // a post-evaluation trial of run `cell`: that run's best controller, in the evolution's scenario
+    const jobs::EvolutionConfig& cfg = spec->evolution->config;
+    bool found = false;
+    for (const jobs::RunRow& r : storage_.runs(c.id))
+      if (r.run == cell) {
+        controller.name = "run " + std::to_string(cell) + " best";
+        controller.values = r.outcome["best"]["values"].get<Controller>();
+        found = true;
+      }
+    if (!found) return errorResponse(404, "experiment " + std::to_string(c.id) + " has no finished run " + std::to_string(cell));
+    world = cfg.world;
+    setup.shepherds = cfg.shepherds;
+    setup.active = cfg.active;
+    setup.passive = cfg.passive;
+    setup.duration_s = cfg.duration_s;
+    vars = {{"run", cell}, {"m", cfg.shepherds}, {"n_a", cfg.active}, {"n_p", cfg.passive}};
+  } else {
+    if (cell >= static_cast<int>(spec->cells.size())) return errorResponse(404, "experiment " + std::to_string(c.id) + " has no cell " + std::to_string(cell));
+    const jobs::Cell& k = spec->cells[static_cast<std::size_t>(cell)];
+    controller = k.controller;
+    world = k.world;
+    setup.shepherds = k.shepherds;
+    setup.active = k.active;
+    setup.passive = k.passive;
+    setup.duration_s = spec->duration_s;
+    vars = k.vars;
+  }
+  setup.controller = controller.values;
+  setup.seed = stored->seed;
+  setup.trajectory_every = every;
+  const double bodies = setup.shepherds + setup.active + setup.passive;
+  if (setup.duration_s * bodies > kMaxTrialBodySeconds)
+    return errorResponse(400, "invalid query", {{"trial", "this trial simulates " + std::to_string(static_cast<long>(setup.duration_s * bodies)) +
+                                                              " body-seconds, more than a synchronous replay may (" +
+                                                              std::to_string(static_cast<long>(kMaxTrialBodySeconds)) + ")"}});
+  std::vector<TrialResult> results;
+  if (auto refused = runOnWorkers(c, world, {setup}, results)) return *refused;
+  const TrialResult& r = results.at(0);
+  json out = {{"experiment_id", c.id},
+              {"kind", row->kind},
+              {"cell", cell},
+              {"trial", index},
+              {"vars", vars},
+              {"setup", {{"controller", jobs::controllerToJson(controller)}, {"shepherds", setup.shepherds}, {"active", setup.active},
+                         {"passive", setup.passive}, {"duration", setup.duration_s}, {"seed", std::to_string(setup.seed)}}},
+              {"stored", trialJson(*stored)},
+              {"outcome", {{"success", r.metrics.success}, {"completion_time", orNull(r.metrics.completion_time)}, {"fitness", r.metrics.fitness}}}};
+  if (r.trajectory) out["trajectory"] = jobs::trajectoryToJson(*r.trajectory, world);
+  return jsonResponse(200, out);
+}
+
+json Api::partialCells(const jobs::ExperimentRow& row) {
+  json out = json::array();
+  if (row.kind == "evolution" || row.status == jobs::Status::kDone) return out;
+  const std::optional<jobs::ExperimentSpec> spec = storedSpec(row, pool_.controllerLookup());
+  if (!spec) return out;
+  std::set<int> complete;
+  for (const jobs::CellRow& c : storage_.cells(row.id)) complete.insert(c.cell);
+  std::map<int, std::vector<jobs::TrialRow>> by_cell;
+  for (const jobs::TrialRow& t : storage_.trials(row.id))
+    if (!complete.count(t.cell)) by_cell[t.cell].push_back(t);
+  for (const auto& [cell, trials] : by_cell) {
+    if (cell < 0 || cell >= static_cast<int>(spec->cells.size())) continue;
+    const jobs::CellStats s = statsOf(trials);
+    out.push_back({{"cell", cell}, {"vars", spec->cells[static_cast<std::size_t>(cell)].vars}, {"trials", s.trials},
+                   {"of", spec->trials}, {"partial", true}, {"mean_success", s.mean_success}, {"std_success", s.std_success},
+                   {"completed", s.completed}, {"completion_q1", orNull(s.completion_q1)},
+                   {"completion_median", orNull(s.completion_median)}, {"completion_q3", orNull(s.completion_q3)},
+                   {"mean_fitness", s.mean_fitness}});
+  }
+  return out;
+}
+
+Response Api::compare(const Call& c) {
+  jobs::Problems problems;
+  std::vector<long> ids;
+  if (auto it = c.query.find("ids"); it == c.query.end()) {
+    problems.push_back({"ids", "is required: two experiment ids separated by a comma (e.g. ids=1,2), or one with controllers=X,Y"});
+  } else {
+    for (const std::string& s : splitList(it->second)) {
+      auto v = parseQueryInt(s, 1, 999999999);
+      if (!v) {
+        problems.push_back({"ids", "'" + s + "' is not an experiment id (a positive integer)"});
+        break;
+      }
+      ids.push_back(*v);
+    }
+  }
+  std::vector<std::string> controllers;
+  if (auto it = c.query.find("controllers"); it != c.query.end()) controllers = splitList(it->second);
+  bool csv = false;
+  if (auto it = c.query.find("format"); it != c.query.end()) {
+    if (it->second != "json" && it->second != "csv") problems.push_back({"format", "must be json or csv"});
+    csv = it->second == "csv";
+  }
+  if (problems.empty()) {
+    if (controllers.empty() && ids.size() != 2)
+      problems.push_back({"ids", "must name exactly two experiments (got " + std::to_string(ids.size()) + "); or one with controllers=X,Y"});
+    if (!controllers.empty() && (ids.size() != 1 || controllers.size() != 2 || controllers[0].empty() || controllers[1].empty()))
+      problems.push_back({"controllers", "must name two controllers of the one experiment in ids (e.g. ids=3&controllers=A,P)"});
+  }
+  if (!problems.empty()) return errorResponse(400, "invalid query", problems);
+
+  std::vector<Side> sides;
+  for (std::size_t k = 0; k < 2; ++k) {
+    const long id = ids[controllers.empty() ? k : 0];
+    const auto row = storage_.experiment(id);
+    if (!row) return errorResponse(404, "no experiment " + std::to_string(id));
+    Side side{*row, controllers.empty() ? std::nullopt : std::optional<std::string>(controllers[k]), {}};
+    sides.push_back(std::move(side));
+  }
+
+  json notes = json::array();
+  const bool evo0 = sides[0].row.kind == "evolution", evo1 = sides[1].row.kind == "evolution";
+  bool comparable = true;
+  if (evo0 != evo1) {
+    comparable = false;
+    notes.push_back("experiment " + std::to_string(sides[evo0 ? 0 : 1].row.id) + " is an evolution and " + std::to_string(sides[evo0 ? 1 : 0].row.id) +
+                    " a " + sides[evo0 ? 1 : 0].row.kind +
+                    ": an evolution's final controller is post-evaluated on one setup, which matches no cell of the other; "
+                    "compare the evolved controller by name in an evaluation instead");
+  } else if (evo0 && !controllers.empty()) {
+    comparable = false;
+    notes.push_back("an evolution has one controller per run; compare two evolutions (ids=A,B) instead");
+  } else if (sides[0].row.kind != sides[1].row.kind) {
+    notes.push_back("experiments of different kinds (" + sides[0].row.kind + ", " + sides[1].row.kind +
+                    "): cells are matched on the variables both have");
+  }
+
+  // each side's cells, with their trials
+  if (comparable) {
+    for (Side& side : sides) {
+      const std::optional<jobs::ExperimentSpec> spec = storedSpec(side.row, pool_.controllerLookup());
+      if (!spec) return errorResponse(409, "experiment " + std::to_string(side.row.id) + "'s stored spec no longer resolves");
+      std::map<int, std::vector<jobs::TrialRow>> by_cell;
+      for (const jobs::TrialRow& t : storage_.trials(side.row.id)) by_cell[t.cell].push_back(t);
+      if (spec->evolution) {
+        // the final controller's run: its post-evaluation trials
+        const json& s = side.row.summary;
+        if (!s.is_object() || !s.contains("final_controller")) {
+          notes.push_back("experiment " + std::to_string(side.row.id) + " has no final controller yet");
+          continue;
+        }
+        const int run = s["final_controller"].value("run", 0);
+        const jobs::EvolutionConfig& cfg = spec->evolution->config;
+        side.cells.push_back({ordered_json{{"m", cfg.shepherds}, {"n_a", cfg.active}, {"n_p", cfg.passive}}, by_cell[run]});
+        continue;
+      }
+      for (const jobs::Cell& cell : spec->cells) {
+        if (side.controller && cell.vars.value("controller", std::string()) != *side.controller) continue;
+        side.cells.push_back({cell.vars, by_cell[cell.index]});
+      }
+      if (side.controller && side.cells.empty())
+        return errorResponse(400, "invalid query", {{"controllers", "experiment " + std::to_string(side.row.id) + " has no cell of controller '" + *side.controller + "'"}});
+    }
+  }
+
+  // match on the variables both sides have; leave out the controller when each side has one
+  std::vector<std::string> on;
+  if (comparable && !sides[0].cells.empty() && !sides[1].cells.empty()) {
+    auto controllersOf = [](const Side& s) {
+      std::set<std::string> names;
+      for (const auto& [vars, trials] : s.cells) names.insert(vars.value("controller", std::string()));
+      return names.size();
+    };
+    const bool drop_controller = controllersOf(sides[0]) == 1 && controllersOf(sides[1]) == 1;
+    const ordered_json& first = sides[0].cells.front().first;
+    for (auto it = first.begin(); it != first.end(); ++it)
+      if (sides[1].cells.front().first.contains(it.key()) && !(drop_controller && it.key() == "controller")) on.push_back(it.key());
+  }
+  auto keyOf = [&](const ordered_json& vars) {
+    ordered_json key = ordered_json::object();
+    for (const std::string& k : on) key[k] = vars.value(k, ordered_json(nullptr));
+    return key;
+  };
+  std::map<std::string, const std::vector<jobs::TrialRow>*> second;
+  for (const auto& [vars, trials] : sides[1].cells) second.emplace(keyOf(vars).dump(), &trials);
+  json cells = json::array();
+  std::set<std::string> matched;
+  for (const auto& [vars, trials] : sides[0].cells) {
+    const ordered_json key = keyOf(vars);
+    auto it = second.find(key.dump());
+    if (it == second.end() || !matched.insert(key.dump()).second) continue;
+    if (trials.empty() || it->second->empty()) continue;
+    std::vector<std::optional<double>> a, b;
+    for (const auto& t : trials) a.push_back(t.completion_time);
+    for (const auto& t : *it->second) b.push_back(t.completion_time);
+    const jobs::MannWhitney mw = jobs::mannWhitney(a, b);
+    cells.push_back({{"vars", key}, {"a", sampleJson(trials)}, {"b", sampleJson(*it->second)},
+                     {"mann_whitney_u", orNull(mw.u)}, {"mann_whitney_p", orNull(mw.p)}, {"mann_whitney_method", mw.method}});
+  }
+  if (comparable && cells.empty()) notes.push_back("no cell of the one matches a cell of the other with trials on both sides");
+
+  if (csv) {
+    std::string text;
+    for (const std::string& k : on) text += k + ",";
+    for (const char* s : {"a", "b"})
+      for (const char* f : {"trials", "mean_success", "success_ci95_low", "success_ci95_high", "completed", "completed_ci95_low",
+                            "completed_ci95_high", "completion_median", "completion_median_ci95_low", "completion_median_ci95_high"})
+        text += std::string(s) + "_" + f + ",";
+    text += "mann_whitney_u,mann_whitney_p,mann_whitney_method\n";
+    for (const json& cell : cells) {
+      for (const std::string& k : on) {
+        const json& v = cell["vars"][k];
+        text += (v.is_string() ? csvText(v.get<std::string>()) : csvNumber(v)) + ",";
+      }
+      for (const char* s : {"a", "b"}) {
+        const json& x = cell[s];
+        for (const json& v : {x["trials"], x["mean_success"], x["success_ci95"][0], x["success_ci95"][1], x["completed"],
+                              x["completed_ci95"][0], x["completed_ci95"][1], x["completion_median"],
+                              x["completion_median_ci95"][0], x["completion_median_ci95"][1]})
+          text += csvNumber(v) + ",";
+      }
+      text += csvNumber(cell["mann_whitney_u"]) + "," + csvNumber(cell["mann_whitney_p"]) + "," + cell["mann_whitney_method"].get<std::string>() + "\n";
+    }
+    Response r;
+    r.content_type = "text/csv; charset=utf-8";
+    r.body = std::move(text);
+    r.headers.emplace_back("Content-Disposition", "attachment; filename=\"compare-" + std::to_string(sides[0].row.id) + "-" +
+                                                      std::to_string(sides[1].row.id) + ".csv\"");
+    return r;
+  }
+  json experiments = json::array();
+  for (const Side& s : sides)
+    experiments.push_back({{"id", s.row.id}, {"name", s.row.name}, {"kind", s.row.kind}, {"status", jobs::statusName(s.row.status)},
+                           {"controller", s.controller ? json(*s.controller) : json(nullptr)}, {"label", s.label()}});
+  return jsonResponse(200, {{"experiments", experiments}, {"comparable", comparable}, {"matched_on", on}, {"notes", notes},
+                            {"cells", cells}});
+}
+
+}  // namespace herdlab::server

@@ -1,0 +1,224 @@
+// Issue 13: what the dashboard's workbench reads from the real `herdlab serve`: the list
+// sorted on the server, a stored trial replayed exactly, /compare, the cells of a
+// cancelled experiment, and static files with gzip and ETags.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "fixture.h"
+
+namespace herdlab::testing {
+namespace {
+
+using nlohmann::json;
+
+std::vector<std::string> names(const HttpReply& r) {
+  std::vector<std::string> out;
+  for (const json& e : body(r)["experiments"]) out.push_back(e["name"]);
+  return out;
+}
+
+json tinyEvaluation(const std::string& name, int trials = 1) {
+  return {{"kind", "evaluation"}, {"name", name}, {"params", {{"trials", trials}, {"duration", 2}}}};
+}
+
+TEST(Workbench, TheListIsSortedOnTheServerAcrossPages) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  // submitted in this order; by name the third comes first
+  std::vector<long> ids;
+  for (const char* n : {"eval P", "Beta", "eval A+P", "alpha"}) ids.push_back(submit(port, tinyEvaluation(n)));
+  for (long id : ids) waitForEnd(port, id);
+  EXPECT_EQ(names(httpGet(port, "/experiments?sort=name&limit=2")), (std::vector<std::string>{"alpha", "Beta"}));
+  EXPECT_EQ(names(httpGet(port, "/experiments?sort=name&limit=2&offset=2")), (std::vector<std::string>{"eval A+P", "eval P"}));
+  EXPECT_EQ(names(httpGet(port, "/experiments?sort=name&order=desc&limit=1")), (std::vector<std::string>{"eval P"}));
+  // the default stays newest first; created ascending is submission order
+  EXPECT_EQ(names(httpGet(port, "/experiments?limit=1")), (std::vector<std::string>{"alpha"}));
+  EXPECT_EQ(names(httpGet(port, "/experiments?sort=created&order=asc&limit=1")), (std::vector<std::string>{"eval P"}));
+  // every field sorts, and the numeric ones are in order
+  for (const char* field : {"kind", "status", "started", "finished", "duration", "estimate", "progress", "trials", "mean_success", "completed"})
+    EXPECT_EQ(httpGet(port, std::string("/experiments?sort=") + field).status, 200) << field;
+  const json by_success = body(httpGet(port, "/experiments?sort=mean_success&order=asc"))["experiments"];
+  ASSERT_EQ(by_success.size(), 4u);
+  for (std::size_t i = 1; i < by_success.size(); ++i)
+    EXPECT_LE(by_success[i - 1]["mean_success"].get<double>(), by_success[i]["mean_success"].get<double>());
+  EXPECT_TRUE(by_success[0].contains("completed_share"));
+  // bad values: a 400 that names the parameter
+  const HttpReply bad_sort = httpGet(port, "/experiments?sort=colour");
+  EXPECT_EQ(bad_sort.status, 400);
+  EXPECT_EQ(body(bad_sort)["error"]["details"][0]["pointer"], "sort");
+  EXPECT_NE(bad_sort.body.find("mean_success"), std::string::npos) << bad_sort.body;
+  const HttpReply bad_order = httpGet(port, "/experiments?sort=name&order=up");
+  EXPECT_EQ(bad_order.status, 400);
+  EXPECT_EQ(body(bad_order)["error"]["details"][0]["pointer"], "order");
+}
+
+TEST(Workbench, AStoredTrialReplaysExactlyWithItsWorldAndSeed) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  // a world override and a large seed: the replay must use both, and any trial index
+  const long id = submit(port, {{"kind", "ratio"}, {"seed", 11420645306540834887ULL},
+                                {"world", {{"sensor_half_angle", 5}}},
+                                {"params", {{"controllers", {"A"}}, {"active_counts", {0, 10}}, {"trials", 3}, {"duration", 20}}}});
+  waitForEnd(port, id);
+  const std::string base = "/experiments/" + std::to_string(id);
+  const json trials = body(httpGet(port, base + "/trials?cell=1"))["trials"];
+  ASSERT_EQ(trials.size(), 3u);
+  ASSERT_TRUE(trials[2]["seed"].is_string());
+  // the seeds are those of trials.csv, digit for digit
+  EXPECT_NE(httpGet(port, base + "/trials.csv").body.find("," + trials[2]["seed"].get<std::string>() + ","), std::string::npos);
+  const HttpReply r = httpGet(port, base + "/replay?cell=1&trial=2");
+  ASSERT_EQ(r.status, 200) << r.body;
+  const json j = body(r);
+  EXPECT_EQ(j["setup"]["seed"], trials[2]["seed"]);
+  EXPECT_EQ(j["setup"]["active"], 10);
+  EXPECT_EQ(j["outcome"]["fitness"].get<double>(), j["stored"]["fitness"].get<double>());
+  EXPECT_EQ(j["outcome"]["success"].get<double>(), j["stored"]["success"].get<double>());
+  EXPECT_EQ(j["outcome"]["completion_time"], j["stored"]["completion_time"]);
+  EXPECT_EQ(j["trajectory"]["frames"].size(), 201u);  // every control step of 20 s, and t = 0
+  // bad and missing values
+  const HttpReply missing = httpGet(port, base + "/replay?cell=1");
+  EXPECT_EQ(missing.status, 400);
+  EXPECT_EQ(body(missing)["error"]["details"][0]["pointer"], "trial");
+  EXPECT_EQ(httpGet(port, base + "/replay?cell=1&trial=x").status, 400);
+  EXPECT_EQ(httpGet(port, base + "/replay?cell=1&trial=3").status, 404);
+  EXPECT_EQ(httpGet(port, base + "/replay?cell=9&trial=0").status, 404);
+  EXPECT_EQ(httpGet(port, "/experiments/999/replay?cell=0&trial=0").status, 404);
+}
+
+TEST(Workbench, AnEvolutionsPostEvaluationTrialReplaysWithItsScenario) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  const long id = submit(port, {{"kind", "evolution"},
+                                {"params", {{"scenario", "active"}, {"generations", 1}, {"population", 4}, {"trials", 1}, {"duration", 5},
+                                            {"runs", 1}, {"post_evaluations", 2}}}});
+  waitForEnd(port, id);
+  const HttpReply r = httpGet(port, "/experiments/" + std::to_string(id) + "/replay?cell=0&trial=1&every=10");
+  ASSERT_EQ(r.status, 200) << r.body;
+  const json j = body(r);
+  EXPECT_EQ(j["setup"]["active"], 10);  // the scenario's, not 5 + 5
+  EXPECT_EQ(j["setup"]["passive"], 0);
+  EXPECT_EQ(j["outcome"]["fitness"].get<double>(), j["stored"]["fitness"].get<double>());
+  EXPECT_EQ(j["trajectory"]["frames"].size(), 6u);  // every second of 5 s, and t = 0
+}
+
+TEST(Workbench, CompareGivesStatisticsPerCellAsJsonAndCsv) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  auto speed = [&](int seed) {
+    return submit(port, {{"kind", "speed"}, {"name", "s" + std::to_string(seed)}, {"seed", seed},
+                         {"params", {{"controllers", {"A"}}, {"active_speeds", {0.5, 1}}, {"trials", 4}, {"duration", 30}}}});
+  };
+  const long a = speed(1), b = speed(2);
+  const long two = submit(port, {{"kind", "speed"}, {"params", {{"controllers", {"A", "P"}}, {"active_speeds", {0.5}}, {"trials", 3}, {"duration", 10}}}});
+  const long evo = submit(port, {{"kind", "evolution"}, {"params", {{"generations", 1}, {"population", 4}, {"trials", 1}, {"duration", 5}, {"runs", 1}, {"post_evaluations", 1}}}});
+  for (long id : {a, b, two, evo}) waitForEnd(port, id);
+  const std::string ids = std::to_string(a) + "," + std::to_string(b);
+  const HttpReply r = httpGet(port, "/compare?ids=" + ids);
+  ASSERT_EQ(r.status, 200) << r.body;
+  const json j = body(r);
+  EXPECT_TRUE(j["comparable"].get<bool>());
+  ASSERT_EQ(j["cells"].size(), 2u);
+  for (const json& c : j["cells"]) {
+    for (const char* side : {"a", "b"}) {
+      const json& s = c[side];
+      EXPECT_EQ(s["trials"], 4);
+      EXPECT_LE(s["success_ci95"][0].get<double>(), s["mean_success"].get<double>());
+      EXPECT_GE(s["success_ci95"][1].get<double>(), s["mean_success"].get<double>());
+      EXPECT_TRUE(s.contains("completion_median_ci95"));
+    }
+    const double u = c["mann_whitney_u"], p = c["mann_whitney_p"];
+    EXPECT_GE(u, 0);
+    EXPECT_LE(u, 16);
+    EXPECT_GT(p, 0);
+    EXPECT_LE(p, 1);
+    EXPECT_TRUE(c["vars"].contains("active_speed"));
+    EXPECT_FALSE(c["vars"].contains("controller"));  // one each: matched without it
+  }
+  const HttpReply csv = httpGet(port, "/compare?ids=" + ids + "&format=csv");
+  ASSERT_EQ(csv.status, 200);
+  EXPECT_EQ(csv.header("content-type").rfind("text/csv", 0), 0u);
+  EXPECT_EQ(countLines(csv.body), 3u);
+  EXPECT_EQ(csv.body.rfind("scenario,m,n_a,n_p,active_speed,a_trials,a_mean_success,a_success_ci95_low,", 0), 0u) << csv.body.substr(0, 200);
+  EXPECT_NE(csv.body.find(",mann_whitney_u,mann_whitney_p,mann_whitney_method\n"), std::string::npos);
+  // two controllers of one experiment
+  const HttpReply ctl = httpGet(port, "/compare?ids=" + std::to_string(two) + "&controllers=A,P");
+  ASSERT_EQ(ctl.status, 200) << ctl.body;
+  EXPECT_EQ(body(ctl)["cells"].size(), 1u);
+  EXPECT_EQ(body(ctl)["cells"][0]["a"]["trials"], 3);
+  // mixing an evolution with a sweep kind says why nothing is drawn
+  const HttpReply mixed = httpGet(port, "/compare?ids=" + std::to_string(a) + "," + std::to_string(evo));
+  ASSERT_EQ(mixed.status, 200);
+  EXPECT_FALSE(body(mixed)["comparable"].get<bool>());
+  EXPECT_TRUE(body(mixed)["cells"].empty());
+  EXPECT_NE(body(mixed)["notes"][0].get<std::string>().find("evolution"), std::string::npos);
+  // bad input: 4xx naming the parameter
+  for (const char* bad : {"/compare", "/compare?ids=1", "/compare?ids=1,x", "/compare?ids=1,2,3"}) {
+    const HttpReply e = httpGet(port, bad);
+    EXPECT_EQ(e.status, 400) << bad;
+    EXPECT_EQ(body(e)["error"]["details"][0]["pointer"], "ids") << bad;
+  }
+  EXPECT_EQ(body(httpGet(port, "/compare?ids=" + ids + "&format=xml"))["error"]["details"][0]["pointer"], "format");
+  EXPECT_EQ(body(httpGet(port, "/compare?ids=" + std::to_string(two) + "&controllers=A"))["error"]["details"][0]["pointer"], "controllers");
+  EXPECT_EQ(httpGet(port, "/compare?ids=" + std::to_string(a) + ",999").status, 404);
+}
+
+TEST(Workbench, ACancelledExperimentShowsTheCellsItHasTrialsOf) {
+  Fixture f;
+  ServerProcess server(f.db, f.web, {"--workers", "1"});
+  const unsigned short port = server.port();
+  const long id = submit(port, {{"kind", "ratio"}, {"params", {{"controllers", {"A"}}, {"active_counts", {0, 10}}, {"trials", 200}, {"duration", 30}}}});
+  const std::string base = "/experiments/" + std::to_string(id);
+  ASSERT_TRUE(waitFor([&] { return body(httpGet(port, base))["progress"]["done"].get<int>() >= 5; }));
+  EXPECT_EQ(httpChange(port, "POST", base + "/cancel").status, 202);
+  ASSERT_TRUE(waitFor([&] { return body(httpGet(port, base))["status"] == "cancelled"; }));
+  const json results = body(httpGet(port, base + "/results"));
+  const std::size_t stored = countLines(httpGet(port, base + "/trials.csv").body) - 1;
+  ASSERT_GE(stored, 5u);
+  long shown = 0;
+  for (const json& c : results["cells"]) shown += c["trials"].get<long>();
+  for (const json& c : results["partial_cells"]) {
+    EXPECT_TRUE(c["partial"].get<bool>());
+    EXPECT_EQ(c["of"], 200);
+    EXPECT_TRUE(c["vars"].contains("n_a"));
+    shown += c["trials"].get<long>();
+  }
+  EXPECT_FALSE(results["partial_cells"].empty());
+  EXPECT_EQ(shown, static_cast<long>(stored));
+}
+
+TEST(Workbench, StaticFilesAreGzippedAndRevalidated) {
+  Fixture f;
+  std::filesystem::create_directories(f.web + "/vendor");
+  std::ofstream(f.web + "/vendor/lib.js") << "var lib = 1;";
+  std::ofstream(f.web + "/vendor/lib.js.gz") << "pretend-gzip";
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  const HttpReply plain = httpGet(port, "/vendor/lib.js");
+  EXPECT_EQ(plain.body, "var lib = 1;");
+  EXPECT_EQ(plain.header("content-encoding"), "");
+  EXPECT_EQ(plain.header("cache-control"), "public, max-age=86400");
+  const HttpReply packed = httpRequest(port, "GET", "/vendor/lib.js", "", {{"Accept-Encoding", "gzip, deflate, br"}});
+  EXPECT_EQ(packed.body, "pretend-gzip");
+  EXPECT_EQ(packed.header("content-encoding"), "gzip");
+  EXPECT_EQ(packed.header("vary"), "Accept-Encoding");
+  EXPECT_NE(packed.header("etag"), plain.header("etag"));
+  // revalidation: the same ETag is a 304 without a body
+  const HttpReply again = httpRequest(port, "GET", "/vendor/lib.js", "", {{"If-None-Match", plain.header("etag")}});
+  EXPECT_EQ(again.status, 304);
+  EXPECT_TRUE(again.body.empty());
+  const HttpReply app = httpGet(port, "/js/app.js");
+  EXPECT_EQ(app.header("cache-control"), "no-cache");
+  EXPECT_FALSE(app.header("etag").empty());
+  // the compressed copy is never served by its own name
+  EXPECT_EQ(httpGet(port, "/vendor/lib.js.gz").status, 404);
+}
+
+}  // namespace
+}  // namespace herdlab::testing

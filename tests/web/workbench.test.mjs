@@ -1,0 +1,414 @@
+// Issue 13, the dashboard as a workbench, in Debian's chromium at 1400×900 and 390×844
+// against a real `herdlab serve` (free port, temporary database). Every page fails its
+// test on a console error. Tests run in order: the first sees an empty database.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { mkdtempSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join, dirname } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { startServer, launchChromium } from '../../web/scripts/browser.mjs';
+
+const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
+const bin = process.env.HERDLAB_BIN || join(root, 'build/herdlab');
+const web = process.env.HERDLAB_WEB || join(root, 'web');
+
+const DESKTOP = { width: 1400, height: 900 };
+const PHONE = { width: 390, height: 844 };
+const BIG_SEED = '11420645306540834887';  // above 2^53: a JS number would make it ...835000
+
+let server, base, browser;
+const pages = [];
+
+before(async () => {
+  const dir = mkdtempSync(join(tmpdir(), 'herdlab-web13-'));
+  ({ server, base } = await startServer(bin, join(dir, 'h.db'), web));
+  browser = await launchChromium();
+});
+
+after(async () => {
+  await browser?.close();
+  server?.kill('SIGTERM');
+});
+
+// a page that fails on any console error (checked by done())
+async function open(path, viewport = DESKTOP) {
+  const page = await browser.newPage({ viewport, acceptDownloads: true });
+  const errors = [];
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  page.on('pageerror', (e) => errors.push(String(e)));
+  page.on('dialog', (d) => d.accept());
+  page.done = async () => { assert.deepEqual(errors, [], errors.join('; ')); await page.close(); };
+  pages.push(page);
+  await page.goto(base + path);
+  return page;
+}
+
+const api = async (path, init) => {
+  const r = await fetch(base + path, init);
+  const text = await r.text();
+  return { status: r.status, text, json: text ? JSON.parse(text) : null };
+};
+const post = (path, body) => api(path, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: typeof body === 'string' ? body : JSON.stringify(body) });
+async function submit(spec) {
+  const r = await post('/experiments', spec);
+  assert.equal(r.status, 201, r.text);
+  return r.json.id;
+}
+const toEnd = async (id) => { await (await fetch(`${base}/experiments/${id}/events`)).text(); };
+async function until(fn, what, ms = 30000) {
+  const end = Date.now() + ms;
+  for (;;) {
+    const v = await fn();
+    if (v) return v;
+    if (Date.now() > end) throw new Error(`timed out waiting for ${what}`);
+    await new Promise((r) => setTimeout(r, 50));
+  }
+}
+const speedSpec = (name, seed) => ({ kind: 'speed', name, seed, params: { controllers: ['A'], active_speeds: [0.5, 1], trials: 4, duration: 20 } });
+
+async function noSidewaysScroll(page, what) {
+  const [scroll, width] = await page.evaluate(() => [document.documentElement.scrollWidth, window.innerWidth]);
+  assert.ok(scroll <= width + 1, `${what}: ${scroll} px wide on a ${width} px screen`);
+}
+
+test('an empty list says what to do, and Plotly is not loaded for it', async () => {
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open('/#/experiments', viewport);
+    await page.waitForSelector('#empty');
+    assert.match(await page.textContent('#empty'), /No experiment yet: submit one or pick a preset/);
+    assert.equal(await page.$$eval('#empty a', (as) => as.length), 2);
+    assert.equal(await page.evaluate(() => performance.getEntriesByType('resource').filter((r) => r.name.includes('plotly')).length), 0);
+    assert.equal(await page.title(), 'Experiments · herdlab');
+    assert.equal(await page.getAttribute('nav a[href="#/experiments"]', 'aria-current'), 'page');
+    await page.done();
+  }
+});
+
+test('the list is sorted on the server, across pages, with aria-sort on the header', async () => {
+  // 22 experiments: by name, "eval A+P" (submitted last) comes right before "eval P" (first)
+  const ids = [await submit({ kind: 'evaluation', name: 'eval P', params: { trials: 1, duration: 1 } })];
+  for (let i = 0; i < 20; i++) ids.push(await submit({ kind: 'evaluation', name: `zz ${String(i).padStart(2, '0')}`, params: { trials: 1, duration: 1 } }));
+  ids.push(await submit({ kind: 'evaluation', name: 'eval A+P', params: { trials: 1, duration: 1 } }));
+  for (const id of ids) await toEnd(id);
+  const page = await open('/#/experiments');
+  await page.waitForSelector('table.experiments');
+  assert.equal(await page.getAttribute('th[data-sort=created]', 'aria-sort'), 'descending');
+  await page.click('th[data-sort=name] button');
+  await page.waitForFunction(() => document.querySelector('th[data-sort=name]')?.getAttribute('aria-sort') === 'ascending');
+  assert.match(page.url(), /sort=name&order=asc/);
+  const names = await page.$$eval('table.experiments tbody td.name a', (as) => as.map((a) => a.textContent));
+  assert.deepEqual(names.slice(0, 2), ['eval A+P', 'eval P']);
+  assert.equal(names.length, 20);
+  assert.equal(await page.getAttribute('th[data-sort=created]', 'aria-sort'), 'none');
+  // again: descending
+  await page.click('th[data-sort=name] button');
+  await page.waitForFunction(() => document.querySelector('th[data-sort=name]')?.getAttribute('aria-sort') === 'descending');
+  assert.equal(await page.textContent('table.experiments tbody tr:first-child td.name a'), 'zz 19');
+  // the summary columns and the table as CSV
+  const csv = await page.evaluate(async () => (await fetch(document.querySelector('#list-csv').href)).text());
+  assert.equal(csv.split('\n')[0], 'id,name,kind,status,done,total,created_at,started_at,finished_at,duration_s,estimate_s,mean_success,completed_share');
+  assert.equal(csv.trim().split('\n').length, 21);
+  assert.equal(await page.getAttribute('#list-csv', 'download'), 'experiments.csv');
+  await page.done();
+});
+
+test('bulk delete removes the experiments ticked', async () => {
+  const a = await submit({ kind: 'evaluation', name: 'to delete 1', params: { trials: 1, duration: 1 } });
+  const b = await submit({ kind: 'evaluation', name: 'to delete 2', params: { trials: 1, duration: 1 } });
+  await toEnd(a); await toEnd(b);
+  const page = await open('/#/experiments?name=to%20delete');
+  await page.waitForSelector(`tr[data-id="${a}"]`);
+  await page.check(`tr[data-id="${a}"] input.pick`);
+  await page.check(`tr[data-id="${b}"] input.pick`);
+  await page.click('#bulk-delete');
+  await page.waitForSelector('#empty');
+  assert.equal((await api(`/experiments/${a}`)).status, 404);
+  assert.equal((await api(`/experiments/${b}`)).status, 404);
+  await page.done();
+});
+
+test('on a phone the list is one card per experiment with its actions in view', async () => {
+  const page = await open('/#/experiments', PHONE);
+  await page.waitForSelector('table.experiments');
+  await noSidewaysScroll(page, 'list');
+  const rects = await page.$$eval('table.experiments tbody tr', (trs) => trs.slice(0, 3).map((tr) => {
+    const buttons = [...tr.querySelectorAll('td.actions a, td.actions button')].map((b) => b.getBoundingClientRect());
+    return { row: tr.getBoundingClientRect().width, actions: buttons.map((r) => [r.left, r.right, r.width]) };
+  }));
+  for (const r of rects) {
+    assert.ok(r.row <= 390, `a card ${r.row} px wide`);
+    assert.ok(r.actions.length >= 2);
+    for (const [left, right, width] of r.actions) assert.ok(left >= 0 && right <= 390 && width > 0, `an action at ${left}–${right}`);
+  }
+  await page.done();
+});
+
+test('the preset picker fills the form, shows that preset\'s estimate and stays selected', async () => {
+  const { presets } = (await api('/presets')).json;
+  const noise = presets.find((p) => p.name === 'noise' && p.quick);
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open('/#/new', viewport);
+    await page.waitForSelector('#f-preset option[value="noise:quick"]', { state: 'attached' });
+    await page.selectOption('#f-preset', 'noise:quick');
+    await page.waitForSelector('#f-levels');
+    const want = `${noise.estimate.trials.toLocaleString('en')} trials`;
+    await page.waitForFunction((w) => document.querySelector('#estimate')?.textContent.startsWith(w), want);
+    assert.equal(await page.$eval('#f-preset', (s) => s.value), 'noise:quick');
+    assert.equal(await page.isChecked('#f-quick'), true);
+    assert.equal(await page.inputValue('#f-levels'), noise.spec.params.levels.join(', '));
+    assert.equal(await page.inputValue('#f-name'), noise.spec.name);
+    assert.equal(await page.$eval('#f-kind', (s) => s.value), 'noise');
+    await noSidewaysScroll(page, 'new');
+    await page.done();
+  }
+});
+
+test('the form: errors next to their fields with aria-invalid, focus on the first, and a confirmation above 10 minutes', async () => {
+  const page = await open('/#/new?kind=ratio');
+  await page.waitForSelector('#f-trials');
+  assert.equal(await page.title(), 'New experiment · herdlab');
+  await page.fill('#f-name', '');
+  await page.fill('#f-trials', '0');
+  await page.click('#f-submit');
+  await page.waitForFunction(() => document.querySelector('#f-trials')?.getAttribute('aria-invalid') === 'true');
+  assert.match(await page.textContent('#p-trials'), /must be an integer in \[1, 1000000\]/);
+  assert.match(await page.getAttribute('#f-trials', 'aria-describedby'), /p-trials/);
+  assert.match(await page.textContent('#p-name'), /\S/);
+  assert.equal(await page.getAttribute('#f-name', 'aria-invalid'), 'true');
+  assert.equal(await page.evaluate(() => document.activeElement.id), 'f-name');
+  // the published scale (about 27 min here): asked first
+  await page.fill('#f-name', 'ratio at full scale');
+  await page.fill('#f-trials', '100');
+  await page.waitForFunction(() => !document.querySelector('[aria-invalid=true]'));
+  await page.click('#f-submit');
+  await page.waitForSelector('#confirm:not([hidden]) #f-confirm');
+  assert.match(page.url(), /#\/new/);
+  assert.match(await page.textContent('#confirm'), /Queue it anyway/);
+  await page.click('#f-confirm');
+  await page.waitForURL(/#\/experiment\?id=\d+/);
+  const id = Number(new URL(page.url().replace('#/', '')).searchParams.get('id'));
+  await post(`/experiments/${id}/cancel`, {});
+  // a kind switch keeps what was typed
+  await page.goto(`${base}/#/new?kind=speed`);
+  await page.waitForSelector('#f-trials');
+  await page.fill('#f-trials', '7');
+  await page.click('#f-quick');
+  await page.waitForFunction(() => document.querySelector('#f-quick')?.checked);
+  assert.equal(await page.inputValue('#f-trials'), '7');
+  await page.done();
+});
+
+test('a seed above 2^53 is kept exact from the form to the run page', async () => {
+  const page = await open('/#/new?kind=evaluation&quick=1');
+  await page.waitForSelector('#f-seed');
+  await page.fill('#f-seed', BIG_SEED);
+  await page.fill('#f-trials', '1');
+  await page.fill('#f-duration', '2');
+  await page.click('#f-submit');
+  await page.waitForURL(/#\/experiment\?id=\d+/);
+  const id = new URL(page.url().replace('#/', '')).searchParams.get('id');
+  assert.match((await api(`/experiments/${id}`)).text, new RegExp(`"seed":${BIG_SEED}[,}]`));
+  await page.waitForSelector('table.spec');
+  assert.ok((await page.$$eval('table.spec tr', (trs) => trs.map((t) => t.textContent))).includes(`seed${BIG_SEED}`));
+  // and in a replay: the request carries the seed digit for digit
+  const sent = [];
+  page.on('request', (r) => { if (r.url().endsWith('/trials')) sent.push(r.postData()); });
+  await page.goto(`${base}/#/replay?controller=A%2BP&seed=${BIG_SEED}&duration=5`);
+  await page.waitForFunction(() => document.querySelector('#r-play')?.disabled === false);
+  assert.equal(await page.inputValue('#r-seed'), BIG_SEED);
+  assert.match(sent[0], new RegExp(`"seed":${BIG_SEED}[,}]`));
+  await page.done();
+});
+
+test('the replay fits every frame, has a scale bar and draws sensor cones', async () => {
+  for (const viewport of [DESKTOP, PHONE]) {
+    // the case of the issue: 300 s of A+P, seed 3 (284 of 3001 frames had a body off the canvas)
+    const page = await open('/#/replay?controller=A%2BP&shepherds=3&active=5&passive=5&seed=3&duration=300', viewport);
+    await page.waitForFunction(() => document.querySelector('#r-play')?.disabled === false, null, { timeout: 30000 });
+    assert.equal(await page.$eval('canvas', (c) => c.dataset.offCanvas), '0');
+    const cm = Number(await page.$eval('canvas', (c) => c.dataset.scaleCm));
+    assert.ok([1, 2, 5].includes(cm / 10 ** Math.floor(Math.log10(cm))), `scale bar of ${cm} cm`);
+    // cones: translucent pixels in a reading's colour (a ray would leave none)
+    const translucent = await page.$eval('canvas', (c) => {
+      const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+      let n = 0;
+      for (let i = 0; i < d.length; i += 4) if (d[i + 3] > 0 && d[i + 3] < 255) n++;
+      return n;
+    });
+    assert.ok(translucent > 100, `${translucent} translucent pixels`);
+    await noSidewaysScroll(page, 'replay');
+    await page.done();
+  }
+});
+
+test('a run page: every trial links to its exact replay, the world diff, clone into the form, partial cells', async () => {
+  const id = await submit({ kind: 'ratio', name: 'wide sensor', seed: 5, world: { sensor_half_angle: 5 },
+    params: { controllers: ['A'], active_counts: [0, 10], trials: 3, duration: 20 } });
+  await toEnd(id);
+  const page = await open(`/#/experiment?id=${id}&cell=1`);
+  await page.waitForSelector('table.trials');
+  assert.equal(await page.title(), `wide sensor · experiment ${id} · herdlab`);
+  const hrefs = await page.$$eval('table.trials a.replay', (as) => as.map((a) => a.getAttribute('href')));
+  assert.deepEqual(hrefs, [0, 1, 2].map((i) => `#/replay?experiment=${id}&cell=1&trial=${i}`));
+  assert.deepEqual(await page.$$eval('tr[data-path=sensor_half_angle] td', (tds) => tds.map((t) => t.textContent)), ['2.5', '5']);
+  assert.equal(await page.$$eval('table.world-diff tbody tr', (t) => t.length), 1);
+  // every cell row links to its trials
+  assert.deepEqual(await page.$$eval('table.cells tbody a', (as) => as.map((a) => a.getAttribute('href'))),
+    [0, 1].map((c) => `#/experiment?id=${id}&cell=${c}`));
+  // box plots from the trials: every completed trial is a point of its box, the never-completed counted on it
+  const { trials } = (await api(`/experiments/${id}/trials`)).json;
+  await page.waitForSelector('[data-plot=completion] .main-svg');
+  const drawn = await page.$eval('[data-plot=completion]', (d) => ({ y: d.data.flatMap((t) => t.y), notes: d.layout.annotations.map((a) => a.text), q1: d.data.some((t) => t.q1) }));
+  assert.equal(drawn.y.length, trials.filter((t) => t.completion_time != null).length);
+  assert.equal(drawn.q1, false, 'boxes come from the trials, not from quartiles');
+  assert.deepEqual(drawn.notes, [0, 1].map((c) => `never ${trials.filter((t) => t.cell === c && t.completion_time == null).length}`));
+  assert.deepEqual(await page.$$eval('[data-plot=completion] .xtitle, [data-plot=completion] .ytitle', (x) => x.map((t) => t.textContent)),
+    ['active elements n_a', 'completion time (s)']);
+  // the exact replay of trial 2 (any index, not only 0)
+  await page.click('table.trials tr[data-trial="2"] a.replay');
+  await page.waitForSelector('#r-check');
+  assert.match(await page.textContent('#r-check'), /reproduces the stored outcome exactly/);
+  assert.equal(await page.inputValue('#r-seed'), trials.find((t) => t.cell === 1 && t.trial === 2).seed);
+  assert.equal(await page.inputValue('#r-active'), '10');
+  // clone into the form
+  await page.goto(`${base}/#/experiment?id=${id}`);
+  await page.click('#x-clone');
+  await page.waitForSelector('#f-world');
+  assert.equal(await page.inputValue('#f-name'), 'wide sensor (clone)');
+  assert.equal(await page.inputValue('#f-trials'), '3');
+  assert.equal(await page.inputValue('#f-seed'), '5');
+  assert.deepEqual(JSON.parse(await page.inputValue('#f-world')), { sensor_half_angle: 5 });
+  await page.done();
+});
+
+test('a cancelled experiment shows the cells it has trials of; the duration in the list is live', async () => {
+  const id = await submit({ kind: 'ratio', name: 'cancel me', params: { controllers: ['A'], active_counts: [0, 10], trials: 400, duration: 60 } });
+  await until(async () => (await api(`/experiments/${id}`)).json.status === 'running', 'running');
+  const list = await open('/#/experiments');
+  const cell = `tr[data-id="${id}"] td.duration`;
+  await list.waitForSelector(cell);
+  const first = await list.textContent(cell);
+  await list.waitForFunction(([sel, was]) => document.querySelector(sel)?.textContent !== was, [cell, first], { timeout: 10000 });
+  await list.done();
+  await until(async () => (await api(`/experiments/${id}`)).json.progress.done >= 5, '5 trials');
+  await post(`/experiments/${id}/cancel`, {});
+  await until(async () => (await api(`/experiments/${id}`)).json.status === 'cancelled', 'cancelled');
+  const rows = (await api(`/experiments/${id}/trials.csv`)).text.trim().split('\n').length - 1;
+  const page = await open(`/#/experiment?id=${id}`);
+  await page.waitForSelector('table.cells');
+  const shown = await page.$$eval('table.cells tbody tr', (trs) => trs.map((t) => t.textContent));
+  assert.ok(shown.length >= 1);
+  assert.ok(shown.some((t) => /of 400 \(partial\)/.test(t)), shown.join(' | '));
+  const counted = await page.$$eval('table.cells tbody tr td:nth-child(7)', (tds) => tds.reduce((s, t) => s + parseInt(t.textContent, 10), 0));
+  assert.equal(counted, rows);
+  assert.match(await page.textContent('#x-status'), /^cancelled/);
+  assert.ok(await page.$('#x-resume'));
+  await page.done();
+});
+
+test('plots: no cloud upload, no logo, titles clear of the toolbar, toolbars out of the tab order', async () => {
+  const id = await submit({ kind: 'noise', name: 'noise panels', params: { controllers: ['A'], scenarios: ['passive'], levels: [0, 1], trials: 1, duration: 5 } });
+  await toEnd(id);
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open(`/#/experiment?id=${id}`, viewport);
+    await page.waitForSelector('.plot .main-svg');
+    await page.hover('.plot');
+    assert.equal(await page.$$eval('.modebar-btn', (b) => b.filter((x) => /share|cloud|chart studio/i.test(x.getAttribute('data-title') || '')).length), 0);
+    assert.equal(await page.$$eval('.modebar-btn--logo', (b) => b.length), 0);
+    assert.ok(await page.$$eval('.modebar-btn', (b) => b.length) > 0);
+    assert.equal(await page.$$eval('.modebar-btn', (b) => b.filter((x) => x.getAttribute('tabindex') !== '-1').length), 0);
+    const overlaps = await page.$$eval('.plot', (plots) => plots.filter((p) => {
+      const t = p.querySelector('.gtitle')?.getBoundingClientRect(), m = p.querySelector('.modebar')?.getBoundingClientRect();
+      return t && m && m.width > 0 && t.left < m.right && m.left < t.right && t.top < m.bottom && m.top < t.bottom;
+    }).length);
+    assert.equal(overlaps, 0, 'a toolbar covers a title');
+    assert.equal(await page.getAttribute('.plot', 'role'), 'img');
+    assert.match(await page.getAttribute('.plot', 'aria-label'), /success/);
+    // on a phone no table loses columns: every header and cell of the cells table is shown
+    const hidden = await page.$$eval('table.cells th, table.cells td', (cs) => cs.filter((c) => getComputedStyle(c).display === 'none').length);
+    assert.equal(hidden, 0);
+    assert.ok(await page.$$eval('table.cells thead th', (t) => t.map((x) => x.textContent)).then((h) => h.includes('noise_goal') && h.includes('noise_element')));
+    await noSidewaysScroll(page, 'noise results');
+    await page.done();
+  }
+});
+
+test('"Replay it" from an evolution uses its scenario and the exact controller; its table keeps I=3 on a phone', async () => {
+  const id = await submit({ kind: 'evolution', name: 'evo active', params: { scenario: 'active', generations: 1, population: 4, trials: 1, duration: 5, runs: 2, post_evaluations: 2 } });
+  await toEnd(id);
+  const results = (await api(`/experiments/${id}/results`)).json;
+  const values = results.final_controller.values;
+  const page = await open(`/#/experiment?id=${id}`, PHONE);
+  await page.waitForSelector('table.controller');
+  assert.ok(await page.$eval('table.controller', (t) => [...t.querySelectorAll('th')].some((th) => th.textContent === 'I=3' && getComputedStyle(th).display !== 'none')));
+  assert.equal(await page.$$eval('table.runs tr.chosen', (t) => t.length), 1);
+  const fresh = new URLSearchParams((await page.getAttribute('#x-replay-fresh', 'href')).split('?')[1]);
+  assert.deepEqual(fresh.get('controller').split(',').map(Number), values);  // every digit, not 4 decimals
+  assert.equal(fresh.get('active'), '10');
+  assert.equal(fresh.get('passive'), '0');
+  await page.click('#x-replay-post');
+  await page.waitForSelector('#r-check');
+  assert.match(await page.textContent('#r-check'), /exactly/);
+  assert.equal(await page.inputValue('#r-active'), '10');
+  assert.equal(await page.inputValue('#r-passive'), '0');
+  assert.deepEqual((await page.inputValue('#r-controller')).split(',').map(Number), values);
+  await page.done();
+});
+
+test('compare: real links that wrap on a phone, statistics per cell, and kinds that cannot be mixed', async () => {
+  const a = await submit(speedSpec('speed one', 1)), b = await submit(speedSpec('speed two', 2));
+  await toEnd(a); await toEnd(b);
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open(`/#/compare?ids=${a},${b}`, viewport);
+    await page.waitForSelector('#c-stats table.stats');
+    const anchors = await page.$$eval('#c-links a', (as) => as.map((x) => x.getAttribute('href')));
+    assert.deepEqual(anchors, [`#/experiment?id=${a}`, `/experiments/${a}/trials.csv`, `#/experiment?id=${b}`, `/experiments/${b}/trials.csv`]);
+    await noSidewaysScroll(page, 'compare');
+    const stats = (await api(`/compare?ids=${a},${b}`)).json;
+    assert.equal(await page.$$eval('table.stats tbody tr', (t) => t.length), stats.cells.length);
+    assert.deepEqual(await page.$$eval('table.stats td.p', (t) => t.map((x) => x.textContent)), stats.cells.map((c) => c.mann_whitney_p.toPrecision(3)));
+    assert.equal(await page.getAttribute('#c-stats-csv', 'href'), `/compare?ids=${a},${b}&format=csv`);
+    await page.waitForSelector('[data-plot=stats-success] .main-svg');
+    await page.done();
+  }
+  const evo = (await api('/experiments?kind=evolution')).json.experiments[0].id;
+  const page = await open(`/#/compare?ids=${a},${evo}`);
+  await page.waitForSelector('#c-stats .note');
+  assert.match(await page.textContent('#c-note'), /cannot be drawn on one axis/);
+  assert.equal(await page.$$eval('.barlayer', (b) => b.length), 0);
+  assert.match(await page.textContent('#c-stats'), /evolution/);
+  await page.done();
+});
+
+test('Plotly is sent gzipped and revalidated; text has 4.5:1 contrast', async () => {
+  const id = (await api('/experiments?kind=speed')).json.experiments[0].id;
+  const page = await open(`/#/experiment?id=${id}`);
+  await page.waitForSelector('.plot .main-svg');
+  const plotly = await page.evaluate(() => performance.getEntriesByType('resource').find((r) => r.name.endsWith('/vendor/plotly.min.js')));
+  assert.ok(plotly.encodedBodySize > 0 && plotly.encodedBodySize < plotly.decodedBodySize / 2, `${plotly.encodedBodySize} of ${plotly.decodedBodySize} bytes`);
+  const r = await fetch(`${base}/vendor/plotly.min.js`, { headers: { 'Accept-Encoding': 'gzip' } });
+  assert.equal(r.headers.get('content-encoding'), 'gzip');
+  assert.match(r.headers.get('cache-control'), /max-age/);
+  const again = await fetch(`${base}/vendor/plotly.min.js`, { headers: { 'Accept-Encoding': 'gzip', 'If-None-Match': r.headers.get('etag') } });
+  assert.equal(again.status, 304);
+  // status colours, muted and error text against white
+  const ratios = await page.evaluate(() => {
+    const lum = (rgb) => {
+      const [r, g, b] = rgb.match(/\d+/g).slice(0, 3).map((v) => { const c = Number(v) / 255; return c <= 0.03928 ? c / 12.92 : ((c + 0.055) / 1.055) ** 2.4; });
+      return 0.2126 * r + 0.7152 * g + 0.0722 * b;
+    };
+    const out = {};
+    for (const cls of ['status-done', 'status-failed', 'status-running', 'status-cancelled', 'problem', 'help']) {
+      const e = document.createElement('span');
+      e.className = cls;
+      e.textContent = 'x';
+      document.body.append(e);
+      out[cls] = (1.05) / (lum(getComputedStyle(e).color) + 0.05);
+      e.remove();
+    }
+    return out;
+  });
+  for (const [cls, ratio] of Object.entries(ratios)) assert.ok(ratio >= 4.5, `${cls}: ${ratio.toFixed(2)}:1`);
+  await page.done();
+});

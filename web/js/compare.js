@@ -1,0 +1,126 @@
+// #/compare?ids=3,5: experiments side by side. One trace per experiment, cell by cell (or
+// for evolutions the best F over generations), a table of the parameters in which their
+// specs differ, and for two experiments the statistics of GET /compare per cell: success
+// with its Wilson 95 % interval, median completion with its bootstrap 95 % interval, and
+// the Mann-Whitney U test. #/compare?controllers=A,P runs controllers on the same trials.
+import { el, fmt, getJson, plotly, postJson, problemText } from './api.js';
+import { flatten } from './experiment.js';
+import { AXIS, COLOURS, layout, react } from './plots.js';
+import { go, params, viewSetter } from './view.js';
+
+const label = (vars) => Object.entries(vars).filter(([, v]) => v !== null).map(([k, v]) => `${k}=${v}`).join(' ');
+
+function specDiff(all) {
+  const flat = all.map(({ e }) => flatten({ seed: e.spec.seed, params: e.spec.params, world: e.spec.world }));
+  const keys = [...new Set(flat.flatMap(Object.keys))].filter((k) => new Set(flat.map((f) => JSON.stringify(f[k]))).size > 1);
+  if (!keys.length) return el('p', { class: 'help' }, 'Their specs are the same but for the name.');
+  const show = (v) => (v === undefined ? '—' : typeof v === 'object' ? JSON.stringify(v) : String(v));
+  return el('table', { class: 'spec-diff', 'aria-label': 'parameters that differ' },
+    el('thead', {}, el('tr', {}, el('th', { scope: 'col' }, 'parameter'), all.map(({ e }) => el('th', { scope: 'col' }, `#${e.id}`)))),
+    el('tbody', {}, keys.map((k) => el('tr', {}, el('th', { scope: 'row' }, k), flat.map((f) => el('td', {}, show(f[k])))))));
+}
+
+function statsTable(stats) {
+  const [a, b] = stats.experiments;
+  const ci = (x) => (x ? `[${x.map((v) => (v == null ? 'never' : fmt(v))).join(', ')}]` : '');
+  return el('table', { class: 'stats', 'aria-label': 'statistics per cell' },
+    el('thead', {}, el('tr', {}, ['cell', `success ${a.label} [95 % CI]`, `success ${b.label} [95 % CI]`, `median completion ${a.label} (s) [95 % CI]`,
+      `median completion ${b.label} (s) [95 % CI]`, 'Mann–Whitney U', 'p (two-sided)'].map((h) => el('th', { scope: 'col' }, h)))),
+    el('tbody', {}, stats.cells.map((c) => el('tr', {}, el('td', {}, label(c.vars)),
+      el('td', {}, `${fmt(c.a.mean_success)} ${ci(c.a.success_ci95)}`), el('td', {}, `${fmt(c.b.mean_success)} ${ci(c.b.success_ci95)}`),
+      el('td', {}, `${c.a.completion_median == null ? 'never' : fmt(c.a.completion_median, 1)} ${ci(c.a.completion_median_ci95)}`),
+      el('td', {}, `${c.b.completion_median == null ? 'never' : fmt(c.b.completion_median, 1)} ${ci(c.b.completion_median_ci95)}`),
+      el('td', { class: 'u' }, fmt(c.mann_whitney_u, 1)), el('td', { class: 'p' }, c.mann_whitney_p == null ? '—' : c.mann_whitney_p.toPrecision(3))))));
+}
+
+function drawStats(stats, container) {
+  const x = stats.cells.map((c) => label(c.vars) || 'all');
+  const side = (s, i, name) => ({ type: 'bar', name, x, y: stats.cells.map((c) => c[s].mean_success), marker: { color: COLOURS[i] },
+    error_y: { type: 'data', symmetric: false, array: stats.cells.map((c) => c[s].success_ci95[1] - c[s].mean_success),
+      arrayminus: stats.cells.map((c) => c[s].mean_success - c[s].success_ci95[0]), visible: true } });
+  const [a, b] = stats.experiments;
+  const success = el('div', { class: 'plot', 'data-plot': 'stats-success' });
+  const median = el('div', { class: 'plot', 'data-plot': 'stats-median' });
+  container.append(success, median);
+  react(success, [side('a', 0, a.label), side('b', 1, b.label)], layout('success per cell, 95 % Wilson interval',
+    { barmode: 'group', yaxis: { range: [0, 1], title: AXIS.success }, xaxis: { title: 'cell', automargin: true } }));
+  // the median's interval; an end that is "never" is drawn to the top of the axis
+  const top = Math.max(1, ...stats.cells.flatMap((c) => [c.a, c.b].flatMap((s) => [s.completion_median, ...s.completion_median_ci95]).filter((v) => v != null))) * 1.1;
+  const med = (s, i, name) => ({ type: 'scatter', mode: 'markers', name, x, marker: { color: COLOURS[i], size: 9 },
+    y: stats.cells.map((c) => c[s].completion_median ?? top),
+    error_y: { type: 'data', symmetric: false, visible: true,
+      array: stats.cells.map((c) => (c[s].completion_median_ci95[1] ?? top) - (c[s].completion_median ?? top)),
+      arrayminus: stats.cells.map((c) => (c[s].completion_median ?? top) - (c[s].completion_median_ci95[0] ?? top)) } });
+  react(median, [med('a', 0, a.label), med('b', 1, b.label)], layout('median completion time, 95 % bootstrap interval (top: never)',
+    { yaxis: { title: AXIS.completion, range: [0, top * 1.05] }, xaxis: { title: 'cell', automargin: true }, scattermode: 'group' }));
+}
+
+export async function compareView() {
+  const setView = viewSetter('Compare');
+  const p = params();
+  const ids = (p.ids || '').split(',').filter(Boolean);
+  const plot = el('div', { class: 'plot', 'data-plot': 'compare' });
+  // controllers: the same trials (seeds) for each, through POST /trials
+  const ctlInput = el('input', { id: 'c-controllers', value: p.controllers || 'A, P, A+P', 'aria-label': 'controllers to compare' });
+  const ctlForm = el('form', { class: 'toolbar', onsubmit: (e) => { e.preventDefault(); go('compare', { controllers: ctlInput.value }); } },
+    el('label', {}, 'Controllers (names, or 8 values separated by ;)', ctlInput), el('button', { type: 'submit', id: 'c-go' }, 'Compare controllers'));
+  const problem = el('div', { class: 'problem', role: 'alert' });
+  if (!ids.length) {
+    if (!setView(el('h1', {}, 'Compare'), el('p', { class: 'help' }, 'Tick experiments in the list to compare them, or compare controllers on 10 trials of 3 shepherds, 5 + 5 elements, 600 s:'),
+      ctlForm, problem, plot)) return;
+    if (!p.controllers) return;
+    const names = p.controllers.split(',').map((c) => c.trim()).filter(Boolean);
+    try {
+      const [runs] = await Promise.all([Promise.all(names.map((c) => postJson('/trials', { controller: c.includes(';') ? c.split(';').map(Number) : c, trials: 10, duration: 600, seed: 1 }))), plotly()]);
+      react(plot, [
+        { type: 'bar', name: 'mean success', x: names, y: runs.map((r) => r.mean_success), error_y: { type: 'data', array: runs.map((r) => r.std_success), visible: true }, marker: { color: COLOURS[0] } },
+        { type: 'bar', name: 'completed (of 10)', x: names, y: runs.map((r) => r.completed / 10), marker: { color: COLOURS[1] } }],
+      layout('controllers on the same 10 trials', { barmode: 'group', yaxis: { range: [0, 1], title: 'fraction' }, xaxis: { title: 'controller' } }));
+    } catch (err) {
+      problem.textContent = problemText(err);
+    }
+    return;
+  }
+  const [all] = await Promise.all([Promise.all(ids.map(async (id) => ({ e: await getJson(`/experiments/${encodeURIComponent(id)}`), r: await getJson(`/experiments/${encodeURIComponent(id)}/results`) }))), plotly()]);
+  const kinds = new Set(all.map((x) => x.e.kind));
+  const evo = kinds.has('evolution');
+  const mixed = evo && kinds.size > 1;
+  const note = el('p', { class: 'note', id: 'c-note' }, mixed
+    ? `These cannot be drawn on one axis: an evolution's result is F over generations (log scale), the ${[...kinds].filter((k) => k !== 'evolution').join(', ')} experiments' is success per cell. Compare evolutions with evolutions, or the evolved controller in an evaluation.`
+    : kinds.size > 1 ? `different kinds (${[...kinds].join(', ')}): cells are matched by the variables they share` : '');
+  // real links, one per line on a phone
+  const links = el('ul', { class: 'links', id: 'c-links' }, all.map(({ e }) => el('li', {}, el('a', { href: `#/experiment?id=${e.id}` }, `${e.name} (#${e.id}, ${e.kind})`), ' · ',
+    el('a', { href: `/experiments/${e.id}/trials.csv`, download: '' }, 'trials.csv'))));
+  const stats = el('section', { id: 'c-stats' });
+  if (!setView(el('h1', {}, 'Compare'), links, note, el('h2', {}, 'Parameters that differ'), el('div', { class: 'table-wrap' }, specDiff(all)), mixed ? '' : plot, stats)) return;
+  if (!mixed) {
+    const traces = all.map(({ e, r }, i) => {
+      if (e.kind === 'evolution') {
+        const best = new Map();
+        for (const g of r.generations || []) best.set(g.generation, Math.min(best.get(g.generation) ?? Infinity, g.best));
+        return { x: [...best.keys()], y: [...best.values()], name: `${e.name} (#${e.id})`, mode: 'lines', line: { color: COLOURS[i % COLOURS.length] } };
+      }
+      return { type: 'bar', x: (r.cells || []).map((c) => label(c.vars)), y: (r.cells || []).map((c) => c.mean_success), name: `${e.name} (#${e.id})`, marker: { color: COLOURS[i % COLOURS.length] } };
+    });
+    react(plot, traces, layout(evo ? 'best F over generations' : 'success per cell', { barmode: 'group', margin: { l: 60, r: 15, t: 62, b: 120 },
+      yaxis: evo ? { type: 'log', title: AXIS.F, dtick: 1, exponentformat: 'power' } : { range: [0, 1], title: AXIS.success }, xaxis: { title: evo ? AXIS.generation : 'cell', automargin: true } }));
+  }
+  if (ids.length !== 2) {
+    stats.append(el('p', { class: 'help' }, 'Tick exactly two experiments for the statistics of each cell.'));
+    return;
+  }
+  try {
+    const s = await getJson(`/compare?ids=${ids.join(',')}`);
+    stats.append(el('h2', {}, 'Statistics per cell'),
+      s.notes.map((n) => el('p', { class: 'note' }, n)),
+      s.cells.length ? [el('div', { class: 'table-wrap' }, statsTable(s)), el('p', {}, el('a', { id: 'c-stats-csv', href: `/compare?ids=${ids.join(',')}&format=csv`, download: '' }, 'these statistics as CSV'))] : '',
+      el('p', { class: 'help' }, 'Success: the mean over trials with a Wilson score interval (n = trials); median completion: never-completed trials count as infinitely late, percentile bootstrap of 2,000 resamples; Mann–Whitney U of completion times, two-sided (exact without ties up to 25 trials a side, otherwise normal with tie correction).'));
+    if (s.cells.length) {
+      const plots = el('div', { class: 'plots' });
+      stats.append(plots);
+      drawStats(s, plots);
+    }
+  } catch (err) {
+    stats.append(el('p', { class: 'problem' }, problemText(err)));
+  }
+}

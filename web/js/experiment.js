@@ -1,0 +1,148 @@
+// #/experiment?id=N: the one page of an experiment. Its status with a progress bar and
+// ETA that move, timestamps, actions (cancel, resume, delete, clone into the form), the
+// resolved spec with the world's overrides as a diff from the defaults, the plots, the
+// cells (or an evolution's runs, the chosen one marked), and the trials of a cell, each
+// with a link to its exact replay (#/replay?experiment=N&cell=C&trial=I).
+import { del, el, fmt, fmtDuration, getJson, plotly, postJson, problemText } from './api.js';
+import { cellTable, controllerTable, draw } from './plots.js';
+import { go, hashOf, onLeave, params, viewSetter } from './view.js';
+
+// {a: {b: 1}} -> {"a.b": 1}
+export function flatten(obj, prefix = '', out = {}) {
+  for (const [k, v] of Object.entries(obj || {})) {
+    const path = prefix ? `${prefix}.${k}` : k;
+    if (v && typeof v === 'object' && !Array.isArray(v)) flatten(v, path, out);
+    else out[path] = v;
+  }
+  return out;
+}
+const show = (v) => (v == null ? '—' : typeof v === 'object' ? JSON.stringify(v) : String(v));
+
+let defaultWorld = null;  // today's defaults, from a dry run
+async function worldDefaults() {
+  if (!defaultWorld) defaultWorld = postJson('/experiments?dry_run=true', { kind: 'evaluation', params: { trials: 1, duration: 1 } }).then((r) => flatten(r.resolved.world));
+  return defaultWorld;
+}
+
+async function specSection(e) {
+  const spec = e.spec;
+  const rows = [['kind', e.kind], ['seed', spec.seed], ...Object.entries(spec.params || {})];
+  const params = el('table', { class: 'spec', 'aria-label': 'resolved parameters' },
+    el('thead', {}, el('tr', {}, el('th', { scope: 'col' }, 'parameter'), el('th', { scope: 'col' }, 'value'))),
+    el('tbody', {}, rows.map(([k, v]) => el('tr', {}, el('th', { scope: 'row' }, k), el('td', { class: 'value' }, show(v))))));
+  const defaults = await worldDefaults().catch(() => ({}));
+  const mine = flatten(spec.world);
+  const changed = Object.keys(mine).filter((k) => JSON.stringify(mine[k]) !== JSON.stringify(defaults[k]));
+  const diff = changed.length
+    ? el('table', { class: 'world-diff', 'aria-label': 'world parameters that differ from the defaults' },
+      el('thead', {}, el('tr', {}, ['world parameter', 'default', 'this experiment'].map((h) => el('th', { scope: 'col' }, h)))),
+      el('tbody', {}, changed.map((k) => el('tr', { 'data-path': k }, el('th', { scope: 'row' }, k), el('td', {}, show(defaults[k])), el('td', {}, show(mine[k]))))))
+    : el('p', { class: 'help', id: 'world-same' }, 'The world is the default one (every parameter as today\'s defaults).');
+  return el('details', { class: 'spec', open: true }, el('summary', {}, 'Resolved spec'), el('div', { class: 'table-wrap' }, params),
+    el('h3', {}, 'World: differences from the defaults'), el('div', { class: 'table-wrap' }, diff),
+    el('p', {}, el('a', { href: `/experiments/${e.id}`, download: `experiment-${e.id}.json` }, 'the whole spec as JSON')));
+}
+
+function trialsTable(id, kind, cell, trials) {
+  if (!trials.length) return el('p', {}, `No trial of ${kind === 'evolution' ? 'run' : 'cell'} ${cell} is stored yet.`);
+  return el('table', { class: 'trials', 'aria-label': `trials of ${kind === 'evolution' ? 'run' : 'cell'} ${cell}` },
+    el('thead', {}, el('tr', {}, ['trial', 'seed', 'success', 'completion (s)', 'F', 'replay'].map((h) => el('th', { scope: 'col' }, h)))),
+    el('tbody', {}, trials.map((t) => el('tr', { 'data-trial': t.trial }, el('td', {}, t.trial), el('td', { class: 'seed' }, t.seed), el('td', {}, fmt(t.success)),
+      el('td', {}, t.completion_time == null ? 'never' : fmt(t.completion_time, 1)), el('td', {}, t.fitness.toPrecision(4)),
+      el('td', {}, el('a', { href: hashOf('replay', { experiment: id, cell: t.cell, trial: t.trial }), class: 'replay' }, `replay trial ${t.trial}`))))));
+}
+
+function runsTable(id, results) {
+  const chosen = results.final_controller?.run;
+  const runs = results.runs || [];
+  if (!runs.length) return el('p', {}, 'No run has finished yet.');
+  return el('table', { class: 'runs', 'aria-label': 'runs and their post-evaluation' },
+    el('thead', {}, el('tr', {}, ['run', 'generations', 'stop', 'best F (evolution)', 'post-evaluated F', 'success', 'completed', 'median completion (s)', 'trials'].map((h) => el('th', { scope: 'col' }, h)))),
+    el('tbody', {}, runs.map((r) => {
+      const pe = r.post_evaluation || {};
+      return el('tr', { 'data-run': r.run, class: r.run === chosen ? 'chosen' : '' },
+        el('td', {}, r.run === chosen ? [`${r.run} `, el('strong', {}, '(chosen)')] : r.run), el('td', {}, r.generations), el('td', {}, r.stop_reason),
+        el('td', {}, r.best?.fitness?.toPrecision(4) ?? '—'), el('td', {}, pe.mean_fitness?.toPrecision(4) ?? '—'), el('td', {}, fmt(pe.mean_success)),
+        el('td', {}, pe.completed ?? '—'), el('td', {}, pe.median_completion_time == null ? 'never' : fmt(pe.median_completion_time, 1)),
+        el('td', {}, el('a', { href: hashOf('experiment', { id, cell: r.run }) }, `trials of run ${r.run}`)));
+    })));
+}
+
+export async function experimentView(route) {
+  const p = params();
+  const id = p.id;
+  const setView = viewSetter(`Experiment ${id}`);
+  const e = await getJson(`/experiments/${encodeURIComponent(id)}`);
+  const head = el('p', { class: 'status', id: 'x-status' });
+  const bar = el('progress', { id: 'x-progress', max: e.progress.total, value: e.progress.done, 'aria-label': 'progress' });
+  const times = el('p', { class: 'help', id: 'x-times' });
+  const actions = el('div', { class: 'toolbar actions', id: 'x-actions' });
+  const problem = el('div', { class: 'problem', role: 'alert' });
+  const plots = el('div', { class: 'plots' });
+  const extra = el('div', { id: 'x-extra' });
+  const trialsBox = el('section', { id: 'x-trials' });
+  const csv = ['trials', e.kind === 'evolution' ? 'generations' : 'cells'];
+  const links = el('ul', { class: 'links' }, csv.map((w) => el('li', {}, el('a', { href: `/experiments/${id}/${w}.csv`, download: '' }, `${w}.csv`))),
+    el('li', {}, el('a', { href: `/experiments/${id}/results` }, 'results.json')));
+  const title = el('h1', {}, `${e.name} `, el('small', {}, `(${e.kind}, #${id})`));
+  if (!setView(title, head, bar, times, actions, problem, links, await specSection(e), plots, extra, trialsBox)) return;
+  document.title = `${e.name} · experiment ${id} · herdlab`;
+
+  const act = (label, fn, attrs = {}) => el('button', { type: 'button', ...attrs, onclick: async () => {
+    try { await fn(); } catch (err) { problem.textContent = problemText(err); }
+  } }, label);
+  function drawActions(now) {
+    actions.replaceChildren();
+    if (now.status === 'queued' || now.status === 'running') actions.append(act('Cancel', async () => { await postJson(`/experiments/${id}/cancel`, {}); }, { id: 'x-cancel' }));
+    if (now.status === 'failed' || now.status === 'cancelled') actions.append(act('Resume', async () => { await postJson(`/experiments/${id}/resume`, {}); route(); }, { id: 'x-resume' }));
+    if (['done', 'failed', 'cancelled'].includes(now.status))
+      actions.append(act('Delete', async () => { if (confirm(`Delete experiment ${id}?`)) { await del(`/experiments/${id}`); go('experiments'); } }, { id: 'x-delete' }));
+    actions.append(el('a', { href: hashOf('new', { clone: id }), id: 'x-clone', class: 'button' }, 'Clone into the form'));
+  }
+  await plotly();
+  const boxKinds = e.kind === 'ratio' || e.kind === 'speed';
+  const refresh = async () => {
+    const [now, results, trials] = await Promise.all([getJson(`/experiments/${id}`), getJson(`/experiments/${id}/results`),
+      boxKinds ? getJson(`/experiments/${id}/trials`).then((d) => d.trials) : Promise.resolve([])]);
+    head.textContent = `${now.status}: ${now.progress.done} of ${now.progress.total} trials` +
+      (now.progress.eta_seconds && !['done', 'failed', 'cancelled'].includes(now.status) ? `, about ${fmtDuration(now.progress.eta_seconds)} left` : '') + (now.error ? ` (${now.error})` : '');
+    head.className = `status status-${now.status}`;
+    bar.max = now.progress.total; bar.value = now.progress.done;
+    const t = (label, at) => (at ? `${label} ${new Date(at).toLocaleString()}` : null);
+    times.textContent = [t('created', now.created_at), t('started', now.started_at), t('finished', now.finished_at)].filter(Boolean).join(' · ');
+    drawActions(now);
+    draw(e.kind, results, plots, trials);
+    extra.replaceChildren();
+    const cellHref = (c) => hashOf('experiment', { id, cell: c });
+    if (e.kind === 'evolution') {
+      const fc = results.final_controller;
+      if (fc) {
+        const v = fc.values, cfg = e.spec.params;
+        const counts = { shepherds: cfg.shepherds, active: cfg.active, passive: cfg.passive, duration: cfg.duration };
+        extra.append(el('h2', {}, `Final controller ${fc.name || ''}`), el('div', { class: 'table-wrap' }, controllerTable(v, fc.name)),
+          el('ul', { class: 'links' },
+            el('li', {}, el('a', { id: 'x-replay-post', href: hashOf('replay', { experiment: id, cell: fc.run, trial: 0 }) }, `Replay it: post-evaluation trial 0 of run ${fc.run}`)),
+            el('li', {}, el('a', { id: 'x-replay-fresh', href: hashOf('replay', { controller: v.join(','), ...counts, seed: 1 }) }, `Replay it in a fresh trial (${cfg.active} + ${cfg.passive})`))));
+      }
+      extra.append(el('h2', {}, 'Runs'), el('div', { class: 'table-wrap' }, runsTable(id, results)));
+    } else {
+      extra.append(el('h2', {}, 'Cells'), el('div', { class: 'table-wrap' }, cellTable(results, cellHref)));
+    }
+    if (p.cell != null) {
+      const list = (await getJson(`/experiments/${id}/trials?cell=${encodeURIComponent(p.cell)}`)).trials;
+      trialsBox.replaceChildren(el('h2', { id: 'x-trials-title' }, `Trials of ${e.kind === 'evolution' ? 'run' : 'cell'} ${p.cell}`),
+        el('div', { class: 'table-wrap' }, trialsTable(id, e.kind, Number(p.cell), list)));
+    }
+    return now;
+  };
+  const first = await refresh();
+  if (first.status === 'queued' || first.status === 'running') {
+    // redraw at most once a second while it runs
+    let pending = null;
+    const source = new EventSource(`/experiments/${id}/events`);
+    const soon = () => { if (!pending) pending = setTimeout(() => { pending = null; refresh(); }, 1000); };
+    for (const ev of ['progress', 'generation', 'status']) source.addEventListener(ev, soon);
+    source.addEventListener('end', () => { source.close(); refresh(); });
+    onLeave(() => { source.close(); clearTimeout(pending); });
+  }
+}
