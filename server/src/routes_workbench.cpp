@@ -18,6 +18,7 @@
 #include "api.h"
 #include "herdlab/jobs/compare_stats.h"
 #include "herdlab/jobs/evolution_json.h"
+#include "herdlab/jobs/results.h"
 #include "herdlab/jobs/simulate.h"
 #include "herdlab/jobs/spec.h"
 #include "herdlab/jobs/stats.h"
@@ -181,7 +182,7 @@ Response Api::replayTrial(const Call& c) {
     setup.active = k.active;
     setup.passive = k.passive;
     setup.duration_s = spec->duration_s;
-    vars = k.vars;
+    vars = jobs::cellVars(k);
   }
   setup.controller = controller.values;
   setup.seed = stored->seed;
@@ -220,7 +221,7 @@ json Api::partialCells(const jobs::ExperimentRow& row) {
   for (const auto& [cell, trials] : by_cell) {
     if (cell < 0 || cell >= static_cast<int>(spec->cells.size())) continue;
     const jobs::CellStats s = statsOf(trials);
-    out.push_back({{"cell", cell}, {"vars", spec->cells[static_cast<std::size_t>(cell)].vars}, {"trials", s.trials},
+    out.push_back({{"cell", cell}, {"vars", jobs::cellVars(spec->cells[static_cast<std::size_t>(cell)])}, {"trials", s.trials},
                    {"of", spec->trials}, {"partial", true}, {"mean_success", s.mean_success}, {"std_success", s.std_success},
                    {"completed", s.completed}, {"completion_q1", orNull(s.completion_q1)},
                    {"completion_median", orNull(s.completion_median)}, {"completion_q3", orNull(s.completion_q3)},
@@ -305,8 +306,9 @@ Response Api::compare(const Call& c) {
         continue;
       }
       for (const jobs::Cell& cell : spec->cells) {
-        if (side.controller && cell.vars.value("controller", std::string()) != *side.controller) continue;
-        side.cells.push_back({cell.vars, by_cell[cell.index]});
+        ordered_json vars = jobs::cellVars(cell);
+        if (side.controller && vars.value("controller", std::string()) != *side.controller) continue;
+        side.cells.push_back({std::move(vars), by_cell[cell.index]});
       }
       if (side.controller && side.cells.empty())
         return errorResponse(400, "invalid query", {{"controllers", "experiment " + std::to_string(side.row.id) + " has no cell of controller '" + *side.controller + "'"}});

@@ -16,7 +16,8 @@ using nlohmann::json;
 
 std::vector<std::string> names(const HttpReply& r) {
   std::vector<std::string> out;
-  for (const json& e : body(r)["experiments"]) out.push_back(e["name"]);
+  const json list = body(r);
+  for (const json& e : list["experiments"]) out.push_back(e["name"]);
   return out;
 }
 
