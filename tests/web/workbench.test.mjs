@@ -31,11 +31,12 @@ after(async () => {
   server?.kill('SIGTERM');
 });
 
-// a page that fails on any console error (checked by done())
-async function open(path, viewport = DESKTOP) {
+// a page that fails on any console error (checked by done()); `allow` only for the
+// browser's own log line of an answer the test asks for (a 400 from an invalid form)
+async function open(path, viewport = DESKTOP, allow = null) {
   const page = await browser.newPage({ viewport, acceptDownloads: true });
   const errors = [];
-  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  page.on('console', (m) => { if (m.type() === 'error' && !(allow && allow.test(m.text()))) errors.push(m.text()); });
   page.on('pageerror', (e) => errors.push(String(e)));
   page.on('dialog', (d) => d.accept());
   page.done = async () => { assert.deepEqual(errors, [], errors.join('; ')); await page.close(); };
@@ -47,7 +48,7 @@ async function open(path, viewport = DESKTOP) {
 const api = async (path, init) => {
   const r = await fetch(base + path, init);
   const text = await r.text();
-  return { status: r.status, text, json: text ? JSON.parse(text) : null };
+  return { status: r.status, text, json: /json/.test(r.headers.get('content-type') || '') && text ? JSON.parse(text) : null };
 };
 const post = (path, body) => api(path, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: typeof body === 'string' ? body : JSON.stringify(body) });
 async function submit(spec) {
@@ -96,7 +97,8 @@ test('the list is sorted on the server, across pages, with aria-sort on the head
   assert.equal(await page.getAttribute('th[data-sort=created]', 'aria-sort'), 'descending');
   await page.click('th[data-sort=name] button');
   await page.waitForFunction(() => document.querySelector('th[data-sort=name]')?.getAttribute('aria-sort') === 'ascending');
-  assert.match(page.url(), /sort=name&order=asc/);
+  const q = new URLSearchParams(page.url().split('?')[1]);
+  assert.deepEqual([q.get('sort'), q.get('order')], ['name', 'asc']);
   const names = await page.$$eval('table.experiments tbody td.name a', (as) => as.map((a) => a.textContent));
   assert.deepEqual(names.slice(0, 2), ['eval A+P', 'eval P']);
   assert.equal(names.length, 20);
@@ -165,7 +167,7 @@ test('the preset picker fills the form, shows that preset\'s estimate and stays 
 });
 
 test('the form: errors next to their fields with aria-invalid, focus on the first, and a confirmation above 10 minutes', async () => {
-  const page = await open('/#/new?kind=ratio');
+  const page = await open('/#/new?kind=ratio', DESKTOP, /^Failed to load resource: the server responded with a status of 400/);
   await page.waitForSelector('#f-trials');
   assert.equal(await page.title(), 'New experiment · herdlab');
   await page.fill('#f-name', '');
@@ -177,10 +179,10 @@ test('the form: errors next to their fields with aria-invalid, focus on the firs
   assert.match(await page.textContent('#p-name'), /\S/);
   assert.equal(await page.getAttribute('#f-name', 'aria-invalid'), 'true');
   assert.equal(await page.evaluate(() => document.activeElement.id), 'f-name');
-  // the published scale (about 27 min here): asked first
-  await page.fill('#f-name', 'ratio at full scale');
-  await page.fill('#f-trials', '100');
-  await page.waitForFunction(() => !document.querySelector('[aria-invalid=true]'));
+  // the published scale of a generalization (hours): asked first
+  await page.goto(`${base}/#/new?kind=generalization`);
+  await page.waitForSelector('#f-elements');
+  await page.waitForFunction(() => /trials/.test(document.querySelector('#estimate')?.textContent));
   await page.click('#f-submit');
   await page.waitForSelector('#confirm:not([hidden]) #f-confirm');
   assert.match(page.url(), /#\/new/);

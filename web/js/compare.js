@@ -112,8 +112,8 @@ export async function compareView() {
   try {
     const s = await getJson(`/compare?ids=${ids.join(',')}`);
     stats.append(el('h2', {}, 'Statistics per cell'),
-      s.notes.map((n) => el('p', { class: 'note' }, n)),
-      s.cells.length ? [el('div', { class: 'table-wrap' }, statsTable(s)), el('p', {}, el('a', { id: 'c-stats-csv', href: `/compare?ids=${ids.join(',')}&format=csv`, download: '' }, 'these statistics as CSV'))] : '',
+      ...s.notes.map((n) => el('p', { class: 'note' }, n)),
+      ...(s.cells.length ? [el('div', { class: 'table-wrap' }, statsTable(s)), el('p', {}, el('a', { id: 'c-stats-csv', href: `/compare?ids=${ids.join(',')}&format=csv`, download: '' }, 'these statistics as CSV'))] : []),
       el('p', { class: 'help' }, 'Success: the mean over trials with a Wilson score interval (n = trials); median completion: never-completed trials count as infinitely late, percentile bootstrap of 2,000 resamples; Mann–Whitney U of completion times, two-sided (exact without ties up to 25 trials a side, otherwise normal with tie correction).'));
     if (s.cells.length) {
       const plots = el('div', { class: 'plots' });

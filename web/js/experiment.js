@@ -118,11 +118,13 @@ export async function experimentView(route) {
       const fc = results.final_controller;
       if (fc) {
         const v = fc.values, cfg = e.spec.params;
-        const counts = { shepherds: cfg.shepherds, active: cfg.active, passive: cfg.passive, duration: cfg.duration };
+        // the evolution's own setup: its scenario (10 elements) or its counts
+        const n = { active: [10, 0], passive: [0, 10], combined: [5, 5] }[cfg.scenario] || [cfg.active, cfg.passive];
+        const counts = { shepherds: cfg.shepherds, active: n[0], passive: n[1], duration: cfg.duration };
         extra.append(el('h2', {}, `Final controller ${fc.name || ''}`), el('div', { class: 'table-wrap' }, controllerTable(v, fc.name)),
           el('ul', { class: 'links' },
             el('li', {}, el('a', { id: 'x-replay-post', href: hashOf('replay', { experiment: id, cell: fc.run, trial: 0 }) }, `Replay it: post-evaluation trial 0 of run ${fc.run}`)),
-            el('li', {}, el('a', { id: 'x-replay-fresh', href: hashOf('replay', { controller: v.join(','), ...counts, seed: 1 }) }, `Replay it in a fresh trial (${cfg.active} + ${cfg.passive})`))));
+            el('li', {}, el('a', { id: 'x-replay-fresh', href: hashOf('replay', { controller: v.join(','), ...counts, seed: 1 }) }, `Replay it in a fresh trial (${n[0]} + ${n[1]})`))));
       }
       extra.append(el('h2', {}, 'Runs'), el('div', { class: 'table-wrap' }, runsTable(id, results)));
     } else {
