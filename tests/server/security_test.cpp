@@ -169,7 +169,7 @@ TEST(Security, QueryParametersAreCheckedOnEveryRoute) {
   EXPECT_EQ(httpPostJson(port, "/experiments?dry_run=false", spec).status, 201);
   EXPECT_EQ(body(httpGet(port, "/experiments"))["total"], 1);
 
-  for (const std::string target : {"/health?x=1", "/experiments/1?verbose", "/experiments?limit=5&limit=6", "/experiments?sort=name",
+  for (const std::string target : {"/health?x=1", "/experiments/1?verbose", "/experiments?limit=5&limit=6", "/experiments?sort=colour",
                                    "/?v=2", "/js/app.js?v=2", "/openapi.json?format=yaml"}) {
     const HttpReply r = httpGet(port, target);
     EXPECT_EQ(r.status, 400) << target << ": " << r.body;
