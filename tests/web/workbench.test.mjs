@@ -3,7 +3,7 @@
 // test on a console error. Tests run in order: the first sees an empty database.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { mkdtempSync } from 'node:fs';
+import { mkdirSync, mkdtempSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -13,6 +13,8 @@ const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
 const bin = process.env.HERDLAB_BIN || join(root, 'build/herdlab');
 const web = process.env.HERDLAB_WEB || join(root, 'web');
 
+const shots = process.env.HERDLAB_SCREENSHOTS || join(root, 'build/screenshots');
+mkdirSync(shots, { recursive: true });
 const DESKTOP = { width: 1400, height: 900 };
 const PHONE = { width: 390, height: 844 };
 const BIG_SEED = '11420645306540834887';  // above 2^53: a JS number would make it ...835000
@@ -66,7 +68,7 @@ async function until(fn, what, ms = 30000) {
     await new Promise((r) => setTimeout(r, 50));
   }
 }
-const speedSpec = (name, seed) => ({ kind: 'speed', name, seed, params: { controllers: ['A'], active_speeds: [0.5, 1], trials: 4, duration: 20 } });
+const speedSpec = (name, seed) => ({ kind: 'speed', name, seed, params: { controllers: ['A'], active_speeds: [0.5, 1], trials: 6, duration: 300 } });
 
 async function noSidewaysScroll(page, what) {
   const [scroll, width] = await page.evaluate(() => [document.documentElement.scrollWidth, window.innerWidth]);
@@ -134,6 +136,7 @@ test('on a phone the list is one card per experiment with its actions in view', 
   const page = await open('/#/experiments', PHONE);
   await page.waitForSelector('table.experiments');
   await noSidewaysScroll(page, 'list');
+  await page.screenshot({ path: join(shots, 'phone-experiments.png') });
   const rects = await page.$$eval('table.experiments tbody tr', (trs) => trs.slice(0, 3).map((tr) => {
     const buttons = [...tr.querySelectorAll('td.actions a, td.actions button')].map((b) => b.getBoundingClientRect());
     return { row: tr.getBoundingClientRect().width, actions: buttons.map((r) => [r.left, r.right, r.width]) };
@@ -239,6 +242,7 @@ test('the replay fits every frame, has a scale bar and draws sensor cones', asyn
       return n;
     });
     assert.ok(translucent > 100, `${translucent} translucent pixels`);
+    if (viewport === DESKTOP) await page.screenshot({ path: join(shots, 'replay-fitted.png') });
     await noSidewaysScroll(page, 'replay');
     await page.done();
   }
@@ -255,6 +259,7 @@ test('a run page: every trial links to its exact replay, the world diff, clone i
   assert.deepEqual(hrefs, [0, 1, 2].map((i) => `#/replay?experiment=${id}&cell=1&trial=${i}`));
   assert.deepEqual(await page.$$eval('tr[data-path=sensor_half_angle] td', (tds) => tds.map((t) => t.textContent)), ['2.5', '5']);
   assert.equal(await page.$$eval('table.world-diff tbody tr', (t) => t.length), 1);
+  await page.screenshot({ path: join(shots, 'run-page.png'), fullPage: true });
   // every cell row links to its trials
   assert.deepEqual(await page.$$eval('table.cells tbody a', (as) => as.map((a) => a.getAttribute('href'))),
     [0, 1].map((c) => `#/experiment?id=${id}&cell=${c}`));
@@ -372,6 +377,7 @@ test('compare: real links that wrap on a phone, statistics per cell, and kinds t
     assert.deepEqual(await page.$$eval('table.stats td.p', (t) => t.map((x) => x.textContent)), stats.cells.map((c) => c.mann_whitney_p.toPrecision(3)));
     assert.equal(await page.getAttribute('#c-stats-csv', 'href'), `/compare?ids=${a},${b}&format=csv`);
     await page.waitForSelector('[data-plot=stats-success] .main-svg');
+    await page.screenshot({ path: join(shots, `compare-stats${viewport === PHONE ? '-phone' : ''}.png`), fullPage: true });
     await page.done();
   }
   const evo = (await api('/experiments?kind=evolution')).json.experiments[0].id;
@@ -412,5 +418,18 @@ test('Plotly is sent gzipped and revalidated; text has 4.5:1 contrast', async ()
     return out;
   });
   for (const [cls, ratio] of Object.entries(ratios)) assert.ok(ratio >= 4.5, `${cls}: ${ratio.toFixed(2)}:1`);
+  await page.done();
+});
+
+test('two generalizations compare as a difference heat map', async () => {
+  const gen = (seed) => submit({ kind: 'generalization', name: `gen ${seed}`, seed, params: { controllers: ['A'], scenarios: ['active'], shepherds: [2, 3], elements: [4], trials: 2, duration: 10 } });
+  const a = await gen(1), b = await gen(2);
+  await toEnd(a); await toEnd(b);
+  const page = await open(`/#/compare?ids=${a},${b}`);
+  await page.waitForSelector('[data-plot^="diff"] .heatmaplayer');
+  const z = await page.$eval('[data-plot^="diff"]', (d) => d.data[0].z);
+  const ra = (await api(`/experiments/${a}/results`)).json.cells, rb = (await api(`/experiments/${b}/results`)).json.cells;
+  const success = (cells, m) => cells.find((c) => c.vars.m === m).mean_success;
+  assert.deepEqual(z.map((row) => row[0]), [2, 3].map((m) => success(rb, m) - success(ra, m)));
   await page.done();
 });

@@ -55,6 +55,26 @@ function drawStats(stats, container) {
     { yaxis: { title: AXIS.completion, range: [0, top * 1.05] }, xaxis: { title: 'cell', automargin: true }, scattermode: 'group' }));
 }
 
+// two generalizations: the difference of their success (second minus first) per m × n
+function differenceMaps(all, container) {
+  const [a, b] = all.map(({ r }) => r.cells || []);
+  const key = (c) => `${c.vars.controller} · ${c.vars.scenario}`;
+  const plots = el('div', { class: 'plots' });
+  for (const group of new Set(a.map(key))) {
+    const ga = a.filter((c) => key(c) === group), gb = b.filter((c) => key(c) === group);
+    if (!gb.length) continue;
+    const ms = [...new Set(ga.map((c) => c.vars.m))].sort((x, y) => x - y), ns = [...new Set(ga.map((c) => c.vars.n_a + c.vars.n_p))].sort((x, y) => x - y);
+    const at = (g, m, n) => g.find((c) => c.vars.m === m && c.vars.n_a + c.vars.n_p === n)?.mean_success;
+    const z = ms.map((m) => ns.map((n) => (at(ga, m, n) == null || at(gb, m, n) == null ? null : at(gb, m, n) - at(ga, m, n))));
+    const div = el('div', { class: 'plot', 'data-plot': `diff ${group}` });
+    plots.append(div);
+    react(div, [{ type: 'heatmap', x: ns.map(String), y: ms.map(String), z, zmin: -1, zmax: 1, zmid: 0, colorscale: 'RdBu', reversescale: true,
+      colorbar: { title: { text: 'Δ success' } }, texttemplate: '%{z:.2f}' }],
+    layout(`success #${all[1].e.id} − #${all[0].e.id}: ${group}`, { xaxis: { title: AXIS.n, type: 'category' }, yaxis: { title: AXIS.m, type: 'category' } }));
+  }
+  if (plots.children.length) container.append(el('h2', {}, 'Difference of success'), plots);
+}
+
 export async function compareView() {
   const setView = viewSetter('Compare');
   const p = params();
@@ -105,6 +125,7 @@ export async function compareView() {
     react(plot, traces, layout(evo ? 'best F over generations' : 'success per cell', { barmode: 'group', margin: { l: 60, r: 15, t: 62, b: 120 },
       yaxis: evo ? { type: 'log', title: AXIS.F, dtick: 1, exponentformat: 'power' } : { range: [0, 1], title: AXIS.success }, xaxis: { title: evo ? AXIS.generation : 'cell', automargin: true } }));
   }
+  if (ids.length === 2 && all.every(({ e }) => e.kind === 'generalization')) differenceMaps(all, stats);
   if (ids.length !== 2) {
     stats.append(el('p', { class: 'help' }, 'Tick exactly two experiments for the statistics of each cell.'));
     return;
