@@ -380,7 +380,8 @@ test('compare: real links that wrap on a phone, statistics per cell, and kinds t
     await page.screenshot({ path: join(shots, `compare-stats${viewport === PHONE ? '-phone' : ''}.png`), fullPage: true });
     await page.done();
   }
-  const evo = (await api('/experiments?kind=evolution')).json.experiments[0].id;
+  const evo = await submit({ kind: 'evolution', name: 'evo to mix', params: { generations: 1, population: 4, trials: 1, duration: 5, runs: 1, post_evaluations: 1 } });
+  await toEnd(evo);
   const page = await open(`/#/compare?ids=${a},${evo}`);
   await page.waitForSelector('#c-stats .note');
   assert.match(await page.textContent('#c-note'), /cannot be drawn on one axis/);
@@ -390,7 +391,8 @@ test('compare: real links that wrap on a phone, statistics per cell, and kinds t
 });
 
 test('Plotly is sent gzipped and revalidated; text has 4.5:1 contrast', async () => {
-  const id = (await api('/experiments?kind=speed')).json.experiments[0].id;
+  const id = await submit(speedSpec('gzip', 3));
+  await toEnd(id);
   const page = await open(`/#/experiment?id=${id}`);
   await page.waitForSelector('.plot .main-svg');
   const plotly = await page.evaluate(() => performance.getEntriesByType('resource').find((r) => r.name.endsWith('/vendor/plotly.min.js')));

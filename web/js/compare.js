@@ -33,8 +33,14 @@ function statsTable(stats) {
       el('td', { class: 'u' }, fmt(c.mann_whitney_u, 1)), el('td', { class: 'p' }, c.mann_whitney_p == null ? '—' : c.mann_whitney_p.toPrecision(3))))));
 }
 
+// the cells' labels by the variables that differ between them (all of them if none does)
+function shortLabels(cells) {
+  const keys = Object.keys(cells[0]?.vars || {}).filter((k) => new Set(cells.map((c) => JSON.stringify(c.vars[k]))).size > 1);
+  return cells.map((c) => (keys.length ? keys.map((k) => `${k}=${c.vars[k]}`).join(' ') : label(c.vars)) || 'all');
+}
+
 function drawStats(stats, container) {
-  const x = stats.cells.map((c) => label(c.vars) || 'all');
+  const x = shortLabels(stats.cells);
   const side = (s, i, name) => ({ type: 'bar', name, x, y: stats.cells.map((c) => c[s].mean_success), marker: { color: COLOURS[i] },
     error_y: { type: 'data', symmetric: false, array: stats.cells.map((c) => c[s].success_ci95[1] - c[s].mean_success),
       arrayminus: stats.cells.map((c) => c[s].mean_success - c[s].success_ci95[0]), visible: true } });

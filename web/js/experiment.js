@@ -102,7 +102,9 @@ export async function experimentView(route) {
   await plotly();
   const boxKinds = e.kind === 'ratio' || e.kind === 'speed';
   const refresh = async () => {
-    const [now, results, trials] = await Promise.all([getJson(`/experiments/${id}`), getJson(`/experiments/${id}/results`),
+    // the status first: the results read after it are at least as new (a "done" page has its final controller)
+    const now = await getJson(`/experiments/${id}`);
+    const [results, trials] = await Promise.all([getJson(`/experiments/${id}/results`),
       boxKinds ? getJson(`/experiments/${id}/trials`).then((d) => d.trials) : Promise.resolve([])]);
     head.textContent = `${now.status}: ${now.progress.done} of ${now.progress.total} trials` +
       (now.progress.eta_seconds && !['done', 'failed', 'cancelled'].includes(now.status) ? `, about ${fmtDuration(now.progress.eta_seconds)} left` : '') + (now.error ? ` (${now.error})` : '');
