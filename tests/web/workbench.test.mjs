@@ -242,7 +242,7 @@ test('the replay fits every frame, has a scale bar and draws sensor cones', asyn
       return n;
     });
     assert.ok(translucent > 100, `${translucent} translucent pixels`);
-    if (viewport === DESKTOP) await page.screenshot({ path: join(shots, 'replay-fitted.png') });
+    if (viewport === DESKTOP) await page.screenshot({ path: join(shots, 'replay-fitted.png'), fullPage: true });
     await noSidewaysScroll(page, 'replay');
     await page.done();
   }
