@@ -6,6 +6,7 @@ add_library(jobs STATIC
   src/provenance.cpp
   src/results/archive.cpp
   src/results/results.cpp
+  src/results/compare_stats.cpp
   src/results/stats.cpp
   src/running/parallel.cpp
   src/running/cost_model.cpp

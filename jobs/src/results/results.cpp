@@ -150,7 +150,7 @@ std::optional<double> estimateError(const ExperimentRow& e) {
 json experimentToJson(const ExperimentRow& e) {
   auto orNull = [](const std::string& s) { return s.empty() ? json(nullptr) : json(s); };
   const std::optional<double> eta = etaSeconds(e);
-  return {
+  json j = {
       {"id", e.id},
       {"name", e.name},
       {"kind", e.kind},
@@ -166,6 +166,9 @@ json experimentToJson(const ExperimentRow& e) {
       {"summary", e.summary},
       {"provenance", provenanceToJson(e.provenance)},
   };
+  if (e.mean_success) j["mean_success"] = *e.mean_success;
+  if (e.completed_share) j["completed_share"] = *e.completed_share;
+  return j;
 }
 
 json resultsToJson(Storage& storage, const ExperimentRow& e, int since) {
