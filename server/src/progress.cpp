@@ -48,8 +48,9 @@ std::string Progress::formatDuration(double s) {
   return o.str();
 }
 
-std::string Progress::status() const {
-  const long done = shownDone();
+std::string Progress::status() const { return statusAt(shownDone()); }
+
+std::string Progress::statusAt(long done) const {
   const double frac = total_ > 0 ? static_cast<double>(done) / static_cast<double>(total_) : 1.0;
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   // throughput and ETA from what this process did
@@ -87,21 +88,22 @@ void Progress::drawLoop() {
 }
 
 void Progress::lineLoop() {
-  // the step (of kLineStep of the total) the last line was written in
-  auto step = [this] {
-    return total_ > 0 ? static_cast<long>(static_cast<double>(shownDone()) / static_cast<double>(total_) / kLineStep) : 0L;
+  // the step (of kLineStep of the total) of a count: a line when it changes
+  auto step = [this](long done) {
+    return total_ > 0 ? static_cast<long>(static_cast<double>(done) / static_cast<double>(total_) / kLineStep) : 0L;
   };
-  long last_step = step();
+  long last_step = step(shownDone());
   auto last_line = std::chrono::steady_clock::now();
   std::unique_lock<std::mutex> lock(mutex_);
   while (!cv_.wait_for(lock, std::chrono::milliseconds(100), [this] { return stop_; })) {
     const auto now = std::chrono::steady_clock::now();
-    const long s = step();
+    const long done = shownDone();  // the line shows the count it was decided on
+    const long s = step(done);
     if (s == last_step && now - last_line < kLineEvery) continue;
     last_step = s;
     last_line = now;
     lock.unlock();
-    line();
+    std::fprintf(stderr, "%s\n", statusAt(done).c_str());
     lock.lock();
   }
 }

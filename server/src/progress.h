@@ -41,6 +41,7 @@ class Progress {
   void drawLoop();
   void lineLoop();
   std::string status() const;
+  std::string statusAt(long done) const;
   long shownDone() const;
 
   const std::string label_;
