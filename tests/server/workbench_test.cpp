@@ -113,7 +113,9 @@ TEST(Workbench, CompareGivesStatisticsPerCellAsJsonAndCsv) {
   ServerProcess server(f.db, f.web);
   const unsigned short port = server.port();
   auto speed = [&](int seed) {
-    return submit(port, {{"kind", "speed"}, {"name", "s" + std::to_string(seed)}, {"seed", seed},
+    std::string name = "s";  // (not "s" + std::to_string(): GCC 12 warns -Wrestrict about it, a false positive)
+    name += std::to_string(seed);
+    return submit(port, {{"kind", "speed"}, {"name", name}, {"seed", seed},
                          {"params", {{"controllers", {"A"}}, {"active_speeds", {0.5, 1}}, {"trials", 4}, {"duration", 30}}}});
   };
   const long a = speed(1), b = speed(2);
