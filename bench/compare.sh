@@ -14,17 +14,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 rev="${1:-427f21a}"
 reps="${2:-5}"
-new="${HERDLAB_NEW:-$PWD/build/herdlab}"  # HERDLAB_NEW: another binary of this tree (e.g. a copy)
-[ -x "$new" ] || { echo "compare.sh: build this tree first (cmake --build build)" >&2; exit 2; }
-sha="$(git rev-parse --short "$rev^{commit}")" || { echo "compare.sh: no revision $rev" >&2; exit 2; }
-tree="$(cd .. && pwd)/herdlab-compare-$sha"
-old="$tree/build/herdlab"
-if [ ! -x "$old" ]; then
-  [ -d "$tree" ] || git worktree add --detach "$tree" "$sha" >&2
-  cmake -S "$tree" -B "$tree/build" -DCMAKE_BUILD_TYPE=Release -DHERDLAB_BUILD_TESTS=OFF \
-        -DHERDLAB_BUILD_BENCHMARKS=OFF -DHERDLAB_MPI=OFF >/dev/null
-  cmake --build "$tree/build" -j2 --target herdlab >&2
-fi
+me=compare.sh
+# shellcheck source=bench/old_build.sh
+source bench/old_build.sh  # (the working directory is the tree's root)
 
 world() { "$1" simulate --trials 1 --duration 1 | grep -o '"wheel_noise_std": [0-9.]*'; }
 if [ "$(world "$old")" != "$(world "$new")" ]; then
