@@ -4,25 +4,29 @@
 //   build/bench/bench_evolution
 #include <benchmark/benchmark.h>
 
-#include "herdlab/jobs/evolution/evolution.h"
+#include "herdlab/jobs/running/pool.h"
+#include "herdlab/jobs/storage/storage.h"
 #include "herdlab/simcore/cmaes.h"
 
 namespace {
 
 using namespace herdlab;
 
+// One generation through the evolution engine (the pool's, on a database in memory), as
+// herdlab evolve and run run it; a new seed each iteration.
 void BM_DefaultGeneration(benchmark::State& state) {
-  jobs::EvolutionConfig c;  // docs/model.md §6 defaults
-  c.generations = 1;
-  c.runs = 1;
-  c.post_evaluations = 0;
-  const int threads = static_cast<int>(state.range(0));
-  int run = 0;
+  jobs::Storage storage(":memory:");
+  jobs::PoolOptions options;
+  options.workers = static_cast<int>(state.range(0));
+  jobs::Pool pool(storage, options);
+  pool.costModel();  // this machine's calibration, measured once, outside the timing
+  int seed = 0;
   for (auto _ : state) {
-    const jobs::EvolutionStudy study(c);
-    benchmark::DoNotOptimize(study.evolveRun(run++, threads));
+    const nlohmann::json spec = {{"kind", "evolution"}, {"name", "bench"}, {"seed", ++seed},
+                                 {"params", {{"generations", 1}, {"runs", 1}, {"post_evaluations", 0}}}};
+    benchmark::DoNotOptimize(pool.wait(pool.submit(spec)));
   }
-  state.counters["trials"] = c.population * c.trials;
+  state.counters["trials"] = 20 * 20;  // docs/model.md §6 defaults: lambda x trials
 }
 BENCHMARK(BM_DefaultGeneration)->Arg(2)->Iterations(2)->Unit(benchmark::kSecond)->UseRealTime();
 

@@ -3,6 +3,7 @@
 
 #include <nlohmann/json.hpp>
 #include <algorithm>
+#include <fstream>
 #include <sstream>
 
 #include "bad_flag.h"
@@ -26,25 +27,27 @@ TEST(EvolveCli, WritesCsvJsonAndPlainProgress) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const json out = json::parse(r.out);
   EXPECT_EQ(json::parse(readFile(dir + "/e.json")), out);
-  EXPECT_EQ(out["setup"]["active"], 10);
-  EXPECT_EQ(out["setup"]["passive"], 0);
+  EXPECT_EQ(out["spec"]["params"]["scenario"], "active");
   ASSERT_EQ(out["runs"].size(), 2u);
   EXPECT_EQ(out["runs"][0]["post_evaluation"]["trials"], 3);
   EXPECT_EQ(out["runs"][0]["stop_reason"], "max_generations");
   EXPECT_EQ(out["final_controller"]["values"].size(), 8u);
-  const int best = out["best_run"];
-  EXPECT_EQ(out["final_controller"]["values"], out["runs"][best]["best"]["values"]);
+  const int best = out["final_controller"]["run"];
+  EXPECT_EQ(out["final_controller"]["values"], out["runs"][best]["chosen"]["values"]);
 
   std::istringstream csv(readFile(dir + "/g.csv"));
   std::string line;
   std::getline(csv, line);
-  EXPECT_EQ(line, "run,generation,best,median,mean,sigma,v0,v1,v2,v3,v4,v5,v6,v7");
+  EXPECT_EQ(line.rfind("experiment_id,run,generation,generation_best,generation_median,generation_mean,sigma,", 0), 0u);
+  const auto columns = std::count(line.begin(), line.end(), ',');
   int rows = 0;
   while (std::getline(csv, line)) {
     ++rows;
-    EXPECT_EQ(std::count(line.begin(), line.end(), ','), 13);
+    EXPECT_EQ(std::count(line.begin(), line.end(), ','), columns);
   }
   EXPECT_EQ(rows, 6);
+  // one line per generation, with its numbers
+  EXPECT_NE(r.err.find("run 2/2 gen 3/3: best "), std::string::npos) << r.err;
   // stderr is not a terminal here: plain progress lines, the last one at 100 %
   EXPECT_NE(r.err.find("100% 78/78 trials"), std::string::npos) << r.err;
   EXPECT_EQ(r.err.find('\r'), std::string::npos);
@@ -61,6 +64,30 @@ TEST(EvolveCli, SameSeedSameStudyWhateverTheThreads) {
   const ProcessResult a = with("1"), b = with("2");
   ASSERT_EQ(a.exit_code, 0) << a.err;
   EXPECT_EQ(a.out, b.out);
+}
+
+// herdlab evolve and herdlab run of the same evolution are one engine: the same
+// generations.csv and the same results, byte for byte.
+TEST(EvolveCli, GivesWhatHerdlabRunGivesForTheSameSpec) {
+  const std::string dir = makeTempDir();
+  const ProcessResult e = evolve({"--generations", "3", "--population", "4", "--trials", "2", "--duration", "10",
+                                  "--runs", "2", "--post-evaluations", "3", "--seed", "9", "--selection", "reevaluate",
+                                  "--reevaluate-top", "2", "--reevaluate-trials", "2", "--evaluate-every", "2",
+                                  "--evaluate-trials", "2", "--csv", dir + "/evolve.csv"});
+  ASSERT_EQ(e.exit_code, 0) << e.err;
+  const json spec = {{"kind", "evolution"}, {"name", "herdlab evolve"}, {"seed", 9},
+                     {"params", {{"generations", 3}, {"population", 4}, {"trials", 2}, {"duration", 10}, {"runs", 2},
+                                 {"post_evaluations", 3}, {"selection", "reevaluate"}, {"reevaluate_top", 2},
+                                 {"reevaluate_trials", 2}, {"evaluate_every", 2}, {"evaluate_trials", 2}}}};
+  std::ofstream(dir + "/spec.json") << spec.dump();
+  const ProcessResult r = runProcess({HERDLAB_BIN, "run", dir + "/spec.json", "--db", dir + "/run.db", "--csv", dir,
+                                      "--out", dir + "/run.json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(readFile(dir + "/evolve.csv"), readFile(dir + "/generations.csv"));
+  const json a = json::parse(e.out), b = json::parse(readFile(dir + "/run.json"));
+  for (const char* key : {"spec", "generations", "runs", "final_controller"}) EXPECT_EQ(a[key].dump(), b[key].dump()) << key;
+  EXPECT_EQ(a["runs"][0]["learning_curve"].size(), 1u);
+  EXPECT_EQ(a["runs"][1]["chosen"]["reevaluated"].size(), 2u);
 }
 
 class EvolveBadInput : public ::testing::TestWithParam<BadFlag> {};
@@ -82,7 +109,9 @@ INSTANTIATE_TEST_SUITE_P(
                       BadFlag{{"--post-evaluations", "-1"}, "--post-evaluations"},
                       BadFlag{{"--shepherds", "0"}, "--shepherds"}, BadFlag{{"--threads", "0"}, "--threads"},
                       BadFlag{{"--active", "0", "--passive", "0"}, "--active"},
-                      BadFlag{{"--seed", "x"}, "--seed"}),
+                      BadFlag{{"--seed", "x"}, "--seed"}, BadFlag{{"--selection", "luckiest"}, "--selection"},
+                      BadFlag{{"--evaluate-every", "-2"}, "--evaluate-every"},
+                      BadFlag{{"--reevaluate-top", "0"}, "--reevaluate-top"}),
     badFlagName);
 
 }  // namespace

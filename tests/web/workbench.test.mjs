@@ -363,6 +363,26 @@ test('"Replay it" from an evolution uses its scenario and the exact controller; 
   await page.done();
 });
 
+test('an evolution rated every generation draws its learning curve and says what each run chose, with intervals', async () => {
+  const id = await submit({ kind: 'evolution', name: 'evo curve', params: { generations: 2, population: 4, trials: 1, duration: 5, runs: 1, post_evaluations: 3,
+    selection: 'mean', evaluate_every: 1, evaluate_trials: 2 } });
+  await toEnd(id);
+  const results = (await api(`/experiments/${id}/results`)).json;
+  assert.equal(results.runs[0].learning_curve.length, 2);
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open(`/#/experiment?id=${id}`, viewport);
+    await page.waitForSelector('[data-plot=fitness] .main-svg');
+    // best and mean of the generations, and the curve of the mean on fresh trials
+    assert.equal(await page.$$eval('[data-plot=fitness] .scatterlayer .trace', (x) => x.length), 3);
+    assert.ok((await page.$$eval('[data-plot=fitness] .legendtext', (x) => x.map((t) => t.textContent))).includes('run 0 mean, fresh trials'));
+    const row = await page.$$eval('table.runs tbody tr td', (t) => t.map((x) => x.textContent));
+    assert.ok(row.includes('mean (final distribution)'), row.join(' | '));
+    const pe = results.runs[0].post_evaluation;
+    assert.ok(row.some((c) => c.startsWith(pe.mean_success.toFixed(3)) && c.includes(`[${pe.success_ci95[0].toFixed(3)}, ${pe.success_ci95[1].toFixed(3)}]`)), row.join(' | '));
+    await page.done();
+  }
+});
+
 test('compare: real links that wrap on a phone, statistics per cell, and kinds that cannot be mixed', async () => {
   const a = await submit(speedSpec('speed one', 1)), b = await submit(speedSpec('speed two', 2));
   await toEnd(a); await toEnd(b);

@@ -52,17 +52,33 @@ function trialsTable(id, kind, cell, trials) {
       el('td', {}, el('a', { href: hashOf('replay', { experiment: id, cell: t.cell, trial: t.trial }), class: 'replay' }, `replay trial ${t.trial}`))))));
 }
 
+// how a run chose what it post-evaluated (runs from before selection chose their best)
+function chosenText(c) {
+  if (!c) return 'best-ever';
+  if (c.method === 'mean') return 'mean (final distribution)';
+  const at = c.candidate ? ` (gen ${c.candidate.generation}, #${c.candidate.candidate})` : '';
+  if (c.method === 'reevaluate') return `reevaluate: best of ${c.reevaluated?.length ?? 0}${at}`;
+  return `best-ever${at}`;
+}
+
+function withInterval(text, ci, f) {
+  if (text == null) return '—';
+  return Array.isArray(ci) ? `${text} [${f(ci[0])}, ${f(ci[1])}]` : text;
+}
+
 function runsTable(id, results) {
   const chosen = results.final_controller?.run;
   const runs = results.runs || [];
   if (!runs.length) return el('p', {}, 'No run has finished yet.');
   return el('table', { class: 'runs', 'aria-label': 'runs and their post-evaluation' },
-    el('thead', {}, el('tr', {}, ['run', 'generations', 'stop', 'best F (evolution)', 'post-evaluated F', 'success', 'completed', 'median completion (s)', 'trials'].map((h) => el('th', { scope: 'col' }, h)))),
+    el('thead', {}, el('tr', {}, ['run', 'generations', 'stop', 'best F (evolution)', 'chosen', 'post-evaluated F (95 % CI)', 'success (95 % CI)', 'completed', 'median completion (s)', 'trials'].map((h) => el('th', { scope: 'col' }, h)))),
     el('tbody', {}, runs.map((r) => {
       const pe = r.post_evaluation || {};
       return el('tr', { 'data-run': r.run, class: r.run === chosen ? 'chosen' : '' },
         el('td', {}, r.run === chosen ? [`${r.run} `, el('strong', {}, '(chosen)')] : r.run), el('td', {}, r.generations), el('td', {}, r.stop_reason),
-        el('td', {}, r.best?.fitness?.toPrecision(4) ?? '—'), el('td', {}, pe.mean_fitness?.toPrecision(4) ?? '—'), el('td', {}, fmt(pe.mean_success)),
+        el('td', {}, r.best?.fitness?.toPrecision(4) ?? '—'), el('td', {}, chosenText(r.chosen)),
+        el('td', {}, withInterval(pe.mean_fitness?.toPrecision(4), pe.fitness_ci95, (x) => x.toPrecision(3))),
+        el('td', {}, withInterval(pe.mean_success?.toFixed(3), pe.success_ci95, (x) => x.toFixed(3))),
         el('td', {}, pe.completed ?? '—'), el('td', {}, pe.median_completion_time == null ? 'never' : fmt(pe.median_completion_time, 1)),
         el('td', {}, el('a', { href: hashOf('experiment', { id, cell: r.run }) }, `trials of run ${r.run}`)));
     })));

@@ -56,7 +56,9 @@ export const KINDS = {
     { key: 'trials', label: 'Trials per candidate', type: 'int', value: 20, quick: 3, help: '' },
     { key: 'duration', label: 'Duration (s)', type: 'number', value: 600, quick: 120, help: '' },
     { key: 'runs', label: 'Runs', type: 'int', value: 30, quick: 2, help: 'independent evolutions' },
-    { key: 'post_evaluations', label: 'Post-evaluations', type: 'int', value: 100, quick: 10, help: 'fresh trials for each run\'s best' },
+    { key: 'post_evaluations', label: 'Post-evaluations', type: 'int', value: 100, quick: 10, help: 'fresh trials for each run\'s choice' },
+    { key: 'selection', label: 'Selection', type: 'str', value: 'best-ever', quick: 'best-ever', help: 'each run\'s choice: best-ever (published), mean, or reevaluate (its top candidates re-rated)' },
+    { key: 'evaluate_every', label: 'Rate the mean every', type: 'int', value: 0, quick: 0, help: 'generations (0: never); draws the learning curve' },
     { key: 'controller_name', label: 'Save as', type: 'str', value: '', quick: '', help: 'name of the final controller (empty: generated)' }],
 };
 for (const fields of Object.values(KINDS)) fields.push(world);

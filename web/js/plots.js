@@ -88,8 +88,17 @@ export function drawEvolution(results, container) {
     fit.push({ x, y: rows.map((g) => g.best), name: `run ${run} best`, legendgroup: `r${run}`, mode: 'lines', line: { color: c } });
     fit.push({ x, y: rows.map((g) => g.mean), name: `run ${run} mean`, legendgroup: `r${run}`, mode: 'lines', line: { color: c, dash: 'dot' } });
     sig.push({ x, y: rows.map((g) => g.sigma), name: `run ${run}`, legendgroup: `r${run}`, showlegend: false, mode: 'lines', line: { color: c } });
+    // the learning curve: the distribution mean rated on fresh trials (evaluate_every)
+    const rated = rows.filter((g) => g.mean_evaluation);
+    if (rated.length) {
+      fit.push({ x: rated.map((g) => g.generation), y: rated.map((g) => g.mean_evaluation.mean_fitness), name: `run ${run} mean, fresh trials`,
+        legendgroup: `r${run}`, mode: 'lines+markers', marker: { symbol: 'diamond', size: 7 }, line: { color: c, width: 3 },
+        text: rated.map((g) => `success ${g.mean_evaluation.mean_success.toFixed(3)} over ${g.mean_evaluation.trials} trials`),
+        hovertemplate: 'generation %{x}: F %{y:.3e}<br>%{text}<extra>learning curve</extra>' });
+    }
   }
-  react(panel(container, 'fitness'), fit, layout('F over generations (best, mean)', { yaxis: { type: 'log', title: AXIS.F, dtick: 1, exponentformat: 'power' }, xaxis: { title: AXIS.generation } }));
+  const curve = gens.some((g) => g.mean_evaluation);
+  react(panel(container, 'fitness'), fit, layout(curve ? 'F over generations (best, mean; the mean on fresh trials)' : 'F over generations (best, mean)', { yaxis: { type: 'log', title: AXIS.F, dtick: 1, exponentformat: 'power' }, xaxis: { title: AXIS.generation } }));
   react(panel(container, 'sigma'), sig, layout('step size σ', { yaxis: { title: AXIS.sigma }, xaxis: { title: AXIS.generation } }));
 }
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "herdlab/jobs/running/parallel.h"
+#include "herdlab/jobs/results/compare_stats.h"
 #include "herdlab/jobs/spec/world_json.h"
 #include "herdlab/simcore/rng.h"
 #include "herdlab/simcore/trial.h"
@@ -14,6 +14,8 @@ namespace {
 
 constexpr std::uint64_t kPostTag = 0x706F7374ULL;   // "post"
 constexpr std::uint64_t kCmaesTag = 0x636D6165ULL;  // "cmae"
+constexpr std::uint64_t kMeanTag = 0x6D65616EULL;   // "mean"
+constexpr std::uint64_t kReevTag = 0x72656576ULL;   // "reev"
 
 Genotype toGenotype(const Eigen::VectorXd& x) { return genotypeOf(x); }
 
@@ -22,11 +24,51 @@ TrialSetup trialFor(const EvolutionConfig& c, const Controller& ctrl, double dur
           .controller = ctrl, .seed = seed};
 }
 
-void throwIfCancelled(const std::atomic<bool>* cancel) {
-  if (cancel && cancel->load()) throw std::runtime_error("cancelled");
+}  // namespace
+
+const char* selectionName(Selection s) {
+  switch (s) {
+    case Selection::kBestEver: return "best-ever";
+    case Selection::kMean: return "mean";
+    case Selection::kReevaluate: return "reevaluate";
+  }
+  return "best-ever";
 }
 
-}  // namespace
+bool selectionFromName(const std::string& name, Selection& out) {
+  for (Selection s : {Selection::kBestEver, Selection::kMean, Selection::kReevaluate})
+    if (name == selectionName(s)) {
+      out = s;
+      return true;
+    }
+  return false;
+}
+
+PostEvaluation postEvaluation(const std::vector<double>& success, const std::vector<std::optional<double>>& completion,
+                              const std::vector<double>& fitness) {
+  PostEvaluation p;
+  p.trials = static_cast<int>(success.size());
+  p.stats = cellStats(success, completion, fitness);
+  const Interval s = wilsonInterval(p.stats.mean_success, p.trials);
+  const Interval f = bootstrapMean(fitness);
+  p.success_low = s.low;
+  p.success_high = s.high;
+  p.fitness_low = f.low;
+  p.fitness_high = f.high;
+  return p;
+}
+
+void keepBest(std::vector<RatedCandidate>& top, int generation, const std::vector<Eigen::VectorXd>& x,
+              const std::vector<double>& f, int keep) {
+  for (std::size_t c = 0; c < f.size(); ++c) {
+    const RatedCandidate r{generation, static_cast<int>(c), f[c], genotypeOf(x[c])};
+    // after every candidate at least as good: the earlier one wins a tie
+    const auto at = std::upper_bound(top.begin(), top.end(), r.fitness,
+                                     [](double v, const RatedCandidate& t) { return v < t.fitness; });
+    if (at - top.begin() < keep) top.insert(at, r);
+    if (static_cast<int>(top.size()) > keep) top.pop_back();
+  }
+}
 
 Genotype genotypeOf(const Eigen::VectorXd& x) {
   Genotype z{};
@@ -62,6 +104,10 @@ Problems EvolutionConfig::validate() const {
   atLeast("trials", trials, 1, 100000);
   atLeast("runs", runs, 1, 10000);
   atLeast("post_evaluations", post_evaluations, 0, 1000000);
+  atLeast("reevaluate_top", reevaluate_top, 1, 10000);
+  atLeast("reevaluate_trials", reevaluate_trials, 1, 100000);
+  atLeast("evaluate_every", evaluate_every, 0, 100000);
+  atLeast("evaluate_trials", evaluate_trials, 1, 100000);
   if (!(sigma0 > 0 && sigma0 <= 100)) p.push_back({"/params/sigma0", "must be a number in (0, 100]"});
   validateWorld(world, "/world", p);
   TrialSetup s = trialFor(*this, Controller{}, duration_s, 0);
@@ -69,14 +115,14 @@ Problems EvolutionConfig::validate() const {
   return p;
 }
 
-long EvolutionConfig::totalTrials() const {
-  return static_cast<long>(runs) * (static_cast<long>(generations) * population * trials + post_evaluations);
+long EvolutionConfig::trialsPerRun() const {
+  return static_cast<long>(generations) * population * trials + meanEvaluationTrials(generations) +
+         reevaluationTrials() + post_evaluations;
 }
 
-double EvolutionConfig::simulatedSeconds() const {
-  return static_cast<double>(runs) *
-         (static_cast<double>(generations) * population * trials * duration_s + post_evaluations * duration_s);
-}
+long EvolutionConfig::totalTrials() const { return static_cast<long>(runs) * trialsPerRun(); }
+
+double EvolutionConfig::simulatedSeconds() const { return static_cast<double>(totalTrials()) * duration_s; }
 
 EvolutionStudy::EvolutionStudy(EvolutionConfig config) : cfg_(std::move(config)) {
   if (Problems p = cfg_.validate(); !p.empty()) throw ValidationError(std::move(p));
@@ -85,6 +131,15 @@ EvolutionStudy::EvolutionStudy(EvolutionConfig config) : cfg_(std::move(config))
 std::uint64_t EvolutionStudy::evaluationSeed(int run, int generation, int candidate, int trial) const {
   return deriveSeed(deriveSeed(cfg_.seed, static_cast<std::uint64_t>(run), static_cast<std::uint64_t>(generation)),
                     static_cast<std::uint64_t>(candidate), static_cast<std::uint64_t>(trial));
+}
+
+std::uint64_t EvolutionStudy::meanEvaluationSeed(int run, int generation, int trial) const {
+  return deriveSeed(deriveSeed(cfg_.seed, kMeanTag, static_cast<std::uint64_t>(run)),
+                    static_cast<std::uint64_t>(generation), static_cast<std::uint64_t>(trial));
+}
+
+std::uint64_t EvolutionStudy::reevaluationSeed(int run, int trial) const {
+  return deriveSeed(deriveSeed(cfg_.seed, kReevTag), static_cast<std::uint64_t>(run), static_cast<std::uint64_t>(trial));
 }
 
 std::uint64_t EvolutionStudy::postEvaluationSeed(int run, int trial) const {
@@ -104,6 +159,14 @@ Cmaes EvolutionStudy::startRun(int run, const std::optional<CmaesState>& resume)
 
 TrialSetup EvolutionStudy::evaluationTrial(int run, int generation, int candidate, int trial, const Controller& c) const {
   return trialFor(cfg_, c, cfg_.duration_s, evaluationSeed(run, generation, candidate, trial));
+}
+
+TrialSetup EvolutionStudy::meanTrial(int run, int generation, int trial, const Controller& c) const {
+  return trialFor(cfg_, c, cfg_.duration_s, meanEvaluationSeed(run, generation, trial));
+}
+
+TrialSetup EvolutionStudy::reevaluationTrial(int run, int trial, const Controller& c) const {
+  return trialFor(cfg_, c, cfg_.duration_s, reevaluationSeed(run, trial));
 }
 
 TrialSetup EvolutionStudy::postTrial(int run, int trial, const Controller& c) const {
@@ -140,7 +203,33 @@ GenerationReport EvolutionStudy::report(int run, const Cmaes& es, const std::vec
   return g;
 }
 
-RunOutcome EvolutionStudy::outcome(int run, const Cmaes& es, PostEvaluation post) {
+RunChoice EvolutionStudy::reevaluationChoice(const std::vector<RatedCandidate>& top,
+                                             const std::vector<std::pair<double, double>>& metrics) const {
+  RunChoice choice;
+  choice.method = Selection::kReevaluate;
+  const int n = cfg_.reevaluate_trials;
+  for (std::size_t k = 0; k < top.size(); ++k) {
+    Reevaluated r{top[k], 0, 0};
+    for (int t = 0; t < n; ++t) {
+      r.mean_fitness += metrics[k * static_cast<std::size_t>(n) + static_cast<std::size_t>(t)].first;
+      r.mean_success += metrics[k * static_cast<std::size_t>(n) + static_cast<std::size_t>(t)].second;
+    }
+    r.mean_fitness /= n;
+    r.mean_success /= n;
+    choice.reevaluated.push_back(r);
+  }
+  // top is best-rated first, so the strict < keeps the better first rating on a tie
+  std::size_t best = 0;
+  for (std::size_t k = 1; k < choice.reevaluated.size(); ++k)
+    if (choice.reevaluated[k].mean_fitness < choice.reevaluated[best].mean_fitness) best = k;
+  if (!choice.reevaluated.empty()) {
+    choice.candidate = choice.reevaluated[best].candidate;
+    choice.genotype = choice.candidate->genotype;
+  }
+  return choice;
+}
+
+RunOutcome EvolutionStudy::outcome(int run, const Cmaes& es, RunChoice choice, PostEvaluation post) {
   RunOutcome out;
   out.run = run;
   out.generations = es.state().generation;
@@ -148,55 +237,9 @@ RunOutcome EvolutionStudy::outcome(int run, const Cmaes& es, PostEvaluation post
   out.best_genotype = toGenotype(es.state().best_x);
   out.best = controllerFromGenotype(out.best_genotype);
   out.best_fitness = es.state().best_f;
+  out.choice = std::move(choice);
   out.post = std::move(post);
   return out;
-}
-
-PostEvaluation EvolutionStudy::postEvaluate(int run, const Genotype& z, int threads, const TrialProgress& on_trial,
-                                            const std::atomic<bool>* cancel) const {
-  const Controller ctrl = controllerFromGenotype(z);
-  const int n = cfg_.post_evaluations;
-  std::vector<double> success(n), fitness(n);
-  std::vector<std::optional<double>> completion(n);
-  parallelFor(n, threads, [&](int t) {
-    throwIfCancelled(cancel);
-    const TrialResult r = runTrial(cfg_.world, postTrial(run, t, ctrl));
-    success[t] = r.metrics.success;
-    fitness[t] = r.metrics.fitness;
-    completion[t] = r.metrics.completion_time;
-    if (on_trial) on_trial();
-  });
-  throwIfCancelled(cancel);
-  return PostEvaluation{n, cellStats(success, completion, fitness)};
-}
-
-RunOutcome EvolutionStudy::evolveRun(int run, int threads, const GenerationCallback& on_generation,
-                                     const std::optional<CmaesState>& resume, const TrialProgress& on_trial,
-                                     const std::atomic<bool>* cancel) const {
-  Cmaes es = startRun(run, resume);
-  const int lambda = cfg_.population, trials = cfg_.trials;
-  std::vector<double> trial_f(static_cast<std::size_t>(lambda) * trials);
-
-  while (!es.stopped()) {
-    const int generation = es.state().generation;  // 0-based index of the one being evaluated
-    const std::vector<Eigen::VectorXd>& candidates = es.ask();
-    std::vector<Controller> controllers(lambda);
-    for (int c = 0; c < lambda; ++c) controllers[c] = controllerFromGenotype(toGenotype(candidates[c]));
-
-    // the generation's lambda x trials trials, spread over the threads
-    parallelFor(lambda * trials, threads, [&](int task) {
-      throwIfCancelled(cancel);
-      const int c = task / trials, t = task % trials;
-      trial_f[task] = runTrial(cfg_.world, evaluationTrial(run, generation, c, t, controllers[c])).metrics.fitness;
-      if (on_trial) on_trial();
-    });
-    throwIfCancelled(cancel);
-    const std::vector<double> f = candidateFitness(trial_f);
-    es.tell(f);
-    if (on_generation) on_generation(report(run, es, f));
-  }
-  const Genotype best = toGenotype(es.state().best_x);
-  return outcome(run, es, postEvaluate(run, best, threads, on_trial, cancel));
 }
 
 int EvolutionStudy::selectFinal(const std::vector<RunOutcome>& runs) {
@@ -207,19 +250,6 @@ int EvolutionStudy::selectFinal(const std::vector<RunOutcome>& runs) {
     if (best < 0 || score(runs[i]) < score(runs[best])) best = i;
   }
   return best;
-}
-
-EvolutionResult EvolutionStudy::run(int threads, const GenerationCallback& on_generation,
-                                    const std::function<void(const RunOutcome&)>& on_run,
-                                    const TrialProgress& on_trial) const {
-  EvolutionResult result;
-  for (int r = 0; r < cfg_.runs; ++r) {
-    result.runs.push_back(evolveRun(r, threads, on_generation, std::nullopt, on_trial));
-    if (on_run) on_run(result.runs.back());
-  }
-  result.best_run = selectFinal(result.runs);
-  result.final_controller = result.runs[result.best_run].best;
-  return result;
 }
 
 }  // namespace herdlab::jobs

@@ -37,6 +37,13 @@ EvolutionSpec parseEvolutionParams(const json& params, const json* world, std::u
     r.number("duration", c.duration_s);
     r.integer("runs", c.runs, 1, 10000);
     r.integer("post_evaluations", c.post_evaluations, 0, 1000000);
+    std::string selection;
+    if (r.string("selection", selection) && !selectionFromName(selection, c.selection))
+      r.problem("/params/selection", "must be \"best-ever\", \"mean\" or \"reevaluate\", got \"" + selection + "\"");
+    r.integer("reevaluate_top", c.reevaluate_top, 1, 10000);
+    r.integer("reevaluate_trials", c.reevaluate_trials, 1, 100000);
+    r.integer("evaluate_every", c.evaluate_every, 0, 100000);
+    r.integer("evaluate_trials", c.evaluate_trials, 1, 100000);
     if (r.string("controller_name", spec.controller_name) && spec.controller_name.empty())
       r.problem("/params/controller_name", "must not be empty");
   }
@@ -60,6 +67,11 @@ json evolutionSetupToJson(const EvolutionSpec& spec) {
       {"duration", c.duration_s},
       {"runs", c.runs},
       {"post_evaluations", c.post_evaluations},
+      {"selection", selectionName(c.selection)},
+      {"reevaluate_top", c.reevaluate_top},
+      {"reevaluate_trials", c.reevaluate_trials},
+      {"evaluate_every", c.evaluate_every},
+      {"evaluate_trials", c.evaluate_trials},
       {"seed", c.seed},
       {"world", worldToJson(c.world)},
   };
@@ -74,12 +86,40 @@ json postEvaluationToJson(const PostEvaluation& p) {
   return {
       {"trials", p.trials},
       {"mean_fitness", s.mean_fitness},
+      {"fitness_ci95", {p.fitness_low, p.fitness_high}},
       {"mean_success", s.mean_success},
+      {"success_ci95", {p.success_low, p.success_high}},
       {"std_success", s.std_success},
       {"completed", s.completed},
       {"median_completion_time", opt(s.completion_median)},
   };
 }
+
+namespace {
+
+json ratedToJson(const RatedCandidate& c) {
+  return {{"generation", c.generation}, {"candidate", c.candidate}, {"rating", c.fitness}};
+}
+
+json choiceToJson(const RunChoice& c) {
+  json j = {{"method", selectionName(c.method)},
+            {"values", controllerFromGenotype(c.genotype)},
+            {"genotype", c.genotype}};
+  j["candidate"] = c.candidate ? ratedToJson(*c.candidate) : json(nullptr);
+  if (c.method == Selection::kReevaluate) {
+    json re = json::array();
+    for (const Reevaluated& r : c.reevaluated) {
+      json e = ratedToJson(r.candidate);
+      e["mean_fitness"] = r.mean_fitness;
+      e["mean_success"] = r.mean_success;
+      re.push_back(std::move(e));
+    }
+    j["reevaluated"] = std::move(re);
+  }
+  return j;
+}
+
+}  // namespace
 
 json runOutcomeToJson(const RunOutcome& r) {
   return {
@@ -87,37 +127,39 @@ json runOutcomeToJson(const RunOutcome& r) {
       {"generations", r.generations},
       {"stop_reason", stopReasonName(r.stop)},
       {"best", {{"values", r.best}, {"genotype", r.best_genotype}, {"fitness", r.best_fitness}}},
+      {"chosen", choiceToJson(r.choice)},
       {"post_evaluation", postEvaluationToJson(r.post)},
   };
 }
 
-json evolutionResultToJson(const EvolutionSpec& spec, const EvolutionResult& result) {
-  json runs = json::array();
-  for (const RunOutcome& r : result.runs) runs.push_back(runOutcomeToJson(r));
-  json final_controller = {{"values", result.final_controller}, {"run", result.best_run}};
-  final_controller["name"] = spec.controller_name.empty() ? json(nullptr) : json(spec.controller_name);
-  return {
-      {"setup", evolutionSetupToJson(spec)},
-      {"runs", std::move(runs)},
-      {"best_run", result.best_run},
-      {"final_controller", std::move(final_controller)},
-  };
+Controller chosenController(const json& run) {
+  // runs stored before selection existed chose their best
+  const auto it = run.find("chosen");
+  return (it != run.end() ? it->at("values") : run.at("best").at("values")).get<Controller>();
+}
+
+json ratedCandidatesToJson(const std::vector<RatedCandidate>& top) {
+  json out = json::array();
+  for (const RatedCandidate& c : top) {
+    json e = ratedToJson(c);
+    e["genotype"] = c.genotype;
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+std::vector<RatedCandidate> ratedCandidatesFromJson(const json& j) {
+  std::vector<RatedCandidate> out;
+  if (!j.is_array()) return out;
+  for (const json& e : j)
+    out.push_back({e.at("generation").get<int>(), e.at("candidate").get<int>(), e.at("rating").get<double>(),
+                   e.at("genotype").get<Genotype>()});
+  return out;
 }
 
 std::string csvNumber(double x) {
   if (!std::isfinite(x)) return "";
   return json(x).dump();
-}
-
-void writeGenerationCsvHeader(std::ostream& out) {
-  out << "run,generation,best,median,mean,sigma,v0,v1,v2,v3,v4,v5,v6,v7\n";
-}
-
-void writeGenerationCsvRow(std::ostream& out, const GenerationReport& g) {
-  out << g.run << ',' << g.generation << ',' << csvNumber(g.best) << ',' << csvNumber(g.median) << ','
-      << csvNumber(g.mean) << ',' << csvNumber(g.sigma);
-  for (double v : g.best_so_far) out << ',' << csvNumber(v);
-  out << '\n';
 }
 
 }  // namespace herdlab::jobs

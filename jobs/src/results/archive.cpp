@@ -70,10 +70,11 @@ json archiveToJson(Storage& storage, const ExperimentRow& e) {
                      optional(s.completion_median), optional(s.completion_q3), s.mean_fitness});
   }
   json generations = json::array();
-  for (const GenerationRow& g : storage.generations(e.id, true))
-    generations.push_back({{"run", g.run}, {"generation", g.generation}, {"best", g.best}, {"median", g.median},
-                           {"mean", g.mean}, {"sigma", g.sigma}, {"best_so_far", g.best_so_far},
-                           {"best_so_far_fitness", g.best_so_far_fitness}, {"state", g.state}});
+  for (const GenerationRow& g : storage.generations(e.id, true)) {
+    json j = generationToJson(g);
+    j["state"] = g.state;
+    generations.push_back(std::move(j));
+  }
   json runs = json::array();
   for (const RunRow& r : storage.runs(e.id)) runs.push_back(r.outcome);
   json controller = nullptr;
@@ -168,17 +169,8 @@ ExperimentArchive archiveFromJson(const json& j, const std::string& pointer) {
       return c;
     }, problems);
     a.generations = readRows<GenerationRow>(r, "generations", "a generation object", [](const json& row) {
-      GenerationRow g;
-      g.run = row.at("run").get<int>();
-      g.generation = row.at("generation").get<int>();
-      g.best = row.at("best").get<double>();
-      g.median = row.at("median").get<double>();
-      g.mean = row.at("mean").get<double>();
-      g.sigma = row.at("sigma").get<double>();
-      g.best_so_far = row.at("best_so_far").get<Controller>();
-      g.best_so_far_fitness = row.at("best_so_far_fitness").get<double>();
-      g.state = row.at("state");
-      return g;
+      if (!row.contains("state")) throw BadRow();
+      return generationFromJson(row);
     }, problems);
     a.runs = readRows<RunRow>(r, "runs", "a run outcome object", [](const json& row) {
       if (!row.is_object()) throw BadRow();

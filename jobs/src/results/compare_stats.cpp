@@ -74,6 +74,20 @@ MedianInterval bootstrapMedian(const std::vector<std::optional<double>>& complet
   return out;
 }
 
+Interval bootstrapMean(const std::vector<double>& values, int resamples, std::uint64_t seed) {
+  if (values.empty()) return {};
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<std::size_t> pick(0, values.size() - 1);
+  std::vector<std::optional<double>> means;
+  means.reserve(static_cast<std::size_t>(std::max(1, resamples)));
+  for (int b = 0; b < std::max(1, resamples); ++b) {
+    double sum = 0;
+    for (std::size_t i = 0; i < values.size(); ++i) sum += values[pick(rng)];
+    means.push_back(sum / static_cast<double>(values.size()));
+  }
+  return {quantileWithNever(means, 0.025).value_or(0), quantileWithNever(means, 0.975).value_or(0)};
+}
+
 MannWhitney mannWhitney(const std::vector<std::optional<double>>& x, const std::vector<std::optional<double>>& y) {
   MannWhitney out;
   const std::size_t n1 = x.size(), n2 = y.size();

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <ctime>
+#include <map>
 #include <sstream>
 
 namespace herdlab::jobs {
@@ -101,13 +102,51 @@ void writeCellsCsv(Storage& storage, const ExperimentRow& e, const ExperimentSpe
 }
 
 void writeGenerationsCsv(Storage& storage, const ExperimentRow& e, std::ostream& out) {
-  out << "experiment_id,run,generation,best,median,mean,sigma,v0,v1,v2,v3,v4,v5,v6,v7\n";
+  out << "experiment_id,run,generation,generation_best,generation_median,generation_mean,sigma,best_so_far_fitness";
+  for (const char* prefix : {"best_so_far_v", "mean_v"})
+    for (int k = 0; k < 8; ++k) out << ',' << prefix << k;
+  out << ",mean_eval_trials,mean_eval_fitness,mean_eval_success\n";
   for (const GenerationRow& g : storage.generations(e.id)) {
     out << e.id << ',' << g.run << ',' << g.generation << ',' << csvNumber(g.best) << ',' << csvNumber(g.median)
-        << ',' << csvNumber(g.mean) << ',' << csvNumber(g.sigma);
+        << ',' << csvNumber(g.mean) << ',' << csvNumber(g.sigma) << ',' << csvNumber(g.best_so_far_fitness);
     for (double v : g.best_so_far) out << ',' << csvNumber(v);
+    for (int k = 0; k < 8; ++k) out << ',' << (g.mean_values ? csvNumber((*g.mean_values)[static_cast<std::size_t>(k)]) : "");
+    if (const auto& m = g.mean_evaluation)
+      out << ',' << m->trials << ',' << csvNumber(m->mean_fitness) << ',' << csvNumber(m->mean_success);
+    else
+      out << ",,,";
     out << '\n';
   }
+}
+
+json generationToJson(const GenerationRow& g) {
+  json j = {{"run", g.run},   {"generation", g.generation}, {"best", g.best},
+            {"median", g.median}, {"mean", g.mean},         {"sigma", g.sigma},
+            {"best_so_far", g.best_so_far}, {"best_so_far_fitness", g.best_so_far_fitness}};
+  j["mean_values"] = g.mean_values ? json(*g.mean_values) : json(nullptr);
+  j["mean_evaluation"] = nullptr;
+  if (const auto& m = g.mean_evaluation)
+    j["mean_evaluation"] = {{"trials", m->trials}, {"mean_fitness", m->mean_fitness}, {"mean_success", m->mean_success}};
+  return j;
+}
+
+GenerationRow generationFromJson(const json& j) {
+  GenerationRow g;
+  g.run = j.at("run").get<int>();
+  g.generation = j.at("generation").get<int>();
+  g.best = j.at("best").get<double>();
+  g.median = j.at("median").get<double>();
+  g.mean = j.at("mean").get<double>();
+  g.sigma = j.at("sigma").get<double>();
+  g.best_so_far = j.at("best_so_far").get<Controller>();
+  g.best_so_far_fitness = j.at("best_so_far_fitness").get<double>();
+  // archives from before the learning curve have neither
+  if (const auto v = j.find("mean_values"); v != j.end() && !v->is_null()) g.mean_values = v->get<Controller>();
+  if (const auto m = j.find("mean_evaluation"); m != j.end() && !m->is_null())
+    g.mean_evaluation = MeanEvaluation{m->at("trials").get<int>(), m->at("mean_fitness").get<double>(),
+                                       m->at("mean_success").get<double>()};
+  if (const auto st = j.find("state"); st != j.end()) g.state = *st;
+  return g;
 }
 
 namespace {
@@ -178,16 +217,24 @@ json resultsToJson(Storage& storage, const ExperimentRow& e, int since) {
   if (e.kind == "evolution") {
     json gens = json::array();
     const std::vector<GenerationRow> rows = storage.generations(e.id);
+    std::map<int, json> curves;  // run -> its learning curve
     for (std::size_t i = 0; i < rows.size(); ++i) {
-      if (static_cast<int>(i) <= since) continue;
       const GenerationRow& g = rows[i];
-      gens.push_back({{"index", i}, {"run", g.run}, {"generation", g.generation}, {"best", g.best}, {"median", g.median},
-                      {"mean", g.mean}, {"sigma", g.sigma}, {"best_so_far", g.best_so_far},
-                      {"best_so_far_fitness", g.best_so_far_fitness}});
+      if (const auto& m = g.mean_evaluation)
+        curves[g.run].push_back({{"generation", g.generation}, {"trials", m->trials},
+                                 {"mean_fitness", m->mean_fitness}, {"mean_success", m->mean_success}});
+      if (static_cast<int>(i) <= since) continue;
+      json j = generationToJson(g);
+      j["index"] = i;
+      gens.push_back(std::move(j));
     }
     out["generations"] = std::move(gens);
     json runs = json::array();
-    for (const RunRow& r : storage.runs(e.id)) runs.push_back(r.outcome);
+    for (const RunRow& r : storage.runs(e.id)) {
+      json run = r.outcome;
+      run["learning_curve"] = curves.count(r.run) ? curves[r.run] : json::array();
+      runs.push_back(std::move(run));
+    }
     out["runs"] = runs;
     out["final_controller"] = e.summary.is_object() ? e.summary.value("final_controller", json(nullptr)) : json(nullptr);
     return out;

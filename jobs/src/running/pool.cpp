@@ -26,7 +26,7 @@ using Clock = std::chrono::steady_clock;
 struct Task {
   int cell = 0;       // sweep kinds: the cell; evolution: the run
   int trial = 0;      // sweep kinds / post-evaluation: the trial; generation: candidate * trials + trial
-  bool generation = false;  // an evaluation trial of the current generation (not stored)
+  bool generation = false;  // an evolution's rating trial (a generation's, the mean's, a re-rating): not stored
   std::uint64_t epoch = 0;  // which generation it belongs to
   TrialSetup setup;
   const WorldConfig* world = nullptr;
@@ -173,15 +173,29 @@ TrialRow rowOf(const Task& t, const TrialResult& r) {
   return row;
 }
 
-CellStats statsOf(const std::vector<TrialRow>& trials) {
+struct TrialColumns {
   std::vector<double> success, fitness;
   std::vector<std::optional<double>> completion;
+};
+
+TrialColumns columnsOf(const std::vector<TrialRow>& trials) {
+  TrialColumns c;
   for (const TrialRow& t : trials) {
-    success.push_back(t.success);
-    fitness.push_back(t.fitness);
-    completion.push_back(t.completion_time);
+    c.success.push_back(t.success);
+    c.fitness.push_back(t.fitness);
+    c.completion.push_back(t.completion_time);
   }
-  return cellStats(success, completion, fitness);
+  return c;
+}
+
+CellStats statsOf(const std::vector<TrialRow>& trials) {
+  const TrialColumns c = columnsOf(trials);
+  return cellStats(c.success, c.completion, c.fitness);
+}
+
+PostEvaluation postOf(const std::vector<TrialRow>& trials) {
+  const TrialColumns c = columnsOf(trials);
+  return postEvaluation(c.success, c.completion, c.fitness);
 }
 
 // Batches finished trials and commits them (one transaction per batch).
@@ -297,6 +311,12 @@ class SweepJob : public Job {
 // is guarded by mutex_ (final_written_ is atomic: the scheduler reads it). What goes to
 // storage is queued (queueWrite) with copies of what it writes, and committed in order
 // after mutex_ is released.
+// The one evolution engine (herdlab run, serve and evolve): per run, generations of
+// lambda x trials ratings (a barrier each), the mean rated every evaluate_every
+// generations, the top candidates re-rated (selection reevaluate), then the choice's
+// post-evaluation, whose trials are stored. A generation is committed with the CMA-ES
+// state (and the run's best-rated candidates) after it and its rating of the mean, so a
+// resumed run goes on from the last one committed exactly as if it had not stopped.
 class EvolutionJob : public Job {
  public:
   EvolutionJob(Pool& pool, long id, ExperimentSpec spec)
@@ -311,8 +331,12 @@ class EvolutionJob : public Job {
       }
       if (run_ < cfg_.runs) {
         std::optional<CmaesState> resume;
-        if (auto g = retrying([&] { return storage().lastGeneration(id_, run_); })) resume = cmaesStateFromJson(g->state);
-        startRun(resume, retrying([&] { return storage().trials(id_, run_); }));
+        std::vector<RatedCandidate> top;
+        if (auto g = retrying([&] { return storage().lastGeneration(id_, run_); })) {
+          resume = cmaesStateFromJson(g->state);
+          top = ratedCandidatesFromJson(g->state.value("top", json()));
+        }
+        startRun(resume, std::move(top), retrying([&] { return storage().trials(id_, run_); }));
       } else {
         writeFinal();  // killed after the last run, before the final controller
       }
@@ -323,28 +347,21 @@ class EvolutionJob : public Job {
   std::optional<Task> next() override {
     std::lock_guard<std::mutex> lock(mutex_);
     if (stopRequested() || run_ >= cfg_.runs) return std::nullopt;
-    if (phase_ == Phase::kGeneration) {
-      if (handed_ == 0 && !asked_) ask();
-      if (handed_ >= total_in_generation()) return std::nullopt;  // barrier: wait for tell()
-      const int task = handed_++;
-      const int c = task / cfg_.trials, t = task % cfg_.trials;
-      Task out;
-      out.cell = run_;
-      out.trial = task;
-      out.generation = true;
-      out.epoch = epoch_;
-      out.world = &cfg_.world;
-      out.setup = study_.evaluationTrial(run_, es_->state().generation, c, t, controllers_[c]);
-      return out;
-    }
-    if (post_next_ >= post_pending_.size()) return std::nullopt;
-    const int t = post_pending_[post_next_++];
     Task out;
     out.cell = run_;
-    out.trial = t;
     out.epoch = epoch_;
     out.world = &cfg_.world;
-    out.setup = study_.postTrial(run_, t, best_controller_);
+    if (phase_ == Phase::kPost) {
+      if (post_next_ >= post_pending_.size()) return std::nullopt;
+      out.trial = post_pending_[post_next_++];
+      out.setup = study_.postTrial(run_, out.trial, chosen_controller_);
+      return out;
+    }
+    if (phase_ == Phase::kGeneration && !asked_) ask();
+    if (handed_ >= batch_size_) return std::nullopt;  // barrier: wait for the batch
+    out.trial = handed_++;
+    out.generation = true;
+    out.setup = batchTrial(out.trial);
     return out;
   }
 
@@ -353,14 +370,14 @@ class EvolutionJob : public Job {
       std::lock_guard<std::mutex> lock(mutex_);
       if (task.epoch != epoch_) return;  // stale (cannot happen: barriers)
       if (task.generation) {
-        trial_f_[task.trial] = r.metrics.fitness;
-        if (++finished_in_generation_ == total_in_generation()) tell();
+        batch_[static_cast<std::size_t>(task.trial)] = {r.metrics.fitness, r.metrics.success};
+        if (++finished_ == batch_size_) batchDone();
       } else {
         const TrialRow row = rowOf(task, r);
-        batch_.add(row);
+        post_batch_.add(row);
         post_rows_.push_back(row);
         ++post_finished_;
-        if (batch_.due(options()) || post_finished_ == static_cast<long>(post_pending_.size())) queueBatch();
+        if (post_batch_.due(options()) || post_finished_ == static_cast<long>(post_pending_.size())) queuePostBatch();
         if (post_committed_ == cfg_.post_evaluations) finishRun();
       }
     }
@@ -372,44 +389,101 @@ class EvolutionJob : public Job {
   void flush() override {
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      queueBatch();
+      queuePostBatch();
     }
     commitQueued();
   }
 
  private:
-  enum class Phase { kGeneration, kPost };
-  int total_in_generation() const { return cfg_.population * cfg_.trials; }
+  // kGeneration, kMean and kReevaluate are batches of trials that are not stored (a
+  // barrier each); kPost's trials are stored
+  enum class Phase { kGeneration, kMean, kReevaluate, kPost };
+
+  // the trials counted as done for a run that completed `generations` generations,
+  // re-rated `reevaluated` candidates and stored `post` post-evaluation trials
+  long runTrials(int generations, std::size_t reevaluated, long post) const {
+    return static_cast<long>(generations) * cfg_.population * cfg_.trials + cfg_.meanEvaluationTrials(generations) +
+           static_cast<long>(reevaluated) * cfg_.reevaluate_trials + post;
+  }
 
   long trialsDone() const {
     long done = 0;
-    for (const json& r : runs_done_)
-      done += r["generations"].get<long>() * total_in_generation() + r["post_evaluation"]["trials"].get<long>();
-    if (run_ < cfg_.runs && es_) done += static_cast<long>(es_->state().generation) * total_in_generation() + post_committed_;
+    for (const json& r : runs_done_) {
+      const auto chosen = r.find("chosen");
+      const std::size_t reevaluated = chosen != r.end() && chosen->contains("reevaluated") ? chosen->at("reevaluated").size() : 0;
+      done += runTrials(r["generations"].get<int>(), reevaluated, r["post_evaluation"]["trials"].get<long>());
+    }
+    if (run_ < cfg_.runs && es_)
+      done += runTrials(es_->state().generation, phase_ == Phase::kPost ? choice_.reevaluated.size() : 0, post_committed_);
     return done;
+  }
+
+  void startBatch(Phase phase, int size) {
+    phase_ = phase;
+    batch_size_ = size;
+    handed_ = finished_ = 0;
+    asked_ = false;
+    batch_.assign(static_cast<std::size_t>(size), {0.0, 0.0});
+    ++epoch_;
+  }
+
+  TrialSetup batchTrial(int i) const {
+    switch (phase_) {
+      case Phase::kGeneration:
+        return study_.evaluationTrial(run_, es_->state().generation, i / cfg_.trials, i % cfg_.trials,
+                                      controllers_[static_cast<std::size_t>(i / cfg_.trials)]);
+      case Phase::kMean:
+        return study_.meanTrial(run_, pending_->generation, i, *pending_->mean_values);
+      case Phase::kReevaluate:
+        return study_.reevaluationTrial(run_, i % cfg_.reevaluate_trials,
+                                        controllers_[static_cast<std::size_t>(i / cfg_.reevaluate_trials)]);
+      case Phase::kPost:
+        break;
+    }
+    throw std::logic_error("internal error: a post-evaluation trial is not part of a batch");
+  }
+
+  void batchDone() {
+    if (phase_ == Phase::kGeneration) {
+      tell();
+    } else if (phase_ == Phase::kMean) {
+      MeanEvaluation m{batch_size_, 0, 0};
+      for (const auto& [f, s] : batch_) {
+        m.mean_fitness += f;
+        m.mean_success += s;
+      }
+      m.mean_fitness /= batch_size_;
+      m.mean_success /= batch_size_;
+      pending_->mean_evaluation = m;
+      commitGeneration();
+    } else {
+      choice_ = study_.reevaluationChoice(top_, batch_);
+      startPost(std::move(stored_post_));
+    }
   }
 
   // a run from scratch or from its last committed generation (`post`: its stored
   // post-evaluation trials, if it got that far)
-  void startRun(const std::optional<CmaesState>& resume, std::vector<TrialRow> post = {}) {
+  void startRun(const std::optional<CmaesState>& resume, std::vector<RatedCandidate> top, std::vector<TrialRow> post = {}) {
     es_.emplace(study_.startRun(run_, resume));
-    ++epoch_;
-    handed_ = finished_in_generation_ = 0;
-    asked_ = false;
-    if (es_->stopped()) startPost(std::move(post));
-    else phase_ = Phase::kGeneration;
+    top_ = std::move(top);
+    if (es_->stopped()) choose(std::move(post));
+    else startBatch(Phase::kGeneration, cfg_.population * cfg_.trials);
   }
 
   void ask() {
-    const std::vector<Eigen::VectorXd>& x = es_->ask();
-    controllers_.resize(x.size());
-    for (std::size_t c = 0; c < x.size(); ++c) controllers_[c] = controllerFromGenotype(genotypeOf(x[c]));
-    trial_f_.assign(static_cast<std::size_t>(total_in_generation()), 0.0);
+    candidates_ = es_->ask();
+    controllers_.resize(candidates_.size());
+    for (std::size_t c = 0; c < candidates_.size(); ++c) controllers_[c] = controllerFromGenotype(genotypeOf(candidates_[c]));
     asked_ = true;
   }
 
   void tell() {
-    const std::vector<double> f = study_.candidateFitness(trial_f_);
+    std::vector<double> trial_f(batch_.size());
+    for (std::size_t i = 0; i < batch_.size(); ++i) trial_f[i] = batch_[i].first;
+    const std::vector<double> f = study_.candidateFitness(trial_f);
+    const int keep = cfg_.selection == Selection::kReevaluate ? cfg_.reevaluate_top : 1;
+    keepBest(top_, es_->state().generation + 1, candidates_, f, keep);
     es_->tell(f);
     const GenerationReport rep = EvolutionStudy::report(run_, *es_, f);
     GenerationRow row;
@@ -421,30 +495,59 @@ class EvolutionJob : public Job {
     row.sigma = rep.sigma;
     row.best_so_far = rep.best_so_far;
     row.best_so_far_fitness = rep.best_so_far_fitness;
+    row.mean_values = controllerFromGenotype(genotypeOf(es_->state().mean));
     row.state = cmaesStateToJson(*rep.state);
+    row.state["top"] = ratedCandidatesToJson(top_);
+    pending_ = std::move(row);
+    if (cfg_.evaluatesMeanAfter(pending_->generation)) startBatch(Phase::kMean, cfg_.evaluate_trials);
+    else commitGeneration();
+  }
+
+  void commitGeneration() {
+    GenerationRow row = std::move(*pending_);
+    pending_.reset();
     Event e;
     e.type = Event::Type::kGeneration;
     e.experiment = id_;
     e.status = Status::kRunning;
     e.done = trialsDone();
     e.total = spec_.totalTrials();
-    e.data = {{"run", row.run}, {"generation", row.generation}, {"best", row.best}, {"median", row.median},
-              {"mean", row.mean}, {"sigma", row.sigma}, {"best_so_far", row.best_so_far}};
+    e.data = generationToJson(row);
     queueWrite([this, row = std::move(row), e = std::move(e)] {
       retrying([&] { storage().commitGeneration(id_, row, e.done); });
       emitEvent(e);
       progress(e.done);
     });
-    ++epoch_;
-    handed_ = finished_in_generation_ = 0;
-    asked_ = false;
-    if (es_->stopped()) startPost({});
+    if (es_->stopped()) choose({});
+    else startBatch(Phase::kGeneration, cfg_.population * cfg_.trials);
   }
 
-  // `stored`: this run's post-evaluation trials committed before (when resumed)
+  // the run has ended its generations: what it post-evaluates (`stored`: its
+  // post-evaluation trials committed before, when resumed)
+  void choose(std::vector<TrialRow> stored) {
+    choice_ = RunChoice{};
+    choice_.method = cfg_.selection;
+    if (cfg_.selection == Selection::kMean) {
+      choice_.genotype = genotypeOf(es_->state().mean);
+    } else if (cfg_.selection == Selection::kReevaluate && !top_.empty()) {
+      controllers_.clear();
+      for (const RatedCandidate& c : top_) controllers_.push_back(controllerFromGenotype(c.genotype));
+      stored_post_ = std::move(stored);
+      startBatch(Phase::kReevaluate, static_cast<int>(top_.size()) * cfg_.reevaluate_trials);
+      return;
+    } else {
+      // best-ever (and reevaluate of a run resumed from a state without its candidates)
+      choice_.method = Selection::kBestEver;
+      choice_.genotype = genotypeOf(es_->state().best_x);
+      if (!top_.empty() && top_.front().fitness == es_->state().best_f) choice_.candidate = top_.front();
+    }
+    startPost(std::move(stored));
+  }
+
   void startPost(std::vector<TrialRow> stored) {
     phase_ = Phase::kPost;
-    best_controller_ = controllerFromGenotype(genotypeOf(es_->state().best_x));
+    ++epoch_;
+    chosen_controller_ = controllerFromGenotype(choice_.genotype);
     std::set<int> have;
     for (const TrialRow& t : stored) have.insert(t.trial);
     post_rows_ = std::move(stored);
@@ -457,9 +560,9 @@ class EvolutionJob : public Job {
     if (post_committed_ == cfg_.post_evaluations) finishRun();
   }
 
-  void queueBatch() {
-    if (batch_.empty()) return;
-    std::vector<TrialRow> rows = batch_.take();
+  void queuePostBatch() {
+    if (post_batch_.empty()) return;
+    std::vector<TrialRow> rows = post_batch_.take();
     post_committed_ += static_cast<long>(rows.size());
     queueWrite([this, rows = std::move(rows), done = trialsDone()] {
       retrying([&] { storage().commitTrials(id_, rows, done); });
@@ -470,19 +573,19 @@ class EvolutionJob : public Job {
   void finishRun() {
     // the run's post-evaluation trials in (trial) order, as storage lists them
     std::sort(post_rows_.begin(), post_rows_.end(), [](const TrialRow& a, const TrialRow& b) { return a.trial < b.trial; });
-    const RunOutcome out = EvolutionStudy::outcome(run_, *es_, PostEvaluation{static_cast<int>(post_rows_.size()), statsOf(post_rows_)});
+    const RunOutcome out = EvolutionStudy::outcome(run_, *es_, choice_, postOf(post_rows_));
     const json j = runOutcomeToJson(out);
     queueWrite([this, r = RunRow{run_, j}] { retrying([&] { storage().commitRun(id_, r); }); });
     runs_done_.push_back(j);
     ++run_;
     post_committed_ = 0;
     post_rows_.clear();
-    if (run_ < cfg_.runs) startRun(std::nullopt);
+    if (run_ < cfg_.runs) startRun(std::nullopt, {});
     else writeFinal();
   }
 
   void writeFinal() {
-    // the run whose best has the lowest post-evaluated mean F (EvolutionStudy::selectFinal)
+    // the run whose choice has the lowest post-evaluated mean F (EvolutionStudy::selectFinal)
     std::vector<RunOutcome> outcomes;
     for (const json& r : runs_done_) {
       RunOutcome o;
@@ -490,7 +593,7 @@ class EvolutionJob : public Job {
       o.best_fitness = r["best"]["fitness"].get<double>();
       o.post.trials = r["post_evaluation"]["trials"].get<int>();
       o.post.stats.mean_fitness = r["post_evaluation"]["mean_fitness"].get<double>();
-      o.best = r["best"]["values"].get<Controller>();
+      o.best = chosenController(r);
       outcomes.push_back(o);
     }
     const int best = EvolutionStudy::selectFinal(outcomes);
@@ -523,17 +626,23 @@ class EvolutionJob : public Job {
   Phase phase_ = Phase::kGeneration;
   std::optional<Cmaes> es_;
   std::uint64_t epoch_ = 0;
+  // the batch being rated (kGeneration, kMean, kReevaluate): (fitness, success) per trial
+  int batch_size_ = 0, handed_ = 0, finished_ = 0;
   bool asked_ = false;
-  int handed_ = 0, finished_in_generation_ = 0;
-  std::vector<Controller> controllers_;
-  std::vector<double> trial_f_;
-  Controller best_controller_{};
+  std::vector<std::pair<double, double>> batch_;
+  std::vector<Eigen::VectorXd> candidates_;  // the generation's
+  std::vector<Controller> controllers_;      // the generation's candidates, or the re-rated ones
+  std::optional<GenerationRow> pending_;     // told, waiting for its rating of the mean
+  std::vector<RatedCandidate> top_;          // the run's best-rated candidates
+  RunChoice choice_;
+  std::vector<TrialRow> stored_post_;        // kept through the re-rating of a resumed run
+  Controller chosen_controller_{};
   std::vector<int> post_pending_;
   std::size_t post_next_ = 0;
   long post_finished_ = 0;
-  long post_committed_ = 0;       // queued for commit (committed before anything queued after them)
+  long post_committed_ = 0;          // queued for commit (committed before anything queued after them)
   std::vector<TrialRow> post_rows_;  // the current run's post-evaluation trials, stored and new
-  TrialBatch batch_;
+  TrialBatch post_batch_;
   std::atomic<bool> final_written_{false};  // set by the last write (the committing thread)
 };
 

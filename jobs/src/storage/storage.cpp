@@ -107,7 +107,11 @@ ExperimentRow readExperiment(Statement& s, bool with_specs = true) {
   return r;
 }
 
-// columns: run, generation, best, median, mean, sigma, best_so_far, best_so_far_fitness, state
+constexpr const char* kGenerationColumns =
+    "run, generation, best, median, mean, sigma, best_so_far, best_so_far_fitness, mean_values, mean_eval_trials, "
+    "mean_eval_fitness, mean_eval_success";
+
+// columns: kGenerationColumns, then state
 GenerationRow readGeneration(Statement& s, bool with_state) {
   GenerationRow g;
   g.run = static_cast<int>(s.columnInt(0));
@@ -118,7 +122,10 @@ GenerationRow readGeneration(Statement& s, bool with_state) {
   g.sigma = s.columnDouble(5);
   g.best_so_far = controllerFrom(s.columnText(6));
   g.best_so_far_fitness = s.columnDouble(7);
-  if (with_state) g.state = json::parse(s.columnText(8));
+  if (!s.columnIsNull(8)) g.mean_values = controllerFrom(s.columnText(8));
+  if (!s.columnIsNull(9))
+    g.mean_evaluation = MeanEvaluation{static_cast<int>(s.columnInt(9)), s.columnDouble(10), s.columnDouble(11)};
+  if (with_state) g.state = json::parse(s.columnText(12));
   return g;
 }
 
@@ -553,18 +560,21 @@ void Storage::commitGeneration(long id, const GenerationRow& g, long trials_done
 void Storage::insertGeneration(long id, const GenerationRow& g) {
   Statement s(*db_,
               "INSERT INTO generations (experiment_id, run, generation, best, median, mean, sigma, best_so_far, "
-              "best_so_far_fitness, state) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)");
+              "best_so_far_fitness, mean_values, mean_eval_trials, mean_eval_fitness, mean_eval_success, state) "
+              "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14)");
   s.bind(1, id).bind(2, g.run).bind(3, g.generation).bind(4, g.best).bind(5, g.median).bind(6, g.mean);
-  s.bind(7, g.sigma).bind(8, json(g.best_so_far).dump()).bind(9, g.best_so_far_fitness).bind(10, g.state.dump());
+  s.bind(7, g.sigma).bind(8, json(g.best_so_far).dump()).bind(9, g.best_so_far_fitness);
+  if (g.mean_values) s.bind(10, json(*g.mean_values).dump());
+  if (const auto& m = g.mean_evaluation) s.bind(11, m->trials).bind(12, m->mean_fitness).bind(13, m->mean_success);
+  s.bind(14, g.state.dump());
   s.run();
 }
 
 std::vector<GenerationRow> Storage::generations(long id, bool with_state) {
   ReadLease lease = readLease();
-  Statement s(lease.db(), with_state ? "SELECT run, generation, best, median, mean, sigma, best_so_far, best_so_far_fitness, state "
-                                 "FROM generations WHERE experiment_id = ?1 ORDER BY run, generation"
-                               : "SELECT run, generation, best, median, mean, sigma, best_so_far, best_so_far_fitness, NULL "
-                                 "FROM generations WHERE experiment_id = ?1 ORDER BY run, generation");
+  const std::string sql = std::string("SELECT ") + kGenerationColumns + (with_state ? ", state" : ", NULL") +
+                          " FROM generations WHERE experiment_id = ?1 ORDER BY run, generation";
+  Statement s(lease.db(), sql.c_str());
   s.bind(1, id);
   std::vector<GenerationRow> out;
   while (s.step()) out.push_back(readGeneration(s, with_state));
@@ -573,9 +583,9 @@ std::vector<GenerationRow> Storage::generations(long id, bool with_state) {
 
 std::optional<GenerationRow> Storage::lastGeneration(long id, int run) {
   ReadLease lease = readLease();
-  Statement s(lease.db(),
-              "SELECT run, generation, best, median, mean, sigma, best_so_far, best_so_far_fitness, state FROM generations "
-              "WHERE experiment_id = ?1 AND run = ?2 ORDER BY generation DESC LIMIT 1");
+  const std::string sql = std::string("SELECT ") + kGenerationColumns +
+                          ", state FROM generations WHERE experiment_id = ?1 AND run = ?2 ORDER BY generation DESC LIMIT 1";
+  Statement s(lease.db(), sql.c_str());
   s.bind(1, id).bind(2, run);
   if (!s.step()) return std::nullopt;
   return readGeneration(s, true);

@@ -11,7 +11,8 @@ namespace herdlab::jobs {
 
 // `params` of an evolution spec: scenario (active | passive | combined) or active +
 // passive, shepherds, generations, population, sigma0, trials, duration, runs,
-// post_evaluations, controller_name. `world` may be null. Throws ValidationError with
+// post_evaluations, selection (best-ever | mean | reevaluate), reevaluate_top,
+// reevaluate_trials, evaluate_every, evaluate_trials, controller_name. `world` may be null. Throws ValidationError with
 // every problem (pointers under /params and /world).
 struct EvolutionSpec {
   EvolutionConfig config;
@@ -23,11 +24,11 @@ EvolutionSpec parseEvolutionParams(const nlohmann::json& params, const nlohmann:
 nlohmann::json evolutionSetupToJson(const EvolutionSpec& spec);
 nlohmann::json runOutcomeToJson(const RunOutcome& r);
 nlohmann::json postEvaluationToJson(const PostEvaluation& p);
-nlohmann::json evolutionResultToJson(const EvolutionSpec& spec, const EvolutionResult& result);
-
-// generations.csv: run, generation, best, median, mean, sigma, v0 .. v7 (best so far)
-void writeGenerationCsvHeader(std::ostream& out);
-void writeGenerationCsvRow(std::ostream& out, const GenerationReport& g);
+// The controller a stored run outcome chose (its best, for runs from before selection).
+Controller chosenController(const nlohmann::json& run);
+// A run's best-rated candidates as kept in its CMA-ES state between generations.
+nlohmann::json ratedCandidatesToJson(const std::vector<RatedCandidate>& top);
+std::vector<RatedCandidate> ratedCandidatesFromJson(const nlohmann::json& j);
 
 // A double as CSV text: shortest form that reads back exactly; empty for none.
 std::string csvNumber(double x);

@@ -31,6 +31,10 @@ struct MedianInterval {
 MedianInterval bootstrapMedian(const std::vector<std::optional<double>>& completion, int resamples = 2000,
                                std::uint64_t seed = 20240607);
 
+// The percentile-bootstrap 95 % interval of the mean of `values` (as bootstrapMedian:
+// `resamples` resamples from a generator seeded with `seed`). Empty values give [0, 0].
+Interval bootstrapMean(const std::vector<double>& values, int resamples = 2000, std::uint64_t seed = 20240607);
+
 // Two-sided Mann-Whitney U test of x against y. u is U of x: the number of pairs (x_i, y_j)
 // with x_i > y_j plus half the ties. Exact (the permutation distribution of U) when there
 // are no ties and both samples have at most 25 values; otherwise the normal approximation

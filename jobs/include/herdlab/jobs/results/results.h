@@ -22,8 +22,17 @@ void writeTrialsCsv(Storage& storage, const ExperimentRow& e, const ExperimentSp
 // cells.csv: the same cell columns, then trials, mean_success, std_success, completed,
 // completion_q1, completion_median, completion_q3, mean_fitness.
 void writeCellsCsv(Storage& storage, const ExperimentRow& e, const ExperimentSpec& spec, std::ostream& out);
-// generations.csv: experiment_id, run, generation, best, median, mean, sigma, v0 .. v7.
+// generations.csv: experiment_id, run, generation, then of that generation's ratings
+// generation_best, generation_median, generation_mean, then sigma after it,
+// best_so_far_fitness and best_so_far_v0 .. v7 (the best-rated candidate of the run so
+// far), mean_v0 .. v7 (the distribution mean after it), and mean_eval_trials,
+// mean_eval_fitness, mean_eval_success (the mean rated on fresh trials, every
+// evaluate_every generations; empty otherwise, and empty for generations stored before).
 void writeGenerationsCsv(Storage& storage, const ExperimentRow& e, std::ostream& out);
+// A generation row as JSON (GET /results, the archive with its "state", pool events),
+// and back (the archive).
+nlohmann::json generationToJson(const GenerationRow& g);
+GenerationRow generationFromJson(const nlohmann::json& j);
 
 // Seconds left: from the throughput since the experiment was last started or resumed,
 // or the estimate before a trial finished since; 0 when done, none when failed or

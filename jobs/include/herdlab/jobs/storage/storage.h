@@ -73,11 +73,19 @@ struct CellRow {
   CellStats stats;
 };
 
+// The distribution mean rated on fresh trials (evaluate_every): a learning-curve point.
+struct MeanEvaluation {
+  int trials = 0;
+  double mean_fitness = 0, mean_success = 0;
+};
+
 struct GenerationRow {
   int run = 0, generation = 0;
-  double best = 0, median = 0, mean = 0, sigma = 0;
+  double best = 0, median = 0, mean = 0, sigma = 0;  // of this generation's ratings
   Controller best_so_far{};
   double best_so_far_fitness = 0;
+  std::optional<Controller> mean_values;           // the distribution mean after it (none before schema 6)
+  std::optional<MeanEvaluation> mean_evaluation;   // every evaluate_every generations
   nlohmann::json state;  // CMA-ES state
 };
 
