@@ -5,6 +5,7 @@
 #include <sqlite3.h>
 
 #include <filesystem>
+#include <map>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -42,6 +43,22 @@ std::vector<std::string> lines(const std::string& text) {
 // a trials.csv row without its first column (the experiment's id in its own database)
 std::string withoutId(const std::string& row) { return row.substr(row.find(',')); }
 
+// A CSV without quoted fields as column name -> its values, row by row.
+std::map<std::string, std::vector<std::string>> columns(const std::string& text) {
+  std::vector<std::vector<std::string>> rows;
+  for (const std::string& l : lines(text)) {
+    std::vector<std::string> cells;
+    std::string cell;
+    std::istringstream in(l + ",");
+    while (std::getline(in, cell, ',')) cells.push_back(cell);
+    rows.push_back(cells);
+  }
+  std::map<std::string, std::vector<std::string>> out;
+  for (std::size_t c = 0; !rows.empty() && c < rows[0].size(); ++c)
+    for (std::size_t r = 1; r < rows.size(); ++r) out[rows[0][c]].push_back(c < rows[r].size() ? rows[r][c] : "");
+  return out;
+}
+
 double walkOf(const json& results) { return results["spec"]["world"]["active"]["wheel_noise_std"].get<double>(); }
 
 TEST(StoredWorld, AFinishedExperimentExportsTheSameBytes) {
@@ -55,7 +72,21 @@ TEST(StoredWorld, AFinishedExperimentExportsTheSameBytes) {
   const ProcessResult e = herdlab({"resume", "2", "--db", dir + "/stored.db", "--csv", dir + "/evo"});
   ASSERT_EQ(e.exit_code, 0) << e.err;
   EXPECT_EQ(readFile(dir + "/evo/trials.csv"), readFile(kFixture + "/evo/trials.csv"));
-  EXPECT_EQ(readFile(dir + "/evo/generations.csv"), readFile(kFixture + "/evo/generations.csv"));
+  // generations.csv has named its columns since schema 6: the old ones hold the same
+  // bytes, and what the old build did not store is empty
+  auto now = columns(readFile(dir + "/evo/generations.csv"));
+  auto then = columns(readFile(kFixture + "/evo/generations.csv"));
+  ASSERT_EQ(then["generation"].size(), 3u);
+  const std::map<std::string, std::string> renamed = {{"best", "generation_best"}, {"median", "generation_median"},
+                                                      {"mean", "generation_mean"}};
+  for (const auto& [old_name, values] : then) {
+    std::string name = old_name;
+    if (renamed.count(old_name)) name = renamed.at(old_name);
+    if (old_name.size() == 2 && old_name[0] == 'v') name = "best_so_far_" + old_name;
+    EXPECT_EQ(now[name], values) << old_name << " -> " << name;
+  }
+  for (const char* empty : {"mean_v0", "mean_eval_trials", "mean_eval_fitness"})
+    EXPECT_EQ(now[empty], std::vector<std::string>(3, "")) << empty;
   EXPECT_EQ(walkOf(json::parse(e.out)), 1.0);
 }
 
