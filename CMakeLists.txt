@@ -35,6 +35,7 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(Boost 1.74 REQUIRED)
+find_package(ZLIB REQUIRED)  # gzip of the dashboard's files (server/src/static_files.cpp)
 set(HERDLAB_HAVE_MPI OFF)
 set(MPI_CXX_SKIP_MPICXX ON)  # the C API only, not the deprecated C++ bindings
 if(HERDLAB_MPI STREQUAL "ON")

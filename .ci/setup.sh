@@ -12,7 +12,7 @@ packages=(
   build-essential cmake pkg-config
   libbox2d-dev libeigen3-dev libboost-dev libsqlite3-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev sqlite3
-  libopenmpi-dev openmpi-bin
+  libopenmpi-dev openmpi-bin zlib1g-dev
 )
 command -v npm >/dev/null || packages+=(nodejs npm)
 [ "${1:-}" = "test" ] && packages+=(chromium curl)

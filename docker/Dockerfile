@@ -6,11 +6,11 @@ WORKDIR /src
 COPY . .
 RUN HERDLAB_CMAKE_ARGS="-DHERDLAB_MPI=OFF -DHERDLAB_BUILD_TESTS=OFF -DHERDLAB_BUILD_BENCHMARKS=OFF" bash .ci/setup.sh
 
-# Runtime stage: the binary, the dashboard's files and the two shared libraries it links
-# (Box2D, SQLite); curl for the HEALTHCHECK.
+# Runtime stage: the binary, the dashboard's files and the shared libraries it links
+# (Box2D, SQLite) and zlib; curl for the HEALTHCHECK.
 FROM debian:bookworm-slim
 RUN apt-get update \
- && apt-get install -y --no-install-recommends libbox2d2 libsqlite3-0 curl \
+ && apt-get install -y --no-install-recommends libbox2d2 libsqlite3-0 zlib1g curl \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --home-dir /var/lib/herdlab --create-home herdlab \
  && mkdir -p /var/lib/herdlab/data && chown herdlab:herdlab /var/lib/herdlab/data

@@ -18,7 +18,7 @@ add_library(herdlab_server STATIC
   src/target.cpp              # request targets: decoding, route patterns
 )
 target_include_directories(herdlab_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(herdlab_server PUBLIC jobs Boost::headers Threads::Threads PRIVATE herdlab_warnings)
+target_link_libraries(herdlab_server PUBLIC jobs Boost::headers Threads::Threads PRIVATE ZLIB::ZLIB herdlab_warnings)
 
 # the OpenAPI document of schema/ (served at /openapi.json) and the presets (/presets)
 herdlab_embed(herdlab_server embeddedOpenApi herdlab::server ${PROJECT_SOURCE_DIR}/schema ${PROJECT_SOURCE_DIR}/schema/openapi.json)

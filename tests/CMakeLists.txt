@@ -51,7 +51,7 @@ endif()
 herdlab_test(server_tests
   SOURCES server/server_test.cpp server/security_test.cpp server/http_test.cpp server/trials_test.cpp
           server/recovery_test.cpp server/serve_test.cpp server/workbench_test.cpp server/test_server.cpp cli/run_process.cpp
-  LIBS nlohmann_json::nlohmann_json Boost::headers Threads::Threads SQLite::SQLite3)
+  LIBS nlohmann_json::nlohmann_json Boost::headers Threads::Threads SQLite::SQLite3 ZLIB::ZLIB)
 target_compile_definitions(server_tests PRIVATE HERDLAB_BIN="$<TARGET_FILE:herdlab>")
 add_dependencies(server_tests herdlab)
 

@@ -27,6 +27,7 @@ const std::vector<Route>& Api::routes() {
       {"GET", "/presets", &Api::presets, {}},
       {"GET", "/experiments", &Api::listExperiments, {"kind", "status", "name", "limit", "offset", "sort", "order"}},
       {"POST", "/experiments", &Api::createExperiment, {"dry_run"}},
+      {"GET", "/experiments.csv", &Api::listExperimentsCsv, {"kind", "status", "name", "limit", "offset", "sort", "order"}},
       {"GET", "/experiments/{id}", &Api::getExperiment, {}},
       {"DELETE", "/experiments/{id}", &Api::deleteExperiment, {}},
       {"GET", "/experiments/{id}/results", &Api::results, {"since"}},

@@ -68,6 +68,11 @@ class Api {
   Response presets(const Call& c);
   // routes_experiments.cpp
   Response listExperiments(const Call& c);
+  // GET /experiments.csv: the list (same filters and sort) as CSV, every row by default
+  Response listExperimentsCsv(const Call& c);
+  static constexpr int kMaxCsvRows = 100000;
+  // the filters, sort and page of a listing; a 400 naming each bad parameter
+  std::optional<Response> listFilter(const Call& c, jobs::ExperimentFilter& f, int max_limit);
   Response createExperiment(const Call& c);
   Response getExperiment(const Call& c);
   Response deleteExperiment(const Call& c);

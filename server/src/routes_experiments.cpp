@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cctype>
 #include <optional>
+#include <sstream>
 
 #include "api.h"
 #include "herdlab/jobs/results/results.h"
@@ -36,8 +37,7 @@ json linksOf(long id, const std::string& kind) {
 }
 }  // namespace
 
-Response Api::listExperiments(const Call& c) {
-  jobs::ExperimentFilter f;
+std::optional<Response> Api::listFilter(const Call& c, jobs::ExperimentFilter& f, int max_limit) {
   jobs::Problems problems;
   if (auto it = c.query.find("kind"); it != c.query.end()) {
     if (!jobs::kindFromName(it->second)) problems.push_back({"kind", "must be one of evolution, generalization, ratio, speed, noise, evaluation, sweep"});
@@ -49,8 +49,8 @@ Response Api::listExperiments(const Call& c) {
   }
   if (auto it = c.query.find("name"); it != c.query.end()) f.name_contains = it->second;
   if (auto it = c.query.find("limit"); it != c.query.end()) {
-    if (auto v = parseInt(it->second, 1, 1000)) f.limit = *v;
-    else problems.push_back({"limit", "must be an integer in [1, 1000]"});
+    if (auto v = parseInt(it->second, 1, max_limit)) f.limit = *v;
+    else problems.push_back({"limit", "must be an integer in [1, " + std::to_string(max_limit) + "]"});
   }
   if (auto it = c.query.find("offset"); it != c.query.end()) {
     if (auto v = parseInt(it->second, 0, 1000000000)) f.offset = *v;
@@ -72,9 +72,28 @@ Response Api::listExperiments(const Call& c) {
     f.ascending = it->second == "asc";
   }
   if (!problems.empty()) return errorResponse(400, "invalid query", problems);
+  return std::nullopt;
+}
+
+Response Api::listExperiments(const Call& c) {
+  jobs::ExperimentFilter f;
+  if (auto bad = listFilter(c, f, 1000)) return *bad;
   json items = json::array();
   for (const jobs::ExperimentRow& e : storage_.experiments(f)) items.push_back(jobs::experimentToJson(e));
   return jsonResponse(200, {{"experiments", items}, {"total", storage_.countExperiments(f)}, {"limit", f.limit}, {"offset", f.offset}});
+}
+
+Response Api::listExperimentsCsv(const Call& c) {
+  jobs::ExperimentFilter f;
+  f.limit = kMaxCsvRows;  // the whole list unless `limit` says
+  if (auto bad = listFilter(c, f, kMaxCsvRows)) return *bad;
+  std::ostringstream out;
+  jobs::writeExperimentsCsv(storage_.experiments(f), out);
+  Response r;
+  r.content_type = "text/csv; charset=utf-8";
+  r.headers.emplace_back("Content-Disposition", "attachment; filename=\"experiments.csv\"");
+  r.body = out.str();
+  return r;
 }
 
 Response Api::createExperiment(const Call& c) {

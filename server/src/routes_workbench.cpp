@@ -213,11 +213,10 @@ json Api::partialCells(const jobs::ExperimentRow& row) {
   if (row.kind == "evolution" || row.status == jobs::Status::kDone) return out;
   const std::optional<jobs::ExperimentSpec> spec = storedSpec(row, pool_.controllerLookup());
   if (!spec) return out;
-  std::set<int> complete;
-  for (const jobs::CellRow& c : storage_.cells(row.id)) complete.insert(c.cell);
+  // only the trials of cells without an aggregate: a poll of a running experiment reads its
+  // cells in flight, not every trial stored
   std::map<int, std::vector<jobs::TrialRow>> by_cell;
-  for (const jobs::TrialRow& t : storage_.trials(row.id))
-    if (!complete.count(t.cell)) by_cell[t.cell].push_back(t);
+  for (const jobs::TrialRow& t : storage_.trialsOfUnfinishedCells(row.id)) by_cell[t.cell].push_back(t);
   for (const auto& [cell, trials] : by_cell) {
     if (cell < 0 || cell >= static_cast<int>(spec->cells.size())) continue;
     const jobs::CellStats s = statsOf(trials);

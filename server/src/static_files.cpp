@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <cctype>
@@ -60,6 +61,12 @@ class Fd {
 
 constexpr off_t kMaxFileBytes = 64 << 20;
 
+// worth compressing: text, and more than a packet
+bool compressible(const std::string& name, std::size_t size) {
+  static const std::set<std::string> text = {".html", ".js", ".mjs", ".css", ".svg", ".map"};
+  return size > 1024 && text.count(extension(name));
+}
+
 }  // namespace
 
 StaticFiles::StaticFiles(std::string root) : root_(std::move(root)) {}
@@ -70,6 +77,31 @@ bool StaticFiles::allowed(const std::string& path) {
   if (parts.size() == 1) return parts[0] == "index.html";
   static const std::set<std::string> folders = {"css", "js", "vendor"};
   return folders.count(parts[0]) && extension(parts.back()) != ".html" && contentTypes().count(extension(parts.back()));
+}
+
+std::string StaticFiles::gzipped(const std::string& bytes) {
+  z_stream z{};
+  // windowBits 15 + 16: a gzip header and trailer around the deflate stream
+  if (deflateInit2(&z, Z_BEST_COMPRESSION, Z_DEFLATED, 15 + 16, 9, Z_DEFAULT_STRATEGY) != Z_OK)
+    throw std::runtime_error("zlib: deflateInit2 failed");
+  std::string out(deflateBound(&z, static_cast<uLong>(bytes.size())), '\0');
+  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(bytes.data()));
+  z.avail_in = static_cast<uInt>(bytes.size());
+  z.next_out = reinterpret_cast<Bytef*>(out.data());
+  z.avail_out = static_cast<uInt>(out.size());
+  const int rc = deflate(&z, Z_FINISH);
+  out.resize(z.total_out);
+  deflateEnd(&z);
+  if (rc != Z_STREAM_END) throw std::runtime_error("zlib: deflate did not finish");
+  return out;
+}
+
+const std::string* StaticFiles::packedCopy(const std::string& path, long long size, long long mtime_ns,
+                                           const std::string& body) const {
+  std::lock_guard<std::mutex> lock(packed_mutex_);
+  Packed& p = packed_[path];
+  if (p.bytes.empty() || p.size != size || p.mtime_ns != mtime_ns) p = {size, mtime_ns, gzipped(body)};
+  return &p.bytes;  // entries are replaced, never erased: the map keeps the address
 }
 
 namespace {
@@ -110,7 +142,13 @@ std::optional<Response> StaticFiles::serve(const std::string& path, bool gzip, c
   // the precompressed copy, if it is at least as new as the file
   std::string packed;
   struct stat gz {};
-  const bool use_gz = gzip && readBelow(dir->get(), parts.back() + ".gz", packed, gz) && gz.st_mtime >= st.st_mtime;
+  bool use_gz = gzip && readBelow(dir->get(), parts.back() + ".gz", packed, gz) && gz.st_mtime >= st.st_mtime;
+  if (gzip && !use_gz && compressible(parts.back(), r.body.size())) {
+    // none on disk: compressed here once per version of the file, then from memory
+    const long long mtime_ns = static_cast<long long>(st.st_mtim.tv_sec) * 1000000000LL + st.st_mtim.tv_nsec;
+    packed = *packedCopy(path, static_cast<long long>(st.st_size), mtime_ns, r.body);
+    use_gz = true;
+  }
   const std::string etag = "\"" + std::to_string(st.st_size) + "-" + std::to_string(st.st_mtim.tv_sec) + "." +
                            std::to_string(st.st_mtim.tv_nsec) + (use_gz ? "-gz" : "") + "\"";
   r.headers.emplace_back("ETag", etag);

@@ -7,6 +7,8 @@
 // (inside the folder or out of it) leads anywhere else.
 #pragma once
 
+#include <map>
+#include <mutex>
 #include <optional>
 #include <string>
 
@@ -21,13 +23,25 @@ class StaticFiles {
   // ETag (size and modification time) and Cache-Control (vendor/: a day; the rest:
   // no-cache, i.e. revalidate); 304 when `if_none_match` names the ETag. When `gzip` (the
   // client accepts it) and a precompressed NAME.gz lies next to the file, that is sent
-  // with Content-Encoding: gzip (web/scripts/vendor.mjs writes one for Plotly).
+  // with Content-Encoding: gzip (web/scripts/vendor.mjs writes one for Plotly); a text
+  // file (.html, .js, .mjs, .css, .svg, .map) without one is compressed here, once per
+  // version of it (size and modification time), and kept in memory.
   std::optional<Response> serve(const std::string& path, bool gzip = false, const std::string& if_none_match = "") const;
   // Whether `path` is one a page may load (whether or not it exists).
   static bool allowed(const std::string& path);
+  // gzip (RFC 1952) of `bytes` at the best compression
+  static std::string gzipped(const std::string& bytes);
 
  private:
+  // the gzip of a file that has no NAME.gz, for the version (size, mtime) it was made of
+  struct Packed {
+    long long size = 0, mtime_ns = 0;
+    std::string bytes;
+  };
+  const std::string* packedCopy(const std::string& path, long long size, long long mtime_ns, const std::string& body) const;
   std::string root_;
+  mutable std::mutex packed_mutex_;  // guards packed_
+  mutable std::map<std::string, Packed> packed_;  // by request path; allowlisted, so few
 };
 
 }  // namespace herdlab::server

@@ -82,6 +82,65 @@ TEST(Storage, ATrialCannotBeStoredTwice) {
   EXPECT_EQ(s.experiment(id)->trials_done, 1);
 }
 
+TEST(Storage, TheListsAggregatesFollowTheCommittedTrialsAndGenerations) {
+  Storage s(tempDb());
+  const long id = s.createExperiment("x", "ratio", {}, {}, "h", 6, nullptr);
+  EXPECT_EQ(s.experiment(id)->stored_trials, 0);
+  EXPECT_FALSE(s.experiment(id)->mean_success.has_value());
+  s.commitTrials(id, {TrialRow{0, 0, 1, 1.0, 100.0, 1, ""}, TrialRow{0, 1, 2, 0.5, std::nullopt, 2, ""}}, 2);
+  s.commitTrials(id, {TrialRow{1, 0, 3, 1.0, 300.0, 1, ""}, TrialRow{1, 1, 4, 0.9, 200.0, 1, ""}}, 4);
+  ExperimentRow e = *s.experiment(id);
+  EXPECT_EQ(e.stored_trials, 4);
+  EXPECT_DOUBLE_EQ(*e.mean_success, 3.4 / 4);
+  EXPECT_DOUBLE_EQ(*e.completed_share, 0.75);
+  // the median is computed when the experiment ends, over every stored trial
+  EXPECT_FALSE(e.median_current);
+  s.setStatus(id, Status::kRunning);
+  s.setStatus(id, Status::kCancelled);
+  e = *s.experiment(id);
+  ASSERT_TRUE(e.median_current);
+  EXPECT_DOUBLE_EQ(*e.median_completion_time, 250.0);  // 100, 200, 300, never
+  // the same over the listing, sorted by it
+  ExperimentFilter f;
+  f.sort = "median_completion_time";
+  ASSERT_EQ(s.experiments(f).size(), 1u);
+  EXPECT_DOUBLE_EQ(*s.experiments(f)[0].median_completion_time, 250.0);
+  // more trials (resumed): the median is not shown until it is computed again
+  s.commitTrials(id, {TrialRow{2, 0, 5, 0.0, std::nullopt, 9, ""}}, 5);
+  EXPECT_FALSE(s.experiment(id)->median_current);
+  EXPECT_FALSE(s.experiment(id)->median_completion_time.has_value());
+  s.setStatus(id, Status::kDone);
+  EXPECT_DOUBLE_EQ(*s.experiment(id)->median_completion_time, 200.0);  // 100, 200, 300, never, never
+  // an evolution's best F: the lowest of its generations
+  const long evo = s.createExperiment("e", "evolution", {}, {}, "h2", 10, nullptr);
+  EXPECT_FALSE(s.experiment(evo)->best_fitness.has_value());
+  GenerationRow g;
+  g.run = 0, g.generation = 1, g.best = 5e9, g.state = nlohmann::json::object();
+  s.commitGeneration(evo, g, 5);
+  g.run = 1, g.best = 2e9;
+  s.commitGeneration(evo, g, 10);
+  g.run = 0, g.generation = 2, g.best = 3e9;
+  s.commitGeneration(evo, g, 15);
+  EXPECT_DOUBLE_EQ(*s.experiment(evo)->best_fitness, 2e9);
+}
+
+TEST(Storage, TrialsOfUnfinishedCellsSkipTheFinishedOnes) {
+  Storage s(tempDb());
+  const long id = s.createExperiment("x", "ratio", {}, {}, "h", 10, nullptr);
+  std::vector<TrialRow> rows;
+  for (int cell = 0; cell < 5; ++cell)
+    for (int trial = 0; trial < 2; ++trial) rows.push_back(TrialRow{cell, trial, 1, 1.0, 10.0, 1, ""});
+  s.commitTrials(id, rows, 10);
+  EXPECT_EQ(s.trialsOfUnfinishedCells(id).size(), 10u);
+  for (int cell : {1, 3}) s.putCell(id, CellRow{cell, nlohmann::ordered_json::object(), {}});
+  std::vector<int> cells;
+  for (const TrialRow& t : s.trialsOfUnfinishedCells(id)) cells.push_back(t.cell);
+  EXPECT_EQ(cells, (std::vector<int>{0, 0, 2, 2, 4, 4}));
+  for (int cell : {0, 2, 4}) s.putCell(id, CellRow{cell, nlohmann::ordered_json::object(), {}});
+  EXPECT_TRUE(s.trialsOfUnfinishedCells(id).empty());
+  EXPECT_TRUE(s.trialsOfUnfinishedCells(id + 1).empty());  // none stored
+}
+
 TEST(Storage, TransactionRollsBackUnlessCommitted) {
   Database db(":memory:");
   db.exec("CREATE TABLE t (x INTEGER)");

@@ -3,6 +3,8 @@
 // cancelled experiment, and static files with gzip and ETags.
 #include <gtest/gtest.h>
 
+#include <zlib.h>
+
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -21,8 +23,28 @@ std::vector<std::string> names(const HttpReply& r) {
   return out;
 }
 
-json tinyEvaluation(const std::string& name, int trials = 1) {
-  return {{"kind", "evaluation"}, {"name", name}, {"params", {{"trials", trials}, {"duration", 2}}}};
+json tinyEvaluation(const std::string& name, int trials = 1, int duration = 2) {
+  return {{"kind", "evaluation"}, {"name", name}, {"params", {{"trials", trials}, {"duration", duration}}}};
+}
+
+std::string gunzip(const std::string& packed) {
+  z_stream z{};
+  EXPECT_EQ(inflateInit2(&z, 15 + 16), Z_OK);
+  std::string out(1 << 20, '\0');
+  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(packed.data()));
+  z.avail_in = static_cast<uInt>(packed.size());
+  z.next_out = reinterpret_cast<Bytef*>(out.data());
+  z.avail_out = static_cast<uInt>(out.size());
+  EXPECT_EQ(inflate(&z, Z_FINISH), Z_STREAM_END);
+  out.resize(z.total_out);
+  inflateEnd(&z);
+  return out;
+}
+
+const json* findId(const json& list, long id) {
+  for (const json& e : list)
+    if (e["id"] == id) return &e;
+  return nullptr;
 }
 
 TEST(Workbench, TheListIsSortedOnTheServerAcrossPages) {
@@ -55,6 +77,79 @@ TEST(Workbench, TheListIsSortedOnTheServerAcrossPages) {
   const HttpReply bad_order = httpGet(port, "/experiments?sort=name&order=up");
   EXPECT_EQ(bad_order.status, 400);
   EXPECT_EQ(body(bad_order)["error"]["details"][0]["pointer"], "order");
+}
+
+TEST(Workbench, TheListHasSummaryColumnsAndKeyParameters) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  const long eval = submit(port, tinyEvaluation("eval", 4, 120));
+  const long evo = submit(port, {{"kind", "evolution"}, {"name", "evo"}, {"params", {{"generations", 2}, {"population", 4}, {"trials", 1},
+                                 {"duration", 5}, {"runs", 1}, {"post_evaluations", 3}, {"scenario", "active"}}}});
+  waitForEnd(port, eval);
+  waitForEnd(port, evo);
+  const json list = body(httpGet(port, "/experiments"))["experiments"];
+  // an evaluation is one cell: the list's columns are that cell's aggregates
+  const json* e = findId(list, eval);
+  ASSERT_NE(e, nullptr);
+  const json cell = body(httpGet(port, "/experiments/" + std::to_string(eval) + "/results"))["cells"][0];
+  EXPECT_EQ((*e)["trials_stored"], 4);
+  EXPECT_DOUBLE_EQ((*e)["mean_success"].get<double>(), cell["mean_success"].get<double>());
+  EXPECT_DOUBLE_EQ((*e)["completed_share"].get<double>(), cell["completed"].get<double>() / 4);
+  EXPECT_EQ((*e)["median_completion_time"], cell["completion_median"]);
+  EXPECT_TRUE((*e)["best_fitness"].is_null());
+  EXPECT_EQ((*e)["key_params"], json({{"trials", 4}, {"duration", 120.0}, {"controller", "A+P"}, {"m", 3}, {"n_a", 5}, {"n_p", 5}}));
+  EXPECT_EQ((*e)["key_params_text"], "4 × 120 s · A+P · m 3 · n_a 5 · n_p 5");
+  // an evolution: its best F is the lowest of its generations
+  const json* v = findId(list, evo);
+  ASSERT_NE(v, nullptr);
+  double best = 1e300;
+  for (const json& g : body(httpGet(port, "/experiments/" + std::to_string(evo) + "/results"))["generations"])
+    best = std::min(best, g["best"].get<double>());
+  EXPECT_DOUBLE_EQ((*v)["best_fitness"].get<double>(), best);
+  EXPECT_EQ((*v)["trials_stored"], 3);  // its post-evaluation
+  EXPECT_EQ((*v)["key_params"]["scenario"], "active");
+  EXPECT_EQ((*v)["key_params"]["generations"], 2);
+  EXPECT_NE((*v)["key_params_text"].get<std::string>().find("λ 4"), std::string::npos);
+  // both new columns sort, the experiments without a value last
+  EXPECT_EQ(names(httpGet(port, "/experiments?sort=best_fitness&order=asc")), (std::vector<std::string>{"evo", "eval"}));
+  EXPECT_EQ(names(httpGet(port, "/experiments?sort=best_fitness&order=desc")), (std::vector<std::string>{"evo", "eval"}));
+  EXPECT_EQ(httpGet(port, "/experiments?sort=median_completion_time").status, 200);
+}
+
+TEST(Workbench, TheListAsCsvWithTheSameFiltersAndSort) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  const long a = submit(port, tinyEvaluation("b, \"quoted\"", 2));
+  const long b = submit(port, tinyEvaluation("a", 3));
+  const long c = submit(port, {{"kind", "ratio"}, {"name", "r"}, {"params", {{"controllers", {"A"}}, {"active_counts", {0, 10}}, {"trials", 1}, {"duration", 2}}}});
+  for (long id : {a, b, c}) waitForEnd(port, id);
+  const HttpReply all = httpGet(port, "/experiments.csv");
+  ASSERT_EQ(all.status, 200) << all.body;
+  EXPECT_EQ(all.header("content-type"), "text/csv; charset=utf-8");
+  EXPECT_EQ(all.header("content-disposition"), "attachment; filename=\"experiments.csv\"");
+  EXPECT_EQ(all.body.substr(0, all.body.find('\n')),
+            "id,name,kind,status,created_at,started_at,finished_at,duration_s,estimate_s,eta_s,trials_done,trials_total,"
+            "trials_stored,mean_success,completed_share,median_completion_time,best_fitness,trials,duration,key_params");
+  EXPECT_EQ(countLines(all.body), 4u);  // every experiment, newest first
+  EXPECT_EQ(all.body.substr(all.body.find('\n') + 1, 2), std::to_string(c) + ",");
+  EXPECT_NE(all.body.find(",\"b, \"\"quoted\"\"\",evaluation,done,"), std::string::npos) << all.body;
+  // trials, duration, then the key parameters
+  EXPECT_NE(all.body.find(",1,2,\"1 × 2 s · A · m 3 · n 10 · n_a 0, 10\"\n"), std::string::npos) << all.body;
+  // the same filters and sort as the list
+  const HttpReply evals = httpGet(port, "/experiments.csv?kind=evaluation&sort=name");
+  ASSERT_EQ(countLines(evals.body), 3u);
+  EXPECT_EQ(evals.body.substr(evals.body.find('\n') + 1, 4), std::to_string(b) + ",a,");
+  EXPECT_EQ(countLines(httpGet(port, "/experiments.csv?limit=1&offset=1").body), 2u);
+  // bad input: a 400 in JSON naming what is wrong
+  for (const auto& [query, pointer] : std::vector<std::pair<std::string, std::string>>{
+           {"sort=colour", "sort"}, {"order=up", "order"}, {"limit=0", "limit"}, {"kind=knitting", "kind"}, {"format=csv", "format"}}) {
+    const HttpReply bad = httpGet(port, "/experiments.csv?" + query);
+    EXPECT_EQ(bad.status, 400) << query;
+    EXPECT_EQ(bad.header("content-type"), "application/json") << query;
+    EXPECT_EQ(body(bad)["error"]["details"][0]["pointer"], pointer) << query;
+  }
 }
 
 TEST(Workbench, AStoredTrialReplaysExactlyWithItsWorldAndSeed) {
@@ -221,6 +316,42 @@ TEST(Workbench, StaticFilesAreGzippedAndRevalidated) {
   EXPECT_FALSE(app.header("etag").empty());
   // the compressed copy is never served by its own name
   EXPECT_EQ(httpGet(port, "/vendor/lib.js.gz").status, 404);
+}
+
+TEST(Workbench, TheDashboardsOwnFilesAreCompressedOnceAndCached) {
+  Fixture f;
+  std::filesystem::create_directories(f.web + "/js");
+  std::string script;
+  for (int i = 0; i < 200; ++i) script += "export const x" + std::to_string(i) + " = 'a line of the dashboard';\n";
+  std::ofstream(f.web + "/js/big.js") << script;
+  std::ofstream(f.web + "/js/small.js") << "export const y = 1;";
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  const std::map<std::string, std::string> gzip = {{"Accept-Encoding", "gzip"}};
+  const HttpReply packed = httpRequest(port, "GET", "/js/big.js", "", gzip);
+  ASSERT_EQ(packed.status, 200);
+  EXPECT_EQ(packed.header("content-encoding"), "gzip");
+  EXPECT_EQ(packed.header("cache-control"), "no-cache");
+  EXPECT_EQ(packed.header("vary"), "Accept-Encoding");
+  EXPECT_LT(packed.body.size(), script.size() / 4);
+  EXPECT_EQ(gunzip(packed.body), script);
+  // the same bytes and ETag again (from memory), a 304 for that ETag
+  const HttpReply again = httpRequest(port, "GET", "/js/big.js", "", gzip);
+  EXPECT_EQ(again.body, packed.body);
+  EXPECT_EQ(again.header("etag"), packed.header("etag"));
+  std::map<std::string, std::string> revalidate = gzip;
+  revalidate["If-None-Match"] = packed.header("etag");
+  EXPECT_EQ(httpRequest(port, "GET", "/js/big.js", "", revalidate).status, 304);
+  // without gzip: the file itself, under another ETag; a small file is sent as it is
+  const HttpReply plain = httpGet(port, "/js/big.js");
+  EXPECT_EQ(plain.body, script);
+  EXPECT_NE(plain.header("etag"), packed.header("etag"));
+  EXPECT_EQ(httpRequest(port, "GET", "/js/small.js", "", gzip).header("content-encoding"), "");
+  // a changed file is compressed anew
+  std::ofstream(f.web + "/js/big.js") << script << script;
+  const HttpReply changed = httpRequest(port, "GET", "/js/big.js", "", gzip);
+  EXPECT_NE(changed.header("etag"), packed.header("etag"));
+  EXPECT_EQ(gunzip(changed.body), script + script);
 }
 
 }  // namespace

@@ -152,8 +152,10 @@ test('compare overlays the experiments chosen in the list', async () => {
   for (const id of ids) await page.check(`tr[data-id="${id}"] input.pick`);
   await page.click('#compare');
   await page.waitForURL(/#\/compare\?ids=/);
-  await page.waitForSelector('[data-plot=compare] .main-svg');
-  assert.equal(await page.$$eval('[data-plot=compare] .barlayer .trace', (t) => t.length), 2);
+  // one kind: its own figures with both experiments on the same axes (box plots side by side)
+  await page.waitForSelector('#c-overlay [data-plot=completion] .main-svg');
+  assert.equal(await page.$$eval('#c-overlay [data-plot=completion] .boxlayer .trace', (t) => t.length), 2);
+  assert.equal(await page.$$eval('#c-overlay [data-plot=success] .barlayer .trace', (t) => t.length), 2);
   await page.screenshot({ path: join(shots, 'compare.png') });
   // and controllers, on the same trials
   await page.goto(`${base}/#/compare`);

@@ -109,10 +109,19 @@ test('the list is sorted on the server, across pages, with aria-sort on the head
   await page.click('th[data-sort=name] button');
   await page.waitForFunction(() => document.querySelector('th[data-sort=name]')?.getAttribute('aria-sort') === 'descending');
   assert.equal(await page.textContent('table.experiments tbody tr:first-child td.name a'), 'zz 19');
-  // the summary columns and the table as CSV
+  // the summary columns: key parameters, success, completed, median completion, best F
+  const heads = await page.$$eval('table.experiments thead th', (ths) => ths.map((t) => t.textContent.replace(/ [▲▼]$/, '')));
+  for (const h of ['Key parameters', 'Success', 'Completed', 'Median completion', 'Best F']) assert.ok(heads.includes(h), `${h} in ${heads}`);
+  assert.equal(await page.textContent(`tr[data-id="${ids[0]}"] td.key-params`), '1 × 1 s · A+P · m 3 · n_a 5 · n_p 5');
+  assert.equal(await page.textContent(`tr[data-id="${ids[0]}"] td.best-f`), '—');
+  // the whole list (not only this page) as CSV from the server, in this order
+  assert.equal(await page.getAttribute('#list-csv', 'href'), '/experiments.csv?sort=name&order=desc');
   const csv = await page.evaluate(async () => (await fetch(document.querySelector('#list-csv').href)).text());
-  assert.equal(csv.split('\n')[0], 'id,name,kind,status,done,total,created_at,started_at,finished_at,duration_s,estimate_s,mean_success,completed_share');
-  assert.equal(csv.trim().split('\n').length, 21);
+  assert.equal(csv.split('\n')[0], 'id,name,kind,status,created_at,started_at,finished_at,duration_s,estimate_s,eta_s,trials_done,trials_total,'
+    + 'trials_stored,mean_success,completed_share,median_completion_time,best_fitness,trials,duration,key_params');
+  const { total } = (await api('/experiments?limit=1')).json;
+  assert.equal(csv.trim().split('\n').length, total + 1);
+  assert.match(csv.split('\n')[1], /^\d+,zz 19,evaluation,done,/);
   assert.equal(await page.getAttribute('#list-csv', 'download'), 'experiments.csv');
   await page.done();
 });
@@ -363,6 +372,20 @@ test('"Replay it" from an evolution uses its scenario and the exact controller; 
   await page.done();
 });
 
+test('the list shows an evolution\'s best F and key parameters, at both sizes', async () => {
+  const [evo] = (await api('/experiments?kind=evolution&limit=1')).json.experiments;
+  assert.ok(evo.best_fitness > 0);
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open('/#/experiments?kind=evolution', viewport);
+    await page.waitForSelector(`tr[data-id="${evo.id}"]`);
+    assert.equal(await page.textContent(`tr[data-id="${evo.id}"] td.best-f`), evo.best_fitness.toPrecision(4));
+    assert.match(await page.textContent(`tr[data-id="${evo.id}"] td.key-params`), /^1 × 5 s · active · m 3 · generations 1 · λ 4 · runs 2$/);
+    assert.match(await page.textContent(`tr[data-id="${evo.id}"] td.median`), evo.median_completion_time == null ? /^never$/ : /\d s$/);
+    if (viewport === PHONE) await noSidewaysScroll(page, 'list of evolutions');
+    await page.done();
+  }
+});
+
 test('compare: real links that wrap on a phone, statistics per cell, and kinds that cannot be mixed', async () => {
   const a = await submit(speedSpec('speed one', 1)), b = await submit(speedSpec('speed two', 2));
   await toEnd(a); await toEnd(b);
@@ -376,6 +399,12 @@ test('compare: real links that wrap on a phone, statistics per cell, and kinds t
     assert.equal(await page.$$eval('table.stats tbody tr', (t) => t.length), stats.cells.length);
     assert.deepEqual(await page.$$eval('table.stats td.p', (t) => t.map((x) => x.textContent)), stats.cells.map((c) => c.mann_whitney_p.toPrecision(3)));
     assert.equal(await page.getAttribute('#c-stats-csv', 'href'), `/compare?ids=${a},${b}&format=csv`);
+    // one kind: the speed figures with both experiments on the same axes, box plots side by side
+    await page.waitForSelector('#c-overlay [data-plot=completion] .main-svg');
+    const boxes = await page.$eval('#c-overlay [data-plot=completion]', (d) => d.data.map((t) => ({ name: t.name, n: t.y.length })));
+    const done = async (id) => (await api(`/experiments/${id}/trials`)).json.trials.filter((t) => t.completion_time != null).length;
+    assert.deepEqual(boxes, [{ name: `A #${a}`, n: await done(a) }, { name: `A #${b}`, n: await done(b) }]);
+    assert.equal(await page.$eval('#c-overlay [data-plot=completion]', (d) => d.layout.boxmode), 'group');
     await page.waitForSelector('[data-plot=stats-success] .main-svg');
     await page.screenshot({ path: join(shots, `compare-stats${viewport === PHONE ? '-phone' : ''}.png`), fullPage: true });
     await page.done();
@@ -388,6 +417,34 @@ test('compare: real links that wrap on a phone, statistics per cell, and kinds t
   assert.equal(await page.$$eval('.barlayer', (b) => b.length), 0);
   assert.match(await page.textContent('#c-stats'), /evolution/);
   await page.done();
+  // two kinds that share cells: what can be compared, and what cannot
+  const ratio = await submit({ kind: 'ratio', name: 'ratio to mix', params: { controllers: ['A'], active_counts: [10], trials: 2, duration: 5 } });
+  await toEnd(ratio);
+  const mixed = await open(`/#/compare?ids=${a},${ratio}`);
+  await mixed.waitForSelector('#c-stats table.stats, #c-stats .note');
+  const text = await mixed.textContent('#c-note');
+  assert.match(text, /can be compared on what they share \(controller, scenario, m, n_a, n_p\)/);
+  assert.match(text, new RegExp(`active_speed only in #${a} \\(speed\\) cannot be compared`));
+  await mixed.done();
+});
+
+test('compare: noise experiments share each panel\'s axes, one dash per experiment', async () => {
+  const noise = (seed) => submit({ kind: 'noise', name: `noise ${seed}`, seed, params: { controllers: ['A'], scenarios: ['passive'],
+    conditions: [{ goal: 'fp', element: 'none' }], levels: [0, 0.5, 1], trials: 1, duration: 5 } });
+  const a = await noise(1), b = await noise(2);
+  await toEnd(a); await toEnd(b);
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open(`/#/compare?ids=${a},${b}`, viewport);
+    await page.waitForSelector('#c-overlay [data-plot="A · passive"] .main-svg');
+    const traces = await page.$eval('#c-overlay [data-plot="A · passive"]', (d) => d.data.map((t) => ({ name: t.name, dash: t.line.dash, x: t.x })));
+    assert.deepEqual(traces.map((t) => t.name), [`goal fp, element none · #${a}`, `goal fp, element none · #${b}`]);
+    assert.deepEqual(traces.map((t) => t.dash), ['solid', 'dash']);
+    assert.deepEqual(traces[0].x, [0, 0.5, 1]);
+    assert.equal(await page.$$eval('#c-overlay .plot', (p) => p.length), 1);  // one panel: the same axes
+    if (viewport === DESKTOP) await page.screenshot({ path: join(shots, 'compare-overlay.png'), fullPage: true });
+    await noSidewaysScroll(page, 'compare noise');
+    await page.done();
+  }
 });
 
 test('Plotly is sent gzipped and revalidated; text has 4.5:1 contrast', async () => {
@@ -402,6 +459,16 @@ test('Plotly is sent gzipped and revalidated; text has 4.5:1 contrast', async ()
   assert.match(r.headers.get('cache-control'), /max-age/);
   const again = await fetch(`${base}/vendor/plotly.min.js`, { headers: { 'Accept-Encoding': 'gzip', 'If-None-Match': r.headers.get('etag') } });
   assert.equal(again.status, 304);
+  // the dashboard's own modules and CSS too: compressed by the server, revalidated
+  for (const file of ['/js/app.js', '/js/plots.js', '/css/app.css']) {
+    const entry = await page.evaluate((f) => performance.getEntriesByType('resource').find((x) => x.name.endsWith(f)), file);
+    assert.ok(entry.encodedBodySize > 0 && entry.encodedBodySize < entry.decodedBodySize / 2, `${file}: ${entry.encodedBodySize} of ${entry.decodedBodySize} bytes`);
+    const own = await fetch(base + file, { headers: { 'Accept-Encoding': 'gzip' } });
+    assert.equal(own.headers.get('content-encoding'), 'gzip', file);
+    assert.equal(own.headers.get('cache-control'), 'no-cache', file);
+    const same = await fetch(base + file, { headers: { 'Accept-Encoding': 'gzip', 'If-None-Match': own.headers.get('etag') } });
+    assert.equal(same.status, 304, file);
+  }
   // status colours, muted and error text against white
   const ratios = await page.evaluate(() => {
     const lum = (rgb) => {

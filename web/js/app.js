@@ -12,8 +12,9 @@ import { go, hashOf, newNavigation, onLeave, params, viewSetter } from './view.j
 // ---- experiments -------------------------------------------------------------------
 const PAGE = 20;
 // sortable columns: [query field, label]; names read A to Z first, numbers largest first
-const COLUMNS = [['name', 'Name'], ['kind', 'Kind'], ['status', 'Status'], ['progress', 'Progress'], ['created', 'Created'],
-  ['duration', 'Duration'], ['estimate', 'Estimate'], ['mean_success', 'Success'], ['completed', 'Completed']];
+const COLUMNS = [['name', 'Name'], ['kind', 'Kind'], [null, 'Key parameters'], ['status', 'Status'], ['progress', 'Progress'], ['created', 'Created'],
+  ['duration', 'Duration'], ['estimate', 'Estimate'], ['mean_success', 'Success'], ['completed', 'Completed'],
+  ['median_completion_time', 'Median completion'], ['best_fitness', 'Best F']];
 const ASCENDING_FIRST = new Set(['name', 'kind', 'status']);
 
 async function experimentsView() {
@@ -32,14 +33,13 @@ async function experimentsView() {
     select('kind', Object.keys(KINDS)), select('status', ['queued', 'running', 'done', 'failed', 'cancelled']),
     el('label', {}, 'name', el('input', { name: 'name', value: p.name || '', onchange: (e) => go('experiments', { ...p, name: e.target.value, offset: 0 }) })));
 
-  const th = ([key, label]) => el('th', { scope: 'col', 'aria-sort': key === sort ? (order === 'asc' ? 'ascending' : 'descending') : 'none', 'data-sort': key },
+  const th = ([key, label]) => (key == null ? el('th', { scope: 'col' }, label) : el('th', { scope: 'col', 'aria-sort': key === sort ? (order === 'asc' ? 'ascending' : 'descending') : 'none', 'data-sort': key },
     el('button', { type: 'button', onclick: () => go('experiments', { ...p, sort: key, offset: 0,
       order: key === sort ? (order === 'asc' ? 'desc' : 'asc') : (ASCENDING_FIRST.has(key) ? 'asc' : 'desc') }) },
-    label, key === sort ? (order === 'asc' ? ' ▲' : ' ▼') : ''));
+    label, key === sort ? (order === 'asc' ? ' ▲' : ' ▼') : '')));
   const body = el('tbody');
   const live = [];  // event sources to open once the view is in place
   const running = [];  // [experiment, duration cell] ticking every second
-  const csvRows = [['id', 'name', 'kind', 'status', 'done', 'total', 'created_at', 'started_at', 'finished_at', 'duration_s', 'estimate_s', 'mean_success', 'completed_share']];
   for (const e of data.experiments) {
     const bar = el('progress', { max: e.progress.total, value: e.progress.done, 'aria-label': `progress of ${e.name}` });
     const count = el('span', { class: 'count' }, ` ${e.progress.done}/${e.progress.total}`);
@@ -74,13 +74,15 @@ async function experimentsView() {
     body.append(el('tr', { 'data-id': e.id, 'data-status': e.status },
       el('td', { class: 'name', 'data-label': 'Name' }, el('input', { type: 'checkbox', class: 'pick', value: e.id, 'data-kind': e.kind, 'data-status': e.status, 'aria-label': `select ${e.name}` }), ' ',
         el('a', { href: `#/experiment?id=${e.id}` }, e.name)),
-      el('td', { 'data-label': 'Kind' }, e.kind), status,
+      el('td', { 'data-label': 'Kind' }, e.kind), el('td', { 'data-label': 'Key parameters', class: 'key-params' }, e.key_params_text || '—'), status,
       el('td', { 'data-label': 'Progress' }, bar, count, eta), el('td', { 'data-label': 'Created' }, new Date(e.created_at).toLocaleString()), duration,
       el('td', { 'data-label': 'Estimate' }, fmtDuration(e.estimate?.wall_seconds)),
       el('td', { 'data-label': 'Success' }, fmt(e.mean_success)), el('td', { 'data-label': 'Completed' }, e.completed_share == null ? '—' : `${Math.round(e.completed_share * 100)} %`),
+      // the median over every stored trial is computed when the experiment ends
+      el('td', { 'data-label': 'Median completion', class: 'median' }, e.median_completion_time != null ? fmtDuration(e.median_completion_time)
+        : e.trials_stored && ['done', 'failed', 'cancelled'].includes(e.status) ? 'never' : '—'),
+      el('td', { 'data-label': 'Best F', class: 'best-f' }, e.best_fitness == null ? '—' : e.best_fitness.toPrecision(4)),
       actions));
-    csvRows.push([e.id, e.name, e.kind, e.status, e.progress.done, e.progress.total, e.created_at, e.started_at, e.finished_at,
-      runSeconds(e), e.estimate?.wall_seconds, e.mean_success, e.completed_share]);
   }
   // the running ones' durations go on
   const tick = setInterval(() => { for (const [e, cell] of running) cell.textContent = fmtDuration(runSeconds(e)); }, 1000);
@@ -101,7 +103,10 @@ async function experimentsView() {
     for (const id of ids) await del(`/experiments/${id}`);
     route();
   } }, 'Delete selected');
-  const csv = el('a', { id: 'list-csv', href: csvHref(csvRows), download: 'experiments.csv' }, 'this table as CSV');
+  // the whole list with these filters and this order, from the server (GET /experiments.csv)
+  const csvQuery = new URLSearchParams({ sort, order });
+  for (const k of ['kind', 'status', 'name']) if (p[k]) csvQuery.set(k, p[k]);
+  const csv = el('a', { id: 'list-csv', href: `/experiments.csv?${csvQuery}`, download: 'experiments.csv' }, 'the list as CSV');
   const pager = el('div', { class: 'toolbar' }, compare, bulk, csv,
     el('button', { type: 'button', disabled: offset === 0, onclick: () => go('experiments', { ...p, offset: Math.max(0, offset - PAGE) }) }, '← previous'),
     el('span', {}, `${data.total ? offset + 1 : 0}–${Math.min(offset + PAGE, data.total)} of ${data.total}`),

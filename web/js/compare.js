@@ -5,7 +5,7 @@
 // the Mann-Whitney U test. #/compare?controllers=A,P runs controllers on the same trials.
 import { el, fmt, getJson, plotly, postJson, problemText } from './api.js';
 import { flatten } from './experiment.js';
-import { AXIS, COLOURS, layout, react } from './plots.js';
+import { AXIS, COLOURS, draw, layout, react } from './plots.js';
 import { go, params, viewSetter } from './view.js';
 
 const label = (vars) => Object.entries(vars).filter(([, v]) => v !== null).map(([k, v]) => `${k}=${v}`).join(' ');
@@ -81,6 +81,37 @@ function differenceMaps(all, container) {
   if (plots.children.length) container.append(el('h2', {}, 'Difference of success'), plots);
 }
 
+// Experiments of one kind on the same figures: their cells (and trials) merged into one
+// result, each experiment's controllers named with its id ("A+P #3"), so that the kind's
+// own plot overlays them: ratio and speed box plots side by side per n_a or speed, sweep
+// curves on one axis. Noise keeps the controller (its panels) and marks each experiment
+// as a curve's source, so both experiments' curves share each panel's axes.
+function overlay(all, trialsOf) {
+  const kind = all[0].e.kind;
+  const cells = [], partial = [], trials = [];
+  let offset = 0;
+  all.forEach(({ e, r }, i) => {
+    const tag = `#${e.id}`;
+    const move = (c) => ({ ...c, cell: c.cell + offset, source: kind === 'noise' ? tag : undefined,
+      vars: kind === 'noise' ? c.vars : { ...c.vars, controller: `${c.vars.controller} ${tag}` } });
+    cells.push(...(r.cells || []).map(move));
+    partial.push(...(r.partial_cells || []).map(move));
+    trials.push(...(trialsOf[i] || []).map((t) => ({ ...t, cell: t.cell + offset })));
+    offset += 1 + Math.max(-1, ...[...(r.cells || []), ...(r.partial_cells || [])].map((c) => c.cell));
+  });
+  return { kind, results: { cells, partial_cells: partial }, trials };
+}
+
+// what two kinds share: the cell variables both have, and those only one has
+function sharedVariables(all) {
+  const varsOf = ({ r }) => new Set(Object.keys([...(r.cells || []), ...(r.partial_cells || [])][0]?.vars || {}));
+  const sets = all.map(varsOf);
+  const shared = [...sets[0]].filter((k) => sets.every((s) => s.has(k)));
+  const own = all.map(({ e }, i) => [e, [...sets[i]].filter((k) => !shared.includes(k))]).filter(([, ks]) => ks.length);
+  return `Different kinds (${[...new Set(all.map(({ e }) => e.kind))].join(', ')}): their cells can be compared on what they share (${shared.join(', ') || 'nothing'}), and success is drawn per cell on those; ${
+    own.map(([e, ks]) => `${ks.join(', ')} only in #${e.id} (${e.kind})`).join('; ') || 'no variable is only in one'} cannot be compared, and each kind's own figure is on its run page.`;
+}
+
 export async function compareView() {
   const setView = viewSetter('Compare');
   const p = params();
@@ -113,13 +144,22 @@ export async function compareView() {
   const mixed = evo && kinds.size > 1;
   const note = el('p', { class: 'note', id: 'c-note' }, mixed
     ? `These cannot be drawn on one axis: an evolution's result is F over generations (log scale), the ${[...kinds].filter((k) => k !== 'evolution').join(', ')} experiments' is success per cell. Compare evolutions with evolutions, or the evolved controller in an evaluation.`
-    : kinds.size > 1 ? `different kinds (${[...kinds].join(', ')}): cells are matched by the variables they share` : '');
+    : kinds.size > 1 ? sharedVariables(all) : '');
   // real links, one per line on a phone
   const links = el('ul', { class: 'links', id: 'c-links' }, all.map(({ e }) => el('li', {}, el('a', { href: `#/experiment?id=${e.id}` }, `${e.name} (#${e.id}, ${e.kind})`), ' · ',
     el('a', { href: `/experiments/${e.id}/trials.csv`, download: '' }, 'trials.csv'))));
   const stats = el('section', { id: 'c-stats' });
   if (!setView(el('h1', {}, 'Compare'), links, note, el('h2', {}, 'Parameters that differ'), el('div', { class: 'table-wrap' }, specDiff(all)), mixed ? '' : plot, stats)) return;
-  if (!mixed) {
+  const sameKind = kinds.size === 1 && !evo;
+  const overlays = el('div', { class: 'plots', id: 'c-overlay' });
+  if (sameKind) {
+    // the kind's own figures, every experiment on the same axes
+    const boxes = ['ratio', 'speed'].includes(all[0].e.kind);
+    const trialsOf = boxes ? await Promise.all(all.map(({ e }) => getJson(`/experiments/${e.id}/trials`).then((d) => d.trials))) : [];
+    const o = overlay(all, trialsOf);
+    plot.replaceWith(el('h2', {}, `The ${o.kind} figures, overlaid`), overlays);
+    draw(o.kind, o.results, overlays, o.trials);
+  } else if (!mixed) {
     const traces = all.map(({ e, r }, i) => {
       if (e.kind === 'evolution') {
         const best = new Map();

@@ -155,14 +155,19 @@ export function drawNoise(results, container) {
   const cells = results.cells || [];
   if (!cells.length) return noData(container, 'No cell is complete yet: the curves appear as cells finish.');
   container.querySelector('.no-data')?.remove();
-  const conditions = [...new Set(cells.map((c) => `goal ${c.vars.noise_goal}, element ${c.vars.noise_element}`))];
+  const condition = (c) => `goal ${c.vars.noise_goal}, element ${c.vars.noise_element}`;
+  const conditions = [...new Set(cells.map(condition))];
+  // compared experiments (compare.js) mark each cell's source: one dash per experiment
+  const sources = [...new Set(cells.map((c) => c.source).filter(Boolean))];
+  const series = (c) => (c.source ? `${condition(c)} · ${c.source}` : condition(c));
   let first = true;
   for (const [key, group] of groupBy(cells, (c) => `${c.vars.controller} · ${c.vars.scenario}`)) {
     const traces = [];
-    for (const [cond, g] of groupBy(group, (c) => `goal ${c.vars.noise_goal}, element ${c.vars.noise_element}`)) {
+    for (const [name, g] of groupBy(group, series)) {
       // one legend for the whole figure group: the conditions have the same colour in every panel
-      traces.push({ x: g.map((c) => c.vars.p), y: g.map((c) => c.mean_success), name: cond, legendgroup: cond, showlegend: first,
-        mode: 'lines+markers', line: { color: COLOURS[conditions.indexOf(cond) % COLOURS.length] } });
+      traces.push({ x: g.map((c) => c.vars.p), y: g.map((c) => c.mean_success), name, legendgroup: name, showlegend: first,
+        mode: 'lines+markers', line: { color: COLOURS[conditions.indexOf(condition(g[0])) % COLOURS.length],
+          dash: ['solid', 'dash', 'dot', 'dashdot'][Math.max(0, sources.indexOf(g[0].source)) % 4] } });
     }
     react(panel(container, key), traces, layout(`success: ${key}`, { xaxis: { title: AXIS.p }, yaxis: { range: [0, 1], title: AXIS.success } }));
     first = false;

@@ -166,9 +166,147 @@ json experimentToJson(const ExperimentRow& e) {
       {"summary", e.summary},
       {"provenance", provenanceToJson(e.provenance)},
   };
-  if (e.mean_success) j["mean_success"] = *e.mean_success;
-  if (e.completed_share) j["completed_share"] = *e.completed_share;
+  auto optional = [](const std::optional<double>& x) { return x ? json(*x) : json(nullptr); };
+  j["trials_stored"] = e.stored_trials;
+  j["mean_success"] = optional(e.mean_success);
+  j["completed_share"] = optional(e.completed_share);
+  j["median_completion_time"] = optional(e.median_completion_time);
+  j["best_fitness"] = optional(e.best_fitness);
+  const ojson key = keyParams(e.kind, e.resolved);  // in the order people read them
+  j["key_params"] = key;
+  j["key_params_text"] = keyParamsText(key);
   return j;
+}
+
+namespace {
+// a controller of a resolved spec by its name (an inline one: "custom")
+json controllerName(const json& c) {
+  if (c.is_string()) return c;
+  if (c.is_object() && c.contains("name") && c["name"].is_string()) return c["name"];
+  return "custom";
+}
+
+// "0, 5, 10" for up to three values, "0–10 (11 values)" for more
+std::string listText(const ojson& v) {
+  if (!v.is_array()) return v.is_string() ? v.get<std::string>() : v.dump();
+  auto one = [](const ojson& x) { return x.is_string() ? x.get<std::string>() : x.dump(); };
+  if (v.empty()) return "none";
+  std::string out;
+  if (v.size() <= 3) {
+    for (const ojson& x : v) {
+      if (!out.empty()) out += ", ";
+      out += one(x);
+    }
+    return out;
+  }
+  out = one(v.front());
+  out += "–";
+  out += one(v.back());
+  out += " (";
+  out += std::to_string(v.size());
+  out += " values)";
+  return out;
+}
+}  // namespace
+
+ojson keyParams(const std::string& kind, const json& resolved) {
+  ojson k = ojson::object();
+  if (!resolved.is_object() || !resolved.contains("params") || !resolved["params"].is_object()) return k;
+  const json& p = resolved["params"];
+  auto copy = [&](const char* from, const char* to) {
+    if (p.contains(from)) k[to] = p[from];
+  };
+  copy("trials", "trials");
+  copy("duration", "duration");
+  if (p.contains("controllers") && p["controllers"].is_array()) {
+    ojson names = ojson::array();
+    for (const json& c : p["controllers"]) names.push_back(controllerName(c));
+    k["controllers"] = names;
+  }
+  if (p.contains("controller")) k["controller"] = controllerName(p["controller"]);
+  copy("scenario", "scenario");
+  copy("scenarios", "scenarios");
+  copy("shepherds", "m");
+  copy("elements", "n");
+  copy("active", "n_a");
+  copy("passive", "n_p");
+  copy("active_counts", "n_a");
+  copy("active_speeds", "active_speed");
+  if (kind == "noise") {
+    if (p.contains("conditions") && p["conditions"].is_array()) k["conditions"] = p["conditions"].size();
+    copy("levels", "p");
+  }
+  if (kind == "sweep" && p.contains("parameters") && p["parameters"].is_object()) {
+    ojson swept = ojson::object();
+    for (auto it = p["parameters"].begin(); it != p["parameters"].end(); ++it) swept[it.key()] = it.value();
+    k["parameters"] = swept;
+  }
+  if (kind == "evolution") {
+    copy("generations", "generations");
+    copy("population", "population");
+    copy("runs", "runs");
+  }
+  return k;
+}
+
+std::string keyParamsText(const ojson& k) {
+  std::string out;
+  auto add = [&](const std::string& part) {
+    if (!out.empty()) out += " · ";
+    out += part;
+  };
+  if (k.contains("trials") && k.contains("duration")) {
+    std::string t = k["trials"].dump();
+    t += " × ";
+    t += csvNumber(k["duration"].get<double>());
+    t += " s";
+    add(t);
+  }
+  for (auto it = k.begin(); it != k.end(); ++it) {
+    const std::string& key = it.key();
+    if (key == "trials" || key == "duration") continue;
+    if (key == "controllers" || key == "controller" || key == "scenario" || key == "scenarios") {
+      add(listText(it.value()));
+    } else if (key == "parameters") {
+      for (auto p = it.value().begin(); p != it.value().end(); ++p) {
+        std::string part = p.key();
+        part += " ";
+        part += listText(p.value());
+        add(part);
+      }
+    } else {
+      std::string part = key == "population" ? "λ" : key;
+      part += " ";
+      part += listText(it.value());
+      add(part);
+    }
+  }
+  return out;
+}
+
+void writeExperimentsCsv(const std::vector<ExperimentRow>& rows, std::ostream& out) {
+  out << "id,name,kind,status,created_at,started_at,finished_at,duration_s,estimate_s,eta_s,trials_done,trials_total,"
+         "trials_stored,mean_success,completed_share,median_completion_time,best_fitness,trials,duration,key_params\n";
+  const double now = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  for (const ExperimentRow& e : rows) {
+    const json j = experimentToJson(e);
+    std::optional<double> ran;
+    if (const auto start = parseTime(e.started_at))
+      ran = (e.finished_at.empty() ? now : parseTime(e.finished_at).value_or(now)) - *start;
+    const json& est = e.estimate;
+    const std::optional<double> estimate = est.is_object() && est.contains("wall_seconds") && est["wall_seconds"].is_number()
+                                               ? std::optional<double>(est["wall_seconds"].get<double>())
+                                               : std::nullopt;
+    const json& k = j["key_params"];
+    const std::optional<double> duration =
+        k.contains("duration") && k["duration"].is_number() ? std::optional<double>(k["duration"].get<double>()) : std::nullopt;
+    out << e.id << ',' << csvCell(e.name) << ',' << e.kind << ',' << statusName(e.status) << ',' << e.created_at << ','
+        << e.started_at << ',' << e.finished_at << ',' << opt(ran) << ',' << opt(estimate) << ','
+        << opt(etaSeconds(e, now)) << ',' << e.trials_done << ',' << e.trials_total << ',' << e.stored_trials << ','
+        << opt(e.mean_success) << ',' << opt(e.completed_share) << ',' << opt(e.median_completion_time) << ','
+        << opt(e.best_fitness) << ',' << csvCell(k.value("trials", json())) << ','
+        << opt(duration) << ',' << csvCell(j["key_params_text"].get<std::string>()) << '\n';
+  }
 }
 
 json resultsToJson(Storage& storage, const ExperimentRow& e, int since) {

@@ -64,31 +64,28 @@ const std::vector<std::pair<std::string, std::string>>& sortExpressions() {
       {"estimate", "json_extract(estimate, '$.wall_seconds')"},
       {"progress", "(CAST(trials_done AS REAL) / max(trials_total, 1))"},
       {"trials", "trials_total"},
-      {"mean_success", "mean_success"},
-      {"completed", "completed_share"},
+      {"mean_success", "(success_sum / nullif(stored_trials, 0))"},
+      {"completed", "(CAST(completed_trials AS REAL) / nullif(stored_trials, 0))"},
+      {"median_completion_time", "(CASE WHEN completion_median_of = stored_trials THEN completion_median END)"},
+      {"best_fitness", "best_fitness"},
   };
   return e;
 }
 
-constexpr const char* kTrialAggregates =
-    ", (SELECT avg(success) FROM trials t WHERE t.experiment_id = experiments.id) AS mean_success"
-    ", (SELECT avg(completion_time IS NOT NULL) FROM trials t WHERE t.experiment_id = experiments.id) AS completed_share";
-
 constexpr const char* kExperimentColumns =
     "id, name, kind, spec, resolved, spec_hash, status, created_at, started_at, finished_at, trials_total, "
     "trials_done, estimate, error, summary, resumed_at, resumed_done, herdlab_version, git_commit, box2d_version, compiler, "
-    "wall_seconds";
+    "wall_seconds, stored_trials, success_sum, completed_trials, best_fitness, completion_median, completion_median_of";
 
-// Listings skip the two specs (the largest columns, and unused there).
-ExperimentRow readExperiment(Statement& s, bool with_specs = true) {
+// Listings skip the submitted spec (with the resolved one, the largest columns; the
+// resolved spec gives the list its key parameters).
+ExperimentRow readExperiment(Statement& s, bool with_spec = true) {
   ExperimentRow r;
   r.id = static_cast<long>(s.columnInt(0));
   r.name = s.columnText(1);
   r.kind = s.columnText(2);
-  if (with_specs) {
-    r.spec = parseOr(s.columnText(3));
-    r.resolved = parseOr(s.columnText(4));
-  }
+  if (with_spec) r.spec = parseOr(s.columnText(3));
+  r.resolved = parseOr(s.columnText(4));
   r.spec_hash = s.columnText(5);
   r.status = statusFromName(s.columnText(6)).value_or(Status::kFailed);
   r.created_at = s.columnText(7);
@@ -104,6 +101,15 @@ ExperimentRow readExperiment(Statement& s, bool with_specs = true) {
   if (!s.columnIsNull(17))
     r.provenance = Provenance{s.columnText(17), s.columnText(18), s.columnText(19), s.columnText(20)};
   if (!s.columnIsNull(21)) r.wall_seconds = s.columnDouble(21);
+  // the list's aggregates (migration 6), kept as trials and generations are committed
+  r.stored_trials = static_cast<long>(s.columnInt(22));
+  if (r.stored_trials > 0) {
+    r.mean_success = s.columnDouble(23) / static_cast<double>(r.stored_trials);
+    r.completed_share = static_cast<double>(s.columnInt(24)) / static_cast<double>(r.stored_trials);
+  }
+  r.best_fitness = s.columnOptionalDouble(25);
+  r.median_current = !s.columnIsNull(27) && s.columnInt(27) == r.stored_trials;
+  if (r.median_current) r.median_completion_time = s.columnOptionalDouble(26);
   return r;
 }
 
@@ -198,6 +204,17 @@ Storage::Storage(const std::string& path, StorageOptions options) : path_(path),
   db_->exec("PRAGMA synchronous = NORMAL");
   db_->exec("PRAGMA foreign_keys = ON");
   migrate();
+  // the list's median of experiments that ended before migration 6, or whose trials
+  // changed since (an import), once
+  write([&] {
+    std::vector<long> stale;
+    {
+      Statement q(*db_, "SELECT id FROM experiments WHERE status IN ('done', 'failed', 'cancelled') "
+                        "AND completion_median_of IS NOT stored_trials");
+      while (q.step()) stale.push_back(static_cast<long>(q.columnInt(0)));
+    }
+    for (long id : stale) storeCompletionMedian(id);
+  });
   // the presets of docs/model.md §5, always present
   for (const NamedController& p : presetControllers()) {
     ControllerRow c{p.name, p.values, "preset", std::nullopt, p.description, now()};
@@ -283,17 +300,13 @@ std::vector<ExperimentRow> Storage::experiments(const ExperimentFilter& f) {
     if (name == f.sort) expr = sql;
   const std::string order = " ORDER BY " + expr + " IS NULL, " + expr + (f.ascending ? " ASC" : " DESC") + ", id DESC";
   ReadLease lease = readLease();
-  const std::string sql = std::string("SELECT ") + kExperimentColumns + kTrialAggregates + " FROM experiments" +
+  const std::string sql = std::string("SELECT ") + kExperimentColumns + " FROM experiments" +
                           filterSql(f) + order + " LIMIT ?4 OFFSET ?5";
   Statement s(lease.db(), sql.c_str());
   bindFilter(s, f);
   s.bind(4, f.limit).bind(5, f.offset);
   std::vector<ExperimentRow> out;
-  while (s.step()) {
-    out.push_back(readExperiment(s, false));
-    if (!s.columnIsNull(17)) out.back().mean_success = s.columnDouble(17);
-    if (!s.columnIsNull(18)) out.back().completed_share = s.columnDouble(18);
-  }
+  while (s.step()) out.push_back(readExperiment(s, false));
   return out;
 }
 
@@ -357,11 +370,24 @@ void Storage::setStatus(long id, Status status, const std::string& error) {
       else s.bind(4, error);
     }
     s.run();
+    if (isFinal(status)) storeCompletionMedian(id);
   });
   if (status != Status::kRunning) {
     std::lock_guard<std::mutex> lock(mutex_);
     running_.erase(id);
   }
+}
+
+void Storage::storeCompletionMedian(long id) {
+  std::vector<std::optional<double>> times;
+  {
+    Statement t(*db_, "SELECT completion_time FROM trials WHERE experiment_id = ?1");
+    t.bind(1, id);
+    while (t.step()) times.push_back(t.columnOptionalDouble(0));
+  }
+  Statement s(*db_, "UPDATE experiments SET completion_median = ?2, completion_median_of = ?3 WHERE id = ?1");
+  s.bind(1, id).bind(2, quantileWithNever(times, 0.5)).bind(3, static_cast<long>(times.size()));
+  s.run();
 }
 
 void Storage::setSummary(long id, const json& summary) {
@@ -477,6 +503,37 @@ std::vector<TrialRow> Storage::trials(long id, std::optional<int> cell) {
   s.bind(1, id);
   if (cell) s.bind(2, *cell);
   while (s.step()) out.push_back(readTrial(s));
+  return out;
+}
+
+std::vector<TrialRow> Storage::trialsOfUnfinishedCells(long id) {
+  std::vector<TrialRow> out;
+  ReadLease lease = readLease();
+  std::set<int> finished;
+  {
+    Statement c(lease.db(), "SELECT cell FROM cells WHERE experiment_id = ?1");
+    c.bind(1, id);
+    while (c.step()) finished.insert(static_cast<int>(c.columnInt(0)));
+  }
+  Statement last(lease.db(), "SELECT max(cell) FROM trials WHERE experiment_id = ?1");  // the key's second column: a seek
+  last.bind(1, id);
+  if (!last.step() || last.columnIsNull(0)) return out;
+  const int top = static_cast<int>(last.columnInt(0));
+  // each run of cells without an aggregate, read by key range: finished cells are skipped
+  Statement s(lease.db(), "SELECT cell, trial, seed, success, completion_time, fitness, warning FROM trials "
+                          "WHERE experiment_id = ?1 AND cell BETWEEN ?2 AND ?3 ORDER BY cell, trial");
+  for (int from = 0; from <= top;) {
+    if (finished.count(from)) {
+      ++from;
+      continue;
+    }
+    int to = from;
+    while (to + 1 <= top && !finished.count(to + 1)) ++to;
+    s.reset();
+    s.bind(1, id).bind(2, from).bind(3, to);
+    while (s.step()) out.push_back(readTrial(s));
+    from = to + 1;
+  }
   return out;
 }
 
@@ -673,6 +730,7 @@ long Storage::importExperiment(ExperimentArchive a) {
     s.run();
     const long id = static_cast<long>(db_->lastInsertId());
     insertTrials(id, a.trials);
+    storeCompletionMedian(id);
     for (const CellRow& c : a.cells) insertCell(id, c);
     for (const GenerationRow& g : a.generations) insertGeneration(id, g);
     for (const RunRow& r : a.runs) insertRun(id, r);

@@ -29,10 +29,25 @@ void writeGenerationsCsv(Storage& storage, const ExperimentRow& e, std::ostream&
 // or the estimate before a trial finished since; 0 when done, none when failed or
 // cancelled. `now`: seconds since the epoch (default: the clock).
 std::optional<double> etaSeconds(const ExperimentRow& e, std::optional<double> now = std::nullopt);
-// The experiment as JSON: id, name, kind, status, progress, timestamps, error, estimate.
+// The experiment as JSON: id, name, kind, status, progress, timestamps, error, estimate,
+// the list's aggregates (trials_stored, mean_success, completed_share,
+// median_completion_time, best_fitness) and its key parameters.
 nlohmann::json experimentToJson(const ExperimentRow& e);
+// The parameters that tell experiments of a kind apart, from its resolved spec: trials,
+// duration, controllers, scenario(s), m, n (or n_a, n_p), and the kind's own (n_a of a
+// ratio, active_speed, the noise conditions and levels p, a sweep's parameters, an
+// evolution's generations, population and runs).
+nlohmann::ordered_json keyParams(const std::string& kind, const nlohmann::json& resolved);
+// Those in one line: "100 × 1500 s · A, P, A+P · m 3 · n 10 · n_a 0–10 (11 values)".
+std::string keyParamsText(const nlohmann::ordered_json& key_params);
 // Of a finished experiment: estimated wall time / actual - 1 (+0.1: estimated 10 % long).
 std::optional<double> estimateError(const ExperimentRow& e);
+// The experiment list as CSV (GET /experiments.csv), one row per experiment:
+// id, name, kind, status, created_at, started_at, finished_at, duration_s (up to now
+// while it runs), estimate_s, eta_s, trials_done, trials_total, trials_stored,
+// mean_success, completed_share, median_completion_time, best_fitness, trials, duration,
+// key_params (keyParamsText).
+void writeExperimentsCsv(const std::vector<ExperimentRow>& rows, std::ostream& out);
 // Its results: the resolved spec, cells (only those with index > since_cell), and for an
 // evolution generations (after since_generation rows), runs and the final controller.
 nlohmann::json resultsToJson(Storage& storage, const ExperimentRow& e, int since = -1);

@@ -54,8 +54,16 @@ struct ExperimentRow {
   std::optional<Provenance> provenance;
   // how long it has run, over every process that ran it (up to its last commit)
   std::optional<double> wall_seconds;
-  // in listings only: over the trials committed so far (nullopt without any)
+  // over the trials stored so far (migration 6 keeps the sums; nullopt without any)
+  long stored_trials = 0;
   std::optional<double> mean_success, completed_share;
+  // the median completion time over the stored trials (never-completed as +infinity;
+  // nullopt when it falls among those), computed when the experiment ends: median_current
+  // says whether it was computed over the trials stored now
+  bool median_current = false;
+  std::optional<double> median_completion_time;
+  // an evolution's lowest F of any candidate evaluated so far
+  std::optional<double> best_fitness;
 };
 
 struct TrialRow {
@@ -130,7 +138,8 @@ struct ExperimentFilter {
   bool ascending = false;
 };
 // The fields GET /experiments sorts by: name, kind, status, created, started, finished,
-// duration, estimate, progress, trials, mean_success, completed.
+// duration, estimate, progress, trials, mean_success, completed, median_completion_time,
+// best_fitness.
 const std::vector<std::string>& experimentSortFields();
 
 struct StorageOptions {
@@ -150,8 +159,7 @@ class Storage {
                         const nlohmann::json& resolved, const std::string& spec_hash, long trials_total,
                         const nlohmann::json& estimate, const Provenance& provenance = thisBuild());
   std::optional<ExperimentRow> experiment(long id);
-  // A page of experiments in the filter's order, without their specs (spec and resolved
-  // are null), with mean_success and completed_share.
+  // A page of experiments in the filter's order, without the submitted spec (null).
   std::vector<ExperimentRow> experiments(const ExperimentFilter& filter);
   long countExperiments(const ExperimentFilter& filter);
   // The newest experiment with this resolved-spec hash.
@@ -170,6 +178,9 @@ class Storage {
   void commitTrials(long id, const std::vector<TrialRow>& trials, long trials_done);
   std::set<std::pair<int, int>> committedTrials(long id);
   std::vector<TrialRow> trials(long id, std::optional<int> cell = std::nullopt);
+  // The trials of the cells that have no aggregate yet (an unfinished experiment's partial
+  // cells), in (cell, trial) order, read by key range: the finished cells' trials are not read.
+  std::vector<TrialRow> trialsOfUnfinishedCells(long id);
   // Streams every trial in (cell, trial) order without holding them all in memory.
   void forEachTrial(long id, const std::function<void(const TrialRow&)>& fn);
 
@@ -264,6 +275,7 @@ class Storage {
   void insertTrials(long id, const std::vector<TrialRow>& trials);
   void setTrialsDone(long id, long trials_done);
   void storeWallSeconds(long id);  // of a running experiment: wall_seconds up to now
+  void storeCompletionMedian(long id);  // over the trials stored now (the list's median)
   void insertCell(long id, const CellRow& c);
   void insertGeneration(long id, const GenerationRow& g);
   void insertRun(long id, const RunRow& r);
