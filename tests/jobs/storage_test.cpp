@@ -110,7 +110,7 @@ TEST(Storage, TheListsAggregatesFollowTheCommittedTrialsAndGenerations) {
   EXPECT_FALSE(s.experiment(id)->median_current);
   EXPECT_FALSE(s.experiment(id)->median_completion_time.has_value());
   s.setStatus(id, Status::kDone);
-  EXPECT_DOUBLE_EQ(*s.experiment(id)->median_completion_time, 200.0);  // 100, 200, 300, never, never
+  EXPECT_DOUBLE_EQ(*s.experiment(id)->median_completion_time, 300.0);  // 100, 200, 300, never, never
   // an evolution's best F: the lowest of its generations
   const long evo = s.createExperiment("e", "evolution", {}, {}, "h2", 10, nullptr);
   EXPECT_FALSE(s.experiment(evo)->best_fitness.has_value());

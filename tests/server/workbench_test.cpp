@@ -104,8 +104,9 @@ TEST(Workbench, TheListHasSummaryColumnsAndKeyParameters) {
   const json* v = findId(list, evo);
   ASSERT_NE(v, nullptr);
   double best = 1e300;
-  for (const json& g : body(httpGet(port, "/experiments/" + std::to_string(evo) + "/results"))["generations"])
-    best = std::min(best, g["best"].get<double>());
+  const json evo_results = body(httpGet(port, "/experiments/" + std::to_string(evo) + "/results"));
+  ASSERT_FALSE(evo_results["generations"].empty());
+  for (const json& g : evo_results["generations"]) best = std::min(best, g["best"].get<double>());
   EXPECT_DOUBLE_EQ((*v)["best_fitness"].get<double>(), best);
   EXPECT_EQ((*v)["trials_stored"], 3);  // its post-evaluation
   EXPECT_EQ((*v)["key_params"]["scenario"], "active");
@@ -136,7 +137,7 @@ TEST(Workbench, TheListAsCsvWithTheSameFiltersAndSort) {
   EXPECT_EQ(all.body.substr(all.body.find('\n') + 1, 2), std::to_string(c) + ",");
   EXPECT_NE(all.body.find(",\"b, \"\"quoted\"\"\",evaluation,done,"), std::string::npos) << all.body;
   // trials, duration, then the key parameters
-  EXPECT_NE(all.body.find(",1,2,\"1 × 2 s · A · m 3 · n 10 · n_a 0, 10\"\n"), std::string::npos) << all.body;
+  EXPECT_NE(all.body.find(",1,2.0,\"1 × 2 s · A · m 3 · n 10 · n_a 0, 10\"\n"), std::string::npos) << all.body;
   // the same filters and sort as the list
   const HttpReply evals = httpGet(port, "/experiments.csv?kind=evaluation&sort=name");
   ASSERT_EQ(countLines(evals.body), 3u);

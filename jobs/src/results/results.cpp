@@ -1,6 +1,7 @@
 #include "herdlab/jobs/results/results.h"
 
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <ctime>
 #include <sstream>
@@ -180,9 +181,9 @@ json experimentToJson(const ExperimentRow& e) {
 
 namespace {
 // a controller of a resolved spec by its name (an inline one: "custom")
-json controllerName(const json& c) {
-  if (c.is_string()) return c;
-  if (c.is_object() && c.contains("name") && c["name"].is_string()) return c["name"];
+ojson controllerName(const json& c) {
+  if (c.is_string()) return c.get<std::string>();
+  if (c.is_object() && c.contains("name") && c["name"].is_string()) return c["name"].get<std::string>();
   return "custom";
 }
 
@@ -214,7 +215,7 @@ ojson keyParams(const std::string& kind, const json& resolved) {
   if (!resolved.is_object() || !resolved.contains("params") || !resolved["params"].is_object()) return k;
   const json& p = resolved["params"];
   auto copy = [&](const char* from, const char* to) {
-    if (p.contains(from)) k[to] = p[from];
+    if (p.contains(from)) k[to] = ojson(p[from]);
   };
   copy("trials", "trials");
   copy("duration", "duration");
@@ -238,7 +239,7 @@ ojson keyParams(const std::string& kind, const json& resolved) {
   }
   if (kind == "sweep" && p.contains("parameters") && p["parameters"].is_object()) {
     ojson swept = ojson::object();
-    for (auto it = p["parameters"].begin(); it != p["parameters"].end(); ++it) swept[it.key()] = it.value();
+    for (auto it = p["parameters"].begin(); it != p["parameters"].end(); ++it) swept[it.key()] = ojson(it.value());
     k["parameters"] = swept;
   }
   if (kind == "evolution") {
@@ -258,7 +259,8 @@ std::string keyParamsText(const ojson& k) {
   if (k.contains("trials") && k.contains("duration")) {
     std::string t = k["trials"].dump();
     t += " × ";
-    t += csvNumber(k["duration"].get<double>());
+    const double d = k["duration"].get<double>();
+    t += d == std::floor(d) && std::fabs(d) < 1e15 ? std::to_string(static_cast<long long>(d)) : csvNumber(d);
     t += " s";
     add(t);
   }
@@ -290,22 +292,20 @@ void writeExperimentsCsv(const std::vector<ExperimentRow>& rows, std::ostream& o
   const double now = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
   for (const ExperimentRow& e : rows) {
     const json j = experimentToJson(e);
-    std::optional<double> ran;
+    std::string ran;  // seconds it has run: to its end, or to now
     if (const auto start = parseTime(e.started_at))
-      ran = (e.finished_at.empty() ? now : parseTime(e.finished_at).value_or(now)) - *start;
-    const json& est = e.estimate;
-    const std::optional<double> estimate = est.is_object() && est.contains("wall_seconds") && est["wall_seconds"].is_number()
-                                               ? std::optional<double>(est["wall_seconds"].get<double>())
-                                               : std::nullopt;
+      ran = csvNumber((e.finished_at.empty() ? now : parseTime(e.finished_at).value_or(now)) - *start);
+    // a number field of an object, or an empty cell
+    auto number = [](const json& o, const char* key) {
+      return o.is_object() && o.contains(key) && o[key].is_number() ? csvNumber(o[key].get<double>()) : std::string();
+    };
     const json& k = j["key_params"];
-    const std::optional<double> duration =
-        k.contains("duration") && k["duration"].is_number() ? std::optional<double>(k["duration"].get<double>()) : std::nullopt;
     out << e.id << ',' << csvCell(e.name) << ',' << e.kind << ',' << statusName(e.status) << ',' << e.created_at << ','
-        << e.started_at << ',' << e.finished_at << ',' << opt(ran) << ',' << opt(estimate) << ','
+        << e.started_at << ',' << e.finished_at << ',' << ran << ',' << number(e.estimate, "wall_seconds") << ','
         << opt(etaSeconds(e, now)) << ',' << e.trials_done << ',' << e.trials_total << ',' << e.stored_trials << ','
         << opt(e.mean_success) << ',' << opt(e.completed_share) << ',' << opt(e.median_completion_time) << ','
         << opt(e.best_fitness) << ',' << csvCell(k.value("trials", json())) << ','
-        << opt(duration) << ',' << csvCell(j["key_params_text"].get<std::string>()) << '\n';
+        << number(k, "duration") << ',' << csvCell(j["key_params_text"].get<std::string>()) << '\n';
   }
 }
 
