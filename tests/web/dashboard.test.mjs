@@ -154,6 +154,7 @@ test('compare overlays the experiments chosen in the list', async () => {
   await page.waitForURL(/#\/compare\?ids=/);
   // one kind: its own figures with both experiments on the same axes (box plots side by side)
   await page.waitForSelector('#c-overlay [data-plot=completion] .main-svg');
+  await page.waitForSelector('#c-overlay [data-plot=success] .barlayer .trace');
   assert.equal(await page.$$eval('#c-overlay [data-plot=completion] .boxlayer .trace', (t) => t.length), 2);
   assert.equal(await page.$$eval('#c-overlay [data-plot=success] .barlayer .trace', (t) => t.length), 2);
   await page.screenshot({ path: join(shots, 'compare.png') });

@@ -112,8 +112,8 @@ test('the list is sorted on the server, across pages, with aria-sort on the head
   // the summary columns: key parameters, success, completed, median completion, best F
   const heads = await page.$$eval('table.experiments thead th', (ths) => ths.map((t) => t.textContent.replace(/ [▲▼]$/, '')));
   for (const h of ['Key parameters', 'Success', 'Completed', 'Median completion', 'Best F']) assert.ok(heads.includes(h), `${h} in ${heads}`);
-  assert.equal(await page.textContent(`tr[data-id="${ids[0]}"] td.key-params`), '1 × 1 s · A+P · m 3 · n_a 5 · n_p 5');
-  assert.equal(await page.textContent(`tr[data-id="${ids[0]}"] td.best-f`), '—');
+  assert.equal(await page.textContent(`tr[data-id="${ids[20]}"] td.key-params`), '1 × 1 s · A+P · m 3 · n_a 5 · n_p 5');
+  assert.equal(await page.textContent(`tr[data-id="${ids[20]}"] td.best-f`), '—');
   // the whole list (not only this page) as CSV from the server, in this order
   assert.equal(await page.getAttribute('#list-csv', 'href'), '/experiments.csv?sort=name&order=desc');
   const csv = await page.evaluate(async () => (await fetch(document.querySelector('#list-csv').href)).text());
@@ -423,7 +423,7 @@ test('compare: real links that wrap on a phone, statistics per cell, and kinds t
   const mixed = await open(`/#/compare?ids=${a},${ratio}`);
   await mixed.waitForSelector('#c-stats table.stats, #c-stats .note');
   const text = await mixed.textContent('#c-note');
-  assert.match(text, /can be compared on what they share \(controller, scenario, m, n_a, n_p\)/);
+  assert.match(text, /can be compared on what they share \(controller, m, n_a, n_p, scenario\)/);
   assert.match(text, new RegExp(`active_speed only in #${a} \\(speed\\) cannot be compared`));
   await mixed.done();
 });
