@@ -155,7 +155,8 @@ test('compare overlays the experiments chosen in the list', async () => {
   // one kind: its own figures with both experiments on the same axes (box plots side by side)
   await page.waitForSelector('#c-overlay [data-plot=completion] .main-svg');
   await page.waitForSelector('#c-overlay [data-plot=success] .barlayer .trace');
-  assert.equal(await page.$$eval('#c-overlay [data-plot=completion] .boxlayer .trace', (t) => t.length), 2);
+  // (5 s trials rarely complete: the boxes are counted in the figure's data, not in its drawing)
+  assert.deepEqual(await page.$eval('#c-overlay [data-plot=completion]', (d) => d.data.map((t) => t.type)), ['box', 'box']);
   assert.equal(await page.$$eval('#c-overlay [data-plot=success] .barlayer .trace', (t) => t.length), 2);
   await page.screenshot({ path: join(shots, 'compare.png') });
   // and controllers, on the same trials

@@ -187,10 +187,21 @@ ojson controllerName(const json& c) {
   return "custom";
 }
 
+// a number for people: 1500, not 1500.0
+std::string numberText(double x) {
+  return x == std::floor(x) && std::fabs(x) < 1e15 ? std::to_string(static_cast<long long>(x)) : csvNumber(x);
+}
+
+std::string valueText(const ojson& x) {
+  if (x.is_string()) return x.get<std::string>();
+  if (x.is_number()) return numberText(x.get<double>());
+  return x.dump();
+}
+
 // "0, 5, 10" for up to three values, "0–10 (11 values)" for more
 std::string listText(const ojson& v) {
-  if (!v.is_array()) return v.is_string() ? v.get<std::string>() : v.dump();
-  auto one = [](const ojson& x) { return x.is_string() ? x.get<std::string>() : x.dump(); };
+  if (!v.is_array()) return valueText(v);
+  auto one = valueText;
   if (v.empty()) return "none";
   std::string out;
   if (v.size() <= 3) {
@@ -259,8 +270,7 @@ std::string keyParamsText(const ojson& k) {
   if (k.contains("trials") && k.contains("duration")) {
     std::string t = k["trials"].dump();
     t += " × ";
-    const double d = k["duration"].get<double>();
-    t += d == std::floor(d) && std::fabs(d) < 1e15 ? std::to_string(static_cast<long long>(d)) : csvNumber(d);
+    t += numberText(k["duration"].get<double>());
     t += " s";
     add(t);
   }
