@@ -101,7 +101,7 @@ ExperimentRow readExperiment(Statement& s, bool with_spec = true) {
   if (!s.columnIsNull(17))
     r.provenance = Provenance{s.columnText(17), s.columnText(18), s.columnText(19), s.columnText(20)};
   if (!s.columnIsNull(21)) r.wall_seconds = s.columnDouble(21);
-  // the list's aggregates (migration 6), kept as trials and generations are committed
+  // the list's aggregates (migration 7), kept as trials and generations are committed
   r.stored_trials = static_cast<long>(s.columnInt(22));
   if (r.stored_trials > 0) {
     r.mean_success = s.columnDouble(23) / static_cast<double>(r.stored_trials);
@@ -204,7 +204,7 @@ Storage::Storage(const std::string& path, StorageOptions options) : path_(path),
   db_->exec("PRAGMA synchronous = NORMAL");
   db_->exec("PRAGMA foreign_keys = ON");
   migrate();
-  // the list's median of experiments that ended before migration 6, or whose trials
+  // the list's median of experiments that ended before migration 7, or whose trials
   // changed since (an import), once
   write([&] {
     std::vector<long> stale;

@@ -54,7 +54,7 @@ struct ExperimentRow {
   std::optional<Provenance> provenance;
   // how long it has run, over every process that ran it (up to its last commit)
   std::optional<double> wall_seconds;
-  // over the trials stored so far (migration 6 keeps the sums; nullopt without any)
+  // over the trials stored so far (migration 7 keeps the sums; nullopt without any)
   long stored_trials = 0;
   std::optional<double> mean_success, completed_share;
   // the median completion time over the stored trials (never-completed as +infinity;

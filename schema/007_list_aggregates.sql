@@ -1,4 +1,4 @@
--- herdlab schema, migration 6: what the experiment list shows, kept up to date as trials and
+-- herdlab schema, migration 7: what the experiment list shows, kept up to date as trials and
 -- generations are committed, so that a listing never reads an experiment's trials.
 --   stored_trials, success_sum, completed_trials: over the rows of `trials` (for an
 --     evolution its post-evaluation trials), kept by the triggers below;
