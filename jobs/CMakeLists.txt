@@ -12,9 +12,13 @@ add_library(jobs STATIC
   src/running/cost_model.cpp
   src/running/pool.cpp
   src/running/simulate.cpp
+  src/spec/controllers.cpp
   src/spec/identity.cpp
   src/spec/json_reader.cpp
+  src/spec/kinds.cpp
+  src/spec/param_reader.cpp
   src/spec/problems.cpp
+  src/spec/scenario.cpp
   src/spec/spec.cpp
   src/spec/world_json.cpp
   src/storage/migrations.cpp

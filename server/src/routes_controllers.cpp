@@ -48,6 +48,7 @@ Response Api::createController(const Call& c) {
     } else {
       problems.push_back({"/values", "is required: 8 numbers in [-1, 1]"});
     }
+    r.finish();
   }
   const bool name_ok = !name.empty() && name.size() <= 64 && std::all_of(name.begin(), name.end(), [](char ch) {
     return std::isalnum(static_cast<unsigned char>(ch)) || ch == '-' || ch == '_' || ch == '+' || ch == '.';

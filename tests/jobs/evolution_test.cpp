@@ -13,6 +13,7 @@
 #include "herdlab/jobs/results/results.h"
 #include "herdlab/jobs/running/pool.h"
 #include "herdlab/jobs/running/simulate.h"
+#include "herdlab/jobs/spec/scenario.h"
 #include "herdlab/jobs/spec/spec.h"
 #include "herdlab/jobs/storage/storage.h"
 #include "herdlab/simcore/trial.h"

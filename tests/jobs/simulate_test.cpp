@@ -4,6 +4,8 @@
 
 #include <set>
 
+#include "herdlab/jobs/spec/controllers.h"
+
 namespace herdlab::jobs {
 namespace {
 

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "herdlab/jobs/spec/json_reader.h"
+#include "herdlab/jobs/spec/scenario.h"
 #include "herdlab/jobs/spec/world_json.h"
 
 namespace herdlab::jobs {
@@ -46,6 +47,7 @@ EvolutionSpec parseEvolutionParams(const json& params, const json* world, std::u
     r.integer("evaluate_trials", c.evaluate_trials, 1, 100000);
     if (r.string("controller_name", spec.controller_name) && spec.controller_name.empty())
       r.problem("/params/controller_name", "must not be empty");
+    r.finish();
   }
   if (world) applyWorldJson(*world, c.world, "/world", problems);
   if (problems.empty())

@@ -28,8 +28,9 @@ ObjectReader::ObjectReader(const json& j, std::string pointer, Problems& problem
     problems_.push_back({pointer_.empty() ? "" : pointer_, "must be an object, got " + jsonTypeName(j)});
 }
 
-ObjectReader::~ObjectReader() {
-  if (!obj_) return;
+void ObjectReader::finish() {
+  if (!obj_ || finished_) return;
+  finished_ = true;
   for (auto it = obj_->begin(); it != obj_->end(); ++it)
     if (!seen_.count(it.key()))
       problems_.push_back({pointer_ + "/" + it.key(), "unknown field '" + it.key() + "'"});
@@ -118,7 +119,9 @@ void ObjectReader::object(const char* key, const std::function<void(ObjectReader
   const json* v = field(key);
   if (!v) return;
   ObjectReader sub(*v, pointerOf(key), problems_);
-  if (sub.ok()) read(sub);
+  if (!sub.ok()) return;
+  read(sub);
+  sub.finish();
 }
 
 }  // namespace herdlab::jobs

@@ -167,6 +167,7 @@ void applyWorldJson(const nlohmann::json& j, WorldConfig& world, const std::stri
   if (!top.ok()) return;
   Reader r{{&top}};
   visitWorld(world, r);
+  top.finish();
 }
 
 void validateWorld(const WorldConfig& world, const std::string& pointer, Problems& problems) {

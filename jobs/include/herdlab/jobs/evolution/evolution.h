@@ -71,10 +71,6 @@ struct EvolutionConfig {
   }
 };
 
-// Sets counts from a scenario name of docs/model.md §6 with n elements: active (n_a = n), passive
-// (n_p = n), combined (n_a = n_p = n/2, the odd one active). False for an unknown name.
-bool applyScenario(const std::string& scenario, int elements, int& active, int& passive);
-
 // What the job system persists, streams and resumes from, after every generation.
 struct GenerationReport {
   int run = 0;

@@ -12,25 +12,12 @@
 #include <optional>
 #include <string>
 
+#include "herdlab/jobs/spec/controllers.h"
 #include "herdlab/jobs/spec/problems.h"
 #include "herdlab/simcore/controller.h"
 #include "herdlab/simcore/trial.h"
 
 namespace herdlab::jobs {
-
-// Looks up a stored controller by name (presets are always known); nullopt if unknown.
-using ControllerLookup = std::function<std::optional<Controller>(const std::string&)>;
-
-struct ControllerRef {
-  std::string name;  // empty for an inline vector
-  Controller values{};
-};
-
-// A controller given by name (preset or `lookup`), as an array of 8 numbers, or as a
-// string of 8 comma-separated numbers. Problems are recorded at `pointer`.
-std::optional<ControllerRef> resolveController(const nlohmann::json& j, const std::string& pointer,
-                                               Problems& problems, const ControllerLookup& lookup = {});
-nlohmann::json controllerToJson(const ControllerRef& c);
 
 struct SimulateRequest {
   ControllerRef controller;

@@ -1,5 +1,6 @@
 // Reads a JSON object field by field into typed values, collecting every problem (wrong
-// type, unknown field) with its JSON pointer instead of stopping at the first.
+// type, unknown field) with its JSON pointer instead of stopping at the first. After the
+// last read, finish() reports the fields nothing read (unknown fields are an error).
 #pragma once
 
 #include <cstdint>
@@ -20,8 +21,6 @@ class ObjectReader {
  public:
   // `j` must be an object; if not, one problem is recorded and every read is a no-op.
   ObjectReader(const nlohmann::json& j, std::string pointer, Problems& problems);
-  // Reports every field that was not read (unknown fields are an error, docs/model.md §7).
-  ~ObjectReader();
   ObjectReader(const ObjectReader&) = delete;
   ObjectReader& operator=(const ObjectReader&) = delete;
 
@@ -44,11 +43,16 @@ class ObjectReader {
 
   void problem(const std::string& pointer, std::string what);
 
+  // Records every field that was not read as "unknown field" (docs/model.md §7); call it
+  // once, after the last read. A second call records nothing more.
+  void finish();
+
  private:
   const nlohmann::json* obj_ = nullptr;
   std::string pointer_;
   Problems& problems_;
   std::set<std::string> seen_;
+  bool finished_ = false;
 };
 
 }  // namespace herdlab::jobs

@@ -10,8 +10,8 @@
 #include <vector>
 
 #include "herdlab/jobs/evolution/evolution_json.h"
+#include "herdlab/jobs/spec/controllers.h"
 #include "herdlab/jobs/spec/problems.h"
-#include "herdlab/jobs/running/simulate.h"
 #include "herdlab/simcore/config.h"
 #include "herdlab/simcore/controller.h"
 
