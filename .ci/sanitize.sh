@@ -12,7 +12,7 @@ cd "$(dirname "$0")/.."
 kind="${1:?thread or address}"
 dir="build-$kind"
 cmake -S . -B "$dir" -DHERDLAB_SANITIZE="$kind" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g1" -DCMAKE_UNITY_BUILD=ON \
-      -DHERDLAB_MPI=OFF -DHERDLAB_BUILD_BENCHMARKS=OFF >/dev/null
+      -DHERDLAB_MPI=OFF -DHERDLAB_BENCHMARKS=OFF >/dev/null
 cmake --build "$dir" -j2 --target herdlab jobs_tests server_tests
 # (not the presets' test: their wall-time estimates time this build's own, slower, simulation)
 ctest --test-dir "$dir" --output-on-failure -j2 -R '^(Storage|Pool|Server|Security|Http|Trials|Recovery|Serve)\.' \

@@ -8,7 +8,8 @@ tree="$(cd .. && pwd)/herdlab-compare-$sha"
 old="$tree/build/herdlab"
 if [ ! -x "$old" ]; then
   [ -d "$tree" ] || git worktree add --detach "$tree" "$sha" >&2
+  # older revisions call the benchmarks option HERDLAB_BUILD_BENCHMARKS, newer ones HERDLAB_BENCHMARKS
   cmake -S "$tree" -B "$tree/build" -DCMAKE_BUILD_TYPE=Release -DHERDLAB_BUILD_TESTS=OFF \
-        -DHERDLAB_BUILD_BENCHMARKS=OFF -DHERDLAB_MPI=OFF >/dev/null
+        -DHERDLAB_BUILD_BENCHMARKS=OFF -DHERDLAB_BENCHMARKS=OFF -DHERDLAB_MPI=OFF >/dev/null
   cmake --build "$tree/build" -j2 --target herdlab >&2
 fi

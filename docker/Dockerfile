@@ -4,7 +4,7 @@
 FROM debian:bookworm AS build
 WORKDIR /src
 COPY . .
-RUN HERDLAB_CMAKE_ARGS="-DHERDLAB_MPI=OFF -DHERDLAB_BUILD_TESTS=OFF -DHERDLAB_BUILD_BENCHMARKS=OFF" bash .ci/setup.sh
+RUN HERDLAB_CMAKE_ARGS="-DHERDLAB_MPI=OFF -DHERDLAB_BUILD_TESTS=OFF -DHERDLAB_BENCHMARKS=OFF" bash .ci/setup.sh
 
 # Runtime stage: the binary, the dashboard's files and the two shared libraries it links
 # (Box2D, SQLite); curl for the HEALTHCHECK.

@@ -1,4 +1,20 @@
 # jobs: experiment specs -> trial tasks on worker threads, aggregates, storage. No HTTP.
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(SQLite3 REQUIRED)
+# MPI (herdlab run under mpirun): HERDLAB_HAVE_MPI tells server/ and tests/ too
+set(HERDLAB_HAVE_MPI OFF)
+set(MPI_CXX_SKIP_MPICXX ON)  # the C API only, not the deprecated C++ bindings
+if(HERDLAB_MPI STREQUAL "ON")
+  find_package(MPI REQUIRED COMPONENTS CXX)
+  set(HERDLAB_HAVE_MPI ON)
+elseif(HERDLAB_MPI STREQUAL "AUTO" AND NOT HERDLAB_FUZZ)
+  find_package(MPI QUIET COMPONENTS CXX)
+  set(HERDLAB_HAVE_MPI ${MPI_CXX_FOUND})
+endif()
+set(HERDLAB_HAVE_MPI ${HERDLAB_HAVE_MPI} PARENT_SCOPE)
+message(STATUS "herdlab: MPI mode ${HERDLAB_HAVE_MPI}")
+
 add_library(jobs STATIC
   src/evolution/cmaes_json.cpp
   src/evolution/evolution.cpp

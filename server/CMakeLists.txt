@@ -1,5 +1,8 @@
 # server: the `herdlab` executable. Thin: parse the command line or an HTTP request, call
 # jobs, serialise the answer. No SQL and no simcore includes here.
+find_package(Boost 1.74 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
 add_library(herdlab_server STATIC
   src/api.cpp                 # the route table and the one dispatch
   src/downloads.cpp           # CSV downloads, streamed

@@ -1,4 +1,9 @@
 find_package(GTest REQUIRED)
+find_package(box2d REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(Boost 1.74 REQUIRED)
+find_package(Threads REQUIRED)
 include(GoogleTest)
 
 # Sanitizer builds (HERDLAB_SANITIZE): the first finding ends the process with an error,

@@ -61,26 +61,154 @@ struct Farm {
 };
 #endif
 
+// The spec to run: the stored experiment's own resolved spec (herdlab resume) or the file's.
+std::optional<nlohmann::json> specToRun(const RunFlags& f, jobs::Storage* storage) {
+  if (!f.experiment) return readJsonFile(f.command, f.spec_path);
+  std::optional<jobs::ExperimentRow> row;
+  if (storage) row = storage->experiment(*f.experiment);
+  if (!row) {
+    std::cerr << f.me() << "no experiment " << *f.experiment << " in " << f.db << "\n";
+    return std::nullopt;
+  }
+  return row->resolved;
+}
+
+// Says that an experiment of this same spec, resolved under older defaults, stays apart.
+void noteResolvedDifferently(const RunFlags& f, jobs::Storage& storage, const nlohmann::json& spec_json,
+                             const jobs::ExperimentSpec& spec, const jobs::ControllerLookup& lookup) {
+  for (long older : jobs::resolvedDifferently(storage, spec_json, spec, lookup))
+    std::cerr << f.me() << "note: experiment " << older
+              << " was submitted with this same spec but resolved under older defaults; it stays as it is"
+                 " (herdlab resume " << older << " finishes it), and this run is a new experiment\n";
+}
+
+// Resumes experiment `id` unless it is done; false if another process runs it.
+bool resumeUnlessDone(const RunFlags& f, jobs::Pool& pool, jobs::Storage& storage, long id) {
+  const jobs::ExperimentRow row = *storage.experiment(id);
+  if (row.status == jobs::Status::kDone) {
+    std::cerr << f.me() << "experiment " << id << " (same spec) is done already; writing its results\n";
+    return true;
+  }
+  std::cerr << f.me() << "resuming experiment " << id << ": " << row.trials_done << " of " << row.trials_total
+            << " trials committed\n";
+  try {
+    pool.resume(id);
+  } catch (const jobs::RunElsewhere& e) {
+    std::cerr << f.me() << e.what() << " (herdlab run or serve); not running it twice\n";
+    return false;
+  }
+  return true;
+}
+
+// Waits for experiment `id`, with a progress line: committed trials, generations, and a
+// tick per trial this process finishes. Under MPI, this thread moves the messages.
+void waitWithProgress(const RunFlags& f, jobs::Pool& pool, jobs::Storage& storage, long id, Farm* farm) {
+  const long before = storage.experiment(id)->trials_done;
+  Progress progress("herdlab " + f.command, storage.experiment(id)->trials_total, before);
+  progress.committed(before);
+  const int token = pool.subscribe([&](const jobs::Event& e) {
+    if (e.experiment != id) return;
+    if (e.type == jobs::Event::Type::kProgress) progress.committed(e.done);
+    if (e.type == jobs::Event::Type::kGeneration)
+      progress.note("run " + std::to_string(e.data["run"].get<int>() + 1) + " gen " +
+                    std::to_string(e.data["generation"].get<int>()) + ": best " + std::to_string(e.data["best"].get<double>()));
+  });
+  std::atomic<bool> stop{false};
+  std::thread ticker([&] {
+    long seen = 0;
+    while (!stop.load()) {
+      const long now = pool.stats().trials_done;
+      for (; seen < now; ++seen) progress.tick();
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+    const long now = pool.stats().trials_done;
+    for (; seen < now; ++seen) progress.tick();
+  });
+  if (farm) {
+    std::atomic<bool> finished{false};
+    std::thread waiter([&] {
+      pool.wait(id);
+      finished = true;
+    });
+    farm->pump([&] { return finished.load(); });
+    waiter.join();
+  } else {
+    pool.wait(id);
+  }
+  stop = true;
+  ticker.join();
+  pool.unsubscribe(token);
+  progress.line();
+}
+
+// Runs the experiment of `spec` to its end on a pool: the stored one of the same resolved
+// spec (resumed, or done already), or a new one. Its id, or nullopt on failure.
+std::optional<long> runToEnd(const RunFlags& f, jobs::Storage& storage, const nlohmann::json& spec_json,
+                             const jobs::ExperimentSpec& spec, const jobs::ControllerLookup& lookup, int workers, Farm* farm) {
+  // the same resolved spec is the same experiment: resume it, or reuse its results
+  std::optional<long> id = f.experiment ? f.experiment : jobs::findExperiment(storage, spec, lookup);
+  if (!id) noteResolvedDifferently(f, storage, spec_json, spec, lookup);
+  jobs::PoolOptions options;
+  options.workers = workers;
+  if (farm)
+    options.run_trial = [farm](int worker, const WorldConfig& world, const TrialSetup& setup, const StopPredicate& stop) {
+      return farm->run(worker, world, setup, stop);
+    };
+  jobs::Pool pool(storage, options);
+  if (id) {
+    if (!resumeUnlessDone(f, pool, storage, *id)) return std::nullopt;
+  } else {
+    id = pool.submit(spec_json);
+    std::cerr << f.me() << "experiment " << *id << " (" << spec.totalTrials() << " trials) in " << f.db << "\n";
+  }
+  waitWithProgress(f, pool, storage, *id, farm);
+  std::cerr << f.me() << "ran " << pool.stats().trials_done << " trials in this process\n";
+  if (farm) {
+    std::cerr << f.me() << "trials by rank:";
+    for (long n : farm->trialsByRank()) std::cerr << ' ' << n;
+    std::cerr << "\n";
+  }
+  return id;
+}
+
+// The results of experiment `id`: printed, and written to --csv and --out if given.
+int writeResults(const RunFlags& f, jobs::Storage& storage, long id, const jobs::ControllerLookup& lookup) {
+  const jobs::ExperimentRow row = *storage.experiment(id);
+  const jobs::ExperimentSpec stored = jobs::parseSpec(row.resolved, lookup);
+  bool ok = true;
+  if (!f.csv_dir.empty()) {
+    const std::string dir = f.csv_dir + "/";
+    ok &= writeFile(dir + "trials.csv", [&](std::ostream& o) { jobs::writeTrialsCsv(storage, row, stored, o); });
+    if (!stored.evolution)
+      ok &= writeFile(dir + "cells.csv", [&](std::ostream& o) { jobs::writeCellsCsv(storage, row, stored, o); });
+    else
+      ok &= writeFile(dir + "generations.csv", [&](std::ostream& o) { jobs::writeGenerationsCsv(storage, row, o); });
+  }
+  nlohmann::json results = jobs::resultsToJson(storage, row);
+  results["experiment"] = jobs::experimentToJson(row);
+  // the file also carries everything herdlab import needs
+  if (!f.out.empty())
+    ok &= writeFile(f.out, [&](std::ostream& o) {
+      nlohmann::json file = results;
+      if (row.status == jobs::Status::kDone) file["archive"] = jobs::archiveToJson(storage, row);
+      o << file.dump() << "\n";
+    });
+  std::cout << results.dump(2) << "\n";
+  if (row.status != jobs::Status::kDone) {
+    std::cerr << f.me() << "experiment " << id << " ended " << jobs::statusName(row.status)
+              << (row.error.empty() ? "" : ": " + row.error) << "\n";
+    return kExitFailure;
+  }
+  return ok ? kExitOk : kExitFailure;
+}
+
 int runExperiment(const RunFlags& f, Farm* farm) {
   // stored controller names resolve against the database, if there is one already; an
   // invalid spec writes nothing, not even a new database
   std::unique_ptr<jobs::Storage> storage;
   if (std::filesystem::exists(f.db)) storage = std::make_unique<jobs::Storage>(f.db);
-  nlohmann::json spec_json;
-  if (f.experiment) {
-    // herdlab resume: the experiment's own resolved spec
-    std::optional<jobs::ExperimentRow> row;
-    if (storage) row = storage->experiment(*f.experiment);
-    if (!row) {
-      std::cerr << f.me() << "no experiment " << *f.experiment << " in " << f.db << "\n";
-      return kExitUsage;
-    }
-    spec_json = row->resolved;
-  } else {
-    const std::optional<nlohmann::json> read = readJsonFile(f.command, f.spec_path);
-    if (!read) return kExitUsage;
-    spec_json = *read;
-  }
+  const std::optional<nlohmann::json> spec_json = specToRun(f, storage.get());
+  if (!spec_json) return kExitUsage;
   jobs::ControllerLookup lookup = [&](const std::string& name) -> std::optional<Controller> {
     if (!storage) return std::nullopt;
     if (auto c = storage->controller(name)) return c->values;
@@ -89,7 +217,7 @@ int runExperiment(const RunFlags& f, Farm* farm) {
   const int workers = farm ? farm->workers() : f.threads;
   std::optional<jobs::ExperimentSpec> spec;
   try {
-    spec = jobs::parseSpec(spec_json, lookup);
+    spec = jobs::parseSpec(*spec_json, lookup);
   } catch (const jobs::ValidationError& e) {
     for (const auto& p : e.problems()) std::cerr << f.me() << f.spec_path << ": " << (p.pointer.empty() ? "/" : p.pointer) << ": " << p.problem << "\n";
     return kExitUsage;
@@ -102,116 +230,9 @@ int runExperiment(const RunFlags& f, Farm* farm) {
   }
   if (!f.csv_dir.empty()) std::filesystem::create_directories(f.csv_dir);
   if (!storage) storage = std::make_unique<jobs::Storage>(f.db);
-
-  // the same resolved spec is the same experiment: resume it, or reuse its results
-  std::optional<long> id = f.experiment ? f.experiment : jobs::findExperiment(*storage, *spec, lookup);
-  if (!id)
-    for (long older : jobs::resolvedDifferently(*storage, spec_json, *spec, lookup))
-      std::cerr << f.me() << "note: experiment " << older
-                << " was submitted with this same spec but resolved under older defaults; it stays as it is"
-                   " (herdlab resume " << older << " finishes it), and this run is a new experiment\n";
-  {
-    jobs::PoolOptions options;
-    options.workers = workers;
-    if (farm)
-      options.run_trial = [farm](int worker, const WorldConfig& world, const TrialSetup& setup, const StopPredicate& stop) {
-        return farm->run(worker, world, setup, stop);
-      };
-    jobs::Pool pool(*storage, options);
-    if (id) {
-      const jobs::ExperimentRow row = *storage->experiment(*id);
-      if (row.status == jobs::Status::kDone) {
-        std::cerr << f.me() << "experiment " << *id << " (same spec) is done already; writing its results\n";
-      } else {
-        std::cerr << f.me() << "resuming experiment " << *id << ": " << row.trials_done << " of " << row.trials_total
-                  << " trials committed\n";
-        try {
-          pool.resume(*id);
-        } catch (const jobs::RunElsewhere& e) {
-          std::cerr << f.me() << e.what() << " (herdlab run or serve); not running it twice\n";
-          return kExitFailure;
-        }
-      }
-    } else {
-      id = pool.submit(spec_json);
-      std::cerr << f.me() << "experiment " << *id << " (" << spec->totalTrials() << " trials) in " << f.db << "\n";
-    }
-    const long before = storage->experiment(*id)->trials_done;
-    Progress progress("herdlab " + f.command, storage->experiment(*id)->trials_total, before);
-    progress.committed(before);
-    const int token = pool.subscribe([&](const jobs::Event& e) {
-      if (e.experiment != *id) return;
-      if (e.type == jobs::Event::Type::kProgress) {
-        progress.committed(e.done);
-      }
-      if (e.type == jobs::Event::Type::kGeneration)
-        progress.note("run " + std::to_string(e.data["run"].get<int>() + 1) + " gen " +
-                      std::to_string(e.data["generation"].get<int>()) + ": best " + std::to_string(e.data["best"].get<double>()));
-    });
-    // a progress tick per trial finished by the pool
-    std::thread ticker;
-    std::atomic<bool> stop{false};
-    ticker = std::thread([&] {
-      long seen = 0;
-      while (!stop.load()) {
-        const long now = pool.stats().trials_done;
-        for (; seen < now; ++seen) progress.tick();
-        std::this_thread::sleep_for(std::chrono::milliseconds(200));
-      }
-      const long now = pool.stats().trials_done;
-      for (; seen < now; ++seen) progress.tick();
-    });
-    if (farm) {
-      // this (main) thread moves the MPI messages while the pool runs
-      std::atomic<bool> finished{false};
-      std::thread waiter([&] {
-        pool.wait(*id);
-        finished = true;
-      });
-      farm->pump([&] { return finished.load(); });
-      waiter.join();
-    } else {
-      pool.wait(*id);
-    }
-    stop = true;
-    ticker.join();
-    pool.unsubscribe(token);
-    progress.line();
-    std::cerr << f.me() << "ran " << pool.stats().trials_done << " trials in this process\n";
-    if (farm) {
-      std::cerr << f.me() << "trials by rank:";
-      for (long n : farm->trialsByRank()) std::cerr << ' ' << n;
-      std::cerr << "\n";
-    }
-  }
-
-  const jobs::ExperimentRow row = *storage->experiment(*id);
-  const jobs::ExperimentSpec stored = jobs::parseSpec(row.resolved, lookup);
-  bool ok = true;
-  if (!f.csv_dir.empty()) {
-    const std::string dir = f.csv_dir + "/";
-    ok &= writeFile(dir + "trials.csv", [&](std::ostream& o) { jobs::writeTrialsCsv(*storage, row, stored, o); });
-    if (!stored.evolution)
-      ok &= writeFile(dir + "cells.csv", [&](std::ostream& o) { jobs::writeCellsCsv(*storage, row, stored, o); });
-    else
-      ok &= writeFile(dir + "generations.csv", [&](std::ostream& o) { jobs::writeGenerationsCsv(*storage, row, o); });
-  }
-  nlohmann::json results = jobs::resultsToJson(*storage, row);
-  results["experiment"] = jobs::experimentToJson(row);
-  // the file also carries everything herdlab import needs
-  if (!f.out.empty())
-    ok &= writeFile(f.out, [&](std::ostream& o) {
-      nlohmann::json file = results;
-      if (row.status == jobs::Status::kDone) file["archive"] = jobs::archiveToJson(*storage, row);
-      o << file.dump() << "\n";
-    });
-  std::cout << results.dump(2) << "\n";
-  if (row.status != jobs::Status::kDone) {
-    std::cerr << f.me() << "experiment " << *id << " ended " << jobs::statusName(row.status)
-              << (row.error.empty() ? "" : ": " + row.error) << "\n";
-    return kExitFailure;
-  }
-  return ok ? kExitOk : kExitFailure;
+  const std::optional<long> id = runToEnd(f, *storage, *spec_json, *spec, lookup, workers, farm);
+  if (!id) return kExitFailure;
+  return writeResults(f, *storage, *id, lookup);
 }
 
 #ifdef HERDLAB_HAVE_MPI

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "api.h"
@@ -36,45 +37,53 @@ struct ServeFlags {
   int worker_nice = 0;
 };
 
-int runServe(const ServeFlags& f) {
+// The numeric flags, each in its range (a message for the first that is not).
+bool flagsInRange(const ServeFlags& f) {
   if (f.port < 0 || f.port > 65535) {
     std::cerr << "herdlab serve: --port: must be in [0, 65535]\n";
-    return kExitUsage;
+    return false;
   }
   if (f.max_connections < 1) {
     std::cerr << "herdlab serve: --max-connections: must be >= 1\n";
-    return kExitUsage;
+    return false;
   }
   if (f.workers < 1 || f.workers > 256) {
     std::cerr << "herdlab serve: --workers: must be in [1, 256]\n";
-    return kExitUsage;
+    return false;
   }
   if (f.max_trial_requests < 1) {
     std::cerr << "herdlab serve: --max-trial-requests: must be >= 1\n";
-    return kExitUsage;
+    return false;
   }
-  std::string token = f.token;
-  if (token.empty())
-    if (const char* env = std::getenv("HERDLAB_TOKEN")) token = env;
+  return true;
+}
+
+// The address to listen on; beyond loopback, changes need a token: an open API is not
+// served to the network.
+std::optional<boost::asio::ip::address> listenAddress(const ServeFlags& f, const std::string& token) {
   boost::asio::ip::address address;
   try {
     address = server::resolveHost(f.host);
   } catch (const std::exception& e) {
     std::cerr << "herdlab serve: " << e.what() << "\n";
-    return kExitUsage;
+    return std::nullopt;
   }
-  // beyond loopback, changes need a token: refuse to serve an open API to the network
   if (!address.is_loopback() && token.empty()) {
     std::cerr << "herdlab serve: --host " << f.host
               << ": serving beyond loopback needs a token (--token or HERDLAB_TOKEN) for every change\n";
-    return kExitUsage;
+    return std::nullopt;
   }
+  return address;
+}
+
+// The dashboard's folder ("" to serve the API only); nullopt if --web names none.
+std::optional<std::string> dashboardDir(const ServeFlags& f) {
   std::string web = f.web;
   std::error_code ec;
   if (!web.empty() && !std::filesystem::is_directory(web, ec)) {
     if (f.web_given) {
       std::cerr << "herdlab serve: --web " << web << ": no such folder (the dashboard's files: index.html, css/, js/, vendor/)\n";
-      return kExitUsage;
+      return std::nullopt;
     }
     std::cerr << "herdlab serve: note: no dashboard (" << web << " is not there; --web DIR names its folder); serving the API only\n";
     web.clear();
@@ -82,14 +91,36 @@ int runServe(const ServeFlags& f) {
     std::cerr << "herdlab serve: note: no dashboard (none installed next to this executable; --web DIR names its folder); "
                  "serving the API only\n";
   }
+  return web;
+}
+
+bool allowHostsValid(const ServeFlags& f) {
   for (const std::string& h : f.allow_hosts) {
     std::string name, port;
     if (!server::splitAuthority(h, name, port) || !port.empty()) {
       std::cerr << "herdlab serve: --allow-host " << h << ": must be a host name or address, without a port\n";
-      return kExitUsage;
+      return false;
     }
   }
+  return true;
+}
 
+// Serves until SIGINT or SIGTERM.
+int serve(const ServeFlags& f, const std::string& token, const boost::asio::ip::address& address, const std::string& web);
+
+int runServe(const ServeFlags& f) {
+  if (!flagsInRange(f)) return kExitUsage;
+  std::string token = f.token;
+  if (token.empty())
+    if (const char* env = std::getenv("HERDLAB_TOKEN")) token = env;
+  const std::optional<boost::asio::ip::address> address = listenAddress(f, token);
+  if (!address) return kExitUsage;
+  const std::optional<std::string> web = dashboardDir(f);
+  if (!web || !allowHostsValid(f)) return kExitUsage;
+  return serve(f, token, *address, *web);
+}
+
+int serve(const ServeFlags& f, const std::string& token, const boost::asio::ip::address& address, const std::string& web) {
   // SIGINT and SIGTERM are taken by sigwait below, in this thread only
   sigset_t signals;
   sigemptyset(&signals);

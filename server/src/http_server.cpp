@@ -275,62 +275,71 @@ void HttpServer::session(Connection& c) {
   const int one = 1;
   setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
   RequestReader reader(options_.limits);
-  auto fail = [&](int status, const std::string& message) {
-    answerAndClose(fd, errorResponse(status, message), 4 * options_.limits.body_limit);
-    api_.metrics().count("invalid", status);
-  };
   bool first = true;
   while (!stopping_) {
-    // 1. one request; plain descriptors and poll(), so that every wait has a deadline
-    // and wakes at stop()
-    RequestReader::Result in = reader.next();
-    const auto idle_deadline = Clock::now() + std::chrono::milliseconds(first ? options_.request_timeout_ms : options_.idle_timeout_ms);
-    auto request_deadline = Clock::now() + std::chrono::milliseconds(options_.request_timeout_ms);
-    while (in.kind == RequestReader::Result::Kind::kNeedMore) {
-      const bool started = reader.pending();
-      setIdle(c, !started);
-      pollfd p[2] = {{fd, POLLIN, 0}, {stop_pipe_[0], POLLIN, 0}};
-      const int pr = ::poll(p, 2, msLeft(started ? request_deadline : idle_deadline));
-      if (stopping_) return;
-      if (pr < 0 && errno == EINTR) continue;
-      if (pr < 0) return;
-      if (pr == 0) {
-        if (started) fail(408, "the request did not arrive within " + std::to_string(options_.request_timeout_ms) + " ms");
-        return;  // the client stayed silent: close
-      }
-      char buf[16384];
-      const ssize_t n = ::recv(fd, buf, std::min(sizeof buf, reader.room()), MSG_DONTWAIT);
-      if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) continue;
-      if (n <= 0) return;  // closed (or evicted)
-      if (!started) request_deadline = Clock::now() + std::chrono::milliseconds(options_.request_timeout_ms);
-      setIdle(c, false);
-      reader.append(std::string_view(buf, static_cast<std::size_t>(n)));
-      in = reader.next();
-    }
+    std::optional<RequestReader::Result> in = receive(c, reader, first);
+    if (!in) return;
     first = false;
-    if (in.kind == RequestReader::Result::Kind::kError) return fail(in.status, in.message);
-
-    // 2. the answer: Api::handle decides it, this only frames and sends it
-    Request& request = in.request;
-    request.abandoned = [&] { return stopping_.load() || peerGone(fd); };
-    const auto handling = Clock::now();
-    Response r = api_.handle(request);
-    const ResponseHead head = responseHead(r, request.version, request.method == "HEAD", in.keep_alive && !stopping_);
-    if (!sendAll(fd, head.bytes)) return;
-    if (head.body && r.stream) {
-      SocketSink sink(fd, head.framing, stopping_);
-      try {
-        r.stream(sink);
-      } catch (const std::exception&) {
-        return;  // the client went away mid-stream, or the stream failed: cut it off
-      }
-      if (!sink.finish()) return;
-    } else if (head.body && !sendAll(fd, r.body)) {
-      return;
-    }
-    api_.metrics().observe(r.route, std::chrono::duration<double>(Clock::now() - handling).count());
-    if (!head.keep_alive) return;
+    if (in->kind == RequestReader::Result::Kind::kError) return fail(fd, in->status, in->message);
+    if (!respond(fd, in->request, in->keep_alive)) return;
   }
+}
+
+void HttpServer::fail(int fd, int status, const std::string& message) {
+  answerAndClose(fd, errorResponse(status, message), 4 * options_.limits.body_limit);
+  api_.metrics().count("invalid", status);
+}
+
+std::optional<RequestReader::Result> HttpServer::receive(Connection& c, RequestReader& reader, bool first) {
+  const int fd = c.fd;
+  // plain descriptors and poll(), so that every wait has a deadline and wakes at stop()
+  RequestReader::Result in = reader.next();
+  const auto idle_deadline = Clock::now() + std::chrono::milliseconds(first ? options_.request_timeout_ms : options_.idle_timeout_ms);
+  auto request_deadline = Clock::now() + std::chrono::milliseconds(options_.request_timeout_ms);
+  while (in.kind == RequestReader::Result::Kind::kNeedMore) {
+    const bool started = reader.pending();
+    setIdle(c, !started);
+    pollfd p[2] = {{fd, POLLIN, 0}, {stop_pipe_[0], POLLIN, 0}};
+    const int pr = ::poll(p, 2, msLeft(started ? request_deadline : idle_deadline));
+    if (stopping_) return std::nullopt;
+    if (pr < 0 && errno == EINTR) continue;
+    if (pr < 0) return std::nullopt;
+    if (pr == 0) {
+      if (started) fail(fd, 408, "the request did not arrive within " + std::to_string(options_.request_timeout_ms) + " ms");
+      return std::nullopt;  // the client stayed silent: close
+    }
+    char buf[16384];
+    const ssize_t n = ::recv(fd, buf, std::min(sizeof buf, reader.room()), MSG_DONTWAIT);
+    if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) continue;
+    if (n <= 0) return std::nullopt;  // closed (or evicted)
+    if (!started) request_deadline = Clock::now() + std::chrono::milliseconds(options_.request_timeout_ms);
+    setIdle(c, false);
+    reader.append(std::string_view(buf, static_cast<std::size_t>(n)));
+    in = reader.next();
+  }
+  return in;
+}
+
+bool HttpServer::respond(int fd, Request& request, bool keep_alive) {
+  // Api::handle decides the answer; this only frames and sends it
+  request.abandoned = [this, fd] { return stopping_.load() || peerGone(fd); };
+  const auto handling = Clock::now();
+  Response r = api_.handle(request);
+  const ResponseHead head = responseHead(r, request.version, request.method == "HEAD", keep_alive && !stopping_);
+  if (!sendAll(fd, head.bytes)) return false;
+  if (head.body && r.stream) {
+    SocketSink sink(fd, head.framing, stopping_);
+    try {
+      r.stream(sink);
+    } catch (const std::exception&) {
+      return false;  // the client went away mid-stream, or the stream failed: cut it off
+    }
+    if (!sink.finish()) return false;
+  } else if (head.body && !sendAll(fd, r.body)) {
+    return false;
+  }
+  api_.metrics().observe(r.route, std::chrono::duration<double>(Clock::now() - handling).count());
+  return head.keep_alive;
 }
 
 void HttpServer::stop() {

@@ -9,6 +9,7 @@
 #include <list>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -55,6 +56,13 @@ class HttpServer {
   void acceptLoop();
   void admit(int fd);
   void session(Connection& c);
+  // One request off the connection, or nullopt when it closes (after a 408 if a request
+  // had started but did not arrive in time); every wait has a deadline and wakes at stop().
+  std::optional<RequestReader::Result> receive(Connection& c, RequestReader& reader, bool first);
+  // Api::handle's answer, framed and sent; whether the connection stays open.
+  bool respond(int fd, Request& request, bool keep_alive);
+  // An error answer, then a lingering close.
+  void fail(int fd, int status, const std::string& message);
   void setIdle(Connection& c, bool idle);
   void reapFinished();
   bool allDoneLocked() const;  // under mutex_

@@ -436,7 +436,14 @@ void World::physicsStep() {
   const int n = bodyCount();
   body_steps_ += n;
   engaged_body_steps_ += engaged_count_;
+  setRobotVelocities();
+  applyPassiveFriction(dt);
+  if (engaged_count_ > 0)
+    world_->Step(static_cast<float>(dt), c.solver.velocity_iterations, c.solver.position_iterations);
+  moveBodies(dt);
+}
 
+void World::setRobotVelocities() {
   // robots do not slip: their velocity is set before every step, along the mid-step
   // heading theta + omega dt / 2 (Enki); contacts act on it within the step
   const int robots = shepherds_ + active_;
@@ -450,6 +457,12 @@ void World::physicsStep() {
     if (s.engaged)
       bodies_[i]->SetLinearVelocity(toBox2d(s.vx, s.vy));
   }
+}
+
+void World::applyPassiveFriction(double dt) {
+  const WorldConfig& c = config_;
+  const int robots = shepherds_ + active_;
+  const int n = bodyCount();
   // passive elements: Enki's ground friction, a capped impulse each step (docs/model.md §3) that
   // stops a body rather than reversing it; Box2D adds the viscous damping to engaged ones
   const double dv = c.passive.mu * kEnkiGravity * dt;
@@ -470,10 +483,12 @@ void World::physicsStep() {
     }
     if (s.omega != 0) s.omega = std::abs(s.omega) <= dv ? 0.0 : s.omega - std::copysign(dv, s.omega);
   }
+}
 
-  if (engaged_count_ > 0)
-    world_->Step(static_cast<float>(dt), c.solver.velocity_iterations, c.solver.position_iterations);
-
+void World::moveBodies(double dt) {
+  const WorldConfig& c = config_;
+  const int robots = shepherds_ + active_;
+  const int n = bodyCount();
   // engaged bodies: as Box2D left them; free ones move as Box2D would move them
   const double damp = 1.0 / (1.0 + dt * c.passive.viscous_per_s);
   for (int i = 0; i < n; ++i) {

@@ -96,106 +96,125 @@ json archiveToJson(Storage& storage, const ExperimentRow& e) {
           {"controller", controller}};
 }
 
-ExperimentArchive archiveFromJson(const json& j, const std::string& pointer) {
+namespace {
+
+// The fields of "experiment": what the archive says it is.
+void readExperiment(ObjectReader& x, ExperimentRow& e) {
+  std::string status;
+  x.string("name", e.name);
+  x.string("kind", e.kind);
+  x.string("spec_hash", e.spec_hash);
+  if (x.string("status", status) && status != "done")
+    x.problem(x.pointerOf("status"), "is \"" + status + "\": only a finished (done) experiment can be imported");
+  e.status = Status::kDone;
+  x.string("created_at", e.created_at);
+  for (auto [key, out] : {std::pair{"started_at", &e.started_at}, std::pair{"finished_at", &e.finished_at}})
+    if (const json* v = x.field(key); v && !v->is_null()) {
+      if (v->is_string()) *out = v->get<std::string>();
+      else x.problem(x.pointerOf(key), "must be a string or null");
+    }
+  int total = 0, done = 0;
+  x.integer("trials_total", total, 0);
+  x.integer("trials_done", done, 0);
+  e.trials_total = total;
+  e.trials_done = done;
+  for (auto [key, out] : {std::pair{"spec", &e.spec}, std::pair{"resolved", &e.resolved},
+                          std::pair{"estimate", &e.estimate}, std::pair{"summary", &e.summary}})
+    if (const json* v = x.field(key)) *out = *v;
+  if (!e.resolved.is_object()) x.problem(x.pointerOf("resolved"), "must be the resolved spec (an object)");
+  // what made it; absent or null in archives from before herdlab recorded it
+  if (const json* v = x.field("provenance"); v && !v->is_null()) {
+    e.provenance = provenanceFromJson(*v);
+    if (!e.provenance)
+      x.problem(x.pointerOf("provenance"), "must be null or {herdlab_version, git_commit, box2d_version, compiler} (strings)");
+  }
+}
+
+// One row of each array, in the column orders above; a row of the wrong shape throws.
+TrialRow trialRow(const json& row) {
+  if (!row.is_array() || row.size() != 7) throw BadRow();
+  TrialRow t;
+  t.cell = row.at(0).get<int>();
+  t.trial = row.at(1).get<int>();
+  t.seed = std::stoull(row.at(2).get<std::string>());
+  t.success = row.at(3).get<double>();
+  t.completion_time = optionalAt(row, 4);
+  t.fitness = row.at(5).get<double>();
+  if (!row.at(6).is_null()) t.warning = row.at(6).get<std::string>();
+  return t;
+}
+
+CellRow cellRow(const json& row) {
+  if (!row.is_array() || row.size() != 9) throw BadRow();
+  CellRow c;
+  c.cell = row.at(0).get<int>();
+  c.stats.trials = row.at(1).get<int>();
+  c.stats.mean_success = row.at(2).get<double>();
+  c.stats.std_success = row.at(3).get<double>();
+  c.stats.completed = row.at(4).get<int>();
+  c.stats.completion_q1 = optionalAt(row, 5);
+  c.stats.completion_median = optionalAt(row, 6);
+  c.stats.completion_q3 = optionalAt(row, 7);
+  c.stats.mean_fitness = row.at(8).get<double>();
+  return c;
+}
+
+GenerationRow generationRow(const json& row) {
+  if (!row.contains("state")) throw BadRow();
+  return generationFromJson(row);
+}
+
+RunRow runRow(const json& row) {
+  if (!row.is_object()) throw BadRow();
+  return RunRow{row.at("run").get<int>(), row};
+}
+
+// The archive's fields, each of the right shape; throws ValidationError with every problem.
+ExperimentArchive readArchive(const json& j, const std::string& pointer) {
   Problems problems;
   ExperimentArchive a;
-  ExperimentRow& e = a.experiment;
-  {
-    ObjectReader r(j, pointer, problems);
-    if (!r.ok()) throw ValidationError(problems);
-    std::string format;
-    int version = 0;
-    if (!r.string("format", format) || format != kArchiveFormat) {
-      throw ValidationError({{r.pointerOf("format"), std::string("must be \"") + kArchiveFormat +
-                                                         "\": this is not a file written by herdlab run --out"}});
-    }
-    if (!r.integer("version", version) || version != kArchiveVersion)
-      r.problem(r.pointerOf("version"), "must be " + std::to_string(kArchiveVersion) + " (this herdlab reads version " +
-                                            std::to_string(kArchiveVersion) + ")");
-    r.object("experiment", [&](ObjectReader& x) {
-      std::string status;
-      x.string("name", e.name);
-      x.string("kind", e.kind);
-      x.string("spec_hash", e.spec_hash);
-      if (x.string("status", status) && status != "done")
-        x.problem(x.pointerOf("status"), "is \"" + status + "\": only a finished (done) experiment can be imported");
-      e.status = Status::kDone;
-      x.string("created_at", e.created_at);
-      for (auto [key, out] : {std::pair{"started_at", &e.started_at}, std::pair{"finished_at", &e.finished_at}})
-        if (const json* v = x.field(key); v && !v->is_null()) {
-          if (v->is_string()) *out = v->get<std::string>();
-          else x.problem(x.pointerOf(key), "must be a string or null");
-        }
-      int total = 0, done = 0;
-      x.integer("trials_total", total, 0);
-      x.integer("trials_done", done, 0);
-      e.trials_total = total;
-      e.trials_done = done;
-      for (auto [key, out] : {std::pair{"spec", &e.spec}, std::pair{"resolved", &e.resolved},
-                              std::pair{"estimate", &e.estimate}, std::pair{"summary", &e.summary}})
-        if (const json* v = x.field(key)) *out = *v;
-      if (!e.resolved.is_object()) x.problem(x.pointerOf("resolved"), "must be the resolved spec (an object)");
-      // what made it; absent or null in archives from before herdlab recorded it
-      if (const json* v = x.field("provenance"); v && !v->is_null()) {
-        e.provenance = provenanceFromJson(*v);
-        if (!e.provenance)
-          x.problem(x.pointerOf("provenance"), "must be null or {herdlab_version, git_commit, box2d_version, compiler} (strings)");
-      }
-    });
-    a.trials = readRows<TrialRow>(r, "trials", kTrialColumns, [](const json& row) {
-      if (!row.is_array() || row.size() != 7) throw BadRow();
-      TrialRow t;
-      t.cell = row.at(0).get<int>();
-      t.trial = row.at(1).get<int>();
-      t.seed = std::stoull(row.at(2).get<std::string>());
-      t.success = row.at(3).get<double>();
-      t.completion_time = optionalAt(row, 4);
-      t.fitness = row.at(5).get<double>();
-      if (!row.at(6).is_null()) t.warning = row.at(6).get<std::string>();
-      return t;
-    }, problems);
-    a.cells = readRows<CellRow>(r, "cells", kCellColumns, [](const json& row) {
-      if (!row.is_array() || row.size() != 9) throw BadRow();
-      CellRow c;
-      c.cell = row.at(0).get<int>();
-      c.stats.trials = row.at(1).get<int>();
-      c.stats.mean_success = row.at(2).get<double>();
-      c.stats.std_success = row.at(3).get<double>();
-      c.stats.completed = row.at(4).get<int>();
-      c.stats.completion_q1 = optionalAt(row, 5);
-      c.stats.completion_median = optionalAt(row, 6);
-      c.stats.completion_q3 = optionalAt(row, 7);
-      c.stats.mean_fitness = row.at(8).get<double>();
-      return c;
-    }, problems);
-    a.generations = readRows<GenerationRow>(r, "generations", "a generation object", [](const json& row) {
-      if (!row.contains("state")) throw BadRow();
-      return generationFromJson(row);
-    }, problems);
-    a.runs = readRows<RunRow>(r, "runs", "a run outcome object", [](const json& row) {
-      if (!row.is_object()) throw BadRow();
-      return RunRow{row.at("run").get<int>(), row};
-    }, problems);
-    if (const json* c = r.field("controller"); c && !c->is_null()) {
-      try {
-        a.controller = ControllerRow{c->at("name").get<std::string>(), c->at("values").get<Controller>(), "evolved",
-                                     std::nullopt, c->at("description").get<std::string>(), ""};
-      } catch (const json::exception&) {
-        problems.push_back({r.pointerOf("controller"), "must be null or {name, values (8 numbers), description}"});
-      }
+  ObjectReader r(j, pointer, problems);
+  if (!r.ok()) throw ValidationError(problems);
+  std::string format;
+  int version = 0;
+  if (!r.string("format", format) || format != kArchiveFormat) {
+    throw ValidationError({{r.pointerOf("format"), std::string("must be \"") + kArchiveFormat +
+                                                       "\": this is not a file written by herdlab run --out"}});
+  }
+  if (!r.integer("version", version) || version != kArchiveVersion)
+    r.problem(r.pointerOf("version"), "must be " + std::to_string(kArchiveVersion) + " (this herdlab reads version " +
+                                          std::to_string(kArchiveVersion) + ")");
+  r.object("experiment", [&](ObjectReader& x) { readExperiment(x, a.experiment); });
+  a.trials = readRows<TrialRow>(r, "trials", kTrialColumns, trialRow, problems);
+  a.cells = readRows<CellRow>(r, "cells", kCellColumns, cellRow, problems);
+  a.generations = readRows<GenerationRow>(r, "generations", "a generation object", generationRow, problems);
+  a.runs = readRows<RunRow>(r, "runs", "a run outcome object", runRow, problems);
+  if (const json* c = r.field("controller"); c && !c->is_null()) {
+    try {
+      a.controller = ControllerRow{c->at("name").get<std::string>(), c->at("values").get<Controller>(), "evolved",
+                                   std::nullopt, c->at("description").get<std::string>(), ""};
+    } catch (const json::exception&) {
+      problems.push_back({r.pointerOf("controller"), "must be null or {name, values (8 numbers), description}"});
     }
   }
+  r.finish();
   if (!problems.empty()) throw ValidationError(problems);
+  return a;
+}
 
-  // the resolved spec says what the experiment is made of
-  const std::string at = pointer + "/experiment";
-  ExperimentSpec spec;
+// The archive's resolved spec, parsed; its problems are the archive's.
+ExperimentSpec archivedSpec(const ExperimentRow& e, const std::string& at) {
   try {
-    spec = parseSpec(e.resolved);
+    return parseSpec(e.resolved);
   } catch (const ValidationError& v) {
+    Problems problems;
     for (const Problem& p : v.problems()) problems.push_back({at + "/resolved" + p.pointer, p.problem});
     throw ValidationError(problems);
   }
+}
+
+// The experiment's own fields agree with its resolved spec.
+void checkExperiment(const ExperimentRow& e, const ExperimentSpec& spec, const std::string& at, Problems& problems) {
   // the hash of the resolved spec as it was written (an archive of an older herdlab keeps
   // its resolved spec as that one wrote it, which this one reads with the same meaning)
   if (specHash(e.resolved) != e.spec_hash)
@@ -203,13 +222,13 @@ ExperimentArchive archiveFromJson(const json& j, const std::string& pointer) {
   if (e.kind != kindName(spec.kind)) problems.push_back({at + "/kind", std::string("must be \"") + kindName(spec.kind) + "\", the resolved spec's"});
   if (e.trials_total != spec.totalTrials())
     problems.push_back({at + "/trials_total", "must be " + std::to_string(spec.totalTrials()) + ", as the spec makes"});
+}
+
+// Every trial of the spec once (an evolution's: its post-evaluations, one cell per run).
+void checkTrials(const ExperimentArchive& a, const ExperimentSpec& spec, const std::string& pointer, Problems& problems) {
+  const int trial_cells = spec.evolution ? spec.evolution->config.runs : static_cast<int>(spec.cells.size());
+  const int trials_per = spec.evolution ? spec.evolution->config.post_evaluations : spec.trials;
   std::set<std::pair<int, int>> seen;
-  int cells_expected = static_cast<int>(spec.cells.size()), trials_per = spec.trials;
-  if (spec.evolution) {
-    cells_expected = 0;
-    trials_per = spec.evolution->config.post_evaluations;
-  }
-  const int trial_cells = spec.evolution ? spec.evolution->config.runs : cells_expected;
   for (std::size_t i = 0; i < a.trials.size(); ++i) {
     const TrialRow& t = a.trials[i];
     if (t.cell < 0 || t.cell >= trial_cells || t.trial < 0 || t.trial >= trials_per || !seen.insert({t.cell, t.trial}).second) {
@@ -220,6 +239,11 @@ ExperimentArchive archiveFromJson(const json& j, const std::string& pointer) {
   if (seen.size() != static_cast<std::size_t>(trial_cells) * static_cast<std::size_t>(trials_per))
     problems.push_back({pointer + "/trials", "holds " + std::to_string(a.trials.size()) + " trials; the spec makes " +
                                                  std::to_string(trial_cells * trials_per)});
+}
+
+// Every cell of the spec once (none for an evolution); each gets the spec's variables.
+void checkCells(ExperimentArchive& a, const ExperimentSpec& spec, const std::string& pointer, Problems& problems) {
+  const int cells_expected = spec.evolution ? 0 : static_cast<int>(spec.cells.size());
   std::set<int> cells_seen;
   for (CellRow& c : a.cells) {
     if (c.cell < 0 || c.cell >= cells_expected || !cells_seen.insert(c.cell).second) {
@@ -231,19 +255,38 @@ ExperimentArchive archiveFromJson(const json& j, const std::string& pointer) {
   if (static_cast<int>(cells_seen.size()) != cells_expected)
     problems.push_back({pointer + "/cells", "holds " + std::to_string(a.cells.size()) + " cells; the spec makes " +
                                                 std::to_string(cells_expected)});
-  if (spec.evolution) {
-    const int runs = spec.evolution->config.runs;
-    std::set<int> runs_seen;
-    for (const RunRow& r : a.runs)
-      if (r.run >= 0 && r.run < runs) runs_seen.insert(r.run);
-    if (static_cast<int>(runs_seen.size()) != runs || static_cast<int>(a.runs.size()) != runs)
-      problems.push_back({pointer + "/runs", "must hold runs 0 .. " + std::to_string(runs - 1) + " once each"});
-    if (!a.controller) problems.push_back({pointer + "/controller", "missing: an evolution's final controller"});
-  } else if (!a.generations.empty() || !a.runs.empty()) {
-    problems.push_back({pointer + "/generations", "must be empty: a " + e.kind + " has no generations or runs"});
+}
+
+// An evolution's runs once each and its final controller; nothing of the kind otherwise.
+void checkRuns(const ExperimentArchive& a, const ExperimentSpec& spec, const std::string& pointer, Problems& problems) {
+  if (!spec.evolution) {
+    if (!a.generations.empty() || !a.runs.empty())
+      problems.push_back({pointer + "/generations", "must be empty: a " + a.experiment.kind + " has no generations or runs"});
+    return;
   }
+  const int runs = spec.evolution->config.runs;
+  std::set<int> runs_seen;
+  for (const RunRow& r : a.runs)
+    if (r.run >= 0 && r.run < runs) runs_seen.insert(r.run);
+  if (static_cast<int>(runs_seen.size()) != runs || static_cast<int>(a.runs.size()) != runs)
+    problems.push_back({pointer + "/runs", "must hold runs 0 .. " + std::to_string(runs - 1) + " once each"});
+  if (!a.controller) problems.push_back({pointer + "/controller", "missing: an evolution's final controller"});
+}
+
+}  // namespace
+
+ExperimentArchive archiveFromJson(const json& j, const std::string& pointer) {
+  ExperimentArchive a = readArchive(j, pointer);
+  // the resolved spec says what the experiment is made of
+  const std::string at = pointer + "/experiment";
+  const ExperimentSpec spec = archivedSpec(a.experiment, at);
+  Problems problems;
+  checkExperiment(a.experiment, spec, at, problems);
+  checkTrials(a, spec, pointer, problems);
+  checkCells(a, spec, pointer, problems);
+  checkRuns(a, spec, pointer, problems);
   if (!problems.empty()) throw ValidationError(problems);
-  e.trials_done = e.trials_total;
+  a.experiment.trials_done = a.experiment.trials_total;
   return a;
 }
 

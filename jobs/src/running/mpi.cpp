@@ -140,7 +140,10 @@ std::vector<int> Session::exchangeThreads(int threads) const {
 
 // ---- ranks > 0 ----
 
-long serveTrials(int threads) {
+namespace {
+
+// What a rank's receiving thread and its worker threads share.
+struct TrialQueue {
   std::mutex mutex;
   std::condition_variable task_cv, result_cv;
   std::deque<json> tasks;
@@ -148,88 +151,115 @@ long serveTrials(int threads) {
   bool closing = false;                 // guarded by mutex: no more tasks
   std::atomic<bool> stop_trials{false}; // rank 0 has stopped: end running trials
   long ran = 0;
+};
 
-  auto work = [&] {
-    // the world is the same for many trials in a row: parse it once
-    json world_json;
-    WorldConfig world;
-    for (;;) {
-      json task;
-      {
-        std::unique_lock<std::mutex> lock(mutex);
-        task_cv.wait(lock, [&] { return closing || !tasks.empty(); });
-        if (closing) return;
-        task = std::move(tasks.front());
-        tasks.pop_front();
-      }
-      const std::uint64_t id = task.at("id").get<std::uint64_t>();
-      TrialResult r;
-      std::string error;
-      try {
-        if (task.at("world") != world_json) {
-          WorldConfig w;
-          Problems problems;
-          applyWorldJson(task.at("world"), w, "/world", problems);
-          if (!problems.empty()) throw std::invalid_argument(problems.front().pointer + ": " + problems.front().problem);
-          world = w;
-          world_json = task.at("world");
-        }
-        r = runTrial(world, decodeSetup(task.at("setup")), [&] { return stop_trials.load(); });
-      } catch (const std::exception& e) {
-        error = e.what();
-        if (error.empty()) error = "trial failed";
-      }
-      Bytes bytes = encodeResult(id, r, error);
-      std::lock_guard<std::mutex> lock(mutex);
-      ++ran;
-      results.push_back(std::move(bytes));
-      result_cv.notify_all();
+// The world of the last task, parsed once for the many trials in a row that share it.
+struct WorldCache {
+  json world_json;
+  WorldConfig world;
+
+  const WorldConfig& of(const json& task_world) {
+    if (task_world != world_json) {
+      WorldConfig w;
+      Problems problems;
+      applyWorldJson(task_world, w, "/world", problems);
+      if (!problems.empty()) throw std::invalid_argument(problems.front().pointer + ": " + problems.front().problem);
+      world = w;
+      world_json = task_world;
     }
-  };
-  std::vector<std::thread> pool;
-  for (int i = 0; i < std::max(1, threads); ++i) pool.emplace_back(work);
+    return world;
+  }
+};
 
+// One task's trial, as the result message (with the error, if it failed).
+Bytes runTask(const json& task, WorldCache& worlds, const std::atomic<bool>& stop_trials) {
+  const std::uint64_t id = task.at("id").get<std::uint64_t>();
+  TrialResult r;
+  std::string error;
+  try {
+    r = runTrial(worlds.of(task.at("world")), decodeSetup(task.at("setup")), [&] { return stop_trials.load(); });
+  } catch (const std::exception& e) {
+    error = e.what();
+    if (error.empty()) error = "trial failed";
+  }
+  return encodeResult(id, r, error);
+}
+
+// A worker thread: tasks off the queue, results onto it, until closing.
+void workTrials(TrialQueue& q) {
+  WorldCache worlds;
+  for (;;) {
+    json task;
+    {
+      std::unique_lock<std::mutex> lock(q.mutex);
+      q.task_cv.wait(lock, [&] { return q.closing || !q.tasks.empty(); });
+      if (q.closing) return;
+      task = std::move(q.tasks.front());
+      q.tasks.pop_front();
+    }
+    Bytes bytes = runTask(task, worlds, q.stop_trials);
+    std::lock_guard<std::mutex> lock(q.mutex);
+    ++q.ran;
+    q.results.push_back(std::move(bytes));
+    q.result_cv.notify_all();
+  }
+}
+
+// Queues every task rank 0 has sent so far; true once it has sent kStop.
+bool receiveTasks(TrialQueue& q) {
+  int flag = 0;
+  MPI_Status status;
+  while (MPI_Iprobe(0, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &status), flag) {
+    Bytes bytes = receive(status);
+    if (status.MPI_TAG == kStop) return true;
+    json task = json::from_cbor(bytes, true, false);
+    if (task.is_discarded() || !task.is_object() || !task.contains("id") || !task["id"].is_number_unsigned()) {
+      // rank 0 would wait for its answer forever: a bug, so stop the whole job
+      std::cerr << "herdlab: MPI rank got a malformed task message\n";
+      MPI_Abort(MPI_COMM_WORLD, 1);
+    }
+    std::lock_guard<std::mutex> lock(q.mutex);
+    q.tasks.push_back(std::move(task));
+    q.task_cv.notify_one();
+  }
+  return false;
+}
+
+// Sends the results finished so far (waiting a moment for one unless `stop`).
+void sendResults(TrialQueue& q, std::vector<std::unique_ptr<Outgoing>>& sending, bool stop) {
+  std::deque<Bytes> ready;
+  {
+    std::unique_lock<std::mutex> lock(q.mutex);
+    if (!stop && q.results.empty()) q.result_cv.wait_for(lock, kPoll, [&] { return !q.results.empty(); });
+    ready.swap(q.results);
+  }
+  for (Bytes& b : ready) post(sending, std::move(b), 0, kResult);
+  reap(sending);
+}
+
+}  // namespace
+
+long serveTrials(int threads) {
+  TrialQueue q;
+  std::vector<std::thread> pool;
+  for (int i = 0; i < std::max(1, threads); ++i) pool.emplace_back([&q] { workTrials(q); });
   std::vector<std::unique_ptr<Outgoing>> sending;
   bool stop = false;
   while (!stop) {
-    int flag = 0;
-    MPI_Status status;
-    while (!stop && (MPI_Iprobe(0, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &status), flag)) {
-      Bytes bytes = receive(status);
-      if (status.MPI_TAG == kStop) {
-        stop = true;
-        break;
-      }
-      json task = json::from_cbor(bytes, true, false);
-      if (task.is_discarded() || !task.is_object() || !task.contains("id") || !task["id"].is_number_unsigned()) {
-        // rank 0 would wait for its answer forever: a bug, so stop the whole job
-        std::cerr << "herdlab: MPI rank got a malformed task message\n";
-        MPI_Abort(MPI_COMM_WORLD, 1);
-      }
-      std::lock_guard<std::mutex> lock(mutex);
-      tasks.push_back(std::move(task));
-      task_cv.notify_one();
-    }
-    std::deque<Bytes> ready;
-    {
-      std::unique_lock<std::mutex> lock(mutex);
-      if (!stop && results.empty()) result_cv.wait_for(lock, kPoll, [&] { return !results.empty(); });
-      ready.swap(results);
-    }
-    for (Bytes& b : ready) post(sending, std::move(b), 0, kResult);
-    reap(sending);
+    stop = receiveTasks(q);
+    sendResults(q, sending, stop);
   }
   // rank 0 is done: whatever still runs was abandoned
   {
-    std::lock_guard<std::mutex> lock(mutex);
-    closing = true;
-    stop_trials = true;
+    std::lock_guard<std::mutex> lock(q.mutex);
+    q.closing = true;
+    q.stop_trials = true;
   }
-  task_cv.notify_all();
+  q.task_cv.notify_all();
   for (std::thread& t : pool) t.join();
   waitAll(sending);
   MPI_Send(nullptr, 0, MPI_BYTE, 0, kStopped, MPI_COMM_WORLD);
-  return ran;
+  return q.ran;
 }
 
 // ---- rank 0 ----

@@ -99,6 +99,10 @@ class World {
   // Which bodies Box2D must hold for the next step (and the candidates for it, once per
   // control period); moves bodies in and out of Box2D.
   void updateEngagement();
+  // the pieces of physicsStep, in order (Box2D steps between the last two)
+  void setRobotVelocities();
+  void applyPassiveFriction(double dt);
+  void moveBodies(double dt);
   void refreshCandidates(double fastest);
   void engage(int body);
   // order_: the bodies sorted by x; shepherd_order_ and element_order_ the same split by
