@@ -52,7 +52,7 @@ void BM_TrialsPerSecond(benchmark::State& state) {
     base += batch;
   }
   state.counters["trials_per_s"] =
-      benchmark::Counter(static_cast<double>(batch) * state.iterations(), benchmark::Counter::kIsRate);
+      benchmark::Counter(static_cast<double>(batch) * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_TrialsPerSecond)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 

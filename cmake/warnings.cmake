@@ -4,7 +4,7 @@
 if(NOT TARGET herdlab_warnings)
   option(HERDLAB_WERROR "Treat warnings in herdlab's own code as errors" OFF)
   add_library(herdlab_warnings INTERFACE)
-  target_compile_options(herdlab_warnings INTERFACE -Wall -Wextra)
+  target_compile_options(herdlab_warnings INTERFACE -Wall -Wextra -Wshadow -Wconversion)
   if(HERDLAB_WERROR)
     target_compile_options(herdlab_warnings INTERFACE -Werror)
   endif()

@@ -371,10 +371,10 @@ void crashAndCompare(const json& spec_json, const std::vector<std::string>& file
   const ProcessResult last = runProcess(argv);
   ASSERT_EQ(last.exit_code, 0) << last.err;
   const long committed = parseLong(last.err, "(\\d+) of \\d+ trials committed");
-  const long total = parseLong(last.err, "\\d+ of (\\d+) trials committed");
+  const long logged_total = parseLong(last.err, "\\d+ of (\\d+) trials committed");
   const long ran = parseLong(last.err, "ran (\\d+) trials");
   EXPECT_GE(committed, thresholds.back()) << last.err;
-  EXPECT_EQ(ran, total - committed) << last.err;  // nothing committed was run again
+  EXPECT_EQ(ran, logged_total - committed) << last.err;  // nothing committed was run again
   for (const std::string& f : files) {
     const std::string a = readFile(dir + "/ref/" + f), b = readFile(dir + "/crash/" + f);
     EXPECT_FALSE(a.empty()) << f;

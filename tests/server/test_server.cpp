@@ -40,17 +40,17 @@ HttpReply httpRequest(unsigned short port, const std::string& method, const std:
   if (method == "HEAD") parser.skip(true);
   beast::error_code result;
   stream.expires_after(std::chrono::seconds(60));
-  stream.async_connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port), [&](beast::error_code ec) {
-    if (ec) {
-      result = ec;
+  stream.async_connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port), [&](beast::error_code connected) {
+    if (connected) {
+      result = connected;
       return;
     }
-    http::async_write(stream, req, [&](beast::error_code ec, std::size_t) {
-      if (ec) {
-        result = ec;
+    http::async_write(stream, req, [&](beast::error_code written, std::size_t) {
+      if (written) {
+        result = written;
         return;
       }
-      http::async_read(stream, buffer, parser, [&](beast::error_code ec, std::size_t) { result = ec; });
+      http::async_read(stream, buffer, parser, [&](beast::error_code got, std::size_t) { result = got; });
     });
   });
   io.run();

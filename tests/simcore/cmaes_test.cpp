@@ -63,19 +63,19 @@ Runs optimise(const Fn& f) {
 TEST(CmaesBenchmark, SphereMatchesReference) {
   const Runs r = optimise(sphere);
   EXPECT_EQ(r.successes, 25);
-  EXPECT_NEAR(r.median_evaluations, 1580, 158);
+  EXPECT_NEAR(static_cast<double>(r.median_evaluations), 1580, 158);
 }
 
 TEST(CmaesBenchmark, EllipsoidMatchesReference) {
   const Runs r = optimise(ellipsoid);
   EXPECT_EQ(r.successes, 25);
-  EXPECT_NEAR(r.median_evaluations, 3240, 324);
+  EXPECT_NEAR(static_cast<double>(r.median_evaluations), 3240, 324);
 }
 
 TEST(CmaesBenchmark, RosenbrockMatchesReference) {
   const Runs r = optimise(rosenbrock);
   EXPECT_GE(r.successes, 22);
-  EXPECT_NEAR(r.median_evaluations, 4700, 470);
+  EXPECT_NEAR(static_cast<double>(r.median_evaluations), 4700, 470);
   for (double f : r.failures) EXPECT_NEAR(f, 3.99, 0.1);  // the local minimum
 }
 

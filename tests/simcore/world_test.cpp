@@ -257,7 +257,7 @@ TEST(Passive, UntouchedNeverMoves) {
   EXPECT_EQ(w.pose(1).x, 0.0);
   EXPECT_EQ(w.pose(1).y, 0.0);
   EXPECT_EQ(w.pose(2).x, 20.0);
-  EXPECT_FLOAT_EQ(w.pose(3).x, -7.4f);
+  EXPECT_FLOAT_EQ(static_cast<float>(w.pose(3).x), -7.4f);  // to float precision
 }
 
 TEST(Placement, NoOverlapInsideRegion) {
