@@ -4,6 +4,7 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(Boost 1.74 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)  # server_tests gunzips the dashboard's files
 include(GoogleTest)
 
 # Sanitizer builds (HERDLAB_SANITIZE): the first finding ends the process with an error,
