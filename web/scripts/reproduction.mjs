@@ -3,7 +3,7 @@
 // playwright-core), exports each of its plots as PNG with Plotly.toImage (what the plots'
 // camera button does), and turns the JSON results into tables.
 //   node web/scripts/reproduction.mjs [RUN_DIR] [DOC]   (build/reproduction, docs/reproduction.md)
-import { mkdirSync, readFileSync, writeFileSync } from 'node:fs';
+import { existsSync, mkdirSync, readFileSync, writeFileSync } from 'node:fs';
 import { join, dirname, relative } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { startServer, launchChromium } from './browser.mjs';
@@ -119,6 +119,10 @@ ${names.map((n) => `| \`${n}\` | ${titles[n]} | ${results[n].experiment.progress
 | all | | | | ${total.toFixed(0)} s |
 
 `;
+// the medium-scale evolution (docs/reproduction-medium.md, written by hand from its run:
+// it takes hours, not minutes) stays in the page when the quick presets are run again
+const medium = join(root, 'docs/reproduction-medium.md');
+if (existsSync(medium)) md += readFileSync(medium, 'utf8') + '\n';
 for (const name of names) {
   const r = results[name];
   md += `## ${titles[name]} (\`${name}\`)\n\n`;
