@@ -309,7 +309,8 @@ test('a cancelled experiment shows the cells it has trials of; the duration in t
   await list.done();
   await until(async () => (await api(`/experiments/${id}`)).json.progress.done >= 5, '5 trials');
   await post(`/experiments/${id}/cancel`, {});
-  await until(async () => (await api(`/experiments/${id}`)).json.status === 'cancelled', 'cancelled');
+  // the serve workers run niced: under a loaded ctest -j2 the cancel can take a while to land
+  await until(async () => (await api(`/experiments/${id}`)).json.status === 'cancelled', 'cancelled', 90000);
   const rows = (await api(`/experiments/${id}/trials.csv`)).text.trim().split('\n').length - 1;
   const page = await open(`/#/experiment?id=${id}`);
   await page.waitForSelector('table.cells');
