@@ -290,7 +290,16 @@ TEST(Pool, ABusyDatabaseDelaysAnExperimentButNeverFailsIt) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
   while (s.experiment(a)->trials_done == 0 && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  other.exec("BEGIN EXCLUSIVE");
+  // the pool may be inside a commit just then (slow under a sanitizer): wait for the lock
+  for (;;) {
+    try {
+      other.exec("BEGIN EXCLUSIVE");
+      break;
+    } catch (const std::exception&) {
+      ASSERT_LT(std::chrono::steady_clock::now(), deadline) << "the pool never let go of the database";
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  }
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   EXPECT_FALSE(isFinal(s.experiment(a)->status));
   other.exec("COMMIT");
