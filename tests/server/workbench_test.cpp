@@ -272,7 +272,8 @@ TEST(Workbench, ACancelledExperimentShowsTheCellsItHasTrialsOf) {
   Fixture f;
   ServerProcess server(f.db, f.web, {"--workers", "1"});
   const unsigned short port = server.port();
-  const long id = submit(port, {{"kind", "ratio"}, {"params", {{"controllers", {"A"}}, {"active_counts", {0, 10}}, {"trials", 200}, {"duration", 30}}}});
+  const long id = submit(port, {{"kind", "ratio"}, {"params", {{"controllers", {"A"}}, {"active_counts", {0, 10}}, {"trials", 20000}, {"duration", 1500}}}});
+  // hours of work: still running when the cancel comes, on any machine
   const std::string base = "/experiments/" + std::to_string(id);
   ASSERT_TRUE(waitFor([&] { return body(httpGet(port, base))["progress"]["done"].get<int>() >= 5; }));
   EXPECT_EQ(httpChange(port, "POST", base + "/cancel").status, 202);
@@ -284,7 +285,7 @@ TEST(Workbench, ACancelledExperimentShowsTheCellsItHasTrialsOf) {
   for (const json& c : results["cells"]) shown += c["trials"].get<long>();
   for (const json& c : results["partial_cells"]) {
     EXPECT_TRUE(c["partial"].get<bool>());
-    EXPECT_EQ(c["of"], 200);
+    EXPECT_EQ(c["of"], 20000);
     EXPECT_TRUE(c["vars"].contains("n_a"));
     shown += c["trials"].get<long>();
   }

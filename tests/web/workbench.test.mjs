@@ -299,7 +299,8 @@ test('a run page: every trial links to its exact replay, the world diff, clone i
 });
 
 test('a cancelled experiment shows the cells it has trials of; the duration in the list is live', async () => {
-  const id = await submit({ kind: 'ratio', name: 'cancel me', params: { controllers: ['A'], active_counts: [0, 10], trials: 400, duration: 60 } });
+  const id = await submit({ kind: 'ratio', name: 'cancel me', params: { controllers: ['A'], active_counts: [0, 10], trials: 20000, duration: 1500 } });
+  // 40,000 trials of 1500 s: hours of work, so it is still running when the cancel comes on any machine
   await until(async () => (await api(`/experiments/${id}`)).json.status === 'running', 'running');
   const list = await open('/#/experiments');
   const cell = `tr[data-id="${id}"] td.duration`;
@@ -308,15 +309,16 @@ test('a cancelled experiment shows the cells it has trials of; the duration in t
   await list.waitForFunction(([sel, was]) => document.querySelector(sel)?.textContent !== was, [cell, first], { timeout: 10000 });
   await list.done();
   await until(async () => (await api(`/experiments/${id}`)).json.progress.done >= 5, '5 trials');
-  await post(`/experiments/${id}/cancel`, {});
-  // the serve workers run niced: under a loaded ctest -j2 the cancel can take a while to land
+  const cancel = await post(`/experiments/${id}/cancel`, {});
+  assert.equal(cancel.status, 202, cancel.text);
+  // a running trial stops within a simulated second; the serve workers run niced, so allow for load
   await until(async () => (await api(`/experiments/${id}`)).json.status === 'cancelled', 'cancelled', 90000);
   const rows = (await api(`/experiments/${id}/trials.csv`)).text.trim().split('\n').length - 1;
   const page = await open(`/#/experiment?id=${id}`);
   await page.waitForSelector('table.cells');
   const shown = await page.$$eval('table.cells tbody tr', (trs) => trs.map((t) => t.textContent));
   assert.ok(shown.length >= 1);
-  assert.ok(shown.some((t) => /of 400 \(partial\)/.test(t)), shown.join(' | '));
+  assert.ok(shown.some((t) => /of 20000 \(partial\)/.test(t)), shown.join(' | '));
   const counted = await page.$$eval('table.cells tbody tr td:nth-child(7)', (tds) => tds.reduce((s, t) => s + parseInt(t.textContent, 10), 0));
   assert.equal(counted, rows);
   assert.match(await page.textContent('#x-status'), /^cancelled/);
