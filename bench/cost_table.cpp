@@ -1,16 +1,21 @@
-// Measures the cost model's reference table (jobs/running/cost_model.h) on this machine and writes
-// it as jobs/src/running/cost_reference.inc: for every point of ReferenceAxes (shepherds x
-// elements x active share, with A+P and with first-generation CMA-ES candidates), the
-// mean CPU seconds of ReferenceAxes::kTrialsPerPoint trials after each checkpoint.
+// Measures the cost model's reference tables (jobs/running/cost_model.h) on this machine and
+// writes them as jobs/src/running/cost_reference.inc:
+// - kReference: for every point of ReferenceAxes (shepherds x elements x active share),
+//   with A+P, first-generation CMA-ES candidates, A and P, the mean CPU seconds of
+//   ReferenceAxes::kTrialsPerPoint trials after each checkpoint;
+// - kNoiseReference and kSpeedReference, the world factors' tables: the same at m = 3,
+//   n = 10 for A+P, A and P at each active share with each noise condition and level, and
+//   at each active speed.
 //   build/bench/cost_table [THREADS] > jobs/src/running/cost_reference.inc
 //   build/bench/cost_table --calibration-only   (the last line alone: after a change that
 //                                                makes the calibration's trials faster)
-// About 4 min of CPU; measured on an otherwise idle machine (it times thread CPU, so a
+// About 14 min of CPU; measured on an otherwise idle machine (it times thread CPU, so a
 // busy one inflates it less than wall time would).
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <ctime>
+#include <functional>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -18,6 +23,8 @@
 
 #include "herdlab/jobs/running/cost_model.h"
 
+using herdlab::WorldConfig;
+using herdlab::jobs::CostProfile;
 using herdlab::jobs::ReferenceAxes;
 
 namespace {
@@ -34,6 +41,65 @@ void printCalibrationReference() {
   }
   std::printf("};\n");
 }
+
+// One table point: its world and setup, measured `trials` times (trial seeds 0, 1, ...).
+struct Point {
+  std::string what;
+  WorldConfig world;
+  int m, n;
+  double share;
+  CostProfile profile;
+  int trials;
+  std::vector<double> mean;  // CPU seconds at each checkpoint
+};
+
+const char* profileName(CostProfile p) {
+  switch (p) {
+    case CostProfile::kAP: return "A+P";
+    case CostProfile::kA: return "A";
+    case CostProfile::kP: return "P";
+    case CostProfile::kCandidates: return "candidates";
+  }
+  return "?";
+}
+
+void measure(std::vector<Point>& points, int threads) {
+  struct Job {
+    std::size_t point;
+    int trial;
+  };
+  std::vector<Job> jobs;
+  for (std::size_t p = 0; p < points.size(); ++p)
+    for (int t = 0; t < points[p].trials; ++t) jobs.push_back({p, t});
+  // the dearest first (most bodies), so that the threads end together
+  std::stable_sort(jobs.begin(), jobs.end(), [&](const Job& a, const Job& b) {
+    return points[a.point].m + points[a.point].n > points[b.point].m + points[b.point].n;
+  });
+  const auto& cps = ReferenceAxes::checkpoints();
+  for (Point& p : points) p.mean.assign(cps.size(), 0.0);
+  std::atomic<std::size_t> next{0};
+  std::mutex mutex;
+  std::vector<std::thread> pool;
+  for (int k = 0; k < threads; ++k)
+    pool.emplace_back([&] {
+      for (std::size_t i; (i = next.fetch_add(1)) < jobs.size();) {
+        Point& p = points[jobs[i].point];
+        const std::vector<double> profile = herdlab::jobs::trialCostProfile(
+            p.world, herdlab::jobs::referenceSetup(p.m, p.n, p.share, p.profile, jobs[i].trial), cps);
+        std::lock_guard<std::mutex> lock(mutex);
+        for (std::size_t c = 0; c < cps.size(); ++c) p.mean[c] += profile[c] / p.trials;
+        std::fprintf(stderr, "%zu/%zu %s m=%d n=%d share=%.1f %s: %.3f s\n", i + 1, jobs.size(), p.what.c_str(), p.m, p.n,
+                     p.share, profileName(p.profile), profile.back());
+      }
+    });
+  for (std::thread& t : pool) t.join();
+}
+
+void printRow(const Point& p) {
+  std::printf("{");
+  for (std::size_t c = 0; c < p.mean.size(); ++c) std::printf("%s%.4g", c ? ", " : "", p.mean[c]);
+  std::printf("}");
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -46,61 +112,97 @@ int main(int argc, char** argv) {
   const auto& ns = ReferenceAxes::elements();
   const auto& shares = ReferenceAxes::activeShares();
   const auto& cps = ReferenceAxes::checkpoints();
-  const int per = ReferenceAxes::kTrialsPerPoint;
-  struct Job { int e, m, n, s, t; };
-  std::vector<Job> jobs;
-  // the largest first, so that the threads end together
-  for (int m = static_cast<int>(ms.size()) - 1; m >= 0; --m)
-    for (int n = static_cast<int>(ns.size()) - 1; n >= 0; --n)
-      for (int e = 0; e < 2; ++e)
-        for (int s = 0; s < static_cast<int>(shares.size()); ++s)
-          for (int t = 0; t < per; ++t) jobs.push_back({e, m, n, s, t});
-  std::vector<std::vector<double>> profiles(jobs.size());
-  std::atomic<std::size_t> next{0};
-  std::mutex log;
-  std::vector<std::thread> pool;
-  for (int k = 0; k < threads; ++k)
-    pool.emplace_back([&] {
-      for (std::size_t i; (i = next.fetch_add(1)) < jobs.size();) {
-        const Job& j = jobs[i];
-        profiles[i] = herdlab::jobs::trialCostProfile(
-            herdlab::WorldConfig{}, herdlab::jobs::referenceSetup(ms[j.m], ns[j.n], shares[j.s], j.e == 1, j.t), cps);
-        std::lock_guard<std::mutex> lock(log);
-        std::fprintf(stderr, "%zu/%zu m=%d n=%d share=%.1f %s: %.3f s\n", i + 1, jobs.size(), ms[j.m], ns[j.n], shares[j.s],
-                     j.e ? "candidates" : "A+P", profiles[i].back());
+  const auto& controllers = ReferenceAxes::worldControllers();
+  const auto& levels = ReferenceAxes::noiseLevels();
+  const auto& speeds = ReferenceAxes::speeds();
+  const auto& speed_shares = ReferenceAxes::speedShares();
+  const int wm = ReferenceAxes::kWorldShepherds, wn = ReferenceAxes::kWorldElements;
+  const int wt = ReferenceAxes::kWorldTrialsPerPoint;
+
+  // in the order printed: the main table, then noise, then speed
+  std::vector<Point> points;
+  for (int e = 0; e < herdlab::jobs::kCostProfiles; ++e)
+    for (int m : ms)
+      for (int n : ns)
+        for (double s : shares) points.push_back({"", WorldConfig{}, m, n, s, static_cast<CostProfile>(e), ReferenceAxes::kTrialsPerPoint, {}});
+  for (CostProfile c : controllers)
+    for (double s : shares) {
+      points.push_back({"noise none", WorldConfig{}, wm, wn, s, c, wt, {}});
+      for (int cond = 0; cond < ReferenceAxes::kNoiseConditions; ++cond)
+        for (std::size_t l = 1; l < levels.size(); ++l) {
+          WorldConfig w;
+          w.sensor_noise = ReferenceAxes::noiseCondition(cond, levels[l]);
+          points.push_back({"noise " + std::to_string(cond) + "@" + std::to_string(levels[l]).substr(0, 4), w, wm, wn, s, c, wt, {}});
+        }
+    }
+  for (CostProfile c : controllers)
+    for (double s : speed_shares)
+      for (double v : speeds) {
+        WorldConfig w;
+        w.active.speed = v;
+        points.push_back({"speed " + std::to_string(v).substr(0, 5), w, wm, wn, s, c, wt, {}});
       }
-    });
-  for (std::thread& t : pool) t.join();
+  measure(points, threads);
 
   char date[32];
   const std::time_t now = std::time(nullptr);
   std::strftime(date, sizeof date, "%Y-%m-%d", std::gmtime(&now));
+  std::size_t at = 0;
   std::printf("// generated by build/bench/cost_table on %s (bench/cost_table.cpp): CPU seconds of one\n", date);
-  std::printf("// trial after each checkpoint, the mean of %d trials: [candidates][m][n][active share][checkpoint]\n", per);
+  std::printf("// trial after each checkpoint, the mean of %d trials: [profile][m][n][active share][checkpoint]\n",
+              ReferenceAxes::kTrialsPerPoint);
   std::printf("constexpr int kCheckpoints = %zu;\n", cps.size());
-  std::printf("constexpr double kReference[2][%zu][%zu][%zu][kCheckpoints] = {\n", ms.size(), ns.size(), shares.size());
-  auto at = [&](int e, int m, int n, int s, std::size_t c) {
-    double sum = 0;
-    for (std::size_t i = 0; i < jobs.size(); ++i)
-      if (jobs[i].e == e && jobs[i].m == m && jobs[i].n == n && jobs[i].s == s) sum += profiles[i][c];
-    return sum / per;
-  };
-  for (int e = 0; e < 2; ++e) {
-    std::printf(" {\n");
-    for (int m = 0; m < static_cast<int>(ms.size()); ++m) {
+  std::printf("constexpr double kReference[%d][%zu][%zu][%zu][kCheckpoints] = {\n", herdlab::jobs::kCostProfiles, ms.size(),
+              ns.size(), shares.size());
+  for (int e = 0; e < herdlab::jobs::kCostProfiles; ++e) {
+    std::printf(" {  // %s\n", profileName(static_cast<CostProfile>(e)));
+    for (std::size_t m = 0; m < ms.size(); ++m) {
       std::printf("  {  // m = %d\n", ms[m]);
-      for (int n = 0; n < static_cast<int>(ns.size()); ++n) {
+      for (std::size_t n = 0; n < ns.size(); ++n) {
         std::printf("   {");
-        for (int s = 0; s < static_cast<int>(shares.size()); ++s) {
-          std::printf("{");
-          for (std::size_t c = 0; c < cps.size(); ++c) std::printf("%s%.4g", c ? ", " : "", at(e, m, n, s, c));
-          std::printf("}%s", s + 1 < static_cast<int>(shares.size()) ? ", " : "");
+        for (std::size_t s = 0; s < shares.size(); ++s) {
+          printRow(points[at++]);
+          std::printf("%s", s + 1 < shares.size() ? ", " : "");
         }
-        std::printf("}%s  // n = %d\n", n + 1 < static_cast<int>(ns.size()) ? "," : "", ns[n]);
+        std::printf("}%s  // n = %d\n", n + 1 < ns.size() ? "," : "", ns[n]);
       }
-      std::printf("  }%s\n", m + 1 < static_cast<int>(ms.size()) ? "," : "");
+      std::printf("  }%s\n", m + 1 < ms.size() ? "," : "");
     }
-    std::printf(" }%s\n", e == 0 ? "," : "");
+    std::printf(" }%s\n", e + 1 < herdlab::jobs::kCostProfiles ? "," : "");
+  }
+  std::printf("};\n");
+  const std::size_t noise_rows = 1 + ReferenceAxes::kNoiseConditions * (levels.size() - 1);
+  std::printf("// m = %d, n = %d, the mean of %d trials: [A+P, A, P][active share][no noise, then each\n", wm, wn, wt);
+  std::printf("// condition's levels %g..%g][checkpoint]\n", levels[1], levels.back());
+  std::printf("constexpr double kNoiseReference[%zu][%zu][%zu][kCheckpoints] = {\n", controllers.size(), shares.size(), noise_rows);
+  for (std::size_t c = 0; c < controllers.size(); ++c) {
+    std::printf(" {  // %s\n", profileName(controllers[c]));
+    for (std::size_t s = 0; s < shares.size(); ++s) {
+      std::printf("  {  // active share %g\n", shares[s]);
+      for (std::size_t r = 0; r < noise_rows; ++r) {
+        std::printf("   ");
+        printRow(points[at++]);
+        std::printf("%s\n", r + 1 < noise_rows ? "," : "");
+      }
+      std::printf("  }%s\n", s + 1 < shares.size() ? "," : "");
+    }
+    std::printf(" }%s\n", c + 1 < controllers.size() ? "," : "");
+  }
+  std::printf("};\n");
+  std::printf("// m = %d, n = %d, the mean of %d trials: [A+P, A, P][active share 0.5, 1][active speed][checkpoint]\n", wm, wn, wt);
+  std::printf("constexpr double kSpeedReference[%zu][%zu][%zu][kCheckpoints] = {\n", controllers.size(), speed_shares.size(),
+              speeds.size());
+  for (std::size_t c = 0; c < controllers.size(); ++c) {
+    std::printf(" {  // %s\n", profileName(controllers[c]));
+    for (std::size_t s = 0; s < speed_shares.size(); ++s) {
+      std::printf("  {");
+      for (std::size_t v = 0; v < speeds.size(); ++v) {
+        printRow(points[at++]);
+        std::printf("%s", v + 1 < speeds.size() ? ", " : "");
+      }
+      std::printf("}%s  // active share %g\n", s + 1 < speed_shares.size() ? "," : "", speed_shares[s]);
+    }
+    std::printf(" }%s\n", c + 1 < controllers.size() ? "," : "");
   }
   std::printf("};\n");
   printCalibrationReference();

@@ -27,7 +27,7 @@ int runCalibrate(const CalibrateFlags& f) {
   for (const jobs::TrialShape& s : {jobs::TrialShape{3, 5, 5, 600, true}, jobs::TrialShape{3, 5, 5, 1500, false},
                                     jobs::TrialShape{5, 25, 25, 1500, false}, jobs::TrialShape{25, 50, 50, 1500, false}})
     examples.push_back({{"shepherds", s.shepherds}, {"active", s.active}, {"passive", s.passive}, {"duration", s.duration_s},
-                        {"controller", s.evolving ? "evolution candidates" : "A+P"}, {"trial_seconds", model.trialSeconds(s)}});
+                        {"controller", s.evolving ? "first-generation candidates" : "A+P"}, {"trial_seconds", model.trialSeconds(s)}});
   out["examples"] = examples;
   std::cout << out.dump(2) << "\n";
   std::cerr << "herdlab calibrate: stored for this machine and binary in " << f.db << "\n";

@@ -69,6 +69,64 @@ TEST(CostModel, CostGrowsWithTimeAndBodies) {
   EXPECT_GT(CostModel::referenceSeconds({3, 5, 5, 600, false}), CostModel::referenceSeconds({3, 5, 5, 600, true}));
 }
 
+TEST(CostModel, EachPublishedControllerHasItsOwnProfile) {
+  // measured (bench/cost_table): P leaves a 5 + 5 world spread far longer than A+P does
+  EXPECT_EQ(costProfileOf(*findPreset("A")), CostProfile::kA);
+  EXPECT_EQ(costProfileOf(*findPreset("P")), CostProfile::kP);
+  EXPECT_EQ(costProfileOf(*findPreset("A+P")), CostProfile::kAP);
+  EXPECT_EQ(costProfileOf(Controller{0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8}), CostProfile::kAP);
+  TrialShape ap{3, 5, 5, 600, false}, p = ap;
+  p.controller = CostProfile::kP;
+  EXPECT_LT(CostModel::referenceSeconds(p), 0.8 * CostModel::referenceSeconds(ap));
+}
+
+TEST(CostModel, SensorNoiseAndElementSpeedScaleTheCost) {
+  const TrialShape clean{3, 5, 5, 600, false};
+  EXPECT_DOUBLE_EQ(CostModel::worldFactor(clean), 1.0);
+  // false element readings at every step: the shepherds never herd, the world stays spread
+  TrialShape blind = clean;
+  blind.world.sensor_noise.element_fp = 1.0;
+  EXPECT_LT(CostModel::worldFactor(blind), 0.5);
+  EXPECT_NEAR(CostModel::referenceSeconds(blind), CostModel::worldFactor(blind) * CostModel::referenceSeconds(clean), 1e-12);
+  // a level between the table's is between its neighbours' factors
+  TrialShape a = clean, b = clean, mid = clean;
+  a.world.sensor_noise.goal_fp = 0.2;
+  b.world.sensor_noise.goal_fp = 0.4;
+  mid.world.sensor_noise.goal_fp = 0.3;
+  EXPECT_NEAR(CostModel::worldFactor(mid), (CostModel::worldFactor(a) + CostModel::worldFactor(b)) / 2, 1e-12);
+  // the table's conditions are the noise analysis's: each sensor's fp, fn or none
+  for (int c = 0; c < ReferenceAxes::kNoiseConditions; ++c) {
+    const SensorNoiseConfig sn = ReferenceAxes::noiseCondition(c, 0.5);
+    EXPECT_TRUE(sn.any()) << c;
+    EXPECT_FALSE(sn.goal_fp > 0 && sn.goal_fn > 0) << c;
+    EXPECT_FALSE(sn.element_fp > 0 && sn.element_fn > 0) << c;
+  }
+  // the element speed matters only where there are active elements
+  TrialShape still = clean, passive{3, 0, 10, 600, false};
+  still.world.active.speed = 0;
+  passive.world.active.speed = 0;
+  EXPECT_NE(CostModel::worldFactor(still), 1.0);
+  EXPECT_DOUBLE_EQ(CostModel::worldFactor(passive), 1.0);
+}
+
+TEST(CostModel, AnEvolutionCostsMoreAsItsCandidatesLearnToHerd) {
+  const CostModel model(flat(1.0));
+  auto wallPerGeneration = [&](int generations, int evaluate_every) {
+    json params = {{"generations", generations}, {"population", 10}, {"trials", 2}, {"duration", 600}, {"runs", 1},
+                   {"post_evaluations", 0}, {"evaluate_every", evaluate_every}};
+    const ExperimentSpec spec = parseSpec({{"kind", "evolution"}, {"params", params}});
+    return estimate(spec, 1, model).wall_s / generations;
+  };
+  const double first = model.trialSeconds({3, 5, 5, 600, true}), herds = model.trialSeconds({3, 5, 5, 600, false});
+  ASSERT_LT(first, herds);
+  EXPECT_NEAR(wallPerGeneration(1, 0), 20 * (first + (herds - first) * 0.5 / 30), 1e-9);
+  // a long evolution is costed nearly as a herding controller's trials
+  EXPECT_GT(wallPerGeneration(300, 0), 20 * (0.9 * herds + 0.1 * first));
+  EXPECT_GT(wallPerGeneration(20, 0), wallPerGeneration(5, 0));
+  // the mean's ratings (a learning curve) are costed too
+  EXPECT_GT(wallPerGeneration(20, 5), wallPerGeneration(20, 0));
+}
+
 TEST(CostModel, EstimateAddsTheCellsAndSharesThemOutOverWorkers) {
   const ExperimentSpec spec = parseSpec({{"kind", "generalization"},
                                          {"params", {{"controllers", {"A+P"}}, {"scenarios", {"combined"}}, {"shepherds", {3, 10}},
@@ -76,6 +134,16 @@ TEST(CostModel, EstimateAddsTheCellsAndSharesThemOutOverWorkers) {
   const CostModel model(flat(1.5));
   double sum = 0;
   for (const Cell& c : spec.cells) sum += 7 * model.trialSeconds({c.shepherds, c.active, c.passive, 450, false});
+  EXPECT_NEAR(estimate(spec, 1, model).wall_s, sum, 1e-9);
+  // a noise analysis's cells are costed with their noise: P under element false positives
+  const ExperimentSpec noisy = parseSpec({{"kind", "noise"},
+                                          {"params", {{"controllers", {"P"}}, {"scenarios", {"combined"}},
+                                                      {"conditions", {{{"goal", "none"}, {"element", "fp"}}}},
+                                                      {"levels", {0, 1}}, {"trials", 3}, {"duration", 600}}}});
+  ASSERT_EQ(noisy.cells.size(), 2u);
+  TrialShape p0{3, 5, 5, 600, false, CostProfile::kP}, p1 = p0;
+  p1.world.sensor_noise.element_fp = 1;
+  EXPECT_NEAR(estimate(noisy, 1, model).wall_s, 3 * (model.trialSeconds(p0) + model.trialSeconds(p1)), 1e-9);
   EXPECT_NEAR(estimate(spec, 1, model).wall_s, sum, 1e-9);
   EXPECT_NEAR(estimate(spec, 2, model).wall_s, sum / (2 * model.calibration().two_worker_efficiency), 1e-9);
   EXPECT_EQ(estimate(spec, 2, model).trials, 28);

@@ -24,12 +24,19 @@ namespace {
 
 using nlohmann::json;
 
-// kReference[evolving][m][n][share][checkpoint]: reference CPU seconds of one trial after
-// that many simulated seconds, the mean of ReferenceAxes::kTrialsPerPoint trials
+// kReference[profile][m][n][share][checkpoint]: reference CPU seconds of one trial after
+// that many simulated seconds, the mean of ReferenceAxes::kTrialsPerPoint trials;
+// kNoiseReference[controller][share][0: no noise, 1 + condition x levels + level - 1]
+// [checkpoint] and kSpeedReference[controller][speed share][speed][checkpoint] at
+// m = 3, n = 10 (ReferenceAxes::kWorldTrialsPerPoint trials each)
 #include "cost_reference.inc"
 
 constexpr std::uint64_t kReferenceSeed = 20261216;
-constexpr double kEvolvingHerdingWeight = 0.3;
+// An evolution's candidates herd more as CMA-ES learns: the share of a generation's trials
+// costed as a herding controller's (A+P) rather than a first generation's grows linearly
+// to 1 over this many generations (fitted to the quick evolution presets and a
+// 150-generation run, bench/estimate_accuracy.sh).
+constexpr double kHerdingRamp = 30;
 
 double threadCpuSeconds() {
   timespec ts{};
@@ -90,20 +97,61 @@ const std::vector<int>& ReferenceAxes::checkpoints() {
   static const std::vector<int> v{25, 50, 100, 200, 300, 450, 600, 900, 1200, 1500};
   return v;
 }
+const std::vector<CostProfile>& ReferenceAxes::worldControllers() {
+  static const std::vector<CostProfile> v{CostProfile::kAP, CostProfile::kA, CostProfile::kP};
+  return v;
+}
+const std::vector<double>& ReferenceAxes::noiseLevels() {
+  static const std::vector<double> v{0.0, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0};
+  return v;
+}
+const std::vector<double>& ReferenceAxes::speeds() {
+  static const std::vector<double> v{0.0, 0.125, 0.25, 0.5, 1.0, 2.0};
+  return v;
+}
+const std::vector<double>& ReferenceAxes::speedShares() {
+  static const std::vector<double> v{0.5, 1.0};
+  return v;
+}
 
-TrialSetup referenceSetup(int shepherds, int elements, double active_share, bool evolving, int trial) {
+namespace {
+// noise condition c: (goal mode, element mode), each 0 none, 1 false positives, 2 false
+// negatives; c = 3 * goal + element - 1 (none/none is not a condition)
+int noiseConditionOf(int goal, int element) { return 3 * goal + element - 1; }
+}  // namespace
+
+SensorNoiseConfig ReferenceAxes::noiseCondition(int c, double p) {
+  SensorNoiseConfig sn;
+  const int goal = (c + 1) / 3, element = (c + 1) % 3;
+  (goal == 1 ? sn.goal_fp : sn.goal_fn) = goal ? p : 0.0;
+  (element == 1 ? sn.element_fp : sn.element_fn) = element ? p : 0.0;
+  return sn;
+}
+
+CostProfile costProfileOf(const Controller& c) {
+  if (c == *findPreset("A")) return CostProfile::kA;
+  if (c == *findPreset("P")) return CostProfile::kP;
+  return CostProfile::kAP;
+}
+
+TrialSetup referenceSetup(int shepherds, int elements, double active_share, CostProfile profile, int trial) {
   TrialSetup s;
   s.shepherds = shepherds;
   s.active = static_cast<int>(std::lround(active_share * elements));
   s.passive = elements - s.active;
   s.seed = trialSeed(kReferenceSeed, 0, static_cast<std::uint64_t>(trial));
-  s.controller = *findPreset("A+P");
-  if (evolving) {
-    // a candidate of a first generation: z ~ N(0, sigma0^2) (EvolutionConfig's defaults)
-    Rng rng(trialSeed(kReferenceSeed, 1, static_cast<std::uint64_t>(trial)));
-    std::array<double, 8> z{};
-    for (double& v : z) v = EvolutionConfig{}.sigma0 * rng.normal();
-    s.controller = controllerFromGenotype(z);
+  switch (profile) {
+    case CostProfile::kAP: s.controller = *findPreset("A+P"); break;
+    case CostProfile::kA: s.controller = *findPreset("A"); break;
+    case CostProfile::kP: s.controller = *findPreset("P"); break;
+    case CostProfile::kCandidates: {
+      // a candidate of a first generation: z ~ N(0, sigma0^2) (EvolutionConfig's defaults)
+      Rng rng(trialSeed(kReferenceSeed, 1, static_cast<std::uint64_t>(trial)));
+      std::array<double, 8> z{};
+      for (double& v : z) v = EvolutionConfig{}.sigma0 * rng.normal();
+      s.controller = controllerFromGenotype(z);
+      break;
+    }
   }
   return s;
 }
@@ -128,27 +176,98 @@ std::vector<double> trialCostProfile(const WorldConfig& world, TrialSetup setup,
   return out;
 }
 
-double CostModel::referenceSeconds(const TrialShape& shape) {
-  if (shape.evolving) {
-    // a population is neither: CMA-ES soon finds controllers that herd somewhat. The
-    // weight is fitted to the quick evolution presets (bench/estimate_accuracy.sh).
-    TrialShape herding = shape;
-    herding.evolving = false;
-    return kEvolvingHerdingWeight * referenceSeconds(herding) + (1 - kEvolvingHerdingWeight) * profileSeconds(shape, 1);
-  }
-  return profileSeconds(shape, 0);
+namespace {
+// Which row of the world tables a shape's controller reads (candidates: A+P's).
+std::size_t worldControllerRow(const TrialShape& shape) {
+  const CostProfile p = shape.evolving ? CostProfile::kAP : shape.controller;
+  const auto& rows = ReferenceAxes::worldControllers();
+  const auto it = std::find(rows.begin(), rows.end(), p);
+  return it == rows.end() ? 0 : static_cast<std::size_t>(it - rows.begin());
 }
 
-double CostModel::profileSeconds(const TrialShape& shape, int e) {
+// A factor measured at a few active shares, linear between them and flat beyond.
+template <typename At>
+double acrossShares(const std::vector<double>& shares, double share, At at) {
+  if (share <= shares.front()) return at(0);
+  if (share >= shares.back()) return at(shares.size() - 1);
+  const auto [i, w] = segment(shares, share);
+  return (1 - w) * at(i) + w * at(i + 1);
+}
+
+// How much sensor noise at (goal mode, element mode, level p) changes the cost of
+// controller row c at active share `share` after `duration` simulated seconds.
+double noiseFactor(std::size_t c, double share, int goal, int element, double p, double duration) {
+  if (p <= 0 || (goal == 0 && element == 0)) return 1.0;
+  const std::vector<double>& levels = ReferenceAxes::noiseLevels();
+  const int cond = noiseConditionOf(goal, element);
+  const std::size_t per = levels.size() - 1;
+  return acrossShares(ReferenceAxes::activeShares(), share, [&](std::size_t s) {
+    const auto& rows = kNoiseReference[c][s];
+    const double none = atDuration(rows[0], duration);
+    auto level = [&](std::size_t l) { return l == 0 ? none : atDuration(rows[1 + static_cast<std::size_t>(cond) * per + l - 1], duration); };
+    const auto [l, w] = segment(levels, std::min(p, levels.back()));
+    const double cost = (1 - w) * level(l) + w * level(l + 1);
+    return none > 0 ? std::max(0.05, cost / none) : 1.0;
+  });
+}
+
+// Each sensor's noise as (mode, level): the larger of its false-positive and
+// false-negative rates (the tables hold one of them per sensor).
+std::pair<int, double> sensorNoise(double fp, double fn) {
+  if (fp <= 0 && fn <= 0) return {0, 0.0};
+  return fp >= fn ? std::pair<int, double>{1, fp} : std::pair<int, double>{2, fn};
+}
+
+double speedFactor(std::size_t c, double share, double speed, double duration) {
+  const std::vector<double>& speeds = ReferenceAxes::speeds();
+  const double standard = WorldConfig{}.active.speed;
+  if (share <= 0 || speed == standard) return 1.0;
+  auto at = [&](std::size_t s) {
+    const auto& rows = kSpeedReference[c][s];
+    auto cost = [&](double v) {
+      const auto [i, w] = segment(speeds, std::clamp(v, speeds.front(), speeds.back()));
+      return (1 - w) * atDuration(rows[i], duration) + w * atDuration(rows[i + 1], duration);
+    };
+    const double none = cost(standard);
+    return none > 0 ? std::max(0.05, cost(speed) / none) : 1.0;
+  };
+  const std::vector<double>& shares = ReferenceAxes::speedShares();
+  // below the first share, towards 1 at share 0 (no active element, no speed)
+  if (share < shares.front()) return 1 + (at(0) - 1) * share / shares.front();
+  return acrossShares(shares, share, at);
+}
+}  // namespace
+
+double CostModel::worldFactor(const TrialShape& shape) {
+  const int n = std::max(1, shape.active + shape.passive);
+  const double share = static_cast<double>(shape.active) / n;
+  const std::size_t c = worldControllerRow(shape);
+  const SensorNoiseConfig& sn = shape.world.sensor_noise;
+  const auto [goal, pg] = sensorNoise(sn.goal_fp, sn.goal_fn);
+  const auto [element, pe] = sensorNoise(sn.element_fp, sn.element_fn);
+  double f = 1.0;
+  if (goal == 0 || element == 0 || pg == pe)
+    f = noiseFactor(c, share, goal, element, std::max(pg, pe), shape.duration_s);
+  else  // different levels per sensor (not a noise analysis's condition): one at a time
+    f = noiseFactor(c, share, goal, 0, pg, shape.duration_s) * noiseFactor(c, share, 0, element, pe, shape.duration_s);
+  return f * speedFactor(c, share, shape.world.active.speed, shape.duration_s);
+}
+
+double CostModel::referenceSeconds(const TrialShape& shape) {
+  return profileSeconds(shape, shape.evolving ? CostProfile::kCandidates : shape.controller) * worldFactor(shape);
+}
+
+double CostModel::profileSeconds(const TrialShape& shape, CostProfile profile) {
+  const auto e = static_cast<std::size_t>(profile);
   const int n = std::max(1, shape.active + shape.passive);
   const double share = static_cast<double>(shape.active) / n;
   const auto [mi, mw] = segment(asDoubles(ReferenceAxes::shepherds()), shape.shepherds);
   const auto [ni, nw] = segment(asDoubles(ReferenceAxes::elements()), n);
   const auto [si, sw] = segment(ReferenceAxes::activeShares(), share);
   double c = 0;
-  for (int dm = 0; dm < 2; ++dm)
-    for (int dn = 0; dn < 2; ++dn)
-      for (int ds = 0; ds < 2; ++ds) {
+  for (std::size_t dm = 0; dm < 2; ++dm)
+    for (std::size_t dn = 0; dn < 2; ++dn)
+      for (std::size_t ds = 0; ds < 2; ++ds) {
         const double w = (dm ? mw : 1 - mw) * (dn ? nw : 1 - nw) * (ds ? sw : 1 - sw);
         if (w == 0) continue;
         c += w * atDuration(kReference[e][mi + dm][ni + dn][si + ds], shape.duration_s);
@@ -224,13 +343,13 @@ std::string binaryId() {
 }
 
 const std::vector<CalibrationPoint>& calibrationPoints() {
-  // about a third of a second of CPU in all: a small, a middling and a crowded world
+  // about a third of a second of CPU each time: a small, a middling and a crowded world
   static const std::vector<CalibrationPoint> v{{3, 10, 300}, {10, 50, 150}, {25, 100, 60}};
   return v;
 }
 
 double calibrationTrialSeconds(const CalibrationPoint& p) {
-  return trialCostProfile(WorldConfig{}, referenceSetup(p.shepherds, p.elements, 0.5, false, 0), {p.checkpoint}).back();
+  return trialCostProfile(WorldConfig{}, referenceSetup(p.shepherds, p.elements, 0.5, CostProfile::kAP, 0), {p.checkpoint}).back();
 }
 
 Calibration calibrate() {
@@ -239,10 +358,17 @@ Calibration calibrate() {
   c.binary = binaryId();
   c.measured_at = Storage::now();
   const std::vector<CalibrationPoint>& points = calibrationPoints();
-  std::vector<double> seconds(points.size());
-  // the same trials as the reference's, so the same work: only the machine differs
-  onThreads(2, static_cast<int>(points.size()),
-            [&](int k) { seconds[static_cast<std::size_t>(k)] = calibrationTrialSeconds(points[static_cast<std::size_t>(k)]); });
+  // the same trials as the reference's, so the same work: only the machine differs. Each
+  // is run twice and the faster run kept (as for the reference): a run that another
+  // process disturbed is slower, never faster
+  constexpr int kRepeats = 2;
+  const int count = static_cast<int>(points.size());
+  std::vector<double> runs(points.size() * kRepeats);
+  onThreads(2, count * kRepeats, [&](int k) {
+    runs[static_cast<std::size_t>(k)] = calibrationTrialSeconds(points[static_cast<std::size_t>(k % count)]);
+  });
+  std::vector<double> seconds(points.size(), 1e300);
+  for (std::size_t k = 0; k < runs.size(); ++k) seconds[k % points.size()] = std::min(seconds[k % points.size()], runs[k]);
   for (std::size_t i = 0; i < points.size(); ++i) {
     c.bodies.push_back(points[i].shepherds + points[i].elements);
     c.factors.push_back(seconds[i] > 0 ? seconds[i] / kCalibrationReference[i] : 1.0);
@@ -278,15 +404,25 @@ Estimate estimate(const ExperimentSpec& spec, int workers, const CostModel& mode
   double wall = 0;
   if (spec.evolution) {
     const EvolutionConfig& c = spec.evolution->config;
-    const TrialShape evaluation{c.shepherds, c.active, c.passive, c.duration_s, true};
-    const TrialShape post{c.shepherds, c.active, c.passive, c.duration_s, false};
-    // a generation ends when its last trial does: never sooner than one trial
-    const double trial = model.trialSeconds(evaluation);
-    const double generation = std::max(trial, c.population * c.trials * trial / speed);
-    wall = c.runs * (c.generations * generation + c.post_evaluations * model.trialSeconds(post) / speed);
+    const TrialShape candidate{c.shepherds, c.active, c.passive, c.duration_s, true, CostProfile::kAP, c.world};
+    const TrialShape herding{c.shepherds, c.active, c.passive, c.duration_s, false, CostProfile::kAP, c.world};
+    const double first = model.trialSeconds(candidate), herds = model.trialSeconds(herding);
+    // a batch of trials ends when its last trial does: never sooner than one trial
+    auto batch = [&](long trials, double trial) { return std::max(trial, static_cast<double>(trials) * trial / speed); };
+    double run = 0;
+    for (int g = 1; g <= c.generations; ++g) {
+      const double h = std::min(1.0, (g - 0.5) / kHerdingRamp);
+      const double trial = h * herds + (1 - h) * first;
+      run += batch(static_cast<long>(c.population) * c.trials, trial);
+      if (c.evaluatesMeanAfter(g)) run += batch(c.evaluate_trials, trial);
+    }
+    if (c.reevaluationTrials() > 0) run += batch(c.reevaluationTrials(), herds);
+    if (c.post_evaluations > 0) run += batch(c.post_evaluations, herds);
+    wall = c.runs * run;
   } else {
     for (const Cell& cell : spec.cells)
-      wall += spec.trials * model.trialSeconds({cell.shepherds, cell.active, cell.passive, spec.duration_s, false});
+      wall += spec.trials * model.trialSeconds({cell.shepherds, cell.active, cell.passive, spec.duration_s, false,
+                                                costProfileOf(cell.controller.values), cell.world});
     wall /= speed;
   }
   e.wall_s = wall;

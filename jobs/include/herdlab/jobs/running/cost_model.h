@@ -7,9 +7,14 @@
 //
 // - a reference profile, the same on every machine: the CPU cost of a trial after t
 //   simulated seconds, for shepherd counts m, element counts n and active shares, with
-//   the published controller A+P (elements get herded) and with candidates of a first
-//   CMA-ES generation (they mostly are not), measured on the development machine by
-//   bench/cost_table and shipped in jobs/src/running/cost_reference.inc;
+//   each published controller (A+P, A, P: how much they herd differs by scenario) and
+//   with candidates of a first CMA-ES generation (they mostly do not herd), measured on
+//   the development machine by bench/cost_table and shipped in
+//   jobs/src/running/cost_reference.inc;
+// - world factors from the same table: how sensor noise (each noise condition and level)
+//   and the active elements' speed change a trial's cost, per controller and active
+//   share, measured at m = 3, n = 10 (the size of the noise and speed analyses) and
+//   applied at any size;
 // - a calibration of this machine: a few short trials of a few sizes, timed here and
 //   divided by the reference's figures for the same trials. It is measured once per
 //   machine and binary, stored in the database (table calibrations) and re-measured by
@@ -22,6 +27,7 @@
 #include <vector>
 
 #include "herdlab/simcore/config.h"
+#include "herdlab/simcore/controller.h"
 #include "herdlab/simcore/trial.h"
 
 namespace herdlab::jobs {
@@ -30,11 +36,21 @@ struct ExperimentSpec;
 struct Estimate;
 class Storage;
 
+// The reference profiles: the three published controllers, and candidates of a first
+// CMA-ES generation.
+enum class CostProfile { kAP = 0, kCandidates = 1, kA = 2, kP = 3 };
+constexpr int kCostProfiles = 4;
+// A finished controller's profile: A or P when it is one of them, else A+P (an evolved or
+// hand-made controller is costed as one that herds).
+CostProfile costProfileOf(const Controller& c);
+
 // What the reference profile is looked up by.
 struct TrialShape {
   int shepherds = 3, active = 5, passive = 5;
   double duration_s = 600;
   bool evolving = false;  // candidates of an evolution rather than a finished controller
+  CostProfile controller = CostProfile::kAP;  // a finished controller's (evolving: ignored)
+  WorldConfig world{};  // its sensor noise and element speed are costed (world factors)
 };
 
 // This machine's speed relative to the reference, at a few body counts.
@@ -57,12 +73,14 @@ class CostModel {
   double trialSeconds(const TrialShape& shape) const;
   // The same on the reference machine (no calibration).
   static double referenceSeconds(const TrialShape& shape);
+  // How the shape's world (sensor noise, element speed) scales its default world's cost.
+  static double worldFactor(const TrialShape& shape);
   const Calibration& calibration() const { return calibration_; }
 
  private:
   double factor(int bodies) const;
-  // one of the table's two profiles (0: A+P, 1: first-generation candidates)
-  static double profileSeconds(const TrialShape& shape, int profile);
+  // one of the table's profiles, in the default world
+  static double profileSeconds(const TrialShape& shape, CostProfile profile);
   Calibration calibration_;
 };
 
@@ -78,7 +96,7 @@ struct CalibrationPoint {
 const std::vector<CalibrationPoint>& calibrationPoints();
 double calibrationTrialSeconds(const CalibrationPoint& p);  // CPU seconds here
 
-// Runs the calibration trials here (about a third of a second of CPU).
+// Runs the calibration trials here, twice each, keeping the faster (about 0.7 s of CPU).
 Calibration calibrate();
 
 // The model for this machine and binary: from the database, or calibrated now and stored
@@ -102,9 +120,20 @@ struct ReferenceAxes {
   static const std::vector<double>& activeShares();
   static const std::vector<int>& checkpoints();
   static constexpr int kTrialsPerPoint = 2;
+  // The world factors' tables, at m = kWorldShepherds, n = kWorldElements: controllers
+  // A+P, A, P; noise levels (each of the 8 noise conditions: goal none/fp/fn x element
+  // none/fp/fn but not none/none) and active speeds.
+  static constexpr int kWorldShepherds = 3, kWorldElements = 10, kWorldTrialsPerPoint = 3;
+  static const std::vector<CostProfile>& worldControllers();
+  static const std::vector<double>& noiseLevels();  // ascending, from 0 (no noise)
+  static const std::vector<double>& speeds();       // ascending; the default 0.5 among them
+  static const std::vector<double>& speedShares();  // active shares > 0
+  static constexpr int kNoiseConditions = 8;
+  // condition c's sensor noise at level p (goal mode c / 3 + ..., see cost_model.cpp)
+  static SensorNoiseConfig noiseCondition(int c, double p);
 };
-// The setup of reference trial `trial` of a table point: A+P, or a candidate sampled from
-// a first CMA-ES generation (z ~ N(0, 0.72^2), one per trial).
-TrialSetup referenceSetup(int shepherds, int elements, double active_share, bool evolving, int trial);
+// The setup of reference trial `trial` of a table point: a published controller, or a
+// candidate sampled from a first CMA-ES generation (z ~ N(0, 0.72^2), one per trial).
+TrialSetup referenceSetup(int shepherds, int elements, double active_share, CostProfile profile, int trial);
 
 }  // namespace herdlab::jobs
