@@ -77,20 +77,26 @@ Response Api::openapi(const Call&) {
 }
 
 Response Api::presets(const Call&) {
-  json titles = json::object();
-  for (const jobs::EmbeddedFile& f : embeddedPresets())
+  // titles.json: a title per analysis; scale.json: what scale each preset is and how long
+  // it took (or is estimated to take) on the development machine, {full, quick} per name
+  json titles = json::object(), scales = json::object();
+  for (const jobs::EmbeddedFile& f : embeddedPresets()) {
     if (f.path == "titles.json") titles = json::parse(f.text);
+    if (f.path == "scale.json") scales = json::parse(f.text);
+  }
   json items = json::array();
   // presets/NAME.json at the published scale, presets/quick/NAME.json reduced
   for (const bool quick : {false, true})
     for (const jobs::EmbeddedFile& f : embeddedPresets()) {
       const bool in_quick = f.path.rfind("quick/", 0) == 0;
-      if (f.path == "titles.json" || in_quick != quick) continue;
+      if (f.path == "titles.json" || f.path == "scale.json" || in_quick != quick) continue;
       const std::string file(f.path.substr(in_quick ? 6 : 0));
       const std::string name = file.substr(0, file.size() - 5);
       const json spec = json::parse(f.text);
       const jobs::ExperimentSpec parsed = jobs::parseSpec(spec);
-      items.push_back({{"name", name}, {"quick", quick}, {"title", titles.value(name, name)}, {"kind", spec["kind"]}, {"spec", spec},
+      const std::string description = scales.contains(name) ? scales[name].value(quick ? "quick" : "full", "") : "";
+      items.push_back({{"name", name}, {"quick", quick}, {"title", titles.value(name, name)}, {"description", description},
+                       {"kind", spec["kind"]}, {"spec", spec},
                        {"estimate", jobs::estimateToJson(jobs::estimate(parsed, options_.workers, pool_.costModel()))}});
     }
   return jsonResponse(200, {{"presets", items}});

@@ -253,6 +253,8 @@ TEST(Server, PresetsOfThePublishedStudy) {
   for (const json& p : presets) {
     (p["quick"].get<bool>() ? quick : full).insert(p["name"].get<std::string>());
     EXPECT_FALSE(p["title"].get<std::string>().empty());
+    // what scale it is and how long it takes
+    EXPECT_NE(p["description"].get<std::string>().find(" here"), std::string::npos) << p["name"];
     // each is a valid spec the server would accept
     EXPECT_EQ(httpPostJson(server.port(), "/experiments?dry_run=true", p["spec"].dump()).status, 200) << p["name"];
     if (p["quick"].get<bool>()) {

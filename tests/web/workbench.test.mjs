@@ -173,6 +173,9 @@ test('the preset picker fills the form, shows that preset\'s estimate and stays 
     assert.equal(await page.inputValue('#f-levels'), noise.spec.params.levels.join(', '));
     assert.equal(await page.inputValue('#f-name'), noise.spec.name);
     assert.equal(await page.$eval('#f-kind', (s) => s.value), 'noise');
+    // it says what scale it is and how long it takes here
+    assert.ok(noise.description.length > 0);
+    assert.equal(await page.textContent('#preset-about'), noise.description);
     await noSidewaysScroll(page, 'new');
     await page.done();
   }

@@ -176,10 +176,12 @@ async function newView() {
     Object.keys(KINDS).map((k) => el('option', { value: k, selected: k === kind }, k)));
   const quickBox = el('input', { type: 'checkbox', id: 'f-quick', checked: quick, onchange: (ev) => go('new', { kind, quick: ev.target.checked ? 1 : '' }) });
   const presetSelect = el('select', { id: 'f-preset', onchange: (ev) => go('new', ev.target.value ? { preset: ev.target.value } : { kind, quick: quick ? 1 : '' }) },
-    el('option', { value: '' }, '—'), presets.map((pr) => el('option', { value: presetKey(pr), selected: pr === preset }, `${pr.title}${pr.quick ? ' (quick)' : ''}`)));
+    el('option', { value: '' }, '—'), presets.map((pr) => el('option', { value: presetKey(pr), selected: pr === preset, title: pr.description || '' }, `${pr.title}${pr.quick ? ' (quick)' : ''}`)));
+  // what the chosen preset is: its scale and how long it took on the development machine
+  const presetAbout = preset?.description ? el('p', { class: 'help', id: 'preset-about' }, preset.description) : '';
 
   const form = el('form', { novalidate: true, onsubmit: submit },
-    el('div', { class: 'toolbar' }, el('label', {}, 'Kind', kindSelect), el('label', { class: 'check' }, quickBox, 'Quick first look'), el('label', {}, 'Published analysis', presetSelect)),
+    el('div', { class: 'toolbar' }, el('label', {}, 'Kind', kindSelect), el('label', { class: 'check' }, quickBox, 'Quick first look'), el('label', {}, 'Published analysis', presetSelect)), presetAbout,
     field('name', 'Name', name), field('seed', 'Seed', seed, 'the experiment seed, 0 … 18446744073709551615; every trial seed derives from it'));
   for (const f of fields) {
     const attrs = { id: `f-${f.key}`, name: f.key, value: start(f) };

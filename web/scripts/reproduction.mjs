@@ -3,20 +3,27 @@
 // playwright-core), exports each of its plots as PNG with Plotly.toImage (what the plots'
 // camera button does), and turns the JSON results into tables.
 //   node web/scripts/reproduction.mjs [RUN_DIR] [DOC]   (build/reproduction, docs/reproduction.md)
+//   node web/scripts/reproduction.mjs --full [RUN_DIR] [DOC]
+//        (the published scale, from `docs/reproduce.sh --full`: build/reproduction-full,
+//         docs/reproduction-full.md)
 import { existsSync, mkdirSync, readFileSync, writeFileSync } from 'node:fs';
 import { join, dirname, relative } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { startServer, launchChromium } from './browser.mjs';
 
 const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
-const run = process.argv[2] || join(root, 'build/reproduction');
-const doc = process.argv[3] || join(root, 'docs/reproduction.md');
-const images = join(dirname(doc), 'reproduction');
+const args = process.argv.slice(2);
+const full = args[0] === '--full';
+if (full) args.shift();
+const run = args[0] || join(root, full ? 'build/reproduction-full' : 'build/reproduction');
+const doc = args[1] || join(root, full ? 'docs/reproduction-full.md' : 'docs/reproduction.md');
+const images = join(dirname(doc), full ? 'reproduction-full' : 'reproduction');
 mkdirSync(images, { recursive: true });
 
-const names = ['evolution-A', 'evolution-P', 'evolution-AP', 'generalization', 'ratio', 'speed', 'noise'];
 const titles = JSON.parse(readFileSync(join(root, 'presets/titles.json'), 'utf8'));
 const times = Object.fromEntries(readFileSync(join(run, 'times.tsv'), 'utf8').trim().split('\n').map((l) => l.split('\t')));
+// the full scale: what docs/reproduce.sh --full ran (times.tsv), in its order
+const names = full ? Object.keys(times) : ['evolution-A', 'evolution-P', 'evolution-AP', 'generalization', 'ratio', 'speed', 'noise'];
 const results = Object.fromEntries(names.map((n) => [n, JSON.parse(readFileSync(join(run, `${n}.json`), 'utf8'))]));
 
 // ---- numbers ----
@@ -57,7 +64,7 @@ function sweepTables(name, r) {
     pivot(cells, (c) => v(c).active_speed, (c) => v(c).controller, successAndMedian, 'speed');
   return 'Mean success per noise level p (columns), for each controller, scenario and condition (goal sensor / element sensor). ' +
     'At p = 0 the four conditions are the same noise-free world, but each cell draws its own initial states (docs/model.md §8: a seed per ' +
-    'cell and trial), so their spread at p = 0 is the sampling error of 5 trials:\n\n' +
+    `cell and trial), so their spread at p = 0 is the sampling error of ${r.spec.params.trials} trials:\n\n` +
     pivot(cells, (c) => `${v(c).controller}, ${v(c).scenario}, ${v(c).noise_goal}/${v(c).noise_element}`, (c) => v(c).p, (c) => fmt(c.mean_success), 'controller, scenario, goal/element');
 }
 
@@ -90,7 +97,42 @@ try {
 
 // ---- the document ----
 const total = names.reduce((s, n) => s + Number(times[n]), 0);
-let md = `# Reproducing the published analyses, at quick scale
+const hm = (sec) => (sec >= 3600 ? `${Math.floor(sec / 3600)} h ${Math.round((sec % 3600) / 60)} min` : sec >= 60 ? `${Math.round(sec / 60)} min` : `${sec.toFixed(0)} s`);
+// what the numbers show, written by hand after the run: docs/reproduction-full/NAME.md
+const said = (n) => { const f = join(images, `${n}.md`); return existsSync(f) ? readFileSync(f, 'utf8').trim() + '\n\n' : ''; };
+let md;
+if (full) {
+  md = `# The published analyses at the published scale
+
+The sweep analyses of the study, run with this project's own commands on the 2-core
+development machine, one after another, into one database:
+
+\`\`\`sh
+bash docs/reproduce.sh --full               # herdlab run SPEC, for each spec below
+node web/scripts/reproduction.mjs --full    # this page: the dashboard's plots as PNG, the tables
+\`\`\`
+
+Each is \`build/herdlab run SPEC --db build/reproduction-full/reproduction.db --threads 2 --csv
+build/reproduction-full/NAME --out build/reproduction-full/NAME.json\`, timed. The seeds are the
+specs' own, so these numbers come out the same on every machine; only the times differ. The
+controllers are the published A, P and A+P (docs/model.md §5), in the world of docs/model.md
+(the random walk in wheel units, §9.1).
+
+| analysis | spec | trials | estimated (\`--estimate\`) | wall time (2 threads) |
+|---|---|---|---|---|
+${names.map((n) => `| ${titles[n] || n} | \`${results[n].experiment.name}\` | ${results[n].experiment.progress.total.toLocaleString('en')} | ${hm(results[n].experiment.estimate.wall_seconds)} | ${hm(Number(times[n]))} |`).join('\n')}
+| all | | | | ${hm(total)} |
+
+`;
+  for (const name of names) {
+    const r = results[name];
+    md += `## ${titles[name] || name}\n\n`;
+    md += `${r.experiment.progress.total.toLocaleString('en')} trials of ${r.spec.params.duration ?? 1500} s, ${hm(Number(times[name]))} here.\n\n`;
+    md += said(name) + sweepTables(name, r) + '\n\n';
+    for (const p of plots[name]) md += `![${p.title}](${p.path})\n\n`;
+  }
+} else {
+md = `# Reproducing the published analyses, at quick scale
 
 The seven quick presets (\`presets/quick/\`) run with this project's own commands on the
 2-core development machine, one after another, into one database:
@@ -129,6 +171,7 @@ for (const name of names) {
   md += `\`build/herdlab run presets/quick/${name}.json\`: ${Number(times[name]).toFixed(1)} s.\n\n`;
   md += (r.kind === 'evolution' ? evolutionTables(r) : sweepTables(name, r)) + '\n\n';
   for (const p of plots[name]) md += `![${p.title}](${p.path})\n\n`;
+}
 }
 writeFileSync(doc, md);
 console.log(`wrote ${doc} and ${Object.values(plots).flat().length} images in ${images}`);

@@ -25,7 +25,7 @@ namespace {
 using nlohmann::json;
 
 // kReference[profile][m][n][share][checkpoint]: reference CPU seconds of one trial after
-// that many simulated seconds, the mean of ReferenceAxes::kTrialsPerPoint trials;
+// that many simulated seconds, the mean of ReferenceAxes::trialsPerPoint(m, n) trials;
 // kNoiseReference[controller][share][0: no noise, 1 + condition x levels + level - 1]
 // [checkpoint] and kSpeedReference[controller][speed share][speed][checkpoint] at
 // m = 3, n = 10 (ReferenceAxes::kWorldTrialsPerPoint trials each)
@@ -34,9 +34,10 @@ using nlohmann::json;
 constexpr std::uint64_t kReferenceSeed = 20261216;
 // An evolution's candidates herd more as CMA-ES learns: the share of a generation's trials
 // costed as a herding controller's (A+P) rather than a first generation's grows linearly
-// to 1 over this many generations (fitted to the quick evolution presets and a
-// 150-generation run, bench/estimate_accuracy.sh).
-constexpr double kHerdingRamp = 30;
+// to 1 over this many generations: 30, and up to 55 as the active share goes from one half
+// to all (fleeing elements are learnt later). Fitted to the quick evolution presets
+// (bench/estimate_accuracy.sh).
+double herdingRamp(double active_share) { return 30 + 50 * std::max(0.0, active_share - 0.5); }
 
 double threadCpuSeconds() {
   timespec ts{};
@@ -97,6 +98,8 @@ const std::vector<int>& ReferenceAxes::checkpoints() {
   static const std::vector<int> v{25, 50, 100, 200, 300, 450, 600, 900, 1200, 1500};
   return v;
 }
+int ReferenceAxes::trialsPerPoint(int shepherds, int elements) { return std::clamp(160 / (shepherds + elements), 2, 12); }
+
 const std::vector<CostProfile>& ReferenceAxes::worldControllers() {
   static const std::vector<CostProfile> v{CostProfile::kAP, CostProfile::kA, CostProfile::kP};
   return v;
@@ -348,8 +351,22 @@ const std::vector<CalibrationPoint>& calibrationPoints() {
   return v;
 }
 
-double calibrationTrialSeconds(const CalibrationPoint& p) {
-  return trialCostProfile(WorldConfig{}, referenceSetup(p.shepherds, p.elements, 0.5, CostProfile::kAP, 0), {p.checkpoint}).back();
+std::vector<double> calibrationSeconds() {
+  const std::vector<CalibrationPoint>& points = calibrationPoints();
+  // the same trials as the reference's, so the same work: only the machine differs. Each
+  // is run twice and the faster run kept: a run that another process disturbed is slower,
+  // never faster
+  constexpr int kRepeats = 2;
+  const int count = static_cast<int>(points.size());
+  std::vector<double> runs(points.size() * kRepeats);
+  onThreads(2, count * kRepeats, [&](int k) {
+    const CalibrationPoint& p = points[static_cast<std::size_t>(k % count)];
+    runs[static_cast<std::size_t>(k)] =
+        trialCostProfile(WorldConfig{}, referenceSetup(p.shepherds, p.elements, 0.5, CostProfile::kAP, 0), {p.checkpoint}).back();
+  });
+  std::vector<double> seconds(points.size(), 1e300);
+  for (std::size_t k = 0; k < runs.size(); ++k) seconds[k % points.size()] = std::min(seconds[k % points.size()], runs[k]);
+  return seconds;
 }
 
 Calibration calibrate() {
@@ -358,17 +375,7 @@ Calibration calibrate() {
   c.binary = binaryId();
   c.measured_at = Storage::now();
   const std::vector<CalibrationPoint>& points = calibrationPoints();
-  // the same trials as the reference's, so the same work: only the machine differs. Each
-  // is run twice and the faster run kept (as for the reference): a run that another
-  // process disturbed is slower, never faster
-  constexpr int kRepeats = 2;
-  const int count = static_cast<int>(points.size());
-  std::vector<double> runs(points.size() * kRepeats);
-  onThreads(2, count * kRepeats, [&](int k) {
-    runs[static_cast<std::size_t>(k)] = calibrationTrialSeconds(points[static_cast<std::size_t>(k % count)]);
-  });
-  std::vector<double> seconds(points.size(), 1e300);
-  for (std::size_t k = 0; k < runs.size(); ++k) seconds[k % points.size()] = std::min(seconds[k % points.size()], runs[k]);
+  const std::vector<double> seconds = calibrationSeconds();
   for (std::size_t i = 0; i < points.size(); ++i) {
     c.bodies.push_back(points[i].shepherds + points[i].elements);
     c.factors.push_back(seconds[i] > 0 ? seconds[i] / kCalibrationReference[i] : 1.0);
@@ -409,9 +416,10 @@ Estimate estimate(const ExperimentSpec& spec, int workers, const CostModel& mode
     const double first = model.trialSeconds(candidate), herds = model.trialSeconds(herding);
     // a batch of trials ends when its last trial does: never sooner than one trial
     auto batch = [&](long trials, double trial) { return std::max(trial, static_cast<double>(trials) * trial / speed); };
+    const double ramp = herdingRamp(static_cast<double>(c.active) / std::max(1, c.active + c.passive));
     double run = 0;
     for (int g = 1; g <= c.generations; ++g) {
-      const double h = std::min(1.0, (g - 0.5) / kHerdingRamp);
+      const double h = std::min(1.0, (g - 0.5) / ramp);
       const double trial = h * herds + (1 - h) * first;
       run += batch(static_cast<long>(c.population) * c.trials, trial);
       if (c.evaluatesMeanAfter(g)) run += batch(c.evaluate_trials, trial);

@@ -94,7 +94,9 @@ struct CalibrationPoint {
   int shepherds, elements, checkpoint;
 };
 const std::vector<CalibrationPoint>& calibrationPoints();
-double calibrationTrialSeconds(const CalibrationPoint& p);  // CPU seconds here
+// CPU seconds here of each calibration trial, measured as calibrate() does (two threads,
+// each trial twice, the faster kept); bench/cost_table measures the reference this way.
+std::vector<double> calibrationSeconds();
 
 // Runs the calibration trials here, twice each, keeping the faster (about 0.7 s of CPU).
 Calibration calibrate();
@@ -119,11 +121,13 @@ struct ReferenceAxes {
   static const std::vector<int>& elements();
   static const std::vector<double>& activeShares();
   static const std::vector<int>& checkpoints();
-  static constexpr int kTrialsPerPoint = 2;
+  // trials measured per table point: more where they are cheap (small worlds, which most
+  // analyses run and whose trials vary most), at least 2
+  static int trialsPerPoint(int shepherds, int elements);
   // The world factors' tables, at m = kWorldShepherds, n = kWorldElements: controllers
   // A+P, A, P; noise levels (each of the 8 noise conditions: goal none/fp/fn x element
   // none/fp/fn but not none/none) and active speeds.
-  static constexpr int kWorldShepherds = 3, kWorldElements = 10, kWorldTrialsPerPoint = 3;
+  static constexpr int kWorldShepherds = 3, kWorldElements = 10, kWorldTrialsPerPoint = 5;
   static const std::vector<CostProfile>& worldControllers();
   static const std::vector<double>& noiseLevels();  // ascending, from 0 (no noise)
   static const std::vector<double>& speeds();       // ascending; the default 0.5 among them
