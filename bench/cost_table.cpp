@@ -7,8 +7,8 @@
 //   n = 10 for A+P, A and P at each active share with each noise condition and level, and
 //   at each active speed.
 //   build/bench/cost_table [THREADS] > jobs/src/running/cost_reference.inc
-//   build/bench/cost_table --calibration-only   (the last line alone: after a change that
-//                                                makes the calibration's trials faster)
+//   build/bench/cost_table --calibration-only   (the last line alone, tied to the table
+//                                                compiled in: about 2 min)
 // About 33 min of CPU (17 min on two cores); measured on an otherwise idle machine (it times thread CPU, so a
 // busy one inflates it less than wall time would).
 #include <algorithm>
@@ -28,21 +28,6 @@ using herdlab::jobs::CostProfile;
 using herdlab::jobs::ReferenceAxes;
 
 namespace {
-// The calibration's trials as timed here, measured as calibrate() measures them, the
-// fastest of three such calibrations (the machine's factor is a calibration's time divided
-// by this).
-void printCalibrationReference() {
-  std::vector<double> best(herdlab::jobs::calibrationPoints().size(), 1e300);
-  for (int r = 0; r < 3; ++r) {
-    const std::vector<double> s = herdlab::jobs::calibrationSeconds();
-    for (std::size_t i = 0; i < best.size(); ++i) best[i] = std::min(best[i], s[i]);
-  }
-  std::printf("// the calibration's trials (calibrationPoints()), as calibrate() runs them, the fastest of three\n");
-  std::printf("constexpr double kCalibrationReference[] = {");
-  for (std::size_t i = 0; i < best.size(); ++i) std::printf("%s%.5g", i ? ", " : "", best[i]);
-  std::printf("};\n");
-}
-
 // One table point: its world and setup, measured `trials` times (trial seeds 0, 1, ...).
 struct Point {
   std::string what;
@@ -101,11 +86,46 @@ void printRow(const Point& p) {
   for (std::size_t c = 0; c < p.mean.size(); ++c) std::printf("%s%.4g", c ? ", " : "", p.mean[c]);
   std::printf("}");
 }
+// The calibration's reference, tied to the table: the calibration trials are timed as
+// calibrate() times them, in rounds interleaved with a few of the table's own points run
+// again (A+P, share 1/2, m 3..10 x n 10..50, all their trials), and scaled by how the
+// table's figures for those points compare with their time now. A machine whose speed
+// drifts (a shared one) then gives the same factor as the table was measured at, whenever
+// the calibration is measured. `table(m, n)` is the table's figure for such a point.
+void printCalibrationReference(const std::function<double(int m, int n)>& table, int threads) {
+  std::vector<Point> bridge;
+  for (int m : {3, 5, 10})
+    for (int n : {10, 20, 50})
+      bridge.push_back({"bridge", WorldConfig{}, m, n, 0.5, CostProfile::kAP, ReferenceAxes::trialsPerPoint(m, n), {}});
+  constexpr int kRounds = 3;
+  std::vector<double> calibration(herdlab::jobs::calibrationPoints().size(), 0.0);
+  double now = 0, then = 0;
+  for (int r = 0; r < kRounds; ++r) {
+    const std::vector<double> c = herdlab::jobs::calibrationSeconds();
+    for (std::size_t i = 0; i < c.size(); ++i) calibration[i] += c[i] / kRounds;
+    measure(bridge, threads);
+    for (const Point& p : bridge) {
+      now += p.mean.back();
+      then += table(p.m, p.n);
+    }
+  }
+  std::fprintf(stderr, "bridge: the table's points take %.3f of the time the table says\n", now / then);
+  std::printf("// the calibration's trials (calibrationPoints()), as calibrate() runs them, tied to the table\n");
+  std::printf("// (bench/cost_table.cpp: printCalibrationReference)\n");
+  std::printf("constexpr double kCalibrationReference[] = {");
+  for (std::size_t i = 0; i < calibration.size(); ++i) std::printf("%s%.5g", i ? ", " : "", calibration[i] * then / now);
+  std::printf("};\n");
+}
 }  // namespace
 
 int main(int argc, char** argv) {
   if (argc > 1 && std::string(argv[1]) == "--calibration-only") {
-    printCalibrationReference();
+    // against the table compiled in
+    printCalibrationReference(
+        [](int m, int n) {
+          return herdlab::jobs::CostModel::referenceSeconds({m, n / 2, n - n / 2, 1500, false, CostProfile::kAP});
+        },
+        2);
     return 0;
   }
   const int threads = argc > 1 ? std::max(1, std::atoi(argv[1])) : 2;
@@ -207,6 +227,13 @@ int main(int argc, char** argv) {
     std::printf(" }%s\n", c + 1 < controllers.size() ? "," : "");
   }
   std::printf("};\n");
-  printCalibrationReference();
+  // against the table just measured: its A+P points at share 1/2
+  printCalibrationReference(
+      [&](int m, int n) {
+        for (const Point& p : points)
+          if (p.what.empty() && p.profile == CostProfile::kAP && p.m == m && p.n == n && p.share == 0.5) return p.mean.back();
+        return 0.0;
+      },
+      threads);
   return 0;
 }

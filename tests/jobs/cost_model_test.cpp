@@ -119,7 +119,7 @@ TEST(CostModel, AnEvolutionCostsMoreAsItsCandidatesLearnToHerd) {
   };
   const double first = model.trialSeconds({3, 5, 5, 600, true}), herds = model.trialSeconds({3, 5, 5, 600, false});
   ASSERT_LT(first, herds);
-  EXPECT_NEAR(wallPerGeneration(1, 0), 20 * (first + (herds - first) * 0.5 / 30), 1e-9);
+  EXPECT_NEAR(wallPerGeneration(1, 0), 20 * (first + (herds - first) * 0.5 / 45), 1e-9);
   // a long evolution is costed nearly as a herding controller's trials
   EXPECT_GT(wallPerGeneration(300, 0), 20 * (0.9 * herds + 0.1 * first));
   EXPECT_GT(wallPerGeneration(20, 0), wallPerGeneration(5, 0));

@@ -34,10 +34,10 @@ using nlohmann::json;
 constexpr std::uint64_t kReferenceSeed = 20261216;
 // An evolution's candidates herd more as CMA-ES learns: the share of a generation's trials
 // costed as a herding controller's (A+P) rather than a first generation's grows linearly
-// to 1 over this many generations: 30, and up to 55 as the active share goes from one half
+// to 1 over this many generations: 45, and up to 90 as the active share goes from one half
 // to all (fleeing elements are learnt later). Fitted to the quick evolution presets
-// (bench/estimate_accuracy.sh).
-double herdingRamp(double active_share) { return 30 + 50 * std::max(0.0, active_share - 0.5); }
+// (bench/estimate_accuracy.sh), so only as good as 2 runs of 20 generations each show.
+double herdingRamp(double active_share) { return 45 + 90 * std::max(0.0, active_share - 0.5); }
 
 double threadCpuSeconds() {
   timespec ts{};

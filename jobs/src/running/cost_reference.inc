@@ -616,5 +616,6 @@ constexpr double kSpeedReference[3][2][6][kCheckpoints] = {
   {{0.00169, 0.003513, 0.007245, 0.01464, 0.02259, 0.04124, 0.0596, 0.1106, 0.1488, 0.1777}, {0.001701, 0.003644, 0.007728, 0.0162, 0.02576, 0.04583, 0.07028, 0.1434, 0.2206, 0.3088}, {0.001687, 0.003562, 0.007663, 0.01715, 0.02889, 0.05145, 0.08194, 0.1417, 0.194, 0.2412}, {0.001934, 0.003881, 0.008433, 0.01833, 0.02993, 0.05288, 0.07457, 0.1294, 0.1848, 0.2433}, {0.00183, 0.003564, 0.007712, 0.01882, 0.03253, 0.06133, 0.09278, 0.1507, 0.1991, 0.2383}, {0.001626, 0.00335, 0.00737, 0.01599, 0.02618, 0.04084, 0.05875, 0.09346, 0.1223, 0.1522}}  // active share 1
  }
 };
-// the calibration's trials (calibrationPoints()), as calibrate() runs them, the fastest of three
-constexpr double kCalibrationReference[] = {0.039842, 0.085801, 0.090588};
+// the calibration's trials (calibrationPoints()), as calibrate() runs them, tied to the table
+// (bench/cost_table.cpp: printCalibrationReference)
+constexpr double kCalibrationReference[] = {0.034677, 0.074759, 0.080698};
