@@ -9,7 +9,7 @@
 //   build/bench/cost_table [THREADS] > jobs/src/running/cost_reference.inc
 //   build/bench/cost_table --calibration-only   (the last line alone, tied to the table
 //                                                compiled in: about 2 min)
-// About 33 min of CPU (17 min on two cores); measured on an otherwise idle machine (it times thread CPU, so a
+// About 27 min of CPU (14 min on two cores); measured on an otherwise idle machine (it times thread CPU, so a
 // busy one inflates it less than wall time would).
 #include <algorithm>
 #include <atomic>

@@ -155,6 +155,8 @@ instead of 100; 600 s trials instead of 1,500 s): they show that every analysis 
 to end and what its output looks like, not the published effect sizes. The sweeps use the
 published controllers A, P and A+P (docs/model.md §5); the evolutions evolve their own.
 
+The sweeps at the published scale are in [reproduction-full.md](reproduction-full.md).
+
 | preset | what | trials | estimated (\`--estimate\`) | wall time (2 threads) |
 |---|---|---|---|---|
 ${names.map((n) => `| \`${n}\` | ${titles[n]} | ${results[n].experiment.progress.total} | ${results[n].experiment.estimate.wall_seconds.toFixed(0)} s | ${Number(times[n]).toFixed(1)} s |`).join('\n')}
