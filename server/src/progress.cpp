@@ -50,6 +50,8 @@ std::string Progress::formatDuration(double s) {
 
 std::string Progress::status() const { return statusAt(shownDone()); }
 
+long Progress::percentOf(long done) const { return total_ > 0 ? done * 100 / total_ : 100; }
+
 std::string Progress::statusAt(long done) const {
   const double frac = total_ > 0 ? static_cast<double>(done) / static_cast<double>(total_) : 1.0;
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
@@ -63,7 +65,7 @@ std::string Progress::statusAt(long done) const {
   } else {
     o << label_ << ": ";
   }
-  o << static_cast<int>(frac * 100) << "% " << done << "/" << total_ << " trials";
+  o << percentOf(done) << "% " << done << "/" << total_ << " trials";
   if (const long c = committed_.load(); c >= 0) o << ", " << c << " committed";
   o << ", " << std::setprecision(3) << rate << " trials/s, elapsed " << formatDuration(elapsed) << ", ETA "
     << (done >= total_ ? "0s" : formatDuration(eta));
@@ -89,9 +91,10 @@ void Progress::drawLoop() {
 
 void Progress::lineLoop() {
   // the step (of kLineStep of the total) of a count: a line when it changes
-  auto step = [this](long done) {
-    return total_ > 0 ? static_cast<long>(static_cast<double>(done) / static_cast<double>(total_) / kLineStep) : 0L;
-  };
+  // in whole percent, as the line shows it (floating point once put 280 of 400 in the step
+  // of 14 % but 288 in the same 14 % step a line later)
+  const long every = std::lround(kLineStep * 100);
+  auto step = [this, every](long done) { return percentOf(done) / every; };
   long last_step = step(shownDone());
   auto last_line = std::chrono::steady_clock::now();
   std::unique_lock<std::mutex> lock(mutex_);

@@ -43,6 +43,7 @@ class Progress {
   std::string status() const;
   std::string statusAt(long done) const;
   long shownDone() const;
+  long percentOf(long done) const;  // whole percent of the total, rounded down
 
   const std::string label_;
   const long total_;

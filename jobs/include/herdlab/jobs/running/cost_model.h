@@ -3,7 +3,7 @@
 // A trial's cost is not proportional to its bodies alone. With free flight (docs/model.md
 // §10) a body that is far from every other costs a few additions a step, and one that
 // touches another goes through Box2D: a trial is cheap while its elements are spread out
-// and several times dearer once they are herded into a clump. So the model has two parts:
+// and several times dearer once they are herded into a clump. So the model has three parts:
 //
 // - a reference profile, the same on every machine: the CPU cost of a trial after t
 //   simulated seconds, for shepherd counts m, element counts n and active shares, with
