@@ -76,6 +76,24 @@ for ((r = 0; r < reps; r++)); do
   awk -v a="$t1" -v b="$t2" 'BEGIN {printf "%.4f\n", a / b}' >>"$work/ratios"
 done
 read -r med lo hi < <(stats <"$work/ratios")
+# the machine's own ceiling: two processes of one thread each, side by side, against one
+# alone (the same 40 trials each: their throughput over one's, with nothing shared)
+: >"$work/pairs"
+# shellcheck disable=SC2086
+both() {
+  "$new" $cmd --threads 1 >/dev/null &
+  local p=$! rc=0
+  "$new" $cmd --threads 1 >/dev/null || rc=$?
+  wait "$p" && return "$rc"
+}
+for ((r = 0; r < reps; r++)); do
+  # shellcheck disable=SC2086
+  t1=$(elapsed "$new" $cmd --threads 1); t2=$(elapsed both)
+  awk -v a="$t1" -v b="$t2" 'BEGIN {printf "%.4f\n", 2 * a / b}' >>"$work/pairs"
+done
+read -r pmed plo phi < <(stats <"$work/pairs")
 echo
-echo "| this tree: 2 threads ÷ 1 thread, trials per second (40 x 600 s, 5 + 5) | **$med** | $lo | $hi |"
+echo "| this tree's scaling, trials per second | median | min | max |"
 echo "|---|---|---|---|"
+echo "| 2 threads ÷ 1 thread (40 x 600 s, 5 + 5) | **$med** | $lo | $hi |"
+echo "| 2 processes of 1 thread ÷ 1 (the machine's ceiling) | **$pmed** | $plo | $phi |"

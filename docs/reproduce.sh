@@ -5,7 +5,7 @@
 # then `node web/scripts/reproduction.mjs OUT_DIR` exports the plots and the tables.
 #   bash docs/reproduce.sh --full [OUT_DIR]   (default build/reproduction-full)
 # runs the sweeps at the published scale instead (presets/ratio.json, presets/speed.json,
-# docs/full/noise-20.json, docs/full/generalization.json: about 1 h here), for
+# docs/full/noise-20.json, docs/full/generalization.json: about 75 min here), for
 # `node web/scripts/reproduction.mjs --full` and docs/reproduction-full.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."

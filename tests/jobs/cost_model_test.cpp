@@ -111,20 +111,37 @@ TEST(CostModel, SensorNoiseAndElementSpeedScaleTheCost) {
 
 TEST(CostModel, AnEvolutionCostsMoreAsItsCandidatesLearnToHerd) {
   const CostModel model(flat(1.0));
-  auto wallPerGeneration = [&](int generations, int evaluate_every) {
-    json params = {{"generations", generations}, {"population", 10}, {"trials", 2}, {"duration", 600}, {"runs", 1},
+  auto wallPerTrial = [&](int generations, int evaluate_every, int trials = 2) {
+    json params = {{"generations", generations}, {"population", 10}, {"trials", trials}, {"duration", 600}, {"runs", 1},
                    {"post_evaluations", 0}, {"evaluate_every", evaluate_every}};
     const ExperimentSpec spec = parseSpec({{"kind", "evolution"}, {"params", params}});
-    return estimate(spec, 1, model).wall_s / generations;
+    return estimate(spec, 1, model).wall_s / (generations * 10 * trials);
   };
   const double first = model.trialSeconds({3, 5, 5, 600, true}), herds = model.trialSeconds({3, 5, 5, 600, false});
   ASSERT_LT(first, herds);
-  EXPECT_NEAR(wallPerGeneration(1, 0), 20 * (first + (herds - first) * 0.5 / 45), 1e-9);
+  // generation 1 of 10 x 2 trials: half its 20 trials rated before its middle
+  EXPECT_NEAR(wallPerTrial(1, 0), first + (herds - first) * 10 / herdingTrials(0.5), 1e-9);
   // a long evolution is costed nearly as a herding controller's trials
-  EXPECT_GT(wallPerGeneration(300, 0), 20 * (0.9 * herds + 0.1 * first));
-  EXPECT_GT(wallPerGeneration(20, 0), wallPerGeneration(5, 0));
-  // the mean's ratings (a learning curve) are costed too
-  EXPECT_GT(wallPerGeneration(20, 5), wallPerGeneration(20, 0));
+  EXPECT_GT(wallPerTrial(300, 0, 20), 0.9 * herds + 0.1 * first);
+  EXPECT_GT(wallPerTrial(20, 0), wallPerTrial(5, 0));
+  // it learns by what it rates: 20 generations of 20 trials per rating herd more than 20 of 2
+  EXPECT_GT(wallPerTrial(20, 0, 20), wallPerTrial(20, 0, 2) + 0.2 * (herds - first));
+  // fleeing elements are learnt later
+  EXPECT_GT(herdingTrials(1.0), herdingTrials(0.5));
+  EXPECT_EQ(herdingTrials(0.0), herdingTrials(0.5));
+  // the mean's ratings (a learning curve) are costed too: 4 ratings of 20 trials (of 400 rated)
+  EXPECT_GT((wallPerTrial(20, 5) - wallPerTrial(20, 0)) * 400, 0.999 * 80 * first);
+  // the chosen controller's post-evaluation herds as much as the run had learnt to: as A+P
+  // after a long run, nearly as a first generation after a short one
+  auto postPerTrial = [&](int generations) {
+    json params = {{"generations", generations}, {"population", 10}, {"trials", 20}, {"duration", 600}, {"runs", 1},
+                   {"post_evaluations", 0}};
+    const double without = estimate(parseSpec({{"kind", "evolution"}, {"params", params}}), 1, model).wall_s;
+    params["post_evaluations"] = 100;
+    return (estimate(parseSpec({{"kind", "evolution"}, {"params", params}}), 1, model).wall_s - without) / 100;
+  };
+  EXPECT_NEAR(postPerTrial(100), herds, 1e-9);
+  EXPECT_LT(postPerTrial(2), first + 0.1 * (herds - first));
 }
 
 TEST(CostModel, EstimateAddsTheCellsAndSharesThemOutOverWorkers) {

@@ -32,13 +32,6 @@ using nlohmann::json;
 #include "cost_reference.inc"
 
 constexpr std::uint64_t kReferenceSeed = 20261216;
-// An evolution's candidates herd more as CMA-ES learns: the share of a generation's trials
-// costed as a herding controller's (A+P) rather than a first generation's grows linearly
-// to 1 over this many generations: 45, and up to 90 as the active share goes from one half
-// to all (fleeing elements are learnt later). Fitted to the quick evolution presets
-// (bench/estimate_accuracy.sh), so only as good as 2 runs of 20 generations each show.
-double herdingRamp(double active_share) { return 45 + 90 * std::max(0.0, active_share - 0.5); }
-
 double threadCpuSeconds() {
   timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
@@ -402,6 +395,8 @@ CostModel costModelFor(Storage& storage, bool recalibrate) {
   return CostModel(std::move(c));
 }
 
+double herdingTrials(double active_share) { return 6600 * (1 + 2 * std::max(0.0, active_share - 0.5)); }
+
 Estimate estimate(const ExperimentSpec& spec, int workers, const CostModel& model) {
   Estimate e;
   e.workers = std::max(1, workers);
@@ -416,16 +411,21 @@ Estimate estimate(const ExperimentSpec& spec, int workers, const CostModel& mode
     const double first = model.trialSeconds(candidate), herds = model.trialSeconds(herding);
     // a batch of trials ends when its last trial does: never sooner than one trial
     auto batch = [&](long trials, double trial) { return std::max(trial, static_cast<double>(trials) * trial / speed); };
-    const double ramp = herdingRamp(static_cast<double>(c.active) / std::max(1, c.active + c.passive));
+    const double learnt = herdingTrials(static_cast<double>(c.active) / std::max(1, c.active + c.passive));
+    const double per_generation = static_cast<double>(c.population) * c.trials;
     double run = 0;
     for (int g = 1; g <= c.generations; ++g) {
-      const double h = std::min(1.0, (g - 0.5) / ramp);
+      // the share of generation g's trials that herd: the trials rated before its middle
+      const double h = std::min(1.0, (g - 0.5) * per_generation / learnt);
       const double trial = h * herds + (1 - h) * first;
       run += batch(static_cast<long>(c.population) * c.trials, trial);
       if (c.evaluatesMeanAfter(g)) run += batch(c.evaluate_trials, trial);
     }
-    if (c.reevaluationTrials() > 0) run += batch(c.reevaluationTrials(), herds);
-    if (c.post_evaluations > 0) run += batch(c.post_evaluations, herds);
+    // the chosen candidates herd as much as the run had learnt to by its end
+    const double h_end = std::min(1.0, c.generations * per_generation / learnt);
+    const double chosen = h_end * herds + (1 - h_end) * first;
+    if (c.reevaluationTrials() > 0) run += batch(c.reevaluationTrials(), chosen);
+    if (c.post_evaluations > 0) run += batch(c.post_evaluations, chosen);
     wall = c.runs * run;
   } else {
     for (const Cell& cell : spec.cells)

@@ -108,6 +108,17 @@ CostModel costModelFor(Storage& storage, bool recalibrate = false);
 // per process.
 CostModel costModelHere();
 
+// An evolution's candidates herd more as CMA-ES learns, and how fast it learns depends on
+// how much it has rated, not on the generation's number: with 20 trials per rating and
+// λ = 20 the candidates cost as much as A+P's trials by generation 17, with 3 trials and
+// λ = 10 they hardly herd by generation 20. So the share of a generation's trials costed
+// as a herding controller's (A+P) rather than a first generation's is the trials rated
+// before it, over this many: 6,600, up to twice that as the active share goes from one
+// half to all (fleeing elements are learnt later). Fitted to a 40-generation run with the
+// published trial settings (docs/reproduction.md) and checked on the quick presets
+// (bench/estimate_accuracy.sh).
+double herdingTrials(double active_share);
+
 // Expected wall time of the experiment on `workers` workers of this machine.
 Estimate estimate(const ExperimentSpec& spec, int workers, const CostModel& model);
 
