@@ -69,6 +69,10 @@ World::World(const WorldConfig& config, int shepherds, int active, int passive,
   goal_fix.restitutionThreshold = toBox2d(kRestitutionThresholdCmS);
   goal->CreateFixture(&goal_fix);
 
+  // the ground that engaged passive elements rub against (no fixture: it touches nothing)
+  b2BodyDef ground_def;
+  ground_ = world_->CreateBody(&ground_def);
+
   const int n = shepherds + active + passive;
   bodies_.reserve(n);
   kinds_.reserve(n);
@@ -80,6 +84,7 @@ World::World(const WorldConfig& config, int shepherds, int active, int passive,
     bodies_.push_back(createBody(k));
   }
   drive_.assign(n, Drive{});
+  ground_joints_.assign(n, nullptr);
   state_.assign(n, BodyState{});
   near_.assign(n, 0);
   readings_.assign(shepherds, Reading{});
@@ -307,6 +312,9 @@ namespace {
 // kReleaseCm farther than that from everything.
 double engageGap(double fastest, double dt) { return 2.0 * (2.0 * fastest) * dt + 0.5; }
 constexpr double kReleaseCm = 1.5;
+// Bodies closer than touching plus this overlap, or nearly, at the start of a step (Box2D
+// holds their positions in single precision).
+constexpr double kTouchMarginCm = 0.01;
 // Candidates are found for bodies up to this much faster than the fastest now; a body
 // that gets faster than that (kicked by a collision) makes them be found again at once.
 constexpr double kCandidateHeadroom = 1.25;
@@ -404,28 +412,52 @@ void World::updateEngagement() {
   // near_: 2 within the engage gap of something, 1 within the release gap, 0 neither
   std::fill(near_.begin(), near_.end(), 0);
   const double in_goal2 = in_goal * in_goal, out_goal2 = out_goal * out_goal;
+  const double touch_goal = c.goal.radius_cm + c.body.radius_cm + kTouchMarginCm;
+  const double touch_goal2 = touch_goal * touch_goal;
   for (int i : goal_candidates_) {
     const double gx = state_[i].x - c.goal.x_cm, gy = state_[i].y - c.goal.y_cm;
     const double d2 = gx * gx + gy * gy;
-    if (d2 < out_goal2) near_[i] = d2 < in_goal2 ? 2 : 1;
+    if (d2 < out_goal2) near_[i] = d2 < touch_goal2 ? 3 : d2 < in_goal2 ? 2 : 1;
   }
   const double in2 = in_pair * in_pair, out2 = out_pair * out_pair, touch2 = touch * touch;
+  const double touching2 = (touch + kTouchMarginCm) * (touch + kTouchMarginCm);
   for (const auto& [i, j] : candidates_) {
     const BodyState& a = state_[i];
     const BodyState& b = state_[j];
     const double dx = a.x - b.x, dy = a.y - b.y;
     const double d2 = dx * dx + dy * dy;
     if (d2 >= out2) continue;  // most candidates, most of the time
-    const std::uint8_t level = d2 < in2 ? 2 : 1;
+    const std::uint8_t level = d2 < touching2 ? 3 : d2 < in2 ? 2 : 1;
     near_[i] = std::max(near_[i], level);
     near_[j] = std::max(near_[j], level);
     if (d2 < touch2 && !a.engaged && !b.engaged) ++missed_contacts_;  // overlapping unseen
   }
   const int n = bodyCount();
-  if (!c.solver.free_flight) std::fill(near_.begin(), near_.end(), 2);
+  if (!c.solver.free_flight)
+    for (std::uint8_t& level : near_) level = std::max(level, std::uint8_t{2});
   for (int i = 0; i < n; ++i) {
-    if (!state_[i].engaged && near_[i] == 2) engage(i);
+    if (!state_[i].engaged && near_[i] >= 2) engage(i);
     else if (state_[i].engaged && near_[i] == 0) release(i);
+  }
+  // a passive element that touches something rubs against the ground inside Box2D's solver
+  for (int i = shepherds_ + active_; i < n; ++i) setGroundJoint(i, state_[i].engaged && near_[i] == 3);
+}
+
+void World::setGroundJoint(int body, bool on) {
+  b2Joint*& joint = ground_joints_[body];
+  if (on == (joint != nullptr) || config_.passive.mu <= 0) return;
+  if (on) {
+    b2FrictionJointDef jd;
+    jd.bodyA = ground_;
+    jd.bodyB = bodies_[body];
+    jd.localAnchorA.SetZero();
+    jd.localAnchorB.SetZero();
+    jd.maxForce = static_cast<float>(config_.passive.mu * kEnkiGravity * kUnitsPerCm * bodies_[body]->GetMass());
+    jd.maxTorque = 0.0f;  // fixed rotation: the spin's friction is applied here
+    joint = world_->CreateJoint(&jd);
+  } else {
+    world_->DestroyJoint(joint);
+    joint = nullptr;
   }
 }
 
@@ -468,6 +500,8 @@ void World::applyPassiveFriction(double dt) {
   const double dv = c.passive.mu * kEnkiGravity * dt;
   for (int i = robots; i < n; ++i) {
     BodyState& s = state_[i];
+    if (s.omega != 0) s.omega = std::abs(s.omega) <= dv ? 0.0 : s.omega - std::copysign(dv, s.omega);
+    if (ground_joints_[i] != nullptr) continue;  // Box2D's friction joint stops it
     if (s.engaged) {
       const b2Vec2 v = bodies_[i]->GetLinearVelocity();
       s.vx = v.x * kCmPerUnit;
@@ -481,7 +515,6 @@ void World::applyPassiveFriction(double dt) {
       s.vy *= keep;
       if (s.engaged) bodies_[i]->SetLinearVelocity(toBox2d(s.vx, s.vy));
     }
-    if (s.omega != 0) s.omega = std::abs(s.omega) <= dv ? 0.0 : s.omega - std::copysign(dv, s.omega);
   }
 }
 

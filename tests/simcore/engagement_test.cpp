@@ -127,7 +127,7 @@ TEST(FixedScene, TrajectoryHashIsPinned) {
       mix(w.pose(i).heading);
     }
   }
-  EXPECT_EQ(h, 0xae9d20b5b809141dULL) << std::hex << "hash 0x" << h;
+  EXPECT_EQ(h, 0x430d3e7020fb0824ULL) << std::hex << "hash 0x" << h;
 }
 
 }  // namespace

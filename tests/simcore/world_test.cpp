@@ -215,6 +215,25 @@ TEST(Passive, PushedAtEnkisSpeed) {
   EXPECT_GT(w.pose(1).x, w.pose(0).x);  // still in front
 }
 
+// docs/model.md §3: a passive element's ground friction is a Box2D friction joint while it
+// touches something, so it acts inside the contact solve like static friction: a robot
+// creeping into it at 0.1 cm/s (less than mu g dt = 0.245 cm/s per step) cannot shift it,
+// one at 1 cm/s can. Friction applied to the velocity before the solve would let the
+// creeping robot push it along at about its own speed, which loosens gathered herds.
+TEST(Passive, FrictionActsInsideTheContactSolve) {
+  auto pushed = [](double speed_cm_s) {
+    const WorldConfig cfg = quietWorld();
+    World w(cfg, 1, 0, 1, 2);
+    w.setPose(0, {0, 0, 0});
+    w.setPose(1, {7.39, 0, 0});  // touching the robot (0.01 cm of overlap)
+    const double f = speed_cm_s / cfg.max_wheel_speed_cm_s;
+    run(w, uniform(f, f), 2);
+    return w.pose(1).x - 7.39;
+  };
+  EXPECT_LT(std::abs(pushed(0.1)), 0.01);
+  EXPECT_GT(pushed(1.0), 0.5);  // about (1 + mu g dt) / 2 cm/s
+}
+
 TEST(Passive, ReleasedAt10cmPerSecondStopsAfter041s) {
   const WorldConfig cfg = quietWorld();
   World w(cfg, 0, 0, 1, 2);

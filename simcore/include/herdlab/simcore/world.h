@@ -16,6 +16,7 @@
 
 class b2World;
 class b2Body;
+class b2Joint;
 
 namespace herdlab {
 
@@ -109,12 +110,15 @@ class World {
   // kind, element_rank_[i - m]: where element i is in element_order_
   void sortByX();
   void release(int body);
+  void setGroundJoint(int body, bool on);
   double fastestSpeed() const;
 
   const WorldConfig& config_;
   int shepherds_, active_, passive_;
   std::unique_ptr<b2World> world_;
   std::vector<b2Body*> bodies_;
+  b2Body* ground_ = nullptr;           // the ground passive elements rub against
+  std::vector<b2Joint*> ground_joints_;  // per body: its friction joint to the ground, if any
   std::vector<BodyKind> kinds_;
   std::vector<Drive> drive_;
   std::vector<BodyState> state_;
