@@ -412,18 +412,21 @@ Estimate estimate(const ExperimentSpec& spec, int workers, const CostModel& mode
     // a batch of trials ends when its last trial does: never sooner than one trial
     auto batch = [&](long trials, double trial) { return std::max(trial, static_cast<double>(trials) * trial / speed); };
     const double learnt = herdingTrials(static_cast<double>(c.active) / std::max(1, c.active + c.passive));
-    const double per_generation = static_cast<double>(c.population) * c.trials;
+    const long per_generation = static_cast<long>(c.population) * c.trials;
+    // a trial's cost once `rated` trials have been rated: a share of them herds
+    auto trialAfter = [&](double rated) {
+      const double h = std::min(1.0, rated / learnt);
+      return h * herds + (1 - h) * first;
+    };
     double run = 0;
     for (int g = 1; g <= c.generations; ++g) {
-      // the share of generation g's trials that herd: the trials rated before its middle
-      const double h = std::min(1.0, (g - 0.5) * per_generation / learnt);
-      const double trial = h * herds + (1 - h) * first;
-      run += batch(static_cast<long>(c.population) * c.trials, trial);
+      // generation g is costed by the trials rated before its middle
+      const double trial = trialAfter((g - 0.5) * static_cast<double>(per_generation));
+      run += batch(per_generation, trial);
       if (c.evaluatesMeanAfter(g)) run += batch(c.evaluate_trials, trial);
     }
     // the chosen candidates herd as much as the run had learnt to by its end
-    const double h_end = std::min(1.0, c.generations * per_generation / learnt);
-    const double chosen = h_end * herds + (1 - h_end) * first;
+    const double chosen = trialAfter(static_cast<double>(c.generations) * static_cast<double>(per_generation));
     if (c.reevaluationTrials() > 0) run += batch(c.reevaluationTrials(), chosen);
     if (c.post_evaluations > 0) run += batch(c.post_evaluations, chosen);
     wall = c.runs * run;
