@@ -453,7 +453,7 @@ void World::setGroundJoint(int body, bool on) {
     jd.localAnchorA.SetZero();
     jd.localAnchorB.SetZero();
     jd.maxForce = static_cast<float>(config_.passive.mu * kEnkiGravity * kUnitsPerCm * bodies_[body]->GetMass());
-    jd.maxTorque = 0.0f;  // fixed rotation: the spin's friction is applied here
+    jd.maxTorque = 0.0f;  // fixed rotation: the spin's friction is in applyPassiveFriction
     joint = world_->CreateJoint(&jd);
   } else {
     world_->DestroyJoint(joint);

@@ -217,7 +217,7 @@ TEST(Passive, PushedAtEnkisSpeed) {
 
 // docs/model.md §3: a passive element's ground friction is a Box2D friction joint while it
 // touches something, so it acts inside the contact solve like static friction: a robot
-// creeping into it at 0.1 cm/s (less than mu g dt = 0.245 cm/s per step) cannot shift it,
+// creeping into it at 0.1 cm/s (below mu g dt / (1 + e) = 0.135 cm/s) cannot shift it,
 // one at 1 cm/s can. Friction applied to the velocity before the solve would let the
 // creeping robot push it along at about its own speed, which loosens gathered herds.
 TEST(Passive, FrictionActsInsideTheContactSolve) {
@@ -231,7 +231,7 @@ TEST(Passive, FrictionActsInsideTheContactSolve) {
     return w.pose(1).x - 7.39;
   };
   EXPECT_LT(std::abs(pushed(0.1)), 0.01);
-  EXPECT_GT(pushed(1.0), 0.5);  // about (1 + mu g dt) / 2 cm/s
+  EXPECT_GT(pushed(1.0), 0.5);
 }
 
 TEST(Passive, ReleasedAt10cmPerSecondStopsAfter041s) {
