@@ -409,7 +409,8 @@ void World::updateEngagement() {
   const double touch = 2.0 * c.body.radius_cm;
   const double in_pair = touch + gap, out_pair = in_pair + kReleaseCm;
   const double in_goal = c.goal.radius_cm + c.body.radius_cm + gap, out_goal = in_goal + kReleaseCm;
-  // near_: 2 within the engage gap of something, 1 within the release gap, 0 neither
+  // near_: 3 touching something (overlapping, to kTouchMarginCm), 2 within the engage gap of
+  // something, 1 within the release gap, 0 neither
   std::fill(near_.begin(), near_.end(), 0);
   const double in_goal2 = in_goal * in_goal, out_goal2 = out_goal * out_goal;
   const double touch_goal = c.goal.radius_cm + c.body.radius_cm + kTouchMarginCm;
