@@ -14,9 +14,11 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <functional>
 #include <mutex>
+#include <random>
 #include <string>
 #include <thread>
 #include <vector>
@@ -57,10 +59,9 @@ void measure(std::vector<Point>& points, int threads) {
   std::vector<Job> jobs;
   for (std::size_t p = 0; p < points.size(); ++p)
     for (int t = 0; t < points[p].trials; ++t) jobs.push_back({p, t});
-  // the dearest first (most bodies), so that the threads end together
-  std::stable_sort(jobs.begin(), jobs.end(), [&](const Job& a, const Job& b) {
-    return points[a.point].m + points[a.point].n > points[b.point].m + points[b.point].n;
-  });
+  // in a fixed random order: a shared machine's speed drifts over the run, and so scales
+  // every point alike rather than the first-run (largest) points against the last
+  std::shuffle(jobs.begin(), jobs.end(), std::mt19937(20261217));
   const auto& cps = ReferenceAxes::checkpoints();
   for (Point& p : points) p.mean.assign(cps.size(), 0.0);
   std::atomic<std::size_t> next{0};
@@ -88,32 +89,47 @@ void printRow(const Point& p) {
 }
 // The calibration's reference, tied to the table: the calibration trials are timed as
 // calibrate() times them, in rounds interleaved with a few of the table's own points run
-// again (A+P, share 1/2, m 3..10 x n 10..50, all their trials), and scaled by how the
-// table's figures for those points compare with their time now. A machine whose speed
-// drifts (a shared one) then gives the same factor as the table was measured at, whenever
-// the calibration is measured. `table(m, n)` is the table's figure for such a point.
+// again (A+P, share 1/2, m 3..10 x n 10..50 and m 25 x n 100, all their trials), and each
+// is scaled by how the table's figure for the bridge point of its size (the same body
+// count) compares with that point's time now. A machine whose speed drifts (a shared one)
+// then gives the same factor as the table was measured at, whenever the calibration is
+// measured; and a drift that slows large worlds more than small ones (a shared cache)
+// is taken out size by size. `table(m, n)` is the table's figure for such a point.
 void printCalibrationReference(const std::function<double(int m, int n)>& table, int threads) {
   std::vector<Point> bridge;
   for (int m : {3, 5, 10})
     for (int n : {10, 20, 50})
       bridge.push_back({"bridge", WorldConfig{}, m, n, 0.5, CostProfile::kAP, ReferenceAxes::trialsPerPoint(m, n), {}});
+  bridge.push_back({"bridge", WorldConfig{}, 25, 100, 0.5, CostProfile::kAP, ReferenceAxes::trialsPerPoint(25, 100), {}});
+  const std::vector<herdlab::jobs::CalibrationPoint>& points = herdlab::jobs::calibrationPoints();
+  // each calibration point's bridge point: the one with its body count
+  std::vector<std::size_t> of(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const int bodies = points[i].shepherds + points[i].elements;
+    std::size_t best = 0;
+    for (std::size_t b = 1; b < bridge.size(); ++b)
+      if (std::abs(bridge[b].m + bridge[b].n - bodies) < std::abs(bridge[best].m + bridge[best].n - bodies)) best = b;
+    of[i] = best;
+  }
   constexpr int kRounds = 3;
-  std::vector<double> calibration(herdlab::jobs::calibrationPoints().size(), 0.0);
-  double now = 0, then = 0;
+  std::vector<double> calibration(points.size(), 0.0), now(bridge.size(), 0.0), then(bridge.size(), 0.0);
   for (int r = 0; r < kRounds; ++r) {
     const std::vector<double> c = herdlab::jobs::calibrationSeconds();
     for (std::size_t i = 0; i < c.size(); ++i) calibration[i] += c[i] / kRounds;
     measure(bridge, threads);
-    for (const Point& p : bridge) {
-      now += p.mean.back();
-      then += table(p.m, p.n);
+    for (std::size_t b = 0; b < bridge.size(); ++b) {
+      now[b] += bridge[b].mean.back();
+      then[b] += table(bridge[b].m, bridge[b].n);
     }
   }
-  std::fprintf(stderr, "bridge: the table's points take %.3f of the time the table says\n", now / then);
+  for (std::size_t b = 0; b < bridge.size(); ++b)
+    std::fprintf(stderr, "bridge m=%d n=%d: the table's point takes %.3f of the time the table says\n", bridge[b].m,
+                 bridge[b].n, now[b] / then[b]);
   std::printf("// the calibration's trials (calibrationPoints()), as calibrate() runs them, tied to the table\n");
   std::printf("// (bench/cost_table.cpp: printCalibrationReference)\n");
   std::printf("constexpr double kCalibrationReference[] = {");
-  for (std::size_t i = 0; i < calibration.size(); ++i) std::printf("%s%.5g", i ? ", " : "", calibration[i] * then / now);
+  for (std::size_t i = 0; i < calibration.size(); ++i)
+    std::printf("%s%.5g", i ? ", " : "", calibration[i] * then[of[i]] / now[of[i]]);
   std::printf("};\n");
 }
 }  // namespace

@@ -119,16 +119,18 @@ TEST(CostModel, AnEvolutionCostsMoreAsItsCandidatesLearnToHerd) {
   };
   const double first = model.trialSeconds({3, 5, 5, 600, true}), herds = model.trialSeconds({3, 5, 5, 600, false});
   ASSERT_LT(first, herds);
-  // generation 1 of 10 x 2 trials: half its 20 trials rated before its middle
-  EXPECT_NEAR(wallPerTrial(1, 0), first + (herds - first) * 10 / herdingTrials(0.5), 1e-9);
+  // generation 1 of 10 x 2 trials is costed at its middle, half a generation learnt
+  EXPECT_NEAR(wallPerTrial(1, 0), first + (herds - first) * 0.5 / herdingGenerations(2, 0.5), 1e-9);
   // a long evolution is costed nearly as a herding controller's trials
   EXPECT_GT(wallPerTrial(300, 0, 20), 0.9 * herds + 0.1 * first);
   EXPECT_GT(wallPerTrial(20, 0), wallPerTrial(5, 0));
-  // it learns by what it rates: 20 generations of 20 trials per rating herd more than 20 of 2
+  // it learns faster the more trials rate a candidate: 20 generations of 20 trials per rating
+  // herd more than 20 of 2
   EXPECT_GT(wallPerTrial(20, 0, 20), wallPerTrial(20, 0, 2) + 0.2 * (herds - first));
   // fleeing elements are learnt later
-  EXPECT_GT(herdingTrials(1.0), herdingTrials(0.5));
-  EXPECT_EQ(herdingTrials(0.0), herdingTrials(0.5));
+  EXPECT_GT(herdingGenerations(3, 1.0), herdingGenerations(3, 0.0));
+  EXPECT_GT(herdingGenerations(3, 0.0), herdingGenerations(3, 0.5));
+  EXPECT_GT(herdingGenerations(3, 0.5), herdingGenerations(20, 0.5));
   // the mean's ratings (a learning curve) are costed too: 4 ratings of 20 trials (of 400 rated)
   EXPECT_GT((wallPerTrial(20, 5) - wallPerTrial(20, 0)) * 400, 0.999 * 80 * first);
   // the chosen controller's post-evaluation herds as much as the run had learnt to: as A+P
@@ -141,7 +143,7 @@ TEST(CostModel, AnEvolutionCostsMoreAsItsCandidatesLearnToHerd) {
     return (estimate(parseSpec({{"kind", "evolution"}, {"params", params}}), 1, model).wall_s - without) / 100;
   };
   EXPECT_NEAR(postPerTrial(100), herds, 1e-9);
-  EXPECT_LT(postPerTrial(2), first + 0.1 * (herds - first));
+  EXPECT_LT(postPerTrial(1), first + 0.1 * (herds - first));
 }
 
 TEST(CostModel, EstimateAddsTheCellsAndSharesThemOutOverWorkers) {

@@ -91,7 +91,7 @@ const std::vector<int>& ReferenceAxes::checkpoints() {
   static const std::vector<int> v{25, 50, 100, 200, 300, 450, 600, 900, 1200, 1500};
   return v;
 }
-int ReferenceAxes::trialsPerPoint(int shepherds, int elements) { return std::clamp(160 / (shepherds + elements), 2, 12); }
+int ReferenceAxes::trialsPerPoint(int shepherds, int elements) { return std::clamp(320 / (shepherds + elements), 2, 24); }
 
 const std::vector<CostProfile>& ReferenceAxes::worldControllers() {
   static const std::vector<CostProfile> v{CostProfile::kAP, CostProfile::kA, CostProfile::kP};
@@ -395,7 +395,11 @@ CostModel costModelFor(Storage& storage, bool recalibrate) {
   return CostModel(std::move(c));
 }
 
-double herdingTrials(double active_share) { return 6600 * (1 + 2 * std::max(0.0, active_share - 0.5)); }
+double herdingGenerations(int trials_per_rating, double active_share) {
+  const double k = std::max(1, trials_per_rating);
+  const double scenario = 1 + 2 * std::max(0.0, active_share - 0.5) + 0.8 * std::max(0.0, 0.5 - active_share);
+  return 17 * std::sqrt(20 / k) * scenario;
+}
 
 Estimate estimate(const ExperimentSpec& spec, int workers, const CostModel& model) {
   Estimate e;
@@ -411,22 +415,22 @@ Estimate estimate(const ExperimentSpec& spec, int workers, const CostModel& mode
     const double first = model.trialSeconds(candidate), herds = model.trialSeconds(herding);
     // a batch of trials ends when its last trial does: never sooner than one trial
     auto batch = [&](long trials, double trial) { return std::max(trial, static_cast<double>(trials) * trial / speed); };
-    const double learnt = herdingTrials(static_cast<double>(c.active) / std::max(1, c.active + c.passive));
+    const double learnt = herdingGenerations(c.trials, static_cast<double>(c.active) / std::max(1, c.active + c.passive));
     const long per_generation = static_cast<long>(c.population) * c.trials;
-    // a trial's cost once `rated` trials have been rated: a share of them herds
-    auto trialAfter = [&](double rated) {
-      const double h = std::min(1.0, rated / learnt);
+    // a trial's cost after `generations` generations: a share of them herds
+    auto trialAfter = [&](double generations) {
+      const double h = std::min(1.0, generations / learnt);
       return h * herds + (1 - h) * first;
     };
     double run = 0;
     for (int g = 1; g <= c.generations; ++g) {
-      // generation g is costed by the trials rated before its middle
-      const double trial = trialAfter((g - 0.5) * static_cast<double>(per_generation));
+      // generation g is costed at its middle
+      const double trial = trialAfter(g - 0.5);
       run += batch(per_generation, trial);
       if (c.evaluatesMeanAfter(g)) run += batch(c.evaluate_trials, trial);
     }
     // the chosen candidates herd as much as the run had learnt to by its end
-    const double chosen = trialAfter(static_cast<double>(c.generations) * static_cast<double>(per_generation));
+    const double chosen = trialAfter(c.generations);
     if (c.reevaluationTrials() > 0) run += batch(c.reevaluationTrials(), chosen);
     if (c.post_evaluations > 0) run += batch(c.post_evaluations, chosen);
     wall = c.runs * run;

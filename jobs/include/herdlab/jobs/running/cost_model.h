@@ -108,16 +108,19 @@ CostModel costModelFor(Storage& storage, bool recalibrate = false);
 // per process.
 CostModel costModelHere();
 
-// An evolution's candidates herd more as CMA-ES learns, and how fast it learns depends on
-// how much it has rated, not on the generation's number: with 20 trials per rating and
-// λ = 20 the candidates cost as much as A+P's trials by generation 17, with 3 trials and
-// λ = 10 they hardly herd by generation 20. So the share of a generation's trials costed
-// as a herding controller's (A+P) rather than a first generation's is the trials rated
-// before it, over this many: 6,600, up to twice that as the active share goes from one
-// half to all (fleeing elements are learnt later). Fitted to a 40-generation run with the
-// published trial settings (docs/reproduction.md) and checked on the quick presets
-// (bench/estimate_accuracy.sh).
-double herdingTrials(double active_share);
+// An evolution's candidates herd more as CMA-ES learns, and the learning is counted in
+// generations, faster the more trials rate each candidate: with 20 trials per rating the
+// candidates cost as much as A+P's trials by generation 17 (a 40-generation run with the
+// published settings, docs/reproduction.md); with 3 (24 runs of 20 or 40 generations, λ 10
+// and 20, three scenarios) they had gone a fifth of the way by generation 11 and two
+// fifths by generation 30, whatever λ. So generation g's trials are costed as a share
+// min(1, (g - 1/2) / G) of A+P's and the rest as a first generation's, with
+// G = 17 sqrt(20 / trials) generations, up to twice that as the active share goes from one
+// half to all and 1.4 times with passive elements only (fleeing elements are learnt
+// later, pushing ones a little later). Between runs of the same spec the share varies a
+// lot (its standard deviation over a run is 0.2-0.3), so one short run may cost a third
+// more or less than estimated; the mean over runs is what this predicts.
+double herdingGenerations(int trials_per_rating, double active_share);
 
 // Expected wall time of the experiment on `workers` workers of this machine.
 Estimate estimate(const ExperimentSpec& spec, int workers, const CostModel& model);
