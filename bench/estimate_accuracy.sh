@@ -29,7 +29,7 @@ JSON
 cat >"$out/spread.json" <<'JSON'
 {"kind": "generalization", "name": "P, passive and combined, m 5", "seed": 3,
  "params": {"controllers": ["P"], "scenarios": ["passive", "combined"], "shepherds": [5], "elements": [20, 80],
-            "trials": 4, "duration": 1500}}
+            "trials": 10, "duration": 1500}}
 JSON
 specs=()
 for name in evolution-A evolution-P evolution-AP generalization ratio speed noise; do specs+=("presets/quick/$name.json"); done
