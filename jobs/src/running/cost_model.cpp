@@ -339,17 +339,20 @@ std::string binaryId() {
 }
 
 const std::vector<CalibrationPoint>& calibrationPoints() {
-  // about a third of a second of CPU each time: a small, a middling and a crowded world
-  static const std::vector<CalibrationPoint> v{{3, 10, 300}, {10, 50, 150}, {25, 100, 60}};
+  // a small world to the end of a long trial (0.4 s of CPU), a middling and a crowded one
+  // well into theirs (0.3 and 0.2 s): long enough that their elements are gathered and
+  // touch, as in the trials they stand for (short ones, with the elements still spread,
+  // had followed the machine's speed differently from the runs they were to predict)
+  static const std::vector<CalibrationPoint> v{{3, 10, 1500}, {10, 50, 300}, {25, 100, 100}};
   return v;
 }
 
 std::vector<double> calibrationSeconds() {
   const std::vector<CalibrationPoint>& points = calibrationPoints();
   // the same trials as the reference's, so the same work: only the machine differs. Each
-  // is run twice and the faster run kept: a run that another process disturbed is slower,
-  // never faster
-  constexpr int kRepeats = 2;
+  // is run once: a trial of a few tenths of a second averages over the moments of a shared
+  // machine, as the runs it predicts do
+  constexpr int kRepeats = 1;
   const int count = static_cast<int>(points.size());
   std::vector<double> runs(points.size() * kRepeats);
   onThreads(2, count * kRepeats, [&](int k) {
@@ -398,7 +401,7 @@ CostModel costModelFor(Storage& storage, bool recalibrate) {
 double herdingGenerations(int trials_per_rating, double active_share) {
   const double k = std::max(1, trials_per_rating);
   const double scenario = 1 + 2 * std::max(0.0, active_share - 0.5) + 0.8 * std::max(0.0, 0.5 - active_share);
-  return 17 * std::sqrt(20 / k) * scenario;
+  return 17 * std::pow(20 / k, 0.4) * scenario;
 }
 
 Estimate estimate(const ExperimentSpec& spec, int workers, const CostModel& model) {

@@ -111,15 +111,15 @@ CostModel costModelHere();
 // An evolution's candidates herd more as CMA-ES learns, and the learning is counted in
 // generations, faster the more trials rate each candidate: with 20 trials per rating the
 // candidates cost as much as A+P's trials by generation 17 (a 40-generation run with the
-// published settings, docs/reproduction.md); with 3 (24 runs of 20 or 40 generations, λ 10
-// and 20, three scenarios) they had gone a fifth of the way by generation 11 and two
-// fifths by generation 30, whatever λ. So generation g's trials are costed as a share
-// min(1, (g - 1/2) / G) of A+P's and the rest as a first generation's, with
-// G = 17 sqrt(20 / trials) generations, up to twice that as the active share goes from one
-// half to all and 1.4 times with passive elements only (fleeing elements are learnt
-// later, pushing ones a little later). Between runs of the same spec the share varies a
-// lot (its standard deviation over a run is 0.2-0.3), so one short run may cost a third
-// more or less than estimated; the mean over runs is what this predicts.
+// published settings, docs/reproduction.md); with 3, 24 runs (20 or 40 generations, λ 10
+// and 20, three scenarios) had gone on average 0.29 of the way over their first 20
+// generations with both kinds of elements, 0.21 with passive ones only and 0.15 with
+// active ones only. So generation g's trials are costed as a share min(1, (g - 1/2) / G)
+// of A+P's and the rest as a first generation's, with G = 17 (20 / trials)^0.4
+// generations (36 for 3 trials), 1.4 times that with passive elements only and up to
+// twice that as the active share goes from one half to all. Between runs of one spec the
+// share varies a lot (its standard deviation over 20 generations is about 0.15, a fifth
+// of a quick run's cost): this is the mean over runs.
 double herdingGenerations(int trials_per_rating, double active_share);
 
 // Expected wall time of the experiment on `workers` workers of this machine.
