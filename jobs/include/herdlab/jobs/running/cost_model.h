@@ -15,7 +15,7 @@
 //   and the active elements' speed change a trial's cost, per controller and active
 //   share, measured at m = 3, n = 10 (the size of the noise and speed analyses) and
 //   applied at any size;
-// - a calibration of this machine: a few short trials of a few sizes, timed here and
+// - a calibration of this machine: one long trial of each of three sizes, timed here and
 //   divided by the reference's figures for the same trials. It is measured once per
 //   machine and binary, stored in the database (table calibrations) and re-measured by
 //   `herdlab calibrate` or when either changes.
@@ -95,7 +95,7 @@ struct CalibrationPoint {
 };
 const std::vector<CalibrationPoint>& calibrationPoints();
 // CPU seconds here of each calibration trial, measured as calibrate() does (two threads,
-// each trial twice, the faster kept); bench/cost_table measures the reference this way.
+// each trial once); bench/cost_table measures the reference this way.
 std::vector<double> calibrationSeconds();
 
 // Runs the calibration trials here, twice each, keeping the faster (about 0.7 s of CPU).
