@@ -8,8 +8,8 @@
 //   at each active speed.
 //   build/bench/cost_table [THREADS] > jobs/src/running/cost_reference.inc
 //   build/bench/cost_table --calibration-only   (the last line alone, tied to the table
-//                                                compiled in: about 2 min)
-// About 27 min of CPU (14 min on two cores); measured on an otherwise idle machine (it times thread CPU, so a
+//                                                compiled in: about 3 min)
+// About 50 min of CPU (26 min on two cores); measured on an otherwise idle machine (it times thread CPU, so a
 // busy one inflates it less than wall time would).
 #include <algorithm>
 #include <atomic>
@@ -59,8 +59,9 @@ void measure(std::vector<Point>& points, int threads) {
   std::vector<Job> jobs;
   for (std::size_t p = 0; p < points.size(); ++p)
     for (int t = 0; t < points[p].trials; ++t) jobs.push_back({p, t});
-  // in a fixed random order: a shared machine's speed drifts over the run, and so scales
-  // every point alike rather than the first-run (largest) points against the last
+  // in a fixed random order (fixed for one standard library): a drift in a shared
+  // machine's speed over the run then affects every point alike, rather than the points
+  // run first (before, the largest) against those run last
   std::shuffle(jobs.begin(), jobs.end(), std::mt19937(20261217));
   const auto& cps = ReferenceAxes::checkpoints();
   for (Point& p : points) p.mean.assign(cps.size(), 0.0);
@@ -102,14 +103,18 @@ void printCalibrationReference(const std::function<double(int m, int n)>& table,
       bridge.push_back({"bridge", WorldConfig{}, m, n, 0.5, CostProfile::kAP, ReferenceAxes::trialsPerPoint(m, n), {}});
   bridge.push_back({"bridge", WorldConfig{}, 25, 100, 0.5, CostProfile::kAP, ReferenceAxes::trialsPerPoint(25, 100), {}});
   const std::vector<herdlab::jobs::CalibrationPoint>& points = herdlab::jobs::calibrationPoints();
-  // each calibration point's bridge point: the one with its body count
+  // each calibration point's bridge point: the one of its size (m and n)
   std::vector<std::size_t> of(points.size());
   for (std::size_t i = 0; i < points.size(); ++i) {
-    const int bodies = points[i].shepherds + points[i].elements;
-    std::size_t best = 0;
-    for (std::size_t b = 1; b < bridge.size(); ++b)
-      if (std::abs(bridge[b].m + bridge[b].n - bodies) < std::abs(bridge[best].m + bridge[best].n - bodies)) best = b;
-    of[i] = best;
+    const auto it = std::find_if(bridge.begin(), bridge.end(), [&](const Point& b) {
+      return b.m == points[i].shepherds && b.n == points[i].elements;
+    });
+    if (it == bridge.end()) {
+      std::fprintf(stderr, "cost_table: no bridge point for the calibration point m=%d n=%d\n", points[i].shepherds,
+                   points[i].elements);
+      std::exit(1);
+    }
+    of[i] = static_cast<std::size_t>(it - bridge.begin());
   }
   constexpr int kRounds = 3;
   std::vector<double> calibration(points.size(), 0.0), now(bridge.size(), 0.0), then(bridge.size(), 0.0);
@@ -122,6 +127,11 @@ void printCalibrationReference(const std::function<double(int m, int n)>& table,
       then[b] += table(bridge[b].m, bridge[b].n);
     }
   }
+  for (std::size_t b = 0; b < bridge.size(); ++b)
+    if (!(then[b] > 0)) {
+      std::fprintf(stderr, "cost_table: the table has no figure for the bridge point m=%d n=%d\n", bridge[b].m, bridge[b].n);
+      std::exit(1);
+    }
   for (std::size_t b = 0; b < bridge.size(); ++b)
     std::fprintf(stderr, "bridge m=%d n=%d: the table's point takes %.3f of the time the table says\n", bridge[b].m,
                  bridge[b].n, now[b] / then[b]);

@@ -3,7 +3,7 @@
 # seven quick presets and two generalization sweeps (crowded worlds), each estimated and
 # then run with 2 threads into a fresh database (the calibration is measured first, by
 # herdlab calibrate, and every estimate uses it). Prints a Markdown table:
-#   bash bench/estimate_accuracy.sh [OUT_DIR] [REPS]   (about 15 min on 2 idle cores)
+#   bash bench/estimate_accuracy.sh [OUT_DIR] [REPS]   (about 18 min on 2 idle cores)
 # Each spec is run REPS times (default 3), each time into a copy of the calibrated
 # database, and "actual" is the median wall time with the fastest and slowest run: here a
 # run of under a minute varies by up to a fifth from one run to the next, the same trials.

@@ -127,10 +127,19 @@ TEST(CostModel, AnEvolutionCostsMoreAsItsCandidatesLearnToHerd) {
   // it learns faster the more trials rate a candidate: 20 generations of 20 trials per rating
   // herd more than 20 of 2
   EXPECT_GT(wallPerTrial(20, 0, 20), wallPerTrial(20, 0, 2) + 0.2 * (herds - first));
-  // fleeing elements are learnt later
-  EXPECT_GT(herdingGenerations(3, 1.0), herdingGenerations(3, 0.0));
-  EXPECT_GT(herdingGenerations(3, 0.0), herdingGenerations(3, 0.5));
-  EXPECT_GT(herdingGenerations(3, 0.5), herdingGenerations(20, 0.5));
+  // the fit: 17 generations with the published 20 trials per rating, 36 with 3
+  EXPECT_NEAR(herdingGenerations(20, 0.5), 17, 1e-9);
+  EXPECT_NEAR(herdingGenerations(3, 0.5), 36.3, 0.1);
+  // fleeing elements are learnt later (twice as late), pushed ones a little later (1.4x)
+  EXPECT_NEAR(herdingGenerations(3, 1.0) / herdingGenerations(3, 0.5), 2.0, 1e-9);
+  EXPECT_NEAR(herdingGenerations(3, 0.0) / herdingGenerations(3, 0.5), 1.4, 1e-9);
+  // and the estimate uses the spec's own share: a passive-only evolution's first generation
+  const double passive_first = model.trialSeconds({3, 0, 10, 600, true}),
+               passive_herds = model.trialSeconds({3, 0, 10, 600, false});
+  json passive = {{"generations", 1}, {"population", 10}, {"trials", 2}, {"duration", 600}, {"runs", 1},
+                  {"post_evaluations", 0}, {"scenario", "passive"}};
+  EXPECT_NEAR(estimate(parseSpec({{"kind", "evolution"}, {"params", passive}}), 1, model).wall_s / 20,
+              passive_first + (passive_herds - passive_first) * 0.5 / herdingGenerations(2, 0.0), 1e-9);
   // the mean's ratings (a learning curve) are costed too: 4 ratings of 20 trials (of 400 rated)
   EXPECT_GT((wallPerTrial(20, 5) - wallPerTrial(20, 0)) * 400, 0.999 * 80 * first);
   // the chosen controller's post-evaluation herds as much as the run had learnt to: as A+P
@@ -143,6 +152,7 @@ TEST(CostModel, AnEvolutionCostsMoreAsItsCandidatesLearnToHerd) {
     return (estimate(parseSpec({{"kind", "evolution"}, {"params", params}}), 1, model).wall_s - without) / 100;
   };
   EXPECT_NEAR(postPerTrial(100), herds, 1e-9);
+  EXPECT_NEAR(postPerTrial(1), first + (herds - first) / herdingGenerations(20, 0.5), 1e-9);
   EXPECT_LT(postPerTrial(1), first + 0.1 * (herds - first));
 }
 

@@ -352,16 +352,12 @@ std::vector<double> calibrationSeconds() {
   // the same trials as the reference's, so the same work: only the machine differs. Each
   // is run once: a trial of a few tenths of a second averages over the moments of a shared
   // machine, as the runs it predicts do
-  constexpr int kRepeats = 1;
-  const int count = static_cast<int>(points.size());
-  std::vector<double> runs(points.size() * kRepeats);
-  onThreads(2, count * kRepeats, [&](int k) {
-    const CalibrationPoint& p = points[static_cast<std::size_t>(k % count)];
-    runs[static_cast<std::size_t>(k)] =
+  std::vector<double> seconds(points.size());
+  onThreads(2, static_cast<int>(points.size()), [&](int k) {
+    const CalibrationPoint& p = points[static_cast<std::size_t>(k)];
+    seconds[static_cast<std::size_t>(k)] =
         trialCostProfile(WorldConfig{}, referenceSetup(p.shepherds, p.elements, 0.5, CostProfile::kAP, 0), {p.checkpoint}).back();
   });
-  std::vector<double> seconds(points.size(), 1e300);
-  for (std::size_t k = 0; k < runs.size(); ++k) seconds[k % points.size()] = std::min(seconds[k % points.size()], runs[k]);
   return seconds;
 }
 
@@ -371,6 +367,8 @@ Calibration calibrate() {
   c.binary = binaryId();
   c.measured_at = Storage::now();
   const std::vector<CalibrationPoint>& points = calibrationPoints();
+  if (points.size() != std::size(kCalibrationReference))
+    throw std::logic_error("the calibration's reference is for other points: run build/bench/cost_table --calibration-only");
   const std::vector<double> seconds = calibrationSeconds();
   for (std::size_t i = 0; i < points.size(); ++i) {
     c.bodies.push_back(points[i].shepherds + points[i].elements);
