@@ -31,6 +31,10 @@ elseif(HERDLAB_SANITIZE STREQUAL "address")
 elseif(NOT HERDLAB_SANITIZE STREQUAL "")
   message(FATAL_ERROR "HERDLAB_SANITIZE must be thread, address or empty, not '${HERDLAB_SANITIZE}'")
 endif()
+if(HERDLAB_SANITIZE)
+  # the calibration runs one round (jobs/running/cost_model.h: kCalibrationRounds)
+  add_compile_definitions(HERDLAB_SANITIZED)
+endif()
 
 if(HERDLAB_FUZZ)
   # coverage and sanitizers for every library the fuzz targets reach

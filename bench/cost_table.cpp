@@ -91,8 +91,8 @@ void printRow(const Point& p) {
 // The calibration's reference, tied to the table: the calibration trials are timed as
 // calibrate() times them, in rounds interleaved with a few of the table's own points run
 // again (A+P, share 1/2, m 3..10 x n 10..50 and m 25 x n 100, all their trials), and each
-// is scaled by how the table's figure for the bridge point of its size (the same body
-// count) compares with that point's time now. A machine whose speed drifts (a shared one)
+// is scaled by how the table's figure for the bridge point of its m and n compares with
+// that point's time now. A machine whose speed drifts (a shared one)
 // then gives the same factor as the table was measured at, whenever the calibration is
 // measured; and a drift that slows large worlds more than small ones (a shared cache)
 // is taken out size by size. `table(m, n)` is the table's figure for such a point.
@@ -117,24 +117,23 @@ void printCalibrationReference(const std::function<double(int m, int n)>& table,
     of[i] = static_cast<std::size_t>(it - bridge.begin());
   }
   constexpr int kRounds = 3;
-  std::vector<double> calibration(points.size(), 0.0), now(bridge.size(), 0.0), then(bridge.size(), 0.0);
+  std::vector<double> calibration(points.size(), 0.0), now(bridge.size(), 0.0);
   for (int r = 0; r < kRounds; ++r) {
     const std::vector<double> c = herdlab::jobs::calibrationSeconds();
     for (std::size_t i = 0; i < c.size(); ++i) calibration[i] += c[i] / kRounds;
     measure(bridge, threads);
-    for (std::size_t b = 0; b < bridge.size(); ++b) {
-      now[b] += bridge[b].mean.back();
-      then[b] += table(bridge[b].m, bridge[b].n);
-    }
+    for (std::size_t b = 0; b < bridge.size(); ++b) now[b] += bridge[b].mean.back() / kRounds;
   }
-  for (std::size_t b = 0; b < bridge.size(); ++b)
+  std::vector<double> then(bridge.size());
+  for (std::size_t b = 0; b < bridge.size(); ++b) {
+    then[b] = table(bridge[b].m, bridge[b].n);
     if (!(then[b] > 0)) {
       std::fprintf(stderr, "cost_table: the table has no figure for the bridge point m=%d n=%d\n", bridge[b].m, bridge[b].n);
       std::exit(1);
     }
-  for (std::size_t b = 0; b < bridge.size(); ++b)
     std::fprintf(stderr, "bridge m=%d n=%d: the table's point takes %.3f of the time the table says\n", bridge[b].m,
                  bridge[b].n, now[b] / then[b]);
+  }
   std::printf("// the calibration's trials (calibrationPoints()), as calibrate() runs them, tied to the table\n");
   std::printf("// (bench/cost_table.cpp: printCalibrationReference)\n");
   std::printf("constexpr double kCalibrationReference[] = {");

@@ -9,7 +9,12 @@
 # run of under a minute varies by up to a fifth from one run to the next, the same trials.
 # "error" is estimate / median actual - 1. "cpu error" compares instead the estimated CPU
 # time (estimate x threads x the two-worker efficiency) with the median CPU time the runs
-# took, which a busy machine distorts far less than wall time.
+# took, which a busy machine distorts far less than wall time. "machine" is this machine's
+# speed while the spec ran against its speed when calibrated: before each run and after the
+# last, `herdlab calibrate` measures again (into a scratch database), and the column gives
+# the mean of those factors over the first calibration's (all three sizes averaged); above 1
+# the machine was slower than at the calibration. "adjusted" is the error with the estimate
+# scaled by that ratio: what is left of the error once the machine's drift is taken out.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 herdlab="${HERDLAB_BIN:-$PWD/build/herdlab}"
@@ -20,6 +25,10 @@ mkdir -p "$out"
 db="$out/estimate.db"
 rm -f "$db"*
 "$herdlab" calibrate --db "$db" >"$out/calibration.json" 2>/dev/null
+# the mean of a calibration's factors (its JSON on stdin)
+factors_mean() { python3 -c 'import json, sys; f = json.load(sys.stdin)["factors"]; print(sum(f) / len(f))'; }
+calibrated=$(factors_mean <"$out/calibration.json")
+probe() { rm -f "$out/probe.db"*; "$herdlab" calibrate --db "$out/probe.db" 2>/dev/null | factors_mean >>"$out/probes.txt"; }
 
 cat >"$out/crowded.json" <<'JSON'
 {"kind": "generalization", "name": "crowded sweep", "seed": 3,
@@ -35,8 +44,8 @@ specs=()
 for name in evolution-A evolution-P evolution-AP generalization ratio speed noise; do specs+=("presets/quick/$name.json"); done
 specs+=("$out/crowded.json" "$out/spread.json")
 
-echo "| spec | trials | estimate | actual, median of $reps (min–max) | error | cpu error |"
-echo "|---|---|---|---|---|---|"
+echo "| spec | trials | estimate | actual, median of $reps (min–max) | error | cpu error | machine | adjusted |"
+echo "|---|---|---|---|---|---|---|---|"
 eff=$(grep -o '"two_worker_efficiency": [0-9.]*' "$out/calibration.json" | awk '{print $2}')
 # median of a column of numbers
 median() { sort -g | awk '{a[NR] = $1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
@@ -46,17 +55,21 @@ for spec in "${specs[@]}"; do
   trials=$(echo "$est" | grep -o '"trials": [0-9]*' | awk '{print $2}')
   # wall and CPU seconds of each run, each into a fresh copy of the calibrated database
   : >"$out/times.txt"
+  : >"$out/probes.txt"
   for ((r = 0; r < reps; r++)); do
+    probe
     cp "$db" "$out/rep.db"
     /usr/bin/time -f "%e %U %S" -o "$out/time.txt" "$herdlab" run "$spec" --threads 2 --db "$out/rep.db" >/dev/null 2>"$out/run.log"
     cat "$out/time.txt" >>"$out/times.txt"
     rm -f "$out/rep.db"*
   done
+  probe
+  machine=$(awk -v c="$calibrated" '{s += $1} END {print s / NR / c}' "$out/probes.txt")
   wall=$(awk '{print $1}' "$out/times.txt" | median)
   cpu=$(awk '{print $2 + $3}' "$out/times.txt" | median)
   lo=$(awk '{print $1}' "$out/times.txt" | sort -g | head -1)
   hi=$(awk '{print $1}' "$out/times.txt" | sort -g | tail -1)
-  awk -v s="$(basename "$spec")" -v n="$trials" -v e="$wall_est" -v w="$wall" -v c="$cpu" -v lo="$lo" -v hi="$hi" -v f="$eff" 'BEGIN {
-    printf "| `%s` | %d | %.1f s | %.1f s (%.1f–%.1f) | %+.0f %% | %+.0f %% |\n", s, n, e, w, lo, hi, 100 * (e / w - 1), 100 * (e * 2 * f / c - 1)
+  awk -v s="$(basename "$spec")" -v n="$trials" -v e="$wall_est" -v w="$wall" -v c="$cpu" -v lo="$lo" -v hi="$hi" -v f="$eff" -v m="$machine" 'BEGIN {
+    printf "| `%s` | %d | %.1f s | %.1f s (%.1f–%.1f) | %+.0f %% | %+.0f %% | %.2f | %+.0f %% |\n", s, n, e, w, lo, hi, 100 * (e / w - 1), 100 * (e * 2 * f / c - 1), m, 100 * (e * m / w - 1)
   }'
 done

@@ -38,7 +38,7 @@ int runCalibrate(const CalibrateFlags& f) {
 
 std::function<int()> addCalibrateCommand(CLI::App& app) {
   auto f = std::make_shared<CalibrateFlags>();
-  CLI::App* cmd = app.add_subcommand("calibrate", "Measure this machine's speed for estimates (about a second) and store it in the database");
+  CLI::App* cmd = app.add_subcommand("calibrate", "Measure this machine's speed for estimates (about 2 s) and store it in the database");
   cmd->add_option("--db", f->db, "SQLite database to store it in (created if missing)")->capture_default_str();
   return [f] { return runCalibrate(*f); };
 }

@@ -349,15 +349,25 @@ const std::vector<CalibrationPoint>& calibrationPoints() {
 
 std::vector<double> calibrationSeconds() {
   const std::vector<CalibrationPoint>& points = calibrationPoints();
-  // the same trials as the reference's, so the same work: only the machine differs. Each
-  // is run once: a trial of a few tenths of a second averages over the moments of a shared
-  // machine, as the runs it predicts do
-  std::vector<double> seconds(points.size());
-  onThreads(2, static_cast<int>(points.size()), [&](int k) {
-    const CalibrationPoint& p = points[static_cast<std::size_t>(k)];
-    seconds[static_cast<std::size_t>(k)] =
-        trialCostProfile(WorldConfig{}, referenceSetup(p.shepherds, p.elements, 0.5, CostProfile::kAP, 0), {p.checkpoint}).back();
-  });
+  // The same trials as the reference's, so the same work: only the machine differs. Each
+  // runs on both threads at once, as a run's trials do, and counts as the mean of the two:
+  // the two cores of a virtual machine need not be equally fast (on the development
+  // machine, with both busy, the same trial takes 0.37 s on one and 0.44 s on the other,
+  // whichever thread lands where), so one trial on one thread measured one core of the two.
+  // Round after round, the median of the rounds is kept.
+  std::vector<double> seconds;
+  for (const CalibrationPoint& p : points) {
+    const TrialSetup setup = referenceSetup(p.shepherds, p.elements, 0.5, CostProfile::kAP, 0);
+    std::vector<double> rounds;
+    for (int r = 0; r < kCalibrationRounds; ++r) {
+      double both[2] = {0, 0};
+      onThreads(2, 2, [&](int k) { both[k] = trialCostProfile(WorldConfig{}, setup, {p.checkpoint}).back(); });
+      rounds.push_back((both[0] + both[1]) / 2);
+    }
+    std::sort(rounds.begin(), rounds.end());
+    const std::size_t mid = rounds.size() / 2;
+    seconds.push_back(rounds.size() % 2 ? rounds[mid] : (rounds[mid - 1] + rounds[mid]) / 2);
+  }
   return seconds;
 }
 

@@ -618,4 +618,4 @@ constexpr double kSpeedReference[3][2][6][kCheckpoints] = {
 };
 // the calibration's trials (calibrationPoints()), as calibrate() runs them, tied to the table
 // (bench/cost_table.cpp: printCalibrationReference)
-constexpr double kCalibrationReference[] = {0.39532, 0.34128, 0.20546};
+constexpr double kCalibrationReference[] = {0.41914, 0.33821, 0.21323};

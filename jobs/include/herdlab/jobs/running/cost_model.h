@@ -15,10 +15,10 @@
 //   and the active elements' speed change a trial's cost, per controller and active
 //   share, measured at m = 3, n = 10 (the size of the noise and speed analyses) and
 //   applied at any size;
-// - a calibration of this machine: one long trial of each of three sizes, timed here and
-//   divided by the reference's figures for the same trials. It is measured once per
-//   machine and binary, stored in the database (table calibrations) and re-measured by
-//   `herdlab calibrate` or when either changes.
+// - a calibration of this machine: one long trial of each of three sizes, timed here (on
+//   both cores at once, in two rounds) and divided by the reference's figures for the same
+//   trials. It is measured once per machine and binary, stored in the database (table
+//   calibrations) and re-measured by `herdlab calibrate` or when either changes.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -94,12 +94,19 @@ struct CalibrationPoint {
   int shepherds, elements, checkpoint;
 };
 const std::vector<CalibrationPoint>& calibrationPoints();
-// CPU seconds here of each calibration trial, measured as calibrate() does (two threads,
-// each trial once); bench/cost_table measures the reference this way.
+// How many rounds calibrate() runs each calibration trial in, on two threads at once (it
+// keeps the median of the rounds' means). One in sanitizer builds, whose estimates time the
+// sanitizer's instrumentation and whose tests check memory and thread safety.
+#ifdef HERDLAB_SANITIZED
+constexpr int kCalibrationRounds = 1;
+#else
+constexpr int kCalibrationRounds = 2;
+#endif
+// CPU seconds here of each calibration trial, measured as calibrate() does;
+// bench/cost_table measures the reference this way.
 std::vector<double> calibrationSeconds();
 
-// Runs the calibration trials here, once each (about 0.9 s of CPU, half a second on two
-// threads).
+// Runs the calibration trials here (about 3.6 s of CPU, 1.8 s on two threads).
 Calibration calibrate();
 
 // The model for this machine and binary: from the database, or calibrated now and stored
