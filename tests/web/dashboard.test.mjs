@@ -82,6 +82,14 @@ test('tiny experiments of each kind end with their plots drawn', async () => {
   ];
   for (const [kind, fill, panels] of cases) {
     await submitQuick(page, kind, fill);
+    // the estimate beside what it took, and its error only for a run of 1 s or more
+    const id = new URL(page.url().replace('#/', '')).searchParams.get('id');
+    const stored = await (await fetch(`${base}/experiments/${id}`)).json();
+    await page.waitForFunction(() => /took/.test(document.querySelector('#x-cost')?.textContent || ''));
+    const cost = await page.textContent('#x-cost');
+    assert.match(cost, /^estimated .* on \d+ workers · took /, cost);
+    if (stored.wall_seconds < 1) assert.doesNotMatch(cost, /%/, `${kind}: ${cost}`);
+    else assert.match(cost, /\(estimate [+−]\d+ %\)/, `${kind}: ${cost}`);
     await page.waitForFunction((n) => document.querySelectorAll('.plot .main-svg').length >= n, panels);
     const n = await page.$$eval('.plot', (ps) => ps.length);
     assert.equal(n, panels, `${kind}: ${n} panels`);

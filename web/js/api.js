@@ -55,6 +55,7 @@ export function plotly() {
 
 export function fmtDuration(s) {
   if (s == null || !isFinite(s)) return '—';
+  if (s > 0 && s < 0.05) return 'under 0.1 s';
   if (s < 60) return `${s.toFixed(s < 10 ? 1 : 0)} s`;
   if (s < 3600) return `${Math.floor(s / 60)} min ${Math.round(s % 60)} s`;
   return `${Math.floor(s / 3600)} h ${Math.round((s % 3600) / 60)} min`;

@@ -138,7 +138,8 @@ export async function experimentView(route) {
     const est = now.estimate && now.estimate.wall_seconds;
     cost.textContent = [est != null ? `estimated ${fmtDuration(est)} on ${now.estimate.workers} workers` : null,
       now.wall_seconds != null ? `${now.status === 'done' ? 'took' : 'ran so far'} ${fmtDuration(now.wall_seconds)}` : null,
-      now.estimate_error != null ? `(estimate ${now.estimate_error >= 0 ? '+' : '−'}${Math.abs(Math.round(100 * now.estimate_error))} %)` : null]
+      // under a second the start-up dominates: no error then (as in /metrics)
+      now.estimate_error != null && now.wall_seconds >= 1 ? `(estimate ${now.estimate_error >= 0 ? '+' : '−'}${Math.abs(Math.round(100 * now.estimate_error))} %)` : null]
       .filter(Boolean).join(' · ');
     drawActions(now);
     draw(e.kind, results, plots, trials);

@@ -1,0 +1,16 @@
+// The dashboard's duration format (web/js/api.js), without a browser.
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { fmtDuration } from '../../web/js/api.js';
+
+test('durations read as seconds, minutes or hours, and a few milliseconds as under 0.1 s', () => {
+  assert.equal(fmtDuration(0.012), 'under 0.1 s');  // not "0.0 s" beside a percentage
+  assert.equal(fmtDuration(0), '0.0 s');
+  assert.equal(fmtDuration(0.06), '0.1 s');
+  assert.equal(fmtDuration(9.94), '9.9 s');
+  assert.equal(fmtDuration(42), '42 s');
+  assert.equal(fmtDuration(125), '2 min 5 s');
+  assert.equal(fmtDuration(7260), '2 h 1 min');
+  assert.equal(fmtDuration(null), '—');
+  assert.equal(fmtDuration(Infinity), '—');
+});
