@@ -3,7 +3,7 @@
 # seven quick presets and two generalization sweeps (crowded worlds), each estimated and
 # then run with 2 threads into a fresh database (the calibration is measured first, by
 # herdlab calibrate, and every estimate uses it). Prints a Markdown table:
-#   bash bench/estimate_accuracy.sh [OUT_DIR] [REPS]   (about 18 min on 2 idle cores)
+#   bash bench/estimate_accuracy.sh [OUT_DIR] [REPS]   (about 20 min on 2 idle cores)
 # Each spec is run REPS times (default 3), each time into a copy of the calibrated
 # database, and "actual" is the median wall time with the fastest and slowest run: here a
 # run of under a minute varies by up to a fifth from one run to the next, the same trials.
@@ -16,10 +16,12 @@
 # the machine was slower than at the calibration. "adjusted" is the error with the estimate
 # scaled by that ratio: what is left of the error once the machine's drift is taken out.
 set -euo pipefail
+# OUT_DIR and HERDLAB_BIN as the caller named them, before the cd
+out="$(realpath -m "${1:-$(mktemp -d)}")"
+[ -z "${HERDLAB_BIN:-}" ] || HERDLAB_BIN="$(realpath -m "$HERDLAB_BIN")"
 cd "$(dirname "$0")/.."
 herdlab="${HERDLAB_BIN:-$PWD/build/herdlab}"
 [ -x "$herdlab" ] || { echo "estimate_accuracy.sh: build this tree first (cmake --build build)" >&2; exit 2; }
-out="${1:-$(mktemp -d)}"
 reps="${2:-3}"
 mkdir -p "$out"
 db="$out/estimate.db"
@@ -73,3 +75,4 @@ for spec in "${specs[@]}"; do
     printf "| `%s` | %d | %.1f s | %.1f s (%.1f–%.1f) | %+.0f %% | %+.0f %% | %.2f | %+.0f %% |\n", s, n, e, w, lo, hi, 100 * (e / w - 1), 100 * (e * 2 * f / c - 1), m, 100 * (e * m / w - 1)
   }'
 done
+rm -f "$out/probe.db"* "$out/probes.txt" "$out/time.txt" "$out/times.txt"

@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <cmath>
 #include <fstream>
 #include <iterator>
@@ -59,18 +58,6 @@ double atDuration(const double (&profile)[kCheckpoints], double duration) {
   if (duration <= cps.front()) return profile[0] * duration / cps.front();
   const auto [i, w] = segment(asDoubles(cps), duration);
   return profile[i] + w * (profile[i + 1] - profile[i]);
-}
-
-// One thing run on `threads` threads: fn(k) for k in [0, count).
-template <typename Fn>
-void onThreads(int threads, int count, Fn fn) {
-  std::atomic<int> next{0};
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t)
-    pool.emplace_back([&] {
-      for (int k; (k = next.fetch_add(1)) < count;) fn(k);
-    });
-  for (std::thread& t : pool) t.join();
 }
 
 }  // namespace
@@ -354,15 +341,19 @@ std::vector<double> calibrationSeconds() {
   // the two cores of a virtual machine need not be equally fast (on the development
   // machine, with both busy, the same trial takes 0.37 s on one and 0.44 s on the other,
   // whichever thread lands where), so one trial on one thread measured one core of the two.
-  // Round after round, the median of the rounds is kept.
+  // Round after round, the median of the rounds is kept (with two, their mean).
   std::vector<double> seconds;
   for (const CalibrationPoint& p : points) {
     const TrialSetup setup = referenceSetup(p.shepherds, p.elements, 0.5, CostProfile::kAP, 0);
     std::vector<double> rounds;
     for (int r = 0; r < kCalibrationRounds; ++r) {
+      // one copy per thread, whenever each thread starts
+      const int to = std::max(1, p.checkpoint / kCalibrationShortening);
       double both[2] = {0, 0};
-      onThreads(2, 2, [&](int k) { both[k] = trialCostProfile(WorldConfig{}, setup, {p.checkpoint}).back(); });
-      rounds.push_back((both[0] + both[1]) / 2);
+      std::thread other([&] { both[1] = trialCostProfile(WorldConfig{}, setup, {to}).back(); });
+      both[0] = trialCostProfile(WorldConfig{}, setup, {to}).back();
+      other.join();
+      rounds.push_back((both[0] + both[1]) / 2 * kCalibrationShortening);
     }
     std::sort(rounds.begin(), rounds.end());
     const std::size_t mid = rounds.size() / 2;

@@ -95,18 +95,24 @@ struct CalibrationPoint {
 };
 const std::vector<CalibrationPoint>& calibrationPoints();
 // How many rounds calibrate() runs each calibration trial in, on two threads at once (it
-// keeps the median of the rounds' means). One in sanitizer builds, whose estimates time the
-// sanitizer's instrumentation and whose tests check memory and thread safety.
+// keeps the median of the rounds' means: with two rounds, the mean of all four runs), and
+// what share of its checkpoint each trial runs to (its time then counts as the whole
+// trial's). Sanitizer and fuzz builds (HERDLAB_SANITIZED), whose estimates time the
+// instrumentation and whose tests check memory and thread safety, calibrate in one round
+// of trials a fifth as long: it is the same code, and no test waits ten sanitized seconds
+// for a first estimate.
 #ifdef HERDLAB_SANITIZED
 constexpr int kCalibrationRounds = 1;
+constexpr int kCalibrationShortening = 5;
 #else
 constexpr int kCalibrationRounds = 2;
+constexpr int kCalibrationShortening = 1;
 #endif
 // CPU seconds here of each calibration trial, measured as calibrate() does;
 // bench/cost_table measures the reference this way.
 std::vector<double> calibrationSeconds();
 
-// Runs the calibration trials here (about 3.6 s of CPU, 1.8 s on two threads).
+// Runs the calibration trials here (about 4 s of CPU, 2 s on two threads).
 Calibration calibrate();
 
 // The model for this machine and binary: from the database, or calibrated now and stored

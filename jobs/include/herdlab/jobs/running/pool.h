@@ -64,7 +64,7 @@ class Pool {
   // Stored controllers for spec parsing (presets included).
   ControllerLookup controllerLookup();
   // The cost model estimates use: this machine's calibration from the database, measured
-  // (about a second) and stored on the first call if there is none for this binary.
+  // (about 2 s) and stored on the first call if there is none for this binary.
   CostModel costModel();
 
   // Parses, validates and stores a spec as a queued experiment, and schedules it.
