@@ -15,6 +15,12 @@
 # the mean of those factors over the first calibration's (all three sizes averaged); above 1
 # the machine was slower than at the calibration. "adjusted" is the error with the estimate
 # scaled by that ratio: what is left of the error once the machine's drift is taken out.
+# "corrected" is the estimate as a researcher's own database gives it after the specs above
+# it in the table: each spec's first run goes into one database that keeps them all (the
+# others into copies of the calibrated one), so its finished sweeps correct the estimates
+# of the specs after it (the cost model's correction, jobs/running/cost_model.h); "(k)" is
+# how many finished experiments the correction is the median of. The sweeps come first, the
+# evolutions (which correct nothing themselves) last.
 set -euo pipefail
 # OUT_DIR and HERDLAB_BIN as the caller named them, before the cd
 out="$(realpath -m "${1:-$(mktemp -d)}")"
@@ -25,8 +31,10 @@ herdlab="${HERDLAB_BIN:-$PWD/build/herdlab}"
 reps="${2:-3}"
 mkdir -p "$out"
 db="$out/estimate.db"
-rm -f "$db"*
+kept="$out/kept.db"  # the researcher's database: every spec's first run
+rm -f "$db"* "$kept"*
 "$herdlab" calibrate --db "$db" >"$out/calibration.json" 2>/dev/null
+cp "$db" "$kept"
 # the mean of a calibration's factors (its JSON on stdin)
 factors_mean() { python3 -c 'import json, sys; f = json.load(sys.stdin)["factors"]; print(sum(f) / len(f))'; }
 calibrated=$(factors_mean <"$out/calibration.json")
@@ -43,11 +51,12 @@ cat >"$out/spread.json" <<'JSON'
             "trials": 10, "duration": 1500}}
 JSON
 specs=()
-for name in evolution-A evolution-P evolution-AP generalization ratio speed noise; do specs+=("presets/quick/$name.json"); done
+for name in ratio speed noise; do specs+=("presets/quick/$name.json"); done
 specs+=("$out/crowded.json" "$out/spread.json")
+for name in generalization evolution-A evolution-P evolution-AP; do specs+=("presets/quick/$name.json"); done
 
-echo "| spec | trials | estimate | actual, median of $reps (min–max) | error | cpu error | machine | adjusted |"
-echo "|---|---|---|---|---|---|---|---|"
+echo "| spec | trials | estimate | actual, median of $reps (min–max) | error | cpu error | machine | adjusted | corrected (k) | its error |"
+echo "|---|---|---|---|---|---|---|---|---|---|"
 eff=$(grep -o '"two_worker_efficiency": [0-9.]*' "$out/calibration.json" | awk '{print $2}')
 # median of a column of numbers
 median() { sort -g | awk '{a[NR] = $1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
@@ -55,13 +64,16 @@ for spec in "${specs[@]}"; do
   est=$("$herdlab" run "$spec" --estimate --threads 2 --db "$db")
   wall_est=$(echo "$est" | grep -o '"wall_seconds": [0-9.e+-]*' | awk '{print $2}')
   trials=$(echo "$est" | grep -o '"trials": [0-9]*' | awk '{print $2}')
+  kept_est=$("$herdlab" run "$spec" --estimate --threads 2 --db "$kept")
+  wall_kept=$(echo "$kept_est" | grep -o '"wall_seconds": [0-9.e+-]*' | awk '{print $2}')
+  kept_from=$(echo "$kept_est" | grep -o '"correction_from": [0-9]*' | awk '{print $2}')
   # wall and CPU seconds of each run, each into a fresh copy of the calibrated database
   : >"$out/times.txt"
   : >"$out/probes.txt"
   for ((r = 0; r < reps; r++)); do
     probe
-    cp "$db" "$out/rep.db"
-    /usr/bin/time -f "%e %U %S" -o "$out/time.txt" "$herdlab" run "$spec" --threads 2 --db "$out/rep.db" >/dev/null 2>"$out/run.log"
+    if ((r == 0)); then into="$kept"; else into="$out/rep.db"; cp "$db" "$into"; fi
+    /usr/bin/time -f "%e %U %S" -o "$out/time.txt" "$herdlab" run "$spec" --threads 2 --db "$into" >/dev/null 2>"$out/run.log"
     cat "$out/time.txt" >>"$out/times.txt"
     rm -f "$out/rep.db"*
   done
@@ -71,8 +83,9 @@ for spec in "${specs[@]}"; do
   cpu=$(awk '{print $2 + $3}' "$out/times.txt" | median)
   lo=$(awk '{print $1}' "$out/times.txt" | sort -g | head -1)
   hi=$(awk '{print $1}' "$out/times.txt" | sort -g | tail -1)
-  awk -v s="$(basename "$spec")" -v n="$trials" -v e="$wall_est" -v w="$wall" -v c="$cpu" -v lo="$lo" -v hi="$hi" -v f="$eff" -v m="$machine" 'BEGIN {
-    printf "| `%s` | %d | %.1f s | %.1f s (%.1f–%.1f) | %+.0f %% | %+.0f %% | %.2f | %+.0f %% |\n", s, n, e, w, lo, hi, 100 * (e / w - 1), 100 * (e * 2 * f / c - 1), m, 100 * (e * m / w - 1)
+  awk -v s="$(basename "$spec")" -v n="$trials" -v e="$wall_est" -v w="$wall" -v c="$cpu" -v lo="$lo" -v hi="$hi" -v f="$eff" -v m="$machine" \
+      -v k="$wall_kept" -v kf="$kept_from" 'BEGIN {
+    printf "| `%s` | %d | %.1f s | %.1f s (%.1f–%.1f) | %+.0f %% | %+.0f %% | %.2f | %+.0f %% | %.1f s (%d) | %+.0f %% |\n", s, n, e, w, lo, hi, 100 * (e / w - 1), 100 * (e * 2 * f / c - 1), m, 100 * (e * m / w - 1), k, kf, 100 * (k / w - 1)
   }'
 done
 rm -f "$out/probe.db"* "$out/probes.txt" "$out/time.txt" "$out/times.txt"

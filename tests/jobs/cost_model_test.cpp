@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 
 #include "herdlab/jobs/running/pool.h"
@@ -246,6 +247,132 @@ TEST(CostModel, AnExperimentStoresTheWallTimeItRanBesideItsEstimate) {
   const long queued = s.createExperiment("q", "evaluation", spec, spec, "h", 1, json::object());
   EXPECT_FALSE(s.experiment(queued)->wall_seconds);
   EXPECT_TRUE(experimentToJson(*s.experiment(queued))["estimate_error"].is_null());
+}
+
+TEST(CostModel, TheCorrectionIsTheMedianOfTheLastExperimentsWithinBounds) {
+  EXPECT_DOUBLE_EQ(correctionFrom({}).factor, 1.0);
+  EXPECT_EQ(correctionFrom({}).experiments, 0);
+  EXPECT_DOUBLE_EQ(correctionFrom({1.2}).factor, 1.2);
+  EXPECT_EQ(correctionFrom({1.2}).experiments, 1);
+  EXPECT_DOUBLE_EQ(correctionFrom({1.3, 0.9, 1.1}).factor, 1.1);
+  EXPECT_DOUBLE_EQ(correctionFrom({1.3, 0.9}).factor, 1.1);
+  // the newest kCorrectionExperiments only (newest first): the 3.0s are older
+  const CostCorrection recent = correctionFrom({1.0, 1.1, 1.2, 1.3, 1.4, 3.0, 3.0, 3.0, 3.0});
+  EXPECT_DOUBLE_EQ(recent.factor, 1.2);
+  EXPECT_EQ(recent.experiments, kCorrectionExperiments);
+  // one odd experiment does not move the median far
+  EXPECT_DOUBLE_EQ(correctionFrom({1.1, 1.0, 9.0}).factor, 1.1);
+  // held within bounds; what is not a positive number is left out
+  EXPECT_DOUBLE_EQ(correctionFrom({10.0}).factor, kCorrectionMax);
+  EXPECT_DOUBLE_EQ(correctionFrom({0.01}).factor, kCorrectionMin);
+  const CostCorrection odd = correctionFrom({std::nan(""), -1.0, 0.0, 1.25, INFINITY});
+  EXPECT_DOUBLE_EQ(odd.factor, 1.25);
+  EXPECT_EQ(odd.experiments, 1);
+}
+
+TEST(CostModel, TheCorrectionScalesEveryTrialAndTheEstimateSaysSo) {
+  const TrialShape s{5, 10, 10, 900, false};
+  const CostModel plain(flat(1.5)), corrected(flat(1.5), {1.2, 3});
+  EXPECT_DOUBLE_EQ(corrected.trialSeconds(s), 1.2 * plain.trialSeconds(s));
+  for (const json& spec : {json{{"kind", "ratio"}, {"params", {{"trials", 4}, {"duration", 300}}}},
+                           json{{"kind", "evolution"}, {"params", {{"generations", 3}, {"population", 6}, {"trials", 2}}}}}) {
+    const ExperimentSpec parsed = parseSpec(spec);
+    const Estimate a = estimate(parsed, 2, plain), b = estimate(parsed, 2, corrected);
+    EXPECT_NEAR(b.wall_s, 1.2 * a.wall_s, 1e-9 * a.wall_s) << spec.dump();
+    EXPECT_DOUBLE_EQ(a.correction, 1.0);
+    EXPECT_EQ(a.correction_from, 0);
+    EXPECT_DOUBLE_EQ(b.correction, 1.2);
+    EXPECT_EQ(b.correction_from, 3);
+    const json j = estimateToJson(b);
+    EXPECT_DOUBLE_EQ(j["correction"].get<double>(), 1.2);
+    EXPECT_EQ(j["correction_from"], 3);
+  }
+}
+
+// A calibration for this machine and binary that makes every trial `factor` times the
+// reference, stored so that a pool uses it without measuring one.
+Calibration storedHere(Storage& s, double factor, const std::string& measured_at = "2026-12-18T00:00:00.000Z") {
+  Calibration c = flat(factor);
+  c.machine = machineId();
+  c.binary = binaryId();
+  c.measured_at = measured_at;
+  s.saveCalibration(c);
+  return c;
+}
+
+TEST(CostModel, FinishedSweepsCorrectTheNextEstimatesForTheirCalibration) {
+  Storage s(tempDb());
+  // a calibration 200 times too slow: the model puts these trials at several CPU seconds,
+  // which they do not take, so the observed ratio is far below the lower bound
+  const Calibration c = storedHere(s, 200.0);
+  const json spec = {{"kind", "evaluation"}, {"params", {{"trials", 6}, {"duration", 60}}}};
+  const ExperimentSpec parsed = parseSpec(spec);
+  double trial_model = 0;
+  for (const Cell& cell : parsed.cells)
+    trial_model += parsed.trials * CostModel(c).trialSeconds({cell.shepherds, cell.active, cell.passive, parsed.duration_s,
+                                                              false, costProfileOf(cell.controller.values), cell.world});
+  ASSERT_GE(trial_model, kCorrectionMinSeconds);  // enough to be observed
+  {
+    Pool pool(s, PoolOptions{});
+    const Estimate before = estimate(parsed, 2, pool.costModel());
+    EXPECT_EQ(before.correction_from, 0);
+    const long id = pool.submit(spec);
+    ASSERT_EQ(pool.wait(id), Status::kDone);
+    const std::vector<double> ratios = s.costRatios(c.machine, c.binary, c.measured_at, 10);
+    ASSERT_EQ(ratios.size(), 1u);
+    EXPECT_GT(ratios[0], 0);
+    EXPECT_LT(ratios[0], kCorrectionMin);
+    // the next estimate carries it, here and in a new process
+    const Estimate after = estimate(parsed, 2, pool.costModel());
+    EXPECT_EQ(after.correction_from, 1);
+    EXPECT_DOUBLE_EQ(after.correction, kCorrectionMin);
+    EXPECT_NEAR(after.wall_s, kCorrectionMin * before.wall_s, 1e-9 * before.wall_s);
+    EXPECT_DOUBLE_EQ(costModelFor(s).correction().factor, kCorrectionMin);
+    // what the next experiment stored as its estimate says so too
+    const long next = pool.submit(spec);
+    EXPECT_EQ(s.experiment(next)->estimate["correction_from"], 1);
+    ASSERT_EQ(pool.wait(next), Status::kDone);
+    EXPECT_EQ(s.costRatios(c.machine, c.binary, c.measured_at, 10).size(), 2u);
+  }
+  // a new calibration starts without: the observations were against the old one
+  const Calibration again = storedHere(s, 200.0, "2026-12-18T01:00:00.000Z");
+  EXPECT_EQ(correctionFor(s, again).experiments, 0);
+  EXPECT_EQ(costModelFor(s).correction().experiments, 0);
+  // nor does another binary's calibration of this machine see them
+  Calibration other = c;
+  other.binary = "another build";
+  EXPECT_EQ(correctionFor(s, other).experiments, 0);
+}
+
+TEST(CostModel, OnlyFinishedSweepsOfRealTrialsLongEnoughAreObserved) {
+  Storage s(tempDb());
+  const Calibration c = storedHere(s, 200.0);
+  auto observed = [&] { return s.costRatios(c.machine, c.binary, c.measured_at, 100).size(); };
+  {
+    Pool pool(s, PoolOptions{});
+    pool.costModel();
+    // a sweep the model puts below kCorrectionMinSeconds (it times start-up as much as trials)
+    ASSERT_EQ(pool.wait(pool.submit({{"kind", "evaluation"}, {"params", {{"trials", 1}, {"duration", 1}}}})), Status::kDone);
+    EXPECT_EQ(observed(), 0u);
+    // an evolution: its learning model's spread is not the machine's
+    ASSERT_EQ(pool.wait(pool.submit({{"kind", "evolution"},
+                                     {"params", {{"generations", 2}, {"population", 6}, {"trials", 2}, {"duration", 60},
+                                                 {"post_evaluations", 4}}}})),
+              Status::kDone);
+    EXPECT_EQ(observed(), 0u);
+    // a cancelled sweep
+    const long long_one = pool.submit({{"kind", "evaluation"}, {"params", {{"trials", 400}, {"duration", 1500}}}});
+    ASSERT_TRUE(pool.cancel(long_one));
+    ASSERT_EQ(pool.wait(long_one), Status::kCancelled);
+    EXPECT_EQ(observed(), 0u);
+  }
+  // trials run by a hook (as under MPI: other ranks' CPU is not this thread's)
+  PoolOptions hooked;
+  hooked.run_trial = [](int, const WorldConfig& w, const TrialSetup& t, const StopPredicate& stop) { return runTrial(w, t, stop); };
+  Pool pool(s, hooked);
+  pool.costModel();
+  ASSERT_EQ(pool.wait(pool.submit({{"kind", "evaluation"}, {"params", {{"trials", 6}, {"duration", 60}}}})), Status::kDone);
+  EXPECT_EQ(observed(), 0u);
 }
 
 }  // namespace

@@ -87,7 +87,7 @@ test('tiny experiments of each kind end with their plots drawn', async () => {
     const stored = await (await fetch(`${base}/experiments/${id}`)).json();
     await page.waitForFunction(() => /took/.test(document.querySelector('#x-cost')?.textContent || ''));
     const cost = await page.textContent('#x-cost');
-    assert.match(cost, /^estimated .* on \d+ workers · took /, cost);
+    assert.match(cost, /^estimated .* on \d+ workers( \(×[\d.]+ from \d+ finished runs? here\))? · took /, cost);
     if (stored.wall_seconds < 1) assert.doesNotMatch(cost, /%/, `${kind}: ${cost}`);
     else assert.match(cost, /\(estimate [+−]\d+ %\)/, `${kind}: ${cost}`);
     await page.waitForFunction((n) => document.querySelectorAll('.plot .main-svg').length >= n, panels);

@@ -1,7 +1,7 @@
 // The dashboard's duration format (web/js/api.js), without a browser.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { fmtDuration } from '../../web/js/api.js';
+import { fmtCorrection, fmtDuration } from '../../web/js/api.js';
 
 test('durations read as seconds, minutes or hours, and a few milliseconds as under 0.1 s', () => {
   assert.equal(fmtDuration(0.012), 'under 0.1 s');  // not "0.0 s" beside a percentage
@@ -13,4 +13,13 @@ test('durations read as seconds, minutes or hours, and a few milliseconds as und
   assert.equal(fmtDuration(7260), '2 h 1 min');
   assert.equal(fmtDuration(null), '—');
   assert.equal(fmtDuration(Infinity), '—');
+});
+
+test('an estimate corrected by finished runs says by how much and from how many', () => {
+  assert.equal(fmtCorrection({ wall_seconds: 3, correction: 1.0834, correction_from: 3 }), ' (×1.08 from 3 finished runs here)');
+  assert.equal(fmtCorrection({ correction: 0.9, correction_from: 1 }), ' (×0.90 from 1 finished run here)');
+  // none yet, or an estimate stored before corrections: nothing
+  assert.equal(fmtCorrection({ correction: 1, correction_from: 0 }), '');
+  assert.equal(fmtCorrection({ wall_seconds: 3 }), '');
+  assert.equal(fmtCorrection(null), '');
 });

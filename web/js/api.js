@@ -61,6 +61,14 @@ export function fmtDuration(s) {
   return `${Math.floor(s / 3600)} h ${Math.round((s % 3600) / 60)} min`;
 }
 
+// what an estimate's correction from this machine's finished experiments says, or ''
+// when it has none (jobs/running/cost_model.h: CostCorrection)
+export function fmtCorrection(est) {
+  if (!est || !(est.correction_from > 0) || !isFinite(est.correction)) return '';
+  const runs = est.correction_from === 1 ? '1 finished run' : `${est.correction_from} finished runs`;
+  return ` (×${est.correction.toFixed(2)} from ${runs} here)`;
+}
+
 // seconds an experiment has run: from its start to its end, or to now while it runs
 export function runSeconds(e, now = Date.now()) {
   if (!e.started_at) return null;

@@ -2,7 +2,7 @@
 // (#/experiments?kind=ratio&sort=name&order=asc, #/experiment?id=3&cell=2,
 // #/new?kind=noise&quick=1, #/new?preset=noise:quick, #/new?clone=3,
 // #/replay?experiment=3&cell=2&trial=7, #/compare?ids=3,5), so every view has a permalink.
-import { csvHref, del, el, fmt, fmtDuration, getJson, postJson, problemText, runSeconds } from './api.js';
+import { csvHref, del, el, fmt, fmtCorrection, fmtDuration, getJson, postJson, problemText, runSeconds } from './api.js';
 import { compareView } from './compare.js';
 import { experimentView } from './experiment.js';
 import { KINDS, fieldValue } from './forms.js';
@@ -225,7 +225,7 @@ async function newView() {
       const r = await postJson('/experiments?dry_run=true', spec());
       showProblems(null);
       last = r.estimate;
-      estimate.textContent = `${last.trials.toLocaleString('en')} trials, ${fmtDuration(last.simulated_seconds)} simulated, about ${fmtDuration(last.wall_seconds)} on ${last.workers} workers`;
+      estimate.textContent = `${last.trials.toLocaleString('en')} trials, ${fmtDuration(last.simulated_seconds)} simulated, about ${fmtDuration(last.wall_seconds)} on ${last.workers} workers${fmtCorrection(last)}`;
       return true;
     } catch (err) {
       last = null;

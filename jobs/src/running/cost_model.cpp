@@ -31,11 +31,6 @@ using nlohmann::json;
 #include "cost_reference.inc"
 
 constexpr std::uint64_t kReferenceSeed = 20261216;
-double threadCpuSeconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
 
 // Where x falls on an ascending axis: the segment [i, i + 1] and the weight of i + 1,
 // extrapolating linearly past either end.
@@ -61,6 +56,12 @@ double atDuration(const double (&profile)[kCheckpoints], double duration) {
 }
 
 }  // namespace
+
+double threadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 const std::vector<int>& ReferenceAxes::shepherds() {
   static const std::vector<int> v{3, 5, 10, 15, 25};
@@ -270,7 +271,23 @@ double CostModel::factor(int bodies) const {
 }
 
 double CostModel::trialSeconds(const TrialShape& shape) const {
-  return referenceSeconds(shape) * factor(shape.shepherds + shape.active + shape.passive);
+  return referenceSeconds(shape) * factor(shape.shepherds + shape.active + shape.passive) * correction_.factor;
+}
+
+CostCorrection correctionFrom(const std::vector<double>& ratios) {
+  std::vector<double> r;
+  for (double x : ratios) {
+    if (static_cast<int>(r.size()) == kCorrectionExperiments) break;
+    if (x > 0 && std::isfinite(x)) r.push_back(x);
+  }
+  CostCorrection k;
+  if (r.empty()) return k;
+  std::sort(r.begin(), r.end());
+  const std::size_t mid = r.size() / 2;
+  const double median = r.size() % 2 ? r[mid] : (r[mid - 1] + r[mid]) / 2;
+  k.factor = std::clamp(median, kCorrectionMin, kCorrectionMax);
+  k.experiments = static_cast<int>(r.size());
+  return k;
 }
 
 json Calibration::toJson() const {
@@ -345,10 +362,10 @@ std::vector<double> calibrationSeconds() {
   std::vector<double> seconds;
   for (const CalibrationPoint& p : points) {
     const TrialSetup setup = referenceSetup(p.shepherds, p.elements, 0.5, CostProfile::kAP, 0);
+    const int to = std::max(1, p.checkpoint / kCalibrationShortening);
     std::vector<double> rounds;
     for (int r = 0; r < kCalibrationRounds; ++r) {
       // one copy per thread, whenever each thread starts
-      const int to = std::max(1, p.checkpoint / kCalibrationShortening);
       double both[2] = {0, 0};
       std::thread other([&] { both[1] = trialCostProfile(WorldConfig{}, setup, {to}).back(); });
       both[0] = trialCostProfile(WorldConfig{}, setup, {to}).back();
@@ -391,10 +408,16 @@ CostModel costModelFor(Storage& storage, bool recalibrate) {
   std::lock_guard<std::mutex> lock(mutex);
   const std::string machine = machineId(), binary = binaryId();
   if (!recalibrate)
-    if (std::optional<Calibration> stored = storage.calibration(machine, binary)) return CostModel(*stored);
+    if (std::optional<Calibration> stored = storage.calibration(machine, binary))
+      return CostModel(*stored, correctionFor(storage, *stored));
   Calibration c = recalibrate ? calibrate() : costModelHere().calibration();
   storage.saveCalibration(c);
-  return CostModel(std::move(c));
+  const CostCorrection k = correctionFor(storage, c);  // none yet for a new calibration
+  return CostModel(std::move(c), k);
+}
+
+CostCorrection correctionFor(Storage& storage, const Calibration& c) {
+  return correctionFrom(storage.costRatios(c.machine, c.binary, c.measured_at, kCorrectionExperiments));
 }
 
 double herdingGenerations(int trials_per_rating, double active_share) {
@@ -408,6 +431,8 @@ Estimate estimate(const ExperimentSpec& spec, int workers, const CostModel& mode
   e.workers = std::max(1, workers);
   e.trials = spec.totalTrials();
   e.simulated_s = spec.simulatedSeconds();
+  e.correction = model.correction().factor;
+  e.correction_from = model.correction().experiments;
   const double speed = e.workers == 1 ? 1.0 : model.calibration().two_worker_efficiency * e.workers;
   double wall = 0;
   if (spec.evolution) {

@@ -80,6 +80,27 @@ class Job {
     return error_;
   }
 
+  // What its finished trials cost in this process against the calibrated model (sweep
+  // kinds; an evolution's stay empty, see CostCorrection).
+  struct CostSums {
+    long trials = 0;
+    double cpu_seconds = 0, model_seconds = 0;
+  };
+  void observeCost(const Task& t, double cpu_seconds, const CostModel& model) {
+    if (spec_.evolution) return;
+    const TrialShape shape{t.setup.shepherds, t.setup.active, t.setup.passive, t.setup.duration_s,
+                           false, costProfileOf(t.setup.controller), *t.world};
+    const double predicted = model.trialSeconds(shape);
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++cost_.trials;
+    cost_.cpu_seconds += cpu_seconds;
+    cost_.model_seconds += predicted;
+  }
+  CostSums costSums() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return cost_;
+  }
+
   int in_flight = 0;  // guarded by the pool's mutex_
   ExperimentClaim claim;  // held while this pool runs it; set before the job is shared
 
@@ -156,6 +177,7 @@ class Job {
   std::deque<std::function<void()>> writes_;  // guarded by mutex_
   bool committing_ = false;                   // guarded by mutex_: a thread runs writes_
   bool writes_failed_ = false;                // guarded by mutex_
+  CostSums cost_;                             // guarded by mutex_
   std::atomic<bool> stop_{false}, cancelled_{false};
 };
 
@@ -679,8 +701,30 @@ Pool::Pool(Storage& storage, PoolOptions options) : storage_(storage), options_(
 Pool::~Pool() { shutdown(); }
 
 CostModel Pool::costModel() {
-  std::call_once(cost_model_once_, [this] { cost_model_.emplace(costModelFor(storage_)); });
-  return *cost_model_;
+  std::call_once(cost_model_once_, [this] {
+    cost_model_.emplace(costModelFor(storage_).calibration());
+    cost_model_ready_.store(true, std::memory_order_release);
+  });
+  return CostModel(cost_model_->calibration(), correctionFor(storage_, cost_model_->calibration()));
+}
+
+const CostModel* Pool::calibratedModelIfReady() const {
+  return cost_model_ready_.load(std::memory_order_acquire) ? &*cost_model_ : nullptr;
+}
+
+void Pool::recordCost(Job& job) {
+  const CostModel* model = calibratedModelIfReady();
+  const Job::CostSums sums = job.costSums();
+  if (!model || sums.trials == 0 || sums.model_seconds < kCorrectionMinSeconds) return;
+  const Calibration& c = model->calibration();
+  try {
+    retryWhileBusy([&] {
+      storage_.addCostObservation({job.id(), c.machine, c.binary, c.measured_at, sums.trials, sums.cpu_seconds, sums.model_seconds});
+    });
+  } catch (const std::exception& e) {
+    // shutting down, or the database is gone: the estimates go without this one
+    std::cerr << "herdlab: experiment " << job.id() << ": its cost was not stored: " << e.what() << "\n";
+  }
 }
 
 ControllerLookup Pool::controllerLookup() {
@@ -808,6 +852,7 @@ void Pool::finishJob(const std::shared_ptr<Job>& job) {
       stored = false;
     }
   }
+  if (stored && status == Status::kDone) recordCost(*job);
   if (stored) emit(Event{Event::Type::kStatus, job->id(), status, 0, 0, error.empty() ? json(nullptr) : json(error)});
   std::lock_guard<std::mutex> lock(mutex_);
   finishing_.erase(std::find(finishing_.begin(), finishing_.end(), job));
@@ -1079,8 +1124,12 @@ void Pool::workerLoop(int worker) {
     // run the trial; a cancel or shutdown stops it within a simulated second
     try {
       const StopPredicate stop = [&] { return job->stopRequested(); };
+      // its CPU time against the calibrated model (runTrial's own, on this thread)
+      const CostModel* calibrated = options_.run_trial ? nullptr : calibratedModelIfReady();
+      const double cpu0 = calibrated ? threadCpuSeconds() : 0;
       TrialResult r = run(*task->world, task->setup, stop);
       if (!r.cancelled) {
+        if (calibrated) job->observeCost(*task, threadCpuSeconds() - cpu0, *calibrated);
         trials_done_.fetch_add(1);
         job->complete(*task, std::move(r));  // commits what is due, without the lock
       }

@@ -87,7 +87,8 @@ std::string specHash(const json& resolved) {
 }
 
 json estimateToJson(const Estimate& e) {
-  return {{"trials", e.trials}, {"simulated_seconds", e.simulated_s}, {"wall_seconds", e.wall_s}, {"workers", e.workers}};
+  return {{"trials", e.trials},         {"simulated_seconds", e.simulated_s}, {"wall_seconds", e.wall_s},
+          {"workers", e.workers},       {"correction", e.correction},         {"correction_from", e.correction_from}};
 }
 
 }  // namespace herdlab::jobs

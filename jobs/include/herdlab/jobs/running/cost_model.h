@@ -18,7 +18,12 @@
 // - a calibration of this machine: one long trial of each of three sizes, timed here (on
 //   both cores at once, in two rounds) and divided by the reference's figures for the same
 //   trials. It is measured once per machine and binary, stored in the database (table
-//   calibrations) and re-measured by `herdlab calibrate` or when either changes.
+//   calibrations) and re-measured by `herdlab calibrate` or when either changes;
+// - a correction from the experiments this machine finished since that calibration: the
+//   CPU time their trials took against what the calibrated model gave for the same trials
+//   (table cost_observations), the median of the last few, so that a machine whose speed
+//   has moved since its calibration, or that the calibration's seconds caught at a quick
+//   moment, is followed by the next estimates.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -66,22 +71,43 @@ struct Calibration {
   static Calibration fromJson(const nlohmann::json& j);  // throws on a malformed one
 };
 
+// How this machine's finished experiments ran against the calibrated model: the median,
+// over the last kCorrectionExperiments experiments finished here since the calibration, of
+// each one's trials' CPU time over the calibrated model's figure for them, held within
+// [kCorrectionMin, kCorrectionMax]. Only sweep kinds' trials are measured (an evolution's
+// candidates are costed by a learning model whose spread between seeds would be mistaken
+// for the machine's), and only experiments whose measured trials the model puts at
+// kCorrectionMinSeconds of CPU or more (shorter ones time their start as much as trials).
+struct CostCorrection {
+  double factor = 1.0;
+  int experiments = 0;  // how many it is the median of (0: none, factor 1)
+};
+constexpr int kCorrectionExperiments = 5;
+constexpr double kCorrectionMin = 0.5, kCorrectionMax = 2.0;
+constexpr double kCorrectionMinSeconds = 2.0;
+// The correction from observed ratios (CPU time / model time, newest first); ratios that
+// are not positive and finite are left out.
+CostCorrection correctionFrom(const std::vector<double>& ratios);
+
 class CostModel {
  public:
-  explicit CostModel(Calibration c) : calibration_(std::move(c)) {}
-  // CPU seconds one worker of this machine spends on one trial of this shape.
+  explicit CostModel(Calibration c, CostCorrection k = {}) : calibration_(std::move(c)), correction_(k) {}
+  // CPU seconds one worker of this machine spends on one trial of this shape (the
+  // calibrated figure times the correction).
   double trialSeconds(const TrialShape& shape) const;
   // The same on the reference machine (no calibration).
   static double referenceSeconds(const TrialShape& shape);
   // How the shape's world (sensor noise, element speed) scales its default world's cost.
   static double worldFactor(const TrialShape& shape);
   const Calibration& calibration() const { return calibration_; }
+  const CostCorrection& correction() const { return correction_; }
 
  private:
   double factor(int bodies) const;
   // one of the table's profiles, in the default world
   static double profileSeconds(const TrialShape& shape, CostProfile profile);
   Calibration calibration_;
+  CostCorrection correction_;
 };
 
 // Identifies this machine and this executable (a calibration holds for both).
@@ -116,8 +142,12 @@ std::vector<double> calibrationSeconds();
 Calibration calibrate();
 
 // The model for this machine and binary: from the database, or calibrated now and stored
-// (once per process and database; `recalibrate` measures again whatever is stored).
+// (once per process and database; `recalibrate` measures again whatever is stored), with
+// the correction from the experiments stored there since that calibration.
 CostModel costModelFor(Storage& storage, bool recalibrate = false);
+// The correction the database's observations give for this calibration (of its machine and
+// binary).
+CostCorrection correctionFor(Storage& storage, const Calibration& calibration);
 // Without a database (e.g. `herdlab run --estimate` before one exists): calibrated once
 // per process.
 CostModel costModelHere();
@@ -139,6 +169,9 @@ double herdingGenerations(int trials_per_rating, double active_share);
 
 // Expected wall time of the experiment on `workers` workers of this machine.
 Estimate estimate(const ExperimentSpec& spec, int workers, const CostModel& model);
+
+// CPU seconds this thread has run.
+double threadCpuSeconds();
 
 // CPU seconds of this thread at each checkpoint (simulated seconds, ascending) of one
 // trial run to the last checkpoint. What the reference table and calibration measure.

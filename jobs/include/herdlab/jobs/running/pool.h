@@ -64,7 +64,10 @@ class Pool {
   // Stored controllers for spec parsing (presets included).
   ControllerLookup controllerLookup();
   // The cost model estimates use: this machine's calibration from the database, measured
-  // (about 2 s) and stored on the first call if there is none for this binary.
+  // (about 2 s) and stored on the first call if there is none for this binary, with the
+  // correction from the experiments finished since (read anew at each call). Once it has
+  // been made, every sweep experiment this pool finishes adds what its trials cost against
+  // the calibration to that correction (Storage::addCostObservation; not with run_trial).
   CostModel costModel();
 
   // Parses, validates and stores a spec as a queued experiment, and schedules it.
@@ -142,7 +145,15 @@ class Pool {
   // lock, the lock released, then written (one thread at a time per job, in order; see
   // Job in pool.cpp). Storage's own locks are taken after these, never before.
   std::once_flag cost_model_once_;
-  std::optional<CostModel> cost_model_;  // set once under cost_model_once_
+  // the calibrated model (no correction): set once under cost_model_once_, then
+  // cost_model_ready_ (workers read it only after that)
+  std::optional<CostModel> cost_model_;
+  std::atomic<bool> cost_model_ready_{false};
+  // the calibrated model if made by now (workers do not make one: a calibration timed
+  // beside running trials would be slow), else null
+  const CostModel* calibratedModelIfReady() const;
+  // Stores what a finished job's trials cost here (a sweep kind's, once the model is made).
+  void recordCost(Job& job);
   std::mutex mutex_;  // the scheduler's lock: guards every field down to recent_, and Job::in_flight
   std::condition_variable work_cv_;      // a task may be there (workers wait on it)
   std::condition_variable done_cv_;      // an experiment left the pool (wait() waits on it)

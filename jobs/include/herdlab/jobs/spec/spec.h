@@ -39,6 +39,11 @@ struct Estimate {
   double simulated_s = 0;
   double wall_s = 0;       // expected on `workers` threads of this machine
   int workers = 0;
+  // the cost model's correction from this machine's finished experiments (CostCorrection):
+  // the calibrated cost was multiplied by `correction`, the median of `correction_from` of
+  // them (0: none yet, 1)
+  double correction = 1.0;
+  int correction_from = 0;
 };
 
 struct ExperimentSpec {

@@ -222,6 +222,19 @@ class Storage {
   // This machine's calibration of the cost model for this executable, if measured.
   std::optional<Calibration> calibration(const std::string& machine, const std::string& binary);
   void saveCalibration(const Calibration& c);
+  // What a finished experiment's trials cost here against the calibrated model
+  // (table cost_observations).
+  struct CostObservation {
+    long experiment_id = 0;
+    std::string machine, binary, calibrated_at;
+    long trials = 0;
+    double cpu_seconds = 0, model_seconds = 0;
+  };
+  void addCostObservation(const CostObservation& o);
+  // cpu_seconds / model_seconds of the last `last` observations of this machine, binary
+  // and calibration, newest first.
+  std::vector<double> costRatios(const std::string& machine, const std::string& binary, const std::string& calibrated_at,
+                                 int last);
 
   std::string integrityCheck();
   std::string path() const { return path_; }
