@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The storage, pool and server tests under a sanitizer, in a build folder of its own:
+# The storage, pool, cost model and server tests under a sanitizer, in a build folder of its own:
 #   bash .ci/sanitize.sh thread    ThreadSanitizer (tests/sanitizers/tsan.supp: Box2D's counters)
 #   bash .ci/sanitize.sh address   AddressSanitizer and UndefinedBehaviorSanitizer
 # The first finding stops the test, or the `herdlab serve` it runs, with an error. Built at
@@ -15,5 +15,5 @@ cmake -S . -B "$dir" -DHERDLAB_SANITIZE="$kind" -DCMAKE_BUILD_TYPE=Release -DCMA
       -DHERDLAB_MPI=OFF -DHERDLAB_BENCHMARKS=OFF >/dev/null
 cmake --build "$dir" -j2 --target herdlab jobs_tests server_tests
 # (not the presets' test: their wall-time estimates time this build's own, slower, simulation)
-ctest --test-dir "$dir" --output-on-failure -j2 -R '^(Storage|Pool|Server|Security|Http|Trials|Recovery|Serve)\.' \
+ctest --test-dir "$dir" --output-on-failure -j2 -R '^(Storage|Pool|CostModel|Server|Security|Http|Trials|Recovery|Serve)\.' \
       -E '^Server\.PresetsOfThePublishedStudy$'

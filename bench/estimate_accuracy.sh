@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # How well `herdlab run --estimate` predicts the wall time of a run on this machine: the
 # seven quick presets and two generalization sweeps (crowded worlds), each estimated and
-# then run with 2 threads into a fresh database (the calibration is measured first, by
-# herdlab calibrate, and every estimate uses it). Prints a Markdown table:
+# then run with 2 threads (the calibration is measured first, by herdlab calibrate, and
+# every estimate uses it). Prints a Markdown table:
 #   bash bench/estimate_accuracy.sh [OUT_DIR] [REPS]   (about 20 min on 2 idle cores)
-# Each spec is run REPS times (default 3), each time into a copy of the calibrated
-# database, and "actual" is the median wall time with the fastest and slowest run: here a
+# Each spec is run REPS times (default 3): the first into the database that keeps every
+# spec's first run (below: "corrected"), the others each into a fresh copy of the
+# calibrated database. "actual" is the median wall time with the fastest and slowest run: here a
 # run of under a minute varies by up to a fifth from one run to the next, the same trials.
 # "error" is estimate / median actual - 1. "cpu error" compares instead the estimated CPU
 # time (estimate x threads x the two-worker efficiency) with the median CPU time the runs
@@ -67,7 +68,8 @@ for spec in "${specs[@]}"; do
   kept_est=$("$herdlab" run "$spec" --estimate --threads 2 --db "$kept")
   wall_kept=$(echo "$kept_est" | grep -o '"wall_seconds": [0-9.e+-]*' | awk '{print $2}')
   kept_from=$(echo "$kept_est" | grep -o '"correction_from": [0-9]*' | awk '{print $2}')
-  # wall and CPU seconds of each run, each into a fresh copy of the calibrated database
+  # wall and CPU seconds of each run: the first into the kept database, the others each
+  # into a fresh copy of the calibrated one
   : >"$out/times.txt"
   : >"$out/probes.txt"
   for ((r = 0; r < reps; r++)); do

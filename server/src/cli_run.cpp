@@ -223,8 +223,9 @@ int runExperiment(const RunFlags& f, Farm* farm) {
     return kExitUsage;
   }
   if (f.estimate_only) {
-    // this machine's calibration, from the database if there is one (and stored there)
-    const jobs::CostModel model = storage ? jobs::costModelFor(*storage) : jobs::costModelHere();
+    // this machine's calibration, from the database if there is one (and stored there),
+    // corrected by the experiments finished there on as many workers
+    const jobs::CostModel model = storage ? jobs::correctedModelFor(*storage, workers) : jobs::costModelHere();
     std::cout << jobs::estimateToJson(jobs::estimate(*spec, workers, model)).dump(2) << "\n";
     return kExitOk;
   }

@@ -7,6 +7,8 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <mutex>
+#include <condition_variable>
 
 #include "herdlab/jobs/running/pool.h"
 #include "herdlab/jobs/results/results.h"
@@ -307,18 +309,15 @@ TEST(CostModel, FinishedSweepsCorrectTheNextEstimatesForTheirCalibration) {
   const Calibration c = storedHere(s, 200.0);
   const json spec = {{"kind", "evaluation"}, {"params", {{"trials", 6}, {"duration", 60}}}};
   const ExperimentSpec parsed = parseSpec(spec);
-  double trial_model = 0;
-  for (const Cell& cell : parsed.cells)
-    trial_model += parsed.trials * CostModel(c).trialSeconds({cell.shepherds, cell.active, cell.passive, parsed.duration_s,
-                                                              false, costProfileOf(cell.controller.values), cell.world});
-  ASSERT_GE(trial_model, kCorrectionMinSeconds);  // enough to be observed
+  // enough to be observed (its estimate's CPU time on one worker)
+  ASSERT_GE(estimate(parsed, 1, CostModel(c)).wall_s, kCorrectionMinSeconds);
   {
     Pool pool(s, PoolOptions{});
     const Estimate before = estimate(parsed, 2, pool.costModel());
     EXPECT_EQ(before.correction_from, 0);
     const long id = pool.submit(spec);
     ASSERT_EQ(pool.wait(id), Status::kDone);
-    const std::vector<double> ratios = s.costRatios(c.machine, c.binary, c.measured_at, 10);
+    const std::vector<double> ratios = s.costRatios(c.machine, c.binary, c.measured_at, 2, 10);
     ASSERT_EQ(ratios.size(), 1u);
     EXPECT_GT(ratios[0], 0);
     EXPECT_LT(ratios[0], kCorrectionMin);
@@ -327,27 +326,37 @@ TEST(CostModel, FinishedSweepsCorrectTheNextEstimatesForTheirCalibration) {
     EXPECT_EQ(after.correction_from, 1);
     EXPECT_DOUBLE_EQ(after.correction, kCorrectionMin);
     EXPECT_NEAR(after.wall_s, kCorrectionMin * before.wall_s, 1e-9 * before.wall_s);
-    EXPECT_DOUBLE_EQ(costModelFor(s).correction().factor, kCorrectionMin);
+    EXPECT_DOUBLE_EQ(correctedModelFor(s, 2).correction().factor, kCorrectionMin);
+    EXPECT_EQ(costModelFor(s).correction().experiments, 0);  // the calibration alone
+    // a two-worker run does not correct one-worker estimates (its cores were both busy)
+    EXPECT_EQ(correctedModelFor(s, 1).correction().experiments, 0);
     // what the next experiment stored as its estimate says so too
     const long next = pool.submit(spec);
     EXPECT_EQ(s.experiment(next)->estimate["correction_from"], 1);
     ASSERT_EQ(pool.wait(next), Status::kDone);
-    EXPECT_EQ(s.costRatios(c.machine, c.binary, c.measured_at, 10).size(), 2u);
+    EXPECT_EQ(s.costRatios(c.machine, c.binary, c.measured_at, 2, 10).size(), 2u);
+    // a new calibration (herdlab calibrate, from another process) starts without: the
+    // observations were against the old one; the running pool takes it up
+    const Calibration again = storedHere(s, 200.0, "2026-12-18T01:00:00.000Z");
+    EXPECT_EQ(correctionFor(s, again, 2).experiments, 0);
+    const CostModel now = pool.costModel();
+    EXPECT_EQ(now.calibration().measured_at, again.measured_at);
+    EXPECT_EQ(now.correction().experiments, 0);
+    // and what it runs next is observed against the new one
+    ASSERT_EQ(pool.wait(pool.submit(spec)), Status::kDone);
+    EXPECT_EQ(s.costRatios(c.machine, c.binary, again.measured_at, 2, 10).size(), 1u);
+    EXPECT_EQ(s.costRatios(c.machine, c.binary, c.measured_at, 2, 10).size(), 2u);
   }
-  // a new calibration starts without: the observations were against the old one
-  const Calibration again = storedHere(s, 200.0, "2026-12-18T01:00:00.000Z");
-  EXPECT_EQ(correctionFor(s, again).experiments, 0);
-  EXPECT_EQ(costModelFor(s).correction().experiments, 0);
   // nor does another binary's calibration of this machine see them
   Calibration other = c;
   other.binary = "another build";
-  EXPECT_EQ(correctionFor(s, other).experiments, 0);
+  EXPECT_EQ(correctionFor(s, other, 2).experiments, 0);
 }
 
 TEST(CostModel, OnlyFinishedSweepsOfRealTrialsLongEnoughAreObserved) {
   Storage s(tempDb());
   const Calibration c = storedHere(s, 200.0);
-  auto observed = [&] { return s.costRatios(c.machine, c.binary, c.measured_at, 100).size(); };
+  auto observed = [&] { return s.costRatios(c.machine, c.binary, c.measured_at, 2, 100).size(); };
   {
     Pool pool(s, PoolOptions{});
     pool.costModel();
@@ -360,8 +369,24 @@ TEST(CostModel, OnlyFinishedSweepsOfRealTrialsLongEnoughAreObserved) {
                                                  {"post_evaluations", 4}}}})),
               Status::kDone);
     EXPECT_EQ(observed(), 0u);
-    // a cancelled sweep
-    const long long_one = pool.submit({{"kind", "evaluation"}, {"params", {{"trials", 400}, {"duration", 1500}}}});
+    // a sweep cancelled once trials the model puts at more than kCorrectionMinSeconds are done
+    std::mutex m;
+    std::condition_variable cv;
+    long done = 0;
+    const int token = pool.subscribe([&](const Event& e) {
+      if (e.type != Event::Type::kProgress) return;
+      std::lock_guard<std::mutex> lock(m);
+      done = std::max(done, e.done);
+      cv.notify_all();
+    });
+    const long long_one = pool.submit({{"kind", "evaluation"}, {"params", {{"trials", 400}, {"duration", 300}}}});
+    {
+      std::unique_lock<std::mutex> lock(m);
+      cv.wait(lock, [&] { return done >= 2; });
+    }
+    pool.unsubscribe(token);
+    ASSERT_GE(estimate(parseSpec({{"kind", "evaluation"}, {"params", {{"trials", 2}, {"duration", 300}}}}), 1, CostModel(c)).wall_s,
+              kCorrectionMinSeconds);
     ASSERT_TRUE(pool.cancel(long_one));
     ASSERT_EQ(pool.wait(long_one), Status::kCancelled);
     EXPECT_EQ(observed(), 0u);
@@ -373,6 +398,20 @@ TEST(CostModel, OnlyFinishedSweepsOfRealTrialsLongEnoughAreObserved) {
   pool.costModel();
   ASSERT_EQ(pool.wait(pool.submit({{"kind", "evaluation"}, {"params", {{"trials", 6}, {"duration", 60}}}})), Status::kDone);
   EXPECT_EQ(observed(), 0u);
+}
+
+TEST(CostModel, AnExperimentResumedByANewProcessIsObservedToo) {
+  Storage s(tempDb());
+  const Calibration c = storedHere(s, 200.0);
+  // stored and queued, as a process killed before running it leaves it
+  const json spec = {{"kind", "evaluation"}, {"params", {{"trials", 6}, {"duration", 60}}}};
+  const ExperimentSpec parsed = parseSpec(spec);
+  const long id = s.createExperiment("resumed", "evaluation", spec, parsed.resolved, specHash(parsed.resolved),
+                                     parsed.totalTrials(), json::object());
+  Pool pool(s, PoolOptions{});  // nothing estimated in this process
+  ASSERT_EQ(pool.resumeUnfinished(), 1);
+  ASSERT_EQ(pool.wait(id), Status::kDone);
+  EXPECT_EQ(s.costRatios(c.machine, c.binary, c.measured_at, 2, 10).size(), 1u);
 }
 
 }  // namespace

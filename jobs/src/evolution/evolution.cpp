@@ -175,7 +175,7 @@ GenerationReport EvolutionStudy::report(int run, const Cmaes& es, const std::vec
   g.run = run;
   g.generation = es.state().generation;
   g.best = sorted.front();
-  g.median = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
+  g.median = median(sorted);
   double sum = 0;
   for (double x : f) sum += x;
   g.mean = sum / static_cast<double>(n);

@@ -6,6 +6,13 @@
 
 namespace herdlab::jobs {
 
+double median(std::vector<double> values) {
+  if (values.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::sort(values.begin(), values.end());
+  const std::size_t mid = values.size() / 2;
+  return values.size() % 2 ? values[mid] : (values[mid - 1] + values[mid]) / 2;
+}
+
 std::optional<double> quantileWithNever(std::vector<std::optional<double>> values, double q) {
   if (values.empty()) return std::nullopt;
   std::vector<double> v;

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "herdlab/jobs/evolution/evolution.h"
+#include "herdlab/jobs/results/stats.h"
 #include "herdlab/jobs/spec/spec.h"
 #include "herdlab/jobs/storage/storage.h"
 #include "herdlab/simcore/controller.h"
@@ -282,10 +283,7 @@ CostCorrection correctionFrom(const std::vector<double>& ratios) {
   }
   CostCorrection k;
   if (r.empty()) return k;
-  std::sort(r.begin(), r.end());
-  const std::size_t mid = r.size() / 2;
-  const double median = r.size() % 2 ? r[mid] : (r[mid - 1] + r[mid]) / 2;
-  k.factor = std::clamp(median, kCorrectionMin, kCorrectionMax);
+  k.factor = std::clamp(median(r), kCorrectionMin, kCorrectionMax);
   k.experiments = static_cast<int>(r.size());
   return k;
 }
@@ -311,6 +309,7 @@ Calibration Calibration::fromJson(const json& j) {
 }
 
 std::string machineId() {
+  static const std::string id = [] {
   char host[256] = {};
   gethostname(host, sizeof host - 1);
   std::string cpu = "unknown CPU";
@@ -321,6 +320,8 @@ std::string machineId() {
       break;
     }
   return std::string(host) + ", " + cpu + ", " + std::to_string(std::thread::hardware_concurrency()) + " cores";
+  }();
+  return id;
 }
 
 std::string binaryId() {
@@ -372,9 +373,7 @@ std::vector<double> calibrationSeconds() {
       other.join();
       rounds.push_back((both[0] + both[1]) / 2 * kCalibrationShortening);
     }
-    std::sort(rounds.begin(), rounds.end());
-    const std::size_t mid = rounds.size() / 2;
-    seconds.push_back(rounds.size() % 2 ? rounds[mid] : (rounds[mid - 1] + rounds[mid]) / 2);
+    seconds.push_back(median(rounds));
   }
   return seconds;
 }
@@ -408,16 +407,28 @@ CostModel costModelFor(Storage& storage, bool recalibrate) {
   std::lock_guard<std::mutex> lock(mutex);
   const std::string machine = machineId(), binary = binaryId();
   if (!recalibrate)
-    if (std::optional<Calibration> stored = storage.calibration(machine, binary))
-      return CostModel(*stored, correctionFor(storage, *stored));
+    if (std::optional<Calibration> stored = storage.calibration(machine, binary)) return CostModel(*stored);
   Calibration c = recalibrate ? calibrate() : costModelHere().calibration();
   storage.saveCalibration(c);
-  const CostCorrection k = correctionFor(storage, c);  // none yet for a new calibration
-  return CostModel(std::move(c), k);
+  return CostModel(std::move(c));
 }
 
-CostCorrection correctionFor(Storage& storage, const Calibration& c) {
-  return correctionFrom(storage.costRatios(c.machine, c.binary, c.measured_at, kCorrectionExperiments));
+CostCorrection correctionFor(Storage& storage, const Calibration& c, int workers) {
+  try {
+    return correctionFrom(storage.costRatios(c.machine, c.binary, c.measured_at, workers, kCorrectionExperiments));
+  } catch (const std::exception&) {
+    return {};  // the database cannot be read now: the calibration alone
+  }
+}
+
+CostModel correctedModelFor(Storage& storage, int workers) {
+  const Calibration c = costModelFor(storage).calibration();
+  return CostModel(c, correctionFor(storage, c, workers));
+}
+
+TrialShape sweepTrialShape(int shepherds, int active, int passive, double duration_s, const Controller& controller,
+                           const WorldConfig& world) {
+  return {shepherds, active, passive, duration_s, false, costProfileOf(controller), world};
 }
 
 double herdingGenerations(int trials_per_rating, double active_share) {
@@ -463,8 +474,8 @@ Estimate estimate(const ExperimentSpec& spec, int workers, const CostModel& mode
     wall = c.runs * run;
   } else {
     for (const Cell& cell : spec.cells)
-      wall += spec.trials * model.trialSeconds({cell.shepherds, cell.active, cell.passive, spec.duration_s, false,
-                                                costProfileOf(cell.controller.values), cell.world});
+      wall += spec.trials * model.trialSeconds(
+                                sweepTrialShape(cell.shepherds, cell.active, cell.passive, spec.duration_s, cell.controller.values, cell.world));
     wall /= speed;
   }
   e.wall_s = wall;

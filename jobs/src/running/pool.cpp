@@ -81,17 +81,19 @@ class Job {
   }
 
   // What its finished trials cost in this process against the calibrated model (sweep
-  // kinds; an evolution's stay empty, see CostCorrection).
+  // kinds; an evolution's stay empty, see CostCorrection), all against one calibration:
+  // the latest, should it be replaced meanwhile.
   struct CostSums {
+    std::string calibrated_at;  // the calibration's measured_at
     long trials = 0;
     double cpu_seconds = 0, model_seconds = 0;
   };
   void observeCost(const Task& t, double cpu_seconds, const CostModel& model) {
     if (spec_.evolution) return;
-    const TrialShape shape{t.setup.shepherds, t.setup.active, t.setup.passive, t.setup.duration_s,
-                           false, costProfileOf(t.setup.controller), *t.world};
-    const double predicted = model.trialSeconds(shape);
+    const double predicted = model.trialSeconds(sweepTrialShape(t.setup.shepherds, t.setup.active, t.setup.passive,
+                                                                t.setup.duration_s, t.setup.controller, *t.world));
     std::lock_guard<std::mutex> lock(mutex_);
+    if (cost_.calibrated_at != model.calibration().measured_at) cost_ = {model.calibration().measured_at};
     ++cost_.trials;
     cost_.cpu_seconds += cpu_seconds;
     cost_.model_seconds += predicted;
@@ -695,31 +697,51 @@ struct Pool::ListenerSlot {
 Pool::Pool(Storage& storage, PoolOptions options) : storage_(storage), options_(options) {
   options_.workers = std::max(1, options_.workers);
   options_.max_running = std::max(1, options_.max_running);
+  // a calibration already stored is the model at once (nothing measured), so that what a
+  // resumed experiment's trials cost is observed too, not only a submitted one's
+  try {
+    if (std::optional<Calibration> c = storage_.calibration(machineId(), binaryId()))
+      calibrated_ = std::make_shared<const CostModel>(std::move(*c));
+  } catch (const std::exception&) {
+    // unreadable now: costModel() reads or measures it when first asked
+  }
   for (int i = 0; i < options_.workers; ++i) workers_.emplace_back([this, i] { workerLoop(i); });
 }
 
 Pool::~Pool() { shutdown(); }
 
 CostModel Pool::costModel() {
-  std::call_once(cost_model_once_, [this] {
-    cost_model_.emplace(costModelFor(storage_).calibration());
-    cost_model_ready_.store(true, std::memory_order_release);
-  });
-  return CostModel(cost_model_->calibration(), correctionFor(storage_, cost_model_->calibration()));
+  std::shared_ptr<const CostModel> current = calibratedModel();
+  // `herdlab calibrate` (another process, say) may have replaced the stored calibration
+  std::optional<Calibration> stored;
+  if (current) {
+    try {
+      stored = storage_.calibration(machineId(), binaryId());
+    } catch (const std::exception&) {
+      // unreadable now: the one this pool has
+    }
+  }
+  if (!current || (stored && stored->measured_at != current->calibration().measured_at)) {
+    // the stored one, or measured now and stored (one calibration at a time: costModelFor)
+    current = std::make_shared<const CostModel>(costModelFor(storage_).calibration());
+    std::lock_guard<std::mutex> lock(cost_model_mutex_);
+    calibrated_ = current;
+  }
+  return CostModel(current->calibration(), correctionFor(storage_, current->calibration(), options_.workers));
 }
 
-const CostModel* Pool::calibratedModelIfReady() const {
-  return cost_model_ready_.load(std::memory_order_acquire) ? &*cost_model_ : nullptr;
+std::shared_ptr<const CostModel> Pool::calibratedModel() {
+  std::lock_guard<std::mutex> lock(cost_model_mutex_);
+  return calibrated_;
 }
 
 void Pool::recordCost(Job& job) {
-  const CostModel* model = calibratedModelIfReady();
   const Job::CostSums sums = job.costSums();
-  if (!model || sums.trials == 0 || sums.model_seconds < kCorrectionMinSeconds) return;
-  const Calibration& c = model->calibration();
+  if (sums.trials == 0 || sums.model_seconds < kCorrectionMinSeconds) return;
   try {
     retryWhileBusy([&] {
-      storage_.addCostObservation({job.id(), c.machine, c.binary, c.measured_at, sums.trials, sums.cpu_seconds, sums.model_seconds});
+      storage_.addCostObservation({job.id(), machineId(), binaryId(), sums.calibrated_at, options_.workers, sums.trials,
+                                   sums.cpu_seconds, sums.model_seconds});
     });
   } catch (const std::exception& e) {
     // shutting down, or the database is gone: the estimates go without this one
@@ -792,7 +814,15 @@ int Pool::resumeUnfinished() {
 }
 
 bool Pool::isActive(long id) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  std::unique_lock<std::mutex> lock(mutex_);
+  // One that is finishing has its final status stored first and leaves the pool moments
+  // later (once its listeners are told): a caller who saw that status (and resumes or
+  // deletes it) waits for it to leave rather than find it still here. Not for long: a
+  // database locked by another process can hold a finishing job up.
+  const auto finishing = [&] {
+    return std::any_of(finishing_.begin(), finishing_.end(), [&](const auto& j) { return j->id() == id; });
+  };
+  done_cv_.wait_for(lock, std::chrono::seconds(2), [&] { return stopping_ || !finishing(); });
   return activeLocked(id);
 }
 
@@ -1125,7 +1155,7 @@ void Pool::workerLoop(int worker) {
     try {
       const StopPredicate stop = [&] { return job->stopRequested(); };
       // its CPU time against the calibrated model (runTrial's own, on this thread)
-      const CostModel* calibrated = options_.run_trial ? nullptr : calibratedModelIfReady();
+      const std::shared_ptr<const CostModel> calibrated = options_.run_trial ? nullptr : calibratedModel();
       const double cpu0 = calibrated ? threadCpuSeconds() : 0;
       TrialResult r = run(*task->world, task->setup, stop);
       if (!r.cancelled) {

@@ -481,21 +481,21 @@ void Storage::saveCalibration(const Calibration& c) {
 void Storage::addCostObservation(const CostObservation& o) {
   write([&] {
     Statement s(*db_,
-                "INSERT INTO cost_observations (experiment_id, machine, binary, calibrated_at, observed_at, trials, "
-                "cpu_seconds, model_seconds) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)");
+                "INSERT INTO cost_observations (experiment_id, machine, binary, calibrated_at, observed_at, workers, "
+                "trials, cpu_seconds, model_seconds) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)");
     s.bind(1, o.experiment_id).bind(2, o.machine).bind(3, o.binary).bind(4, o.calibrated_at).bind(5, now());
-    s.bind(6, o.trials).bind(7, o.cpu_seconds).bind(8, o.model_seconds);
+    s.bind(6, o.workers).bind(7, o.trials).bind(8, o.cpu_seconds).bind(9, o.model_seconds);
     s.run();
   });
 }
 
 std::vector<double> Storage::costRatios(const std::string& machine, const std::string& binary,
-                                        const std::string& calibrated_at, int last) {
+                                        const std::string& calibrated_at, int workers, int last) {
   ReadLease lease = readLease();
   Statement s(lease.db(),
               "SELECT cpu_seconds / model_seconds FROM cost_observations WHERE machine = ?1 AND binary = ?2 "
-              "AND calibrated_at = ?3 AND model_seconds > 0 ORDER BY id DESC LIMIT ?4");
-  s.bind(1, machine).bind(2, binary).bind(3, calibrated_at).bind(4, static_cast<long>(last));
+              "AND calibrated_at = ?3 AND workers = ?4 AND model_seconds > 0 ORDER BY id DESC LIMIT ?5");
+  s.bind(1, machine).bind(2, binary).bind(3, calibrated_at).bind(4, workers).bind(5, static_cast<long>(last));
   std::vector<double> out;
   while (s.step()) out.push_back(s.columnDouble(0));
   return out;

@@ -25,4 +25,8 @@ CellStats cellStats(const std::vector<double>& success, const std::vector<std::o
 // where nullopt sorts last as +infinity; nullopt if the quantile falls among those.
 std::optional<double> quantileWithNever(std::vector<std::optional<double>> values, double q);
 
+// The median of the values (the mean of the middle two when their number is even); NaN
+// when there are none.
+double median(std::vector<double> values);
+
 }  // namespace herdlab::jobs

@@ -57,6 +57,10 @@ struct TrialShape {
   CostProfile controller = CostProfile::kAP;  // a finished controller's (evolving: ignored)
   WorldConfig world{};  // its sensor noise and element speed are costed (world factors)
 };
+// A sweep kind's trial (a finished controller), as estimates cost it and the pool
+// observes what it took.
+TrialShape sweepTrialShape(int shepherds, int active, int passive, double duration_s, const Controller& controller,
+                           const WorldConfig& world);
 
 // This machine's speed relative to the reference, at a few body counts.
 struct Calibration {
@@ -72,9 +76,12 @@ struct Calibration {
 };
 
 // How this machine's finished experiments ran against the calibrated model: the median,
-// over the last kCorrectionExperiments experiments finished here since the calibration, of
-// each one's trials' CPU time over the calibrated model's figure for them, held within
-// [kCorrectionMin, kCorrectionMax]. Only sweep kinds' trials are measured (an evolution's
+// over the last kCorrectionExperiments experiments finished here since the calibration on
+// as many workers, of each one's trials' CPU time over the calibrated model's figure for
+// them, held within [kCorrectionMin, kCorrectionMax]. (The calibration times its trials
+// with both cores busy; with one worker the other core idles and trials run differently,
+// so one-worker runs correct only one-worker estimates.) Only sweep kinds' trials are
+// measured (an evolution's
 // candidates are costed by a learning model whose spread between seeds would be mistaken
 // for the machine's), and only experiments whose measured trials the model puts at
 // kCorrectionMinSeconds of CPU or more (shorter ones time their start as much as trials).
@@ -141,13 +148,15 @@ std::vector<double> calibrationSeconds();
 // Runs the calibration trials here (about 4 s of CPU, 2 s on two threads).
 Calibration calibrate();
 
-// The model for this machine and binary: from the database, or calibrated now and stored
-// (once per process and database; `recalibrate` measures again whatever is stored), with
-// the correction from the experiments stored there since that calibration.
+// The calibrated model for this machine and binary (no correction): from the database, or
+// calibrated now and stored (once per process and database; `recalibrate` measures again
+// whatever is stored).
 CostModel costModelFor(Storage& storage, bool recalibrate = false);
 // The correction the database's observations give for this calibration (of its machine and
-// binary).
-CostCorrection correctionFor(Storage& storage, const Calibration& calibration);
+// binary) on `workers` workers; none if the database cannot be read now.
+CostCorrection correctionFor(Storage& storage, const Calibration& calibration, int workers);
+// costModelFor's model with that correction: what estimates for `workers` workers use.
+CostModel correctedModelFor(Storage& storage, int workers);
 // Without a database (e.g. `herdlab run --estimate` before one exists): calibrated once
 // per process.
 CostModel costModelHere();

@@ -64,10 +64,12 @@ class Pool {
   // Stored controllers for spec parsing (presets included).
   ControllerLookup controllerLookup();
   // The cost model estimates use: this machine's calibration from the database, measured
-  // (about 2 s) and stored on the first call if there is none for this binary, with the
-  // correction from the experiments finished since (read anew at each call). Once it has
-  // been made, every sweep experiment this pool finishes adds what its trials cost against
-  // the calibration to that correction (Storage::addCostObservation; not with run_trial).
+  // (about 2 s) and stored on the first call if there is none for this binary (and read
+  // again when `herdlab calibrate` has replaced it), with the correction from the
+  // experiments finished since on as many workers (read anew at each call). Once there is
+  // a calibration (made, or found stored when the pool was made), every sweep experiment
+  // this pool finishes adds what its trials cost against it to that correction
+  // (Storage::addCostObservation; not with run_trial).
   CostModel costModel();
 
   // Parses, validates and stores a spec as a queued experiment, and schedules it.
@@ -115,7 +117,9 @@ class Pool {
     int workers = 0;
   };
   Stats stats();
-  // Whether this pool runs it or has it queued (or is starting or finishing it).
+  // Whether this pool runs it or has it queued (or is starting or finishing it). One that
+  // is finishing is waited for (up to 2 s) first: its final status is stored before it
+  // leaves the pool.
   bool isActive(long id);
 
  private:
@@ -144,15 +148,13 @@ class Pool {
   // happens under mutex_ or a Job::mutex_: what is to be written is copied out under the
   // lock, the lock released, then written (one thread at a time per job, in order; see
   // Job in pool.cpp). Storage's own locks are taken after these, never before.
-  std::once_flag cost_model_once_;
-  // the calibrated model (no correction): set once under cost_model_once_, then
-  // cost_model_ready_ (workers read it only after that)
-  std::optional<CostModel> cost_model_;
-  std::atomic<bool> cost_model_ready_{false};
-  // the calibrated model if made by now (workers do not make one: a calibration timed
-  // beside running trials would be slow), else null
-  const CostModel* calibratedModelIfReady() const;
-  // Stores what a finished job's trials cost here (a sweep kind's, once the model is made).
+  // The calibrated model (no correction), or null until there is one: workers read it for
+  // each trial and never make one (a calibration timed beside running trials would be
+  // slow). costModel() replaces it when the stored calibration has changed.
+  std::shared_ptr<const CostModel> calibratedModel();
+  std::mutex cost_model_mutex_;                  // guards calibrated_ (taken under no other lock)
+  std::shared_ptr<const CostModel> calibrated_;  // guarded by cost_model_mutex_
+  // Stores what a finished job's trials cost here (a sweep kind's, against the calibration).
   void recordCost(Job& job);
   std::mutex mutex_;  // the scheduler's lock: guards every field down to recent_, and Job::in_flight
   std::condition_variable work_cv_;      // a task may be there (workers wait on it)

@@ -227,14 +227,15 @@ class Storage {
   struct CostObservation {
     long experiment_id = 0;
     std::string machine, binary, calibrated_at;
+    int workers = 0;  // the pool's
     long trials = 0;
     double cpu_seconds = 0, model_seconds = 0;
   };
   void addCostObservation(const CostObservation& o);
-  // cpu_seconds / model_seconds of the last `last` observations of this machine, binary
-  // and calibration, newest first.
+  // cpu_seconds / model_seconds of the last `last` observations of this machine, binary,
+  // calibration and number of workers, newest first.
   std::vector<double> costRatios(const std::string& machine, const std::string& binary, const std::string& calibrated_at,
-                                 int last);
+                                 int workers, int last);
 
   std::string integrityCheck();
   std::string path() const { return path_; }
