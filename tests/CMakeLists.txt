@@ -30,8 +30,8 @@ herdlab_test(simcore_tests
   LIBS simcore box2d::box2d)
 
 if(HERDLAB_SANITIZE)
-  # a sanitizer build runs only the storage, pool and server tests (.ci/sanitize.sh)
-  herdlab_test(jobs_tests SOURCES jobs/storage_test.cpp jobs/pool_test.cpp LIBS jobs)
+  # a sanitizer build runs only the storage, pool, cost model and server tests (.ci/sanitize.sh)
+  herdlab_test(jobs_tests SOURCES jobs/storage_test.cpp jobs/pool_test.cpp jobs/cost_model_test.cpp LIBS jobs)
 else()
   herdlab_test(jobs_tests
     SOURCES jobs/stats_test.cpp jobs/compare_stats_test.cpp jobs/simulate_test.cpp jobs/world_json_test.cpp jobs/evolution_test.cpp

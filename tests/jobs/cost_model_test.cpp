@@ -20,7 +20,7 @@ namespace {
 
 using nlohmann::json;
 
-std::string tempDb() {
+std::string costDb() {
   const auto dir = std::filesystem::temp_directory_path() /
                    ("herdlab-cost-" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "-" +
                     ::testing::UnitTest::GetInstance()->current_test_info()->name());
@@ -195,7 +195,7 @@ TEST(CostModel, ACalibrationReadsBackAndBadOnesAreRefused) {
 }
 
 TEST(CostModel, MeasuredOncePerMachineAndBinaryThenReadFromTheDatabase) {
-  const std::string path = tempDb();
+  const std::string path = costDb();
   Calibration first;
   {
     Storage s(path);
@@ -219,7 +219,7 @@ TEST(CostModel, MeasuredOncePerMachineAndBinaryThenReadFromTheDatabase) {
 }
 
 TEST(CostModel, AnExperimentStoresTheWallTimeItRanBesideItsEstimate) {
-  Storage s(tempDb());
+  Storage s(costDb());
   const json spec = {{"kind", "evaluation"}, {"params", {{"trials", 6}, {"duration", 60}}}};
   const auto t0 = std::chrono::steady_clock::now();
   long id = 0;
@@ -303,7 +303,7 @@ Calibration storedHere(Storage& s, double factor, const std::string& measured_at
 }
 
 TEST(CostModel, FinishedSweepsCorrectTheNextEstimatesForTheirCalibration) {
-  Storage s(tempDb());
+  Storage s(costDb());
   // a calibration 200 times too slow: the model puts these trials at several CPU seconds,
   // which they do not take, so the observed ratio is far below the lower bound
   const Calibration c = storedHere(s, 200.0);
@@ -354,7 +354,7 @@ TEST(CostModel, FinishedSweepsCorrectTheNextEstimatesForTheirCalibration) {
 }
 
 TEST(CostModel, OnlyFinishedSweepsOfRealTrialsLongEnoughAreObserved) {
-  Storage s(tempDb());
+  Storage s(costDb());
   const Calibration c = storedHere(s, 200.0);
   auto observed = [&] { return s.costRatios(c.machine, c.binary, c.measured_at, 2, 100).size(); };
   {
@@ -401,7 +401,7 @@ TEST(CostModel, OnlyFinishedSweepsOfRealTrialsLongEnoughAreObserved) {
 }
 
 TEST(CostModel, AnExperimentResumedByANewProcessIsObservedToo) {
-  Storage s(tempDb());
+  Storage s(costDb());
   const Calibration c = storedHere(s, 200.0);
   // stored and queued, as a process killed before running it leaves it
   const json spec = {{"kind", "evaluation"}, {"params", {{"trials", 6}, {"duration", 60}}}};
