@@ -380,11 +380,13 @@ TEST(CostModel, OnlyFinishedSweepsOfRealTrialsLongEnoughAreObserved) {
       cv.notify_all();
     });
     const long long_one = pool.submit({{"kind", "evaluation"}, {"params", {{"trials", 400}, {"duration", 300}}}});
+    bool progressed = false;
     {
       std::unique_lock<std::mutex> lock(m);
-      cv.wait(lock, [&] { return done >= 2; });
+      progressed = cv.wait_for(lock, std::chrono::minutes(2), [&] { return done >= 2; });
     }
-    pool.unsubscribe(token);
+    pool.unsubscribe(token);  // before m, cv and done go
+    ASSERT_TRUE(progressed) << "no progress in 2 minutes";
     ASSERT_GE(estimate(parseSpec({{"kind", "evaluation"}, {"params", {{"trials", 2}, {"duration", 300}}}}), 1, CostModel(c)).wall_s,
               kCorrectionMinSeconds);
     ASSERT_TRUE(pool.cancel(long_one));

@@ -337,5 +337,30 @@ TEST(Storage, AWriteWaitsForABusyDatabaseThenSaysItIsBusy) {
   EXPECT_EQ(s.experiment(id)->status, Status::kRunning);
 }
 
+// Migration 9 keys cost observations by their worker count: those stored before (workers
+// 0) stay, and correct no pool's estimates.
+TEST(Storage, CostObservationsFromBeforeTheWorkerKeyCorrectNothing) {
+  const std::string path = tempDb();
+  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
+  {
+    Database old(path);
+    for (int m = 0; m < 8; ++m) old.exec(migrations().at(static_cast<std::size_t>(m)).sql);
+    old.exec("PRAGMA user_version = 8");
+    old.exec("INSERT INTO cost_observations (experiment_id, machine, binary, calibrated_at, observed_at, trials, cpu_seconds, "
+             "model_seconds) VALUES (1, 'm', 'b', 'c', '2026-12-18T00:00:00.000Z', 10, 3.0, 2.0)");
+  }
+  Storage s(path);
+  EXPECT_EQ(s.integrityCheck(), "ok");
+  EXPECT_TRUE(s.costRatios("m", "b", "c", 2, 10).empty());
+  EXPECT_EQ(s.costRatios("m", "b", "c", 0, 10), std::vector<double>{1.5});  // kept
+  s.addCostObservation({2, "m", "b", "c", 2, 10, 4.0, 2.0});
+  s.addCostObservation({3, "m", "b", "c", 2, 10, 2.5, 2.0});
+  s.addCostObservation({4, "m", "b", "c", 1, 10, 9.0, 2.0});
+  EXPECT_EQ(s.costRatios("m", "b", "c", 2, 10), (std::vector<double>{1.25, 2.0}));  // newest first
+  EXPECT_EQ(s.costRatios("m", "b", "c", 2, 1), std::vector<double>{1.25});
+  EXPECT_EQ(s.costRatios("m", "b", "c", 1, 10), std::vector<double>{4.5});
+  EXPECT_TRUE(s.costRatios("m", "b", "another", 2, 10).empty());
+}
+
 }  // namespace
 }  // namespace herdlab::jobs

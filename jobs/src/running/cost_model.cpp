@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <fstream>
+#include <iostream>
 #include <iterator>
 #include <mutex>
 #include <stdexcept>
@@ -416,8 +417,11 @@ CostModel costModelFor(Storage& storage, bool recalibrate) {
 CostCorrection correctionFor(Storage& storage, const Calibration& c, int workers) {
   try {
     return correctionFrom(storage.costRatios(c.machine, c.binary, c.measured_at, workers, kCorrectionExperiments));
-  } catch (const std::exception&) {
-    return {};  // the database cannot be read now: the calibration alone
+  } catch (const std::exception& e) {
+    // the database cannot be read now: the calibration alone (said once per process)
+    static std::once_flag said;
+    std::call_once(said, [&] { std::cerr << "herdlab: estimates go without the correction from finished runs: " << e.what() << "\n"; });
+    return {};
   }
 }
 

@@ -82,7 +82,7 @@ class Job {
 
   // What its finished trials cost in this process against the calibrated model (sweep
   // kinds; an evolution's stay empty, see CostCorrection), all against one calibration:
-  // the latest, should it be replaced meanwhile.
+  // the newest, should it be replaced meanwhile.
   struct CostSums {
     std::string calibrated_at;  // the calibration's measured_at
     long trials = 0;
@@ -92,8 +92,12 @@ class Job {
     if (spec_.evolution) return;
     const double predicted = model.trialSeconds(sweepTrialShape(t.setup.shepherds, t.setup.active, t.setup.passive,
                                                                 t.setup.duration_s, t.setup.controller, *t.world));
+    const std::string& at = model.calibration().measured_at;
     std::lock_guard<std::mutex> lock(mutex_);
-    if (cost_.calibrated_at != model.calibration().measured_at) cost_ = {model.calibration().measured_at};
+    // (ISO 8601 times compare as text) a trial timed against an older calibration than
+    // the sums' is left out: a worker may finish it after another began with the new one
+    if (at < cost_.calibrated_at) return;
+    if (at != cost_.calibrated_at) cost_ = {at};
     ++cost_.trials;
     cost_.cpu_seconds += cpu_seconds;
     cost_.model_seconds += predicted;
@@ -873,6 +877,9 @@ void Pool::finishJob(const std::shared_ptr<Job>& job) {
     status = Status::kFailed;
     error = "internal error: no task left but the experiment is not complete";
   }
+  // what its trials cost, before its final status: once that is stored, a caller who sees
+  // it may resume or delete it and waits (Pool::isActive) for the job to leave the pool
+  if (stored && status == Status::kDone) recordCost(*job);
   if (stored) {
     try {
       retryWhileBusy([&] { storage_.setStatus(job->id(), status, error); });
@@ -882,8 +889,10 @@ void Pool::finishJob(const std::shared_ptr<Job>& job) {
       stored = false;
     }
   }
-  if (stored && status == Status::kDone) recordCost(*job);
   if (stored) emit(Event{Event::Type::kStatus, job->id(), status, 0, 0, error.empty() ? json(nullptr) : json(error)});
+  // its claim goes before it leaves the pool, not when the last reference to it does (a
+  // worker's, a moment later): whoever then resumes it, here or in another process, gets it
+  job->claim = ExperimentClaim{};
   std::lock_guard<std::mutex> lock(mutex_);
   finishing_.erase(std::find(finishing_.begin(), finishing_.end(), job));
   done_cv_.notify_all();
