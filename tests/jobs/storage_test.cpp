@@ -22,6 +22,12 @@ std::string tempDb() {
   return (dir / "sub" / "h.db").string();  // parent directories are created
 }
 
+// A database as the schema of `version` left it (migrations 1 to `version`, in order).
+void migrateTo(Database& db, int version) {
+  for (int m = 0; m < version; ++m) db.exec(migrations().at(static_cast<std::size_t>(m)).sql);
+  db.exec("PRAGMA user_version = " + std::to_string(version));
+}
+
 TEST(Storage, MigratesSeedsPresetsAndReopens) {
   const std::string path = tempDb();
   long id = 0;
@@ -52,8 +58,7 @@ TEST(Storage, ADatabaseOfTheFirstSchemaIsMigratedWithItsData) {
   {
     // as the first release left it: migration 1 only, one running experiment
     Database old(path);
-    old.exec(migrations().at(0).sql);
-    old.exec("PRAGMA user_version = 1");
+    migrateTo(old, 1);
     old.exec("INSERT INTO experiments (name, kind, spec, resolved, spec_hash, status, created_at, started_at, trials_total, "
              "trials_done) VALUES ('old', 'ratio', '{}', '{}', 'h', 'running', '2026-12-01T00:00:00.000Z', "
              "'2026-12-01T00:00:00.000Z', 10, 4)");
@@ -260,9 +265,7 @@ TEST(Storage, MigrationToUniqueIdsKeepsEveryRowAndReference) {
   {
     // as schema version 2 left it: experiments 1 and 5 (2 to 4 were deleted), with trials
     Database old(path);
-    old.exec(migrations().at(0).sql);
-    old.exec(migrations().at(1).sql);
-    old.exec("PRAGMA user_version = 2");
+    migrateTo(old, 2);
     for (const char* id : {"1", "5"})
       old.exec(std::string("INSERT INTO experiments (id, name, kind, spec, resolved, spec_hash, status, created_at, "
                            "trials_total, trials_done, resumed_done) VALUES (") + id +
@@ -291,8 +294,7 @@ TEST(Storage, ProvenanceIsRecordedForNewExperimentsAndUnknownForOldOnes) {
   std::filesystem::create_directories(std::filesystem::path(path).parent_path());
   {
     Database old(path);
-    for (int m = 0; m < 3; ++m) old.exec(migrations().at(static_cast<std::size_t>(m)).sql);
-    old.exec("PRAGMA user_version = 3");
+    migrateTo(old, 3);
     old.exec("INSERT INTO experiments (name, kind, spec, resolved, spec_hash, status, created_at, trials_total, trials_done) "
              "VALUES ('old', 'ratio', '{}', '{\"kind\": \"ratio\"}', 'h', 'done', '2026-12-01T00:00:00.000Z', 2, 2)");
   }
@@ -344,8 +346,7 @@ TEST(Storage, CostObservationsFromBeforeTheWorkerKeyCorrectNothing) {
   std::filesystem::create_directories(std::filesystem::path(path).parent_path());
   {
     Database old(path);
-    for (int m = 0; m < 8; ++m) old.exec(migrations().at(static_cast<std::size_t>(m)).sql);
-    old.exec("PRAGMA user_version = 8");
+    migrateTo(old, 8);
     old.exec("INSERT INTO cost_observations (experiment_id, machine, binary, calibrated_at, observed_at, trials, cpu_seconds, "
              "model_seconds) VALUES (1, 'm', 'b', 'c', '2026-12-18T00:00:00.000Z', 10, 3.0, 2.0)");
   }

@@ -81,10 +81,10 @@ struct Calibration {
 // them, held within [kCorrectionMin, kCorrectionMax]. (The calibration times its trials
 // with both cores busy; with one worker the other core idles and trials run differently,
 // so one-worker runs correct only one-worker estimates.) Only sweep kinds' trials are
-// measured (an evolution's
-// candidates are costed by a learning model whose spread between seeds would be mistaken
-// for the machine's), and only experiments whose measured trials the model puts at
-// kCorrectionMinSeconds of CPU or more (shorter ones time their start as much as trials).
+// measured (an evolution's candidates are costed by a learning model whose spread between
+// seeds would be mistaken for the machine's), and only experiments whose measured trials
+// the model puts at kCorrectionMinSeconds of CPU or more (shorter ones time their start as
+// much as their trials).
 struct CostCorrection {
   double factor = 1.0;
   int experiments = 0;  // how many it is the median of (0: none, factor 1)
