@@ -257,7 +257,7 @@ TEST(RunCli, RefusesToRunAnExperimentAnotherProcessIsRunning) {
 
 TEST(RunCli, ResumeFinishesAStoredExperimentWithoutItsSpecFile) {
   const std::string dir = makeTempDir();
-  const json spec_json = {{"kind", "ratio"}, {"seed", 9}, {"params", {{"controllers", {"P"}}, {"active_counts", {0, 10}}, {"trials", 60}, {"duration", 100}}}};
+  const json spec_json = {{"kind", "ratio"}, {"seed", 9}, {"params", {{"controllers", {"P"}}, {"active_counts", {0, 10}}, {"trials", 60}, {"duration", 300}}}};
   const std::string spec = writeSpec(dir, "s.json", spec_json);
   ASSERT_EQ(herdlabRun({spec, "--db", dir + "/ref.db", "--csv", dir + "/ref"}).exit_code, 0);
   const std::string db = dir + "/h.db";
@@ -311,7 +311,7 @@ TEST(RunCli, ALogGetsAPlainProgressLineEveryFivePercent) {
 // consistent database, and a run resumed from it ends as an uninterrupted one.
 TEST(RunCli, ASnapshotTakenWhileRunningResumesToTheSameCsv) {
   const std::string dir = makeTempDir();
-  const std::string spec = writeSpec(dir, "s.json", {{"kind", "ratio"}, {"seed", 12}, {"params", {{"controllers", {"A+P"}}, {"active_counts", {0, 5, 10}}, {"trials", 40}, {"duration", 100}}}});
+  const std::string spec = writeSpec(dir, "s.json", {{"kind", "ratio"}, {"seed", 12}, {"params", {{"controllers", {"A+P"}}, {"active_counts", {0, 5, 10}}, {"trials", 40}, {"duration", 300}}}});
   ASSERT_EQ(herdlabRun({spec, "--db", dir + "/ref.db", "--csv", dir + "/ref"}).exit_code, 0);
   const std::string live = dir + "/live.db", snap = dir + "/snap.db";
   std::optional<ProcessResult> vacuum;
@@ -360,18 +360,24 @@ void crashAndCompare(const json& spec_json, const std::vector<std::string>& file
       if (!reached && committedTrials(db) >= threshold) reached = std::chrono::steady_clock::now();
       return reached && std::chrono::steady_clock::now() - *reached >= std::chrono::milliseconds(extra_ms);
     });
-    if (r.exit_code == 128 + 9) ++killed;
+    // a kill that lands after the last trial was committed (a slow poll on a loaded
+    // machine) interrupted nothing: it counts as a run that finished first
+    const bool mid_run = r.exit_code == 128 + 9 && committedTrials(db) < total;
+    if (mid_run) ++killed;
     points += ' ';
     points += std::to_string(threshold);
-    if (r.exit_code != 128 + 9) points += " (finished first)";
+    if (!mid_run) points += " (finished first)";
   }
   EXPECT_GE(killed, kills - 1) << "runs finished before they were killed: the experiment is too small";
   std::vector<std::string> argv = launcher;
   argv.insert(argv.end(), {HERDLAB_BIN, "run", spec, "--db", dir + "/crash.db", "--csv", dir + "/crash"});
   const ProcessResult last = runProcess(argv);
   ASSERT_EQ(last.exit_code, 0) << last.err;
-  const long committed = parseLong(last.err, "(\\d+) of \\d+ trials committed");
-  const long logged_total = parseLong(last.err, "\\d+ of (\\d+) trials committed");
+  // "resuming experiment 1: N of M trials committed", or, if the last killed run had
+  // committed everything, "is done already"
+  const bool done_already = last.err.find("(same spec) is done already") != std::string::npos;
+  const long committed = done_already ? total : parseLong(last.err, "(\\d+) of \\d+ trials committed");
+  const long logged_total = done_already ? total : parseLong(last.err, "\\d+ of (\\d+) trials committed");
   const long ran = parseLong(last.err, "ran (\\d+) trials");
   EXPECT_GE(committed, thresholds.back()) << last.err;
   EXPECT_EQ(ran, logged_total - committed) << last.err;  // nothing committed was run again
@@ -472,7 +478,7 @@ TEST(RunCliMpi, EvolutionMatchesOneProcess) {
 TEST(RunCliMpi, KilledJobResumesFromTheLastCommit) {
   crashAndCompare({{"kind", "sweep"}, {"seed", 6},
                    {"params", {{"controllers", {"A+P"}}, {"parameters", {{"sensor_half_angle", {0, 2.5}}}},
-                               {"trials", 60}, {"duration", 100}}}},
+                               {"trials", 60}, {"duration", 300}}}},
                   {"trials.csv", "cells.csv"}, 2, 120, mpirun(2));
 }
 
