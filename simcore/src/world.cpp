@@ -86,7 +86,7 @@ World::World(const WorldConfig& config, int shepherds, int active, int passive,
   drive_.assign(n, Drive{});
   ground_joints_.assign(n, nullptr);
   state_.assign(n, BodyState{});
-  near_.assign(n, 0);
+  near_.assign(n, kApart);
   readings_.assign(shepherds, Reading{});
   disks_.resize(n + 1);
   disks_[n] = Disk{config.goal.x_cm, config.goal.y_cm, config.goal.radius_cm, BodyKind::kGoal};
@@ -409,16 +409,14 @@ void World::updateEngagement() {
   const double touch = 2.0 * c.body.radius_cm;
   const double in_pair = touch + gap, out_pair = in_pair + kReleaseCm;
   const double in_goal = c.goal.radius_cm + c.body.radius_cm + gap, out_goal = in_goal + kReleaseCm;
-  // near_: 3 touching something (overlapping, to kTouchMarginCm), 2 within the engage gap of
-  // something, 1 within the release gap, 0 neither
-  std::fill(near_.begin(), near_.end(), 0);
+  std::fill(near_.begin(), near_.end(), kApart);
   const double in_goal2 = in_goal * in_goal, out_goal2 = out_goal * out_goal;
   const double touch_goal = c.goal.radius_cm + c.body.radius_cm + kTouchMarginCm;
   const double touch_goal2 = touch_goal * touch_goal;
   for (int i : goal_candidates_) {
     const double gx = state_[i].x - c.goal.x_cm, gy = state_[i].y - c.goal.y_cm;
     const double d2 = gx * gx + gy * gy;
-    if (d2 < out_goal2) near_[i] = d2 < touch_goal2 ? 3 : d2 < in_goal2 ? 2 : 1;
+    if (d2 < out_goal2) near_[i] = d2 < touch_goal2 ? kTouching : d2 < in_goal2 ? kWithinEngage : kWithinRelease;
   }
   const double in2 = in_pair * in_pair, out2 = out_pair * out_pair, touch2 = touch * touch;
   const double touching2 = (touch + kTouchMarginCm) * (touch + kTouchMarginCm);
@@ -428,20 +426,21 @@ void World::updateEngagement() {
     const double dx = a.x - b.x, dy = a.y - b.y;
     const double d2 = dx * dx + dy * dy;
     if (d2 >= out2) continue;  // most candidates, most of the time
-    const std::uint8_t level = d2 < touching2 ? 3 : d2 < in2 ? 2 : 1;
+    const Reach level = d2 < touching2 ? kTouching : d2 < in2 ? kWithinEngage : kWithinRelease;
     near_[i] = std::max(near_[i], level);
     near_[j] = std::max(near_[j], level);
     if (d2 < touch2 && !a.engaged && !b.engaged) ++missed_contacts_;  // overlapping unseen
   }
   const int n = bodyCount();
   if (!c.solver.free_flight)
-    for (std::uint8_t& level : near_) level = std::max(level, std::uint8_t{2});
+    for (Reach& level : near_) level = std::max(level, kWithinEngage);
+  const int first_passive = shepherds_ + active_;
   for (int i = 0; i < n; ++i) {
-    if (!state_[i].engaged && near_[i] >= 2) engage(i);
-    else if (state_[i].engaged && near_[i] == 0) release(i);
+    if (!state_[i].engaged && near_[i] >= kWithinEngage) engage(i);
+    else if (state_[i].engaged && near_[i] == kApart) release(i);
+    // a passive element that touches something rubs against the ground inside Box2D's solver
+    if (i >= first_passive) setGroundJoint(i, state_[i].engaged && near_[i] == kTouching);
   }
-  // a passive element that touches something rubs against the ground inside Box2D's solver
-  for (int i = shepherds_ + active_; i < n; ++i) setGroundJoint(i, state_[i].engaged && near_[i] == 3);
 }
 
 void World::setGroundJoint(int body, bool on) {

@@ -136,7 +136,15 @@ class World {
   double robot_speed_bound_ = 0;     // the fastest wheel of this control period, cm/s
   double candidate_speed_bound_ = 0; // the speed the candidates were found for, cm/s
   int engaged_count_ = 0;
-  std::vector<std::uint8_t> near_;   // scratch: per body, within reach this step
+  // How near a body is to something (another body or the goal) at the start of a step,
+  // ordered so that the nearest of several wins (std::max)
+  enum Reach : std::uint8_t {
+    kApart = 0,        // farther than the release gap: it leaves Box2D
+    kWithinRelease,    // within the release gap: it stays as it is
+    kWithinEngage,     // within the engage gap: Box2D takes it
+    kTouching,         // overlapping (to kTouchMarginCm): a passive one rubs the ground
+  };
+  std::vector<Reach> near_;          // scratch: per body, this step
   std::vector<int> order_, shepherd_order_, element_order_, element_rank_;
  public:
   // Pairs of bodies that touched while both moved freely: 0 unless the engagement bounds
