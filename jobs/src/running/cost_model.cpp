@@ -34,18 +34,15 @@ using nlohmann::json;
 
 constexpr std::uint64_t kReferenceSeed = 20261216;
 
-// Where x falls on an ascending axis: the segment [i, i + 1] and the weight of i + 1,
-// extrapolating linearly past either end.
-std::pair<std::size_t, double> segment(const std::vector<double>& axis, double x) {
-  if (axis.size() < 2) return {0, 0.0};
-  std::size_t i = 0;
-  while (i + 2 < axis.size() && x > axis[i + 1]) ++i;
-  return {i, (x - axis[i]) / (axis[i + 1] - axis[i])};
-}
-
+// Where x falls on an ascending axis (of ints or doubles): the segment [i, i + 1] and the
+// weight of i + 1, extrapolating linearly past either end.
 template <typename T>
-std::vector<double> asDoubles(const std::vector<T>& v) {
-  return std::vector<double>(v.begin(), v.end());
+std::pair<std::size_t, double> segment(const std::vector<T>& axis, double x) {
+  if (axis.size() < 2) return {0, 0.0};
+  const auto at = [&](std::size_t k) { return static_cast<double>(axis[k]); };
+  std::size_t i = 0;
+  while (i + 2 < axis.size() && x > at(i + 1)) ++i;
+  return {i, (x - at(i)) / (at(i + 1) - at(i))};
 }
 
 // The reference cost of one table point after `duration` simulated seconds: linear
@@ -53,7 +50,7 @@ std::vector<double> asDoubles(const std::vector<T>& v) {
 double atDuration(const double (&profile)[kCheckpoints], double duration) {
   const std::vector<int>& cps = ReferenceAxes::checkpoints();
   if (duration <= cps.front()) return profile[0] * duration / cps.front();
-  const auto [i, w] = segment(asDoubles(cps), duration);
+  const auto [i, w] = segment(cps, duration);
   return profile[i] + w * (profile[i + 1] - profile[i]);
 }
 
@@ -247,8 +244,8 @@ double CostModel::profileSeconds(const TrialShape& shape, CostProfile profile) {
   const auto e = static_cast<std::size_t>(profile);
   const int n = std::max(1, shape.active + shape.passive);
   const double share = static_cast<double>(shape.active) / n;
-  const auto [mi, mw] = segment(asDoubles(ReferenceAxes::shepherds()), shape.shepherds);
-  const auto [ni, nw] = segment(asDoubles(ReferenceAxes::elements()), n);
+  const auto [mi, mw] = segment(ReferenceAxes::shepherds(), shape.shepherds);
+  const auto [ni, nw] = segment(ReferenceAxes::elements(), n);
   const auto [si, sw] = segment(ReferenceAxes::activeShares(), share);
   double c = 0;
   for (std::size_t dm = 0; dm < 2; ++dm)
@@ -268,7 +265,7 @@ double CostModel::factor(int bodies) const {
   if (c.factors.empty()) return 1.0;
   if (bodies <= c.bodies.front()) return c.factors.front();
   if (bodies >= c.bodies.back()) return c.factors.back();
-  const auto [i, w] = segment(asDoubles(c.bodies), bodies);
+  const auto [i, w] = segment(c.bodies, bodies);
   return c.factors[i] + w * (c.factors[i + 1] - c.factors[i]);
 }
 
