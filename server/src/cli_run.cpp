@@ -219,7 +219,9 @@ int runExperiment(const RunFlags& f, Farm* farm) {
   try {
     spec = jobs::parseSpec(*spec_json, lookup);
   } catch (const jobs::ValidationError& e) {
-    for (const auto& p : e.problems()) std::cerr << f.me() << f.spec_path << ": " << (p.pointer.empty() ? "/" : p.pointer) << ": " << p.problem << "\n";
+    // herdlab resume has no spec file: its experiment's stored spec is what is invalid
+    const std::string where = f.experiment ? "experiment " + std::to_string(*f.experiment) + "'s stored spec" : f.spec_path;
+    for (const auto& p : e.problems()) std::cerr << f.me() << where << ": " << (p.pointer.empty() ? "/" : p.pointer) << ": " << p.problem << "\n";
     return kExitUsage;
   }
   if (f.estimate_only) {

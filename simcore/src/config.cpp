@@ -37,6 +37,8 @@ class Checker {
   FieldErrors& out_;
 };
 
+constexpr double kMaxPositionCm = 1e5;
+
 // Whether x is an integer multiple of unit, to within rounding.
 bool isMultiple(double x, double unit) {
   const double k = std::round(x / unit);
@@ -64,8 +66,10 @@ FieldErrors WorldConfig::validate() const {
       control_dt_s > 0 && !isMultiple(control_dt_s, physics_dt_s))
     c.add("control_dt", "must be a whole multiple of physics_dt (" + Checker::num(physics_dt_s) +
                             "), got " + Checker::num(control_dt_s));
-  c.finite("goal.x", goal.x_cm);
-  c.finite("goal.y", goal.y_cm);
+  // positions: Box2D holds them in single precision, which at 1 km from the origin still
+  // resolves 0.01 cm (and overflows to infinity past about 1e38)
+  c.range("goal.x", goal.x_cm, -kMaxPositionCm, kMaxPositionCm);
+  c.range("goal.y", goal.y_cm, -kMaxPositionCm, kMaxPositionCm);
   c.range("goal.radius", goal.radius_cm, 0.1, 1000.0);
   c.range("goal_region_radius", goal_region_radius_cm, 0.1, 1e5);
   c.range("body.radius", body.radius_cm, 0.5, 100.0);
@@ -94,8 +98,8 @@ FieldErrors WorldConfig::validate() const {
     c.range("init_region.side", init_region.side_cm, 1.0, 1e5);
   else
     c.range("init_region.radius", init_region.radius_cm, 0.5, 1e5);
-  c.finite("init_region.center.x", init_region.center_cm.x);
-  c.finite("init_region.center.y", init_region.center_cm.y);
+  c.range("init_region.center.x", init_region.center_cm.x, -kMaxPositionCm, kMaxPositionCm);
+  c.range("init_region.center.y", init_region.center_cm.y, -kMaxPositionCm, kMaxPositionCm);
   // the fastest body must not outrun Box2D's 2 cm per step translation limit
   const double fastest = max_wheel_speed_cm_s * std::max(1.0, active.speed) * (1.0 + motor_noise);
   if (std::isfinite(fastest) && std::isfinite(physics_dt_s) && fastest * physics_dt_s > 1.0)

@@ -143,5 +143,28 @@ TEST(Recovery, ServeTakesOverWhatAKilledRunLeft) {
   EXPECT_EQ(got.other, expected.other);
 }
 
+// A database from a version that let through a goal Box2D cannot hold (1e100 cm) kept an
+// experiment that aborted the server on every start: now it fails, named, and the server
+// serves the rest.
+TEST(Recovery, AStoredSpecThisVersionRefusesFailsAndTheServerGoesOn) {
+  Fixture f;
+  {
+    ServerProcess server(f.db, f.web);
+    const long id = submit(server.port(), {{"kind", "evaluation"}, {"params", {{"trials", 1}, {"duration", 5}}}});
+    EXPECT_NE(waitForEnd(server.port(), id).find("\"status\":\"done\""), std::string::npos);
+  }
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(f.db.c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, "UPDATE experiments SET status = 'running', resolved = json_set(resolved, '$.world.goal.x', 1e100) WHERE id = 1",
+                         nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(db);
+  ServerProcess server(f.db, f.web);
+  const json stored = body(httpGet(server.port(), "/experiments/1"));
+  EXPECT_EQ(stored["status"], "failed");
+  EXPECT_NE(stored["error"].get<std::string>().find("/world/goal/x"), std::string::npos) << stored;
+  const long next = submit(server.port(), {{"kind", "evaluation"}, {"params", {{"trials", 1}, {"duration", 5}}}});
+  EXPECT_NE(waitForEnd(server.port(), next).find("\"status\":\"done\""), std::string::npos);
+}
+
 }  // namespace
 }  // namespace herdlab::testing

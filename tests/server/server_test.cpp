@@ -243,6 +243,11 @@ TEST(Server, EveryErrorCodeWithItsJsonBody) {
   EXPECT_EQ(body(t)["trials"].size(), 1u);
   expectError(httpPostJson(port, "/trials", R"({"duration":1600})"), 400);
   expectError(httpPostJson(port, "/trials", R"({"shepherds":100,"active":100,"passive":51,"world":{"init_region":{"side":3000}}})"), 400);
+  // a goal beyond what Box2D can hold is refused by name (it used to abort the server)
+  const json far = expectError(httpPostJson(port, "/experiments", R"({"kind":"evaluation","world":{"goal":{"x":1e100}},"params":{"trials":1,"duration":1}})"), 400);
+  EXPECT_NE(far.dump().find("/world/goal/x"), std::string::npos) << far.dump();
+  expectError(httpPostJson(port, "/trials", R"({"duration":1,"world":{"goal":{"y":-1e100}}})"), 400);
+  EXPECT_EQ(httpGet(port, "/health").status, 200);
 }
 
 TEST(Server, PresetsOfThePublishedStudy) {

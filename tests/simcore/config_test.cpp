@@ -41,6 +41,25 @@ TEST(Config, EveryBadFieldIsNamed) {
   EXPECT_EQ(e.size(), 5u);
 }
 
+// Box2D holds positions as floats: a goal at 1e100 cm became infinite there and aborted the
+// process (b2Body's position.IsValid assertion), so positions are bounded, to 1 km
+TEST(Config, PositionsStayWhereBox2dCanHoldThem) {
+  WorldConfig w;
+  w.goal.x_cm = 1e100;
+  w.goal.y_cm = -1e6;
+  w.init_region.center_cm = {1e300, 2e5};
+  const FieldErrors e = w.validate();
+  EXPECT_TRUE(names(e, "goal.x"));
+  EXPECT_TRUE(names(e, "goal.y"));
+  EXPECT_TRUE(names(e, "init_region.center.x"));
+  EXPECT_TRUE(names(e, "init_region.center.y"));
+  EXPECT_EQ(e.size(), 4u);
+  w.goal = {};
+  w.goal.x_cm = -1e5;
+  w.init_region.center_cm = {1e5, -1e5};
+  EXPECT_TRUE(w.validate().empty());
+}
+
 TEST(Config, TrialSetupChecksCountsDurationAndPacking) {
   const WorldConfig w;
   TrialSetup s;

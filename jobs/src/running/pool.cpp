@@ -812,6 +812,14 @@ int Pool::resumeUnfinished() {
       ++n;
     } catch (const RunElsewhere&) {
       // its process goes on with it; it stays out of this pool
+    } catch (const ValidationError& e) {
+      // stored by an older version that let through what this one refuses (a goal out of
+      // Box2D's reach): it fails with the reason, and the pool serves the others
+      if (std::optional<ExperimentClaim> claim = storage_.claim(id)) {
+        const std::string why = std::string("its stored spec is not valid in this version of herdlab: ") + e.what();
+        storage_.setStatus(id, Status::kFailed, why);
+        std::cerr << "herdlab: experiment " << id << " failed: " << why << "\n";
+      }
     }
   }
   return n;
