@@ -2,6 +2,9 @@
 // (JSON pointers) into messages that name the command-line flag.
 #pragma once
 
+#include <CLI/CLI.hpp>
+#include <cstdint>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -20,6 +23,11 @@ using FlagMap = std::map<std::string, std::string>;
 
 // Prints "herdlab CMD: FLAG: problem" for each problem to stderr.
 void printProblems(const std::string& command, const jobs::Problems& problems, const FlagMap& flags);
+
+// A CLI11 check that an option is a whole number in [min, max], written as digits (no
+// sign, no fraction): CLI11's own conversion clamps 2^64 to 2^64 - 1, so that two different
+// seeds gave one run, and its number checks print the range as a 300-digit double.
+CLI::Validator wholeNumber(std::uint64_t min, std::uint64_t max = std::numeric_limits<std::uint64_t>::max());
 
 // Reads a JSON file; prints "herdlab CMD: cannot read PATH" (or "is not valid JSON") and
 // returns nullopt on failure.

@@ -184,7 +184,7 @@ std::function<int()> addEvolveCommand(CLI::App& app) {
                   "Rate the distribution mean every K generations on --evaluate-trials fresh trials (0: never)")
       ->capture_default_str();
   cmd->add_option("--evaluate-trials", f->evaluate_trials, "Fresh trials per rating of the mean")->capture_default_str();
-  cmd->add_option("--seed", f->seed, "Seed")->check(CLI::NonNegativeNumber)->capture_default_str();
+  cmd->add_option("--seed", f->seed, "Seed")->check(wholeNumber(0))->capture_default_str();
   cmd->add_option("--threads", f->threads, "Worker threads (same result for any count)")->capture_default_str();
   cmd->add_option("--init-side", f->init_side, "Side of the square initialisation region in cm (default 300)");
   cmd->add_option("--csv", f->csv, "Write generations.csv (one row per generation) to this file");

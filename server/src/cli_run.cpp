@@ -291,7 +291,7 @@ std::function<int()> addResumeCommand(CLI::App& app) {
   auto f = std::make_shared<RunFlags>();
   f->command = "resume";
   CLI::App* cmd = app.add_subcommand("resume", "Finish a stored experiment by its id (no spec file needed), as herdlab run would");
-  cmd->add_option("id", f->experiment, "The experiment's id in --db")->required()->check(CLI::PositiveNumber);
+  cmd->add_option("id", f->experiment, "The experiment's id in --db")->required()->check(wholeNumber(1, std::numeric_limits<long>::max()));
   CLI::Option* threads = addRunFlags(cmd, *f);
   return [f, threads] {
     f->threads_given = threads->count() > 0;

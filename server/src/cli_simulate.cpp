@@ -21,21 +21,20 @@ struct SimulateFlags {
   std::string noise, trajectory, world;
 };
 
-const FlagMap kSimulateFlags = {
-    {"/controller", "--controller"},
-    {"/shepherds", "--shepherds"},
-    {"/active", "--active"},
-    {"/passive", "--passive"},
-    {"/duration", "--duration"},
-    {"/seed", "--seed"},
-    {"/trials", "--trials"},
-    {"/world/active/speed", "--active-speed"},
-    {"/world/sensor_half_angle", "--sensor-half-angle"},
-    {"/world/sensor_noise", "--noise"},
-    {"/world/init_region", "--init-side"},
-    {"/trajectory/every", "--every"},
-    {"/world", "--world"},
-};
+// The flags that name a problem: the world's only if given, so that a bad
+// --world '{"active": {"speed": "fast"}}' is not blamed on --active-speed.
+FlagMap simulateFlags(const SimulateFlags& f) {
+  FlagMap flags = {
+      {"/controller", "--controller"}, {"/shepherds", "--shepherds"}, {"/active", "--active"},
+      {"/passive", "--passive"},       {"/duration", "--duration"},   {"/seed", "--seed"},
+      {"/trials", "--trials"},         {"/trajectory/every", "--every"}, {"/world", "--world"},
+  };
+  if (f.active_speed) flags["/world/active/speed"] = "--active-speed";
+  if (f.sensor_half_angle) flags["/world/sensor_half_angle"] = "--sensor-half-angle";
+  if (!f.noise.empty()) flags["/world/sensor_noise"] = "--noise";
+  if (f.init_side) flags["/world/init_region"] = "--init-side";
+  return flags;
+}
 
 // --world '{"active": {"wheel_noise_std": 1}}' or --world @FILE: overrides of any world
 // field, as in a spec's "world"
@@ -124,7 +123,7 @@ int runSimulate(const SimulateFlags& f) {
     problems.insert(problems.end(), e.problems().begin(), e.problems().end());
   }
   if (!problems.empty()) {
-    printProblems("simulate", problems, kSimulateFlags);
+    printProblems("simulate", problems, simulateFlags(f));
     return kExitUsage;
   }
   jobs::SimulateResult result;
@@ -158,7 +157,7 @@ std::function<int()> addSimulateCommand(CLI::App& app) {
   cmd->add_option("--passive", f->passive, "Number of passive elements n_p")->capture_default_str();
   cmd->add_option("--duration", f->duration, "Simulated seconds per trial")->capture_default_str();
   cmd->add_option("--seed", f->seed, "Seed; trial i uses a seed derived from (seed, 0, i)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(wholeNumber(0))
       ->capture_default_str();
   cmd->add_option("--trials", f->trials, "Number of trials")->capture_default_str();
   cmd->add_option("--threads", f->threads, "Threads to run trials on (same output for any count)")->capture_default_str();

@@ -109,7 +109,8 @@ INSTANTIATE_TEST_SUITE_P(
                       BadFlag{{"--post-evaluations", "-1"}, "--post-evaluations"},
                       BadFlag{{"--shepherds", "0"}, "--shepherds"}, BadFlag{{"--threads", "0"}, "--threads"},
                       BadFlag{{"--active", "0", "--passive", "0"}, "--active"},
-                      BadFlag{{"--seed", "x"}, "--seed"}, BadFlag{{"--selection", "luckiest"}, "--selection"},
+                      BadFlag{{"--seed", "x"}, "--seed"},
+                      BadFlag{{"--seed", "18446744073709551616"}, "--seed: must be a whole number"}, BadFlag{{"--selection", "luckiest"}, "--selection"},
                       BadFlag{{"--evaluate-every", "-2"}, "--evaluate-every"},
                       BadFlag{{"--reevaluate-top", "0"}, "--reevaluate-top"}),
     badFlagName);

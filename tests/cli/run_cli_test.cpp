@@ -272,7 +272,10 @@ TEST(RunCli, ResumeFinishesAStoredExperimentWithoutItsSpecFile) {
   const ProcessResult none = runProcess({HERDLAB_BIN, "resume", "9", "--db", db});
   EXPECT_EQ(none.exit_code, 2);
   EXPECT_NE(none.err.find("no experiment 9 in"), std::string::npos) << none.err;
-  EXPECT_EQ(runProcess({HERDLAB_BIN, "resume", "0", "--db", db}).exit_code, 2);
+  const ProcessResult zero = runProcess({HERDLAB_BIN, "resume", "0", "--db", db});
+  EXPECT_EQ(zero.exit_code, 2);
+  EXPECT_NE(zero.err.find("id: must be a whole number from 1 to"), std::string::npos) << zero.err;
+  EXPECT_EQ(runProcess({HERDLAB_BIN, "resume", "abc", "--db", db}).exit_code, 2);
   EXPECT_EQ(runProcess({HERDLAB_BIN, "resume", "1", "--db", dir + "/missing.db"}).exit_code, 2);
   EXPECT_FALSE(fs::exists(dir + "/missing.db"));
 }

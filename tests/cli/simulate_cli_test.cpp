@@ -118,7 +118,14 @@ INSTANTIATE_TEST_SUITE_P(
                       BadFlag{{"--controller", "0,0,0,0,0,0,0,2"}, "--controller"},
                       BadFlag{{"--every", "0", "--trajectory", "/tmp/x"}, "--every"},
                       BadFlag{{"--shepherds", "400", "--active", "400", "--passive", "400"}, "--shepherds"},
-                      BadFlag{{"--no-such-flag"}, "--no-such-flag"}),
+                      BadFlag{{"--no-such-flag"}, "--no-such-flag"},
+                      // 2^64 was taken as 2^64 - 1: two seeds, one run
+                      BadFlag{{"--seed", "18446744073709551616"}, "--seed: must be a whole number from 0 to 18446744073709551615"},
+                      BadFlag{{"--controller", "1,1,1,1,1,1,1,nan"}, "got nan"},
+                      // a bad --world field is named, and not blamed on a flag that was not given
+                      BadFlag{{"--world", R"({"body":{"mass":0}})"}, "--world: /world/body/mass: must lie in"},
+                      BadFlag{{"--world", R"({"active":{"speed":"fast"}})"}, "--world: /world/active/speed"},
+                      BadFlag{{"--world", R"({"goal":{"x":1e100}})"}, "--world: /world/goal/x"}),
     badFlagName);
 
 }  // namespace

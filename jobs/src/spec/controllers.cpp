@@ -1,6 +1,7 @@
 #include "herdlab/jobs/spec/controllers.h"
 
 #include <cctype>
+#include <cmath>
 #include <sstream>
 
 #include "herdlab/jobs/spec/json_reader.h"
@@ -91,7 +92,9 @@ std::optional<ControllerRef> resolveController(const json& j, const std::string&
   }
   for (std::size_t k = 0; k < 8; ++k)
     if (!(ref.values[k] >= -1.0 && ref.values[k] <= 1.0)) {
-      problems.push_back({pointer + "/" + std::to_string(k), "must lie in [-1, 1], got " + json(ref.values[k]).dump()});
+      const double v = ref.values[k];  // "1,...,nan" parses: say nan, not JSON's null
+      const std::string got = std::isfinite(v) ? json(v).dump() : std::isnan(v) ? "nan" : v > 0 ? "inf" : "-inf";
+      problems.push_back({pointer + "/" + std::to_string(k), "must lie in [-1, 1], got " + got});
       return std::nullopt;
     }
   return ref;
