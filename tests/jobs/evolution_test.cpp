@@ -179,6 +179,26 @@ TEST(Evolution, SelectionReevaluateReratesTheTopCandidatesOnTheSameFreshTrials) 
   EXPECT_EQ(s.results["final_controller"]["values"], run["chosen"]["values"]);
 }
 
+// reevaluate_top beyond the candidates a run rates (2 x 3 here) re-rates them all, and the
+// experiment's total counts those trials, not reevaluate_top's (it ended "done" at 12 %)
+TEST(Evolution, ReevaluateTopBeyondTheCandidatesRatedReratesThemAllAndCountsThat) {
+  json params = tinyParams();
+  params["generations"] = 2;
+  params["population"] = 3;
+  params["trials"] = 1;
+  params["selection"] = "reevaluate";
+  params["reevaluate_top"] = 100;
+  params["reevaluate_trials"] = 2;
+  params["runs"] = 1;
+  params["post_evaluations"] = 2;
+  const json spec = specOf(params);
+  EXPECT_EQ(configOf(spec).totalTrials(), 2 * 3 * 1 + 6 * 2 + 2);
+  const Study s = evolve(spec, 2);
+  EXPECT_EQ(s.results["runs"][0]["chosen"]["reevaluated"].size(), 6u);
+  EXPECT_EQ(s.row.trials_done, s.row.trials_total);
+  EXPECT_EQ(s.row.trials_total, 20);
+}
+
 TEST(Evolution, EvaluateEveryRatesTheMeanIntoALearningCurve) {
   json params = tinyParams();
   params["generations"] = 5;

@@ -7,6 +7,7 @@
 // EvolutionJob (jobs/running/pool.cpp), for herdlab run, serve and evolve alike.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <optional>
@@ -66,9 +67,11 @@ struct EvolutionConfig {
   long meanEvaluationTrials(int g) const {
     return evaluate_every > 0 ? static_cast<long>(g / evaluate_every) * evaluate_trials : 0;
   }
-  long reevaluationTrials() const {
-    return selection == Selection::kReevaluate ? static_cast<long>(reevaluate_top) * reevaluate_trials : 0;
+  // the candidates re-rated: reevaluate_top, or all a run rated if it rated fewer
+  long reevaluatedCandidates() const {
+    return selection == Selection::kReevaluate ? std::min<long>(reevaluate_top, static_cast<long>(generations) * population) : 0;
   }
+  long reevaluationTrials() const { return reevaluatedCandidates() * reevaluate_trials; }
 };
 
 // What the job system persists, streams and resumes from, after every generation.
