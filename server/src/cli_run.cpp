@@ -101,9 +101,10 @@ bool resumeUnlessDone(const RunFlags& f, jobs::Pool& pool, jobs::Storage& storag
 }
 
 // Waits for experiment `id`, with a progress line: committed trials, generations, and a
-// tick per trial this process finishes. Under MPI, this thread moves the messages.
-void waitWithProgress(const RunFlags& f, jobs::Pool& pool, jobs::Storage& storage, long id, Farm* farm) {
-  const long before = storage.experiment(id)->trials_done;
+// tick per trial this process finishes on top of the `before` committed when it took the
+// experiment up (read before that: a short one may be done by the time this starts, and
+// counting its trials again read "200% 2/1 trials"). Under MPI, this thread moves the messages.
+void waitWithProgress(const RunFlags& f, jobs::Pool& pool, jobs::Storage& storage, long id, long before, Farm* farm) {
   Progress progress("herdlab " + f.command, storage.experiment(id)->trials_total, before);
   progress.committed(before);
   const int token = pool.subscribe([&](const jobs::Event& e) {
@@ -155,13 +156,15 @@ std::optional<long> runToEnd(const RunFlags& f, jobs::Storage& storage, const nl
       return farm->run(worker, world, setup, stop);
     };
   jobs::Pool pool(storage, options);
+  long before = 0;
   if (id) {
+    if (const std::optional<jobs::ExperimentRow> row = storage.experiment(*id)) before = row->trials_done;
     if (!resumeUnlessDone(f, pool, storage, *id)) return std::nullopt;
   } else {
     id = pool.submit(spec_json);
     std::cerr << f.me() << "experiment " << *id << " (" << spec.totalTrials() << " trials) in " << f.db << "\n";
   }
-  waitWithProgress(f, pool, storage, *id, farm);
+  waitWithProgress(f, pool, storage, *id, before, farm);
   std::cerr << f.me() << "ran " << pool.stats().trials_done << " trials in this process\n";
   if (farm) {
     std::cerr << f.me() << "trials by rank:";

@@ -310,6 +310,25 @@ TEST(RunCli, ALogGetsAPlainProgressLineEveryFivePercent) {
   for (std::size_t i = 1; i + 1 < percents.size(); ++i) EXPECT_NE(percents[i] / 5, percents[i - 1] / 5) << r.err;
 }
 
+// an experiment done before the progress line starts is counted once: trials done never
+// exceed the total (it read "200% 2/1 trials")
+TEST(RunCli, AShortRunsProgressNeverCountsATrialTwice) {
+  const std::string dir = makeTempDir();
+  for (int trials : {1, 2}) {
+    const std::string spec = writeSpec(dir, "s.json", {{"kind", "evaluation"}, {"seed", trials}, {"params", {{"trials", trials}, {"duration", 1}}}});
+    const ProcessResult r = herdlabRun({spec, "--db", dir + "/h.db"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const std::regex line_re(R"(herdlab run: (\d+)% (\d+)/(\d+) trials)");
+    int lines = 0;
+    for (std::sregex_iterator it(r.err.begin(), r.err.end(), line_re), end; it != end; ++it, ++lines) {
+      EXPECT_LE(std::stoi((*it)[1]), 100) << r.err;
+      EXPECT_LE(std::stol((*it)[2]), std::stol((*it)[3])) << r.err;
+    }
+    EXPECT_GE(lines, 1) << r.err;
+    EXPECT_NE(r.err.find("100% " + std::to_string(trials) + "/" + std::to_string(trials) + " trials"), std::string::npos) << r.err;
+  }
+}
+
 // docs/herdlab.sbatch's recipe: a VACUUM INTO snapshot taken while herdlab run writes is a
 // consistent database, and a run resumed from it ends as an uninterrupted one.
 TEST(RunCli, ASnapshotTakenWhileRunningResumesToTheSameCsv) {
