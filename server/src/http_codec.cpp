@@ -54,6 +54,11 @@ std::optional<RequestReader::Result> RequestReader::checkHeader() {
   if (m.version() != 10 && m.version() != 11) return error(505, "only HTTP/1.0 and HTTP/1.1 are spoken here");
   if (m.count(http::field::host) > 1)
     return error(400, "the request has more than one Host header");
+  // Beast takes a repeated Content-Length of the same value; a proxy in front may have
+  // framed it otherwise, so it is refused like differing ones
+  const auto [cl_first, cl_last] = m.equal_range(http::field::content_length);
+  if (std::distance(cl_first, cl_last) > 1 || (cl_first != cl_last && cl_first->value().find(',') != beast::string_view::npos))
+    return error(400, "the request has more than one Content-Length");
   if (m.count(http::field::transfer_encoding) > 0) {
     std::string codings;
     const auto [first, last] = m.equal_range(http::field::transfer_encoding);
