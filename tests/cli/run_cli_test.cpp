@@ -166,6 +166,22 @@ TEST(ImportCli, BadFilesAreRefusedWithTheirProblemAndWriteNothing) {
   t = good;
   t["archive"]["experiment"]["resolved"]["params"]["trials"] = 4;
   refused(t, "/archive/experiment/spec_hash: does not match");
+  // values no simulation gives, and cells that are not their trials' statistics
+  t = good;
+  t["archive"]["trials"][0][3] = 5.0;
+  refused(t, "/archive/trials/0: has success 5.0, outside [0, 1] (the file was edited)");
+  t = good;
+  t["archive"]["trials"][1][4] = -7;
+  refused(t, "/archive/trials/1: has completion time -7");
+  t = good;
+  t["archive"]["trials"][2][5] = -1e308;
+  refused(t, "/archive/trials/2: has fitness");
+  t = good;
+  t["archive"]["trials"][0][2] = "12345";
+  refused(t, "/archive/trials/0: has seed 12345; the spec gives this trial");
+  t = good;
+  t["archive"]["cells"][0][2] = t["archive"]["cells"][0][2].get<double>() + 0.25;
+  refused(t, "/archive/cells/0: is not the statistics of cell 0's trials (the file was edited)");
   t = good;
   t["archive"]["experiment"]["status"] = "running";
   refused(t, "only a finished (done) experiment can be imported");

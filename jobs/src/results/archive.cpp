@@ -1,10 +1,16 @@
 #include "herdlab/jobs/results/archive.h"
 
+#include <algorithm>
+#include <cmath>
+#include <map>
 #include <set>
 
-#include "herdlab/jobs/spec/json_reader.h"
+#include "herdlab/jobs/evolution/evolution.h"
 #include "herdlab/jobs/results/results.h"
+#include "herdlab/jobs/results/stats.h"
+#include "herdlab/jobs/spec/json_reader.h"
 #include "herdlab/jobs/spec/spec.h"
+#include "herdlab/simcore/rng.h"
 
 namespace herdlab::jobs {
 
@@ -257,6 +263,57 @@ void checkCells(ExperimentArchive& a, const ExperimentSpec& spec, const std::str
                                                 std::to_string(cells_expected)});
 }
 
+// Each trial's values as a simulation gives them: its seed the one the spec derives for it
+// (an evolution's: its run's post-evaluation seed), success in [0, 1], completion within
+// the duration, F finite and not negative. Run after checkTrials found each trial once.
+void checkTrialValues(const ExperimentArchive& a, const ExperimentSpec& spec, const std::string& pointer, Problems& problems) {
+  const std::optional<EvolutionStudy> study =
+      spec.evolution ? std::optional<EvolutionStudy>(std::in_place, spec.evolution->config) : std::nullopt;
+  int bad = 0;
+  for (std::size_t i = 0; i < a.trials.size(); ++i) {
+    const TrialRow& t = a.trials[i];
+    const std::uint64_t seed = study ? study->postEvaluationSeed(t.cell, t.trial)
+                                     : trialSeed(spec.seed, static_cast<std::uint64_t>(t.cell), static_cast<std::uint64_t>(t.trial));
+    std::string what;
+    if (t.seed != seed) what = "has seed " + std::to_string(t.seed) + "; the spec gives this trial " + std::to_string(seed);
+    else if (!(t.success >= 0 && t.success <= 1)) what = "has success " + json(t.success).dump() + ", outside [0, 1]";
+    else if (t.completion_time && !(*t.completion_time >= 0 && *t.completion_time <= spec.duration_s))
+      what = "has completion time " + json(*t.completion_time).dump() + ", outside [0, " + json(spec.duration_s).dump() + "]";
+    else if (!(std::isfinite(t.fitness) && t.fitness >= 0)) what = "has fitness " + json(t.fitness).dump() + ", not a finite F >= 0";
+    if (what.empty()) continue;
+    if (++bad <= 5) problems.push_back({pointer + "/trials/" + std::to_string(i), what + " (the file was edited)"});
+  }
+  if (bad > 5) problems.push_back({pointer + "/trials", std::to_string(bad) + " trials hold values no simulation gives"});
+}
+
+// Each cell's statistics are those of its trials, computed as a run computes them (in
+// trial order, so bit for bit). Run after checkCells found each cell once.
+void checkCellStats(const ExperimentArchive& a, const std::string& pointer, Problems& problems) {
+  std::map<int, std::vector<const TrialRow*>> by_cell;
+  for (const TrialRow& t : a.trials) by_cell[t.cell].push_back(&t);
+  for (std::size_t i = 0; i < a.cells.size(); ++i) {
+    std::vector<const TrialRow*>& rows = by_cell[a.cells[i].cell];
+    std::sort(rows.begin(), rows.end(), [](const TrialRow* x, const TrialRow* y) { return x->trial < y->trial; });
+    std::vector<double> success, fitness;
+    std::vector<std::optional<double>> completion;
+    for (const TrialRow* t : rows) {
+      success.push_back(t->success);
+      completion.push_back(t->completion_time);
+      fitness.push_back(t->fitness);
+    }
+    const CellStats want = cellStats(success, completion, fitness), &got = a.cells[i].stats;
+    const bool same = got.trials == want.trials && got.mean_success == want.mean_success && got.std_success == want.std_success &&
+                      got.completed == want.completed && got.mean_fitness == want.mean_fitness &&
+                      got.completion_q1 == want.completion_q1 && got.completion_median == want.completion_median &&
+                      got.completion_q3 == want.completion_q3;
+    if (!same) {
+      problems.push_back({pointer + "/cells/" + std::to_string(i),
+                          "is not the statistics of cell " + std::to_string(a.cells[i].cell) + "'s trials (the file was edited)"});
+      return;  // one is enough to refuse it
+    }
+  }
+}
+
 // An evolution's runs once each and its final controller; nothing of the kind otherwise.
 void checkRuns(const ExperimentArchive& a, const ExperimentSpec& spec, const std::string& pointer, Problems& problems) {
   if (!spec.evolution) {
@@ -285,6 +342,10 @@ ExperimentArchive archiveFromJson(const json& j, const std::string& pointer) {
   checkTrials(a, spec, pointer, problems);
   checkCells(a, spec, pointer, problems);
   checkRuns(a, spec, pointer, problems);
+  if (!problems.empty()) throw ValidationError(problems);
+  // the shape holds: now the values
+  checkTrialValues(a, spec, pointer, problems);
+  checkCellStats(a, pointer, problems);
   if (!problems.empty()) throw ValidationError(problems);
   a.experiment.trials_done = a.experiment.trials_total;
   return a;
