@@ -5,6 +5,8 @@
 #include <iostream>
 #include <sstream>
 
+#include "herdlab/jobs/spec/json_reader.h"
+
 namespace herdlab::cli {
 
 void printProblems(const std::string& command, const jobs::Problems& problems, const FlagMap& flags) {
@@ -46,7 +48,13 @@ std::optional<nlohmann::json> readJsonFile(const std::string& command, const std
   }
   std::stringstream text;
   text << in.rdbuf();
-  nlohmann::json j = nlohmann::json::parse(text.str(), nullptr, false);
+  nlohmann::json j;
+  try {
+    j = jobs::parseJsonDocument(text.str());
+  } catch (const jobs::ValidationError& e) {
+    for (const jobs::Problem& p : e.problems()) std::cerr << "herdlab " << command << ": " << path << ": " << p.pointer << ": " << p.problem << "\n";
+    return std::nullopt;
+  }
   if (j.is_discarded()) {
     std::cerr << "herdlab " << command << ": " << path << " is not valid JSON\n";
     return std::nullopt;

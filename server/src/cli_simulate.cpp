@@ -8,6 +8,7 @@
 
 #include "cli_common.h"
 #include "herdlab/jobs/running/simulate.h"
+#include "herdlab/jobs/spec/json_reader.h"
 
 namespace herdlab::cli {
 namespace {
@@ -48,7 +49,13 @@ bool parseWorldFlag(const std::string& text, nlohmann::json& out, jobs::Problems
     }
     body.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
-  nlohmann::json j = nlohmann::json::parse(body, nullptr, false);
+  nlohmann::json j;
+  try {
+    j = jobs::parseJsonDocument(body);
+  } catch (const jobs::ValidationError& e) {
+    for (const jobs::Problem& p : e.problems()) problems.push_back({"/world" + p.pointer, p.problem});
+    return false;
+  }
   if (j.is_discarded() || !j.is_object()) {
     problems.push_back({"/world", "must be a JSON object of world overrides, e.g. '{\"active\": {\"wheel_noise_std\": 1}}'"});
     return false;

@@ -3,8 +3,8 @@
 #include <cctype>
 
 #include "api.h"
-#include "herdlab/jobs/spec/json_reader.h"
 #include "herdlab/jobs/running/simulate.h"
+#include "herdlab/jobs/spec/json_reader.h"
 #include "responses.h"
 
 namespace herdlab::server {
@@ -33,7 +33,7 @@ Response Api::getController(const Call& c) {
 }
 
 Response Api::createController(const Call& c) {
-  const json body = json::parse(c.request.body, nullptr, false);
+  const json body = jobs::parseJsonDocument(c.request.body);
   if (body.is_discarded()) return errorResponse(400, "the body is not valid JSON");
   jobs::Problems problems;
   std::string name, description;

@@ -6,6 +6,7 @@
 
 #include "api.h"
 #include "herdlab/jobs/results/results.h"
+#include "herdlab/jobs/spec/json_reader.h"
 #include "herdlab/jobs/spec/spec.h"
 #include "responses.h"
 
@@ -97,7 +98,7 @@ Response Api::listExperimentsCsv(const Call& c) {
 }
 
 Response Api::createExperiment(const Call& c) {
-  const json spec = json::parse(c.request.body, nullptr, false);
+  const json spec = jobs::parseJsonDocument(c.request.body);
   if (spec.is_discarded()) return errorResponse(400, "the body is not valid JSON");
   bool dry = false;
   if (auto it = c.query.find("dry_run"); it != c.query.end()) {

@@ -5,6 +5,7 @@
 // goes away or the server stops.
 #include "api.h"
 #include "herdlab/jobs/running/simulate.h"
+#include "herdlab/jobs/spec/json_reader.h"
 #include "responses.h"
 
 namespace herdlab::server {
@@ -28,7 +29,7 @@ std::string thousands(double v) {
 }  // namespace
 
 Response Api::runTrials(const Call& c) {
-  const json body = json::parse(c.request.body, nullptr, false);
+  const json body = jobs::parseJsonDocument(c.request.body);
   if (body.is_discarded()) return errorResponse(400, "the body is not valid JSON");
   const jobs::SimulateRequest sim = jobs::parseSimulateRequest(body, pool_.controllerLookup(), 10);
   jobs::Problems problems;

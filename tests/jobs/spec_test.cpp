@@ -1,6 +1,7 @@
 #include "herdlab/jobs/spec/spec.h"
 
 #include "herdlab/jobs/running/cost_model.h"
+#include "herdlab/jobs/spec/json_reader.h"
 
 #include <gtest/gtest.h>
 
@@ -125,6 +126,26 @@ TEST(Spec, EveryProblemAtItsPointer) {
   EXPECT_TRUE(pointers(json{{"kind", "sweep"}, {"params", {{"parameters", {{"motor_noise", {0.1, 2}}}}}}}).count("/params/parameters/motor_noise"));
   EXPECT_TRUE(pointers(json{{"kind", "evolution"}, {"params", {{"population", 1}}}}).count("/params/population"));
   EXPECT_TRUE(pointers(json{{"kind", "speed"}, {"params", {{"active_speeds", {0.5, -1}}}}}).count("/params/active_speeds/1"));
+}
+
+// nlohmann keeps the last of a key given twice: {"kind": "evaluation", "kind": "sweep"} ran
+// a sweep. A document with one is refused at the key's pointer, arrays counted.
+TEST(Spec, AKeyGivenTwiceIsNamedWhereItIs) {
+  auto twice = [](const std::string& text) -> std::string {
+    try {
+      const nlohmann::json j = parseJsonDocument(text);
+      return j.is_discarded() ? "not JSON" : "";
+    } catch (const ValidationError& e) {
+      return e.problems().at(0).pointer;
+    }
+  };
+  EXPECT_EQ(twice(R"({"kind": "evaluation", "kind": "sweep"})"), "/kind");
+  EXPECT_EQ(twice(R"({"params": {"a": [1, [2], {"x": 1}, {"y": 1, "y": 2}]}})"), "/params/a/3/y");
+  EXPECT_EQ(twice(R"({"a/b~": 1, "a/b~": 2})"), "/a~1b~0");
+  EXPECT_EQ(twice(R"([{"x": 1}, {"x": 1}])"), "");  // one key in each of two objects
+  EXPECT_EQ(twice(R"({"a": {"x": 1}, "b": {"x": 1}})"), "");
+  EXPECT_EQ(twice(R"({"kind": )"), "not JSON");
+  EXPECT_EQ(parseJsonDocument(R"({"a": [1, {"b": null}], "c": "d"})"), nlohmann::json::parse(R"({"a": [1, {"b": null}], "c": "d"})"));
 }
 
 TEST(Spec, ImpossibleCombinationsAreRejected) {

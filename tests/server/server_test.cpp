@@ -198,6 +198,9 @@ TEST(Server, EveryErrorCodeWithItsJsonBody) {
   for (const json& d : invalid["error"]["details"]) pointers.insert(d["pointer"].get<std::string>());
   EXPECT_TRUE(pointers.count("/params/trials"));
   EXPECT_TRUE(pointers.count("/params/bogus"));
+  // a key given twice is refused where it is, not taken last-one-wins
+  const json twice = expectError(httpPostJson(port, "/experiments", R"({"kind":"evaluation","kind":"sweep"})"), 400);
+  EXPECT_EQ(twice["error"]["details"][0]["pointer"], "/kind") << twice;
   expectError(httpPostJson(port, "/experiments", std::string(1024 * 1024 + 10, ' ')), 413);
   expectError(httpRequest(port, "POST", "/experiments", "{}", {{"Content-Type", "text/plain"}}), 415);
   expectError(httpGet(port, "/experiments/99"), 404);

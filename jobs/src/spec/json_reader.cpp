@@ -1,10 +1,60 @@
 #include "herdlab/jobs/spec/json_reader.h"
 
 #include <cmath>
+#include <optional>
+#include <set>
+#include <vector>
 
 namespace herdlab::jobs {
 
 using nlohmann::json;
+
+json parseJsonDocument(const std::string& text) {
+  // where the parser is: per open object its keys so far and the current one, per open
+  // array the number of elements it has
+  struct Frame {
+    bool object = false;
+    std::set<std::string> keys;
+    std::string key;
+    std::size_t elements = 0;
+  };
+  std::vector<Frame> open;
+  std::optional<std::string> twice;
+  const auto escaped = [](const std::string& key) {  // RFC 6901
+    std::string out;
+    for (char c : key) out += c == '~' ? "~0" : c == '/' ? "~1" : std::string(1, c);
+    return out;
+  };
+  const auto element_ended = [&] {
+    if (!open.empty() && !open.back().object) ++open.back().elements;
+  };
+  const json::parser_callback_t callback = [&](int, json::parse_event_t event, json& parsed) {
+    switch (event) {
+      case json::parse_event_t::object_start: open.push_back({true, {}, {}, 0}); break;
+      case json::parse_event_t::array_start: open.push_back({false, {}, {}, 0}); break;
+      case json::parse_event_t::key: {
+        Frame& f = open.back();
+        f.key = parsed.get<std::string>();
+        if (!f.keys.insert(f.key).second && !twice) {
+          std::string pointer;
+          for (const Frame& g : open) pointer += "/" + (g.object ? escaped(g.key) : std::to_string(g.elements));
+          twice = pointer;
+        }
+        break;
+      }
+      case json::parse_event_t::object_end:
+      case json::parse_event_t::array_end:
+        open.pop_back();
+        element_ended();
+        break;
+      case json::parse_event_t::value: element_ended(); break;
+    }
+    return true;
+  };
+  json j = json::parse(text, callback, false);
+  if (!j.is_discarded() && twice) throw ValidationError({{*twice, "is given twice in its object (each key once)"}});
+  return j;
+}
 
 std::string jsonTypeName(const json& j) {
   switch (j.type()) {

@@ -17,6 +17,12 @@ namespace herdlab::jobs {
 
 std::string jsonTypeName(const nlohmann::json& j);
 
+// Parses a JSON document (a request body, a spec file): discarded if it is not JSON; throws
+// ValidationError naming the pointer of a key given twice in one object, which nlohmann
+// would otherwise take silently, the last one winning ({"kind": "evaluation", "kind":
+// "sweep"} ran a sweep).
+nlohmann::json parseJsonDocument(const std::string& text);
+
 class ObjectReader {
  public:
   // `j` must be an object; if not, one problem is recorded and every read is a no-op.
