@@ -4,6 +4,7 @@
 
 #include "api.h"
 #include "herdlab/jobs/running/simulate.h"
+#include "herdlab/jobs/spec/controllers.h"
 #include "herdlab/jobs/spec/json_reader.h"
 #include "responses.h"
 
@@ -50,11 +51,8 @@ Response Api::createController(const Call& c) {
     }
     r.finish();
   }
-  const bool name_ok = !name.empty() && name.size() <= 64 && std::all_of(name.begin(), name.end(), [](char ch) {
-    return std::isalnum(static_cast<unsigned char>(ch)) || ch == '-' || ch == '_' || ch == '+' || ch == '.';
-  });
-  if (body.is_object() && body.contains("name") && body["name"].is_string() && !name_ok)
-    problems.push_back({"/name", "must be 1-64 characters of letters, digits, '-', '_', '+', '.'"});
+  if (body.is_object() && body.contains("name") && body["name"].is_string())
+    if (const std::string why = jobs::controllerNameProblem(name); !why.empty()) problems.push_back({"/name", why});
   if (!problems.empty()) return errorResponse(400, "invalid controller", problems);
   jobs::ControllerRow row{name, values->values, "stored", std::nullopt, description, ""};
   if (!storage_.addController(row)) return errorResponse(409, "a controller named '" + name + "' exists already");

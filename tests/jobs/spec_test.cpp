@@ -126,6 +126,13 @@ TEST(Spec, EveryProblemAtItsPointer) {
   EXPECT_TRUE(pointers(json{{"kind", "sweep"}, {"params", {{"parameters", {{"motor_noise", {0.1, 2}}}}}}}).count("/params/parameters/motor_noise"));
   EXPECT_TRUE(pointers(json{{"kind", "evolution"}, {"params", {{"population", 1}}}}).count("/params/population"));
   EXPECT_TRUE(pointers(json{{"kind", "speed"}, {"params", {{"active_speeds", {0.5, -1}}}}}).count("/params/active_speeds/1"));
+  // a name is one line of text; an evolved controller's name is one GET /controllers/{name} reaches
+  EXPECT_TRUE(pointers(json{{"kind", "evaluation"}, {"name", std::string("a\nb")}}).count("/name"));
+  EXPECT_TRUE(pointers(json{{"kind", "evaluation"}, {"name", std::string("a\0b", 3)}}).count("/name"));
+  EXPECT_FALSE(pointers(json{{"kind", "evaluation"}, {"name", "Ratio, 10 × 20 — rerun"}}).count("/name"));
+  for (const char* bad : {"..", ".", "a/b", "", "x y"})
+    EXPECT_TRUE(pointers(json{{"kind", "evolution"}, {"params", {{"controller_name", bad}}}}).count("/params/controller_name")) << bad;
+  EXPECT_FALSE(pointers(json{{"kind", "evolution"}, {"params", {{"controller_name", "mine-2.1"}}}}).count("/params/controller_name"));
 }
 
 // nlohmann keeps the last of a key given twice: {"kind": "evaluation", "kind": "sweep"} ran

@@ -235,6 +235,10 @@ TEST(Server, EveryErrorCodeWithItsJsonBody) {
   EXPECT_EQ(added.header("location"), "/controllers/mine");
   expectError(httpPostJson(port, "/controllers", R"({"name":"mine","values":[0,0,0,0,0,0,0,0]})"), 409);
   expectError(httpPostJson(port, "/controllers", R"({"name":"bad name!","values":[0,0,0,0,0,0,0,2]})"), 400);
+  for (const char* dots : {".", ".."}) {  // a name GET /controllers/{name} could not reach
+    const json refused = expectError(httpPostJson(port, "/controllers", std::string(R"({"name":")") + dots + R"(","values":[0,0,0,0,0,0,0,0]})"), 400);
+    EXPECT_EQ(refused["error"]["details"][0]["pointer"], "/name") << refused;
+  }
   expectError(httpGet(port, "/controllers/nobody"), 404);
   // a stored controller works in a spec
   EXPECT_EQ(httpPostJson(port, "/experiments?dry_run=true", R"({"kind":"evaluation","params":{"controller":"mine"}})").status, 200);

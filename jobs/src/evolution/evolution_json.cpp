@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "herdlab/jobs/spec/controllers.h"
 #include "herdlab/jobs/spec/json_reader.h"
 #include "herdlab/jobs/spec/scenario.h"
 #include "herdlab/jobs/spec/world_json.h"
@@ -45,8 +46,8 @@ EvolutionSpec parseEvolutionParams(const json& params, const json* world, std::u
     r.integer("reevaluate_trials", c.reevaluate_trials, 1, 100000);
     r.integer("evaluate_every", c.evaluate_every, 0, 100000);
     r.integer("evaluate_trials", c.evaluate_trials, 1, 100000);
-    if (r.string("controller_name", spec.controller_name) && spec.controller_name.empty())
-      r.problem("/params/controller_name", "must not be empty");
+    if (r.string("controller_name", spec.controller_name))
+      if (const std::string why = controllerNameProblem(spec.controller_name); !why.empty()) r.problem("/params/controller_name", why);
     r.finish();
   }
   if (world) applyWorldJson(*world, c.world, "/world", problems);

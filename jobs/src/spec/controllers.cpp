@@ -1,5 +1,6 @@
 #include "herdlab/jobs/spec/controllers.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <sstream>
@@ -98,6 +99,15 @@ std::optional<ControllerRef> resolveController(const json& j, const std::string&
       return std::nullopt;
     }
   return ref;
+}
+
+std::string controllerNameProblem(const std::string& name) {
+  const bool chars = !name.empty() && name.size() <= 64 && std::all_of(name.begin(), name.end(), [](char ch) {
+    return std::isalnum(static_cast<unsigned char>(ch)) || ch == '-' || ch == '_' || ch == '+' || ch == '.';
+  });
+  if (!chars) return "must be 1-64 characters of letters, digits, '-', '_', '+', '.'";
+  if (name.find_first_not_of('.') == std::string::npos) return "must not be only dots ('.' and '..' name no path)";
+  return {};
 }
 
 json controllerToJson(const ControllerRef& c) {

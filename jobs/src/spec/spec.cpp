@@ -1,5 +1,6 @@
 #include "herdlab/jobs/spec/spec.h"
 
+#include <algorithm>
 #include <cstdio>
 
 #include "herdlab/jobs/spec/json_reader.h"
@@ -33,8 +34,11 @@ TopLevel readTopLevel(const json& input, ExperimentSpec& spec, Problems& problem
     problems.push_back({"/kind", std::move(what)});
   }
   spec.name = t.kind_name;
-  if (top.string("name", spec.name) && (spec.name.empty() || spec.name.size() > 200))
-    problems.push_back({"/name", "must be a non-empty string of at most 200 characters"});
+  // a name is a title (lists, CSV cells, file names): one line of text
+  const auto control = [](unsigned char ch) { return ch < 0x20 || ch == 0x7f; };
+  if (top.string("name", spec.name) &&
+      (spec.name.empty() || spec.name.size() > 200 || std::any_of(spec.name.begin(), spec.name.end(), control)))
+    problems.push_back({"/name", "must be a non-empty string of at most 200 characters, without control characters (line breaks, tabs, NUL)"});
   top.uint64("seed", spec.seed);
   if (const json* w = top.field("world")) applyWorldJson(*w, spec.world, "/world", problems);
   if (const json* p = top.field("params")) t.params = *p;

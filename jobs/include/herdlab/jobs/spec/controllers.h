@@ -22,6 +22,11 @@ struct ControllerRef {
 
 // A controller given by name (preset or `lookup`), as an array of 8 numbers, or as a
 // string of 8 comma-separated numbers. Problems are recorded at `pointer`.
+// A stored controller's name, as POST /controllers and an evolution's controller_name
+// take it: 1-64 letters, digits, '-', '_', '+', '.', and not only dots (GET
+// /controllers/{name} could not reach "." or ".."). The problem, or empty if it is fine.
+std::string controllerNameProblem(const std::string& name);
+
 std::optional<ControllerRef> resolveController(const nlohmann::json& j, const std::string& pointer,
                                                Problems& problems, const ControllerLookup& lookup = {});
 // The resolved form: {"name": name or null, "values": [8 numbers]}.
