@@ -183,14 +183,8 @@ TEST(Evolution, SelectionReevaluateReratesTheTopCandidatesOnTheSameFreshTrials) 
 // experiment's total counts those trials, not reevaluate_top's (it ended "done" at 12 %)
 TEST(Evolution, ReevaluateTopBeyondTheCandidatesRatedReratesThemAllAndCountsThat) {
   json params = tinyParams();
-  params["generations"] = 2;
-  params["population"] = 3;
-  params["trials"] = 1;
-  params["selection"] = "reevaluate";
-  params["reevaluate_top"] = 100;
-  params["reevaluate_trials"] = 2;
-  params["runs"] = 1;
-  params["post_evaluations"] = 2;
+  params.update({{"generations", 2}, {"population", 3}, {"trials", 1}, {"selection", "reevaluate"}, {"reevaluate_top", 100},
+                 {"reevaluate_trials", 2}, {"runs", 1}, {"post_evaluations", 2}});
   const json spec = specOf(params);
   EXPECT_EQ(configOf(spec).totalTrials(), 2 * 3 * 1 + 6 * 2 + 2);
   const Study s = evolve(spec, 2);
