@@ -22,7 +22,8 @@ std::optional<int> parseInt(const std::string& s, int lo, int hi) {
 
 // cancel, resume and delete take no body; an empty one, or any JSON (such as {}), is fine
 std::optional<Response> refuseBody(const Call& c) {
-  if (!c.request.body.empty() && !json::accept(c.request.body)) return errorResponse(400, "the body is not valid JSON");
+  if (!c.request.body.empty() && jobs::parseJsonDocument(c.request.body).is_discarded())  // or a key twice: 400 too
+    return errorResponse(400, "the body is not valid JSON");
   return std::nullopt;
 }
 

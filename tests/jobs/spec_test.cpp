@@ -152,6 +152,13 @@ TEST(Spec, AKeyGivenTwiceIsNamedWhereItIs) {
   EXPECT_EQ(twice(R"([{"x": 1}, {"x": 1}])"), "");  // one key in each of two objects
   EXPECT_EQ(twice(R"({"a": {"x": 1}, "b": {"x": 1}})"), "");
   EXPECT_EQ(twice(R"({"kind": )"), "not JSON");
+  // nesting is bounded: 200,000 levels once overflowed the stack of an error message's dump()
+  EXPECT_EQ(twice(std::string(kMaxJsonDepth, '[') + std::string(kMaxJsonDepth, ']')), "");
+  EXPECT_EQ(twice("{\"a\": " + std::string(200000, '[') + std::string(200000, ']') + "}"), "/a" + [] {
+    std::string p;
+    for (std::size_t i = 1; i < kMaxJsonDepth; ++i) p += "/0";
+    return p;
+  }());
   EXPECT_EQ(parseJsonDocument(R"({"a": [1, {"b": null}], "c": "d"})"), nlohmann::json::parse(R"({"a": [1, {"b": null}], "c": "d"})"));
 }
 

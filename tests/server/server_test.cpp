@@ -201,6 +201,9 @@ TEST(Server, EveryErrorCodeWithItsJsonBody) {
   // a key given twice is refused where it is, not taken last-one-wins
   const json twice = expectError(httpPostJson(port, "/experiments", R"({"kind":"evaluation","kind":"sweep"})"), 400);
   EXPECT_EQ(twice["error"]["details"][0]["pointer"], "/kind") << twice;
+  const std::string deep = R"({"kind":"evaluation","params":{"trials":)" + std::string(200000, '[') + std::string(200000, ']') + "}}";
+  expectError(httpPostJson(port, "/experiments?dry_run=true", deep), 400);  // it used to crash the server
+  expectError(httpPostJson(port, "/experiments/1/cancel", R"({"a":1,"a":2})"), 400);
   expectError(httpPostJson(port, "/experiments", std::string(1024 * 1024 + 10, ' ')), 413);
   expectError(httpRequest(port, "POST", "/experiments", "{}", {{"Content-Type", "text/plain"}}), 415);
   expectError(httpGet(port, "/experiments/99"), 404);

@@ -28,18 +28,26 @@ json parseJsonDocument(const std::string& text) {
   const auto element_ended = [&] {
     if (!open.empty() && !open.back().object) ++open.back().elements;
   };
+  const auto pointer_here = [&] {
+    std::string pointer;
+    for (const Frame& g : open) pointer += "/" + (g.object ? escaped(g.key) : std::to_string(g.elements));
+    return pointer;
+  };
+  // nesting beyond any document of herdlab's: a deep one would overflow the stack of
+  // whatever recurses over it later (an error message's dump() did, at depth 200,000)
+  const auto opened = [&](bool object) {
+    if (open.size() >= kMaxJsonDepth)
+      throw ValidationError({{pointer_here(), "is nested deeper than " + std::to_string(kMaxJsonDepth) + " levels"}});
+    open.push_back({object, {}, {}, 0});
+  };
   const json::parser_callback_t callback = [&](int, json::parse_event_t event, json& parsed) {
     switch (event) {
-      case json::parse_event_t::object_start: open.push_back({true, {}, {}, 0}); break;
-      case json::parse_event_t::array_start: open.push_back({false, {}, {}, 0}); break;
+      case json::parse_event_t::object_start: opened(true); break;
+      case json::parse_event_t::array_start: opened(false); break;
       case json::parse_event_t::key: {
         Frame& f = open.back();
         f.key = parsed.get<std::string>();
-        if (!f.keys.insert(f.key).second && !twice) {
-          std::string pointer;
-          for (const Frame& g : open) pointer += "/" + (g.object ? escaped(g.key) : std::to_string(g.elements));
-          twice = pointer;
-        }
+        if (!f.keys.insert(f.key).second && !twice) twice = pointer_here();
         break;
       }
       case json::parse_event_t::object_end:

@@ -21,6 +21,8 @@ std::string jsonTypeName(const nlohmann::json& j);
 // ValidationError naming the pointer of a key given twice in one object, which nlohmann
 // would otherwise take silently, the last one winning ({"kind": "evaluation", "kind":
 // "sweep"} ran a sweep).
+// Nesting deeper than kMaxJsonDepth is refused the same way.
+inline constexpr std::size_t kMaxJsonDepth = 100;
 nlohmann::json parseJsonDocument(const std::string& text);
 
 class ObjectReader {
