@@ -157,13 +157,14 @@ Response Api::replayTrial(const Call& c) {
   ordered_json vars = ordered_json::object();
   jobs::ControllerRef controller;
   if (spec->evolution) {
-    // a post-evaluation trial of run `cell`: that run's best controller, in the evolution's scenario
+    // a post-evaluation trial of run `cell`: the controller that run chose for it (its best,
+    // the final mean or the best re-rated, by `selection`), in the evolution's scenario
     const jobs::EvolutionConfig& cfg = spec->evolution->config;
     bool found = false;
     for (const jobs::RunRow& r : storage_.runs(c.id))
       if (r.run == cell) {
-        controller.name = "run " + std::to_string(cell) + " best";
-        controller.values = r.outcome["best"]["values"].get<Controller>();
+        controller.name = "run " + std::to_string(cell) + " " + jobs::selectionName(cfg.selection);
+        controller.values = jobs::chosenController(r.outcome);
         found = true;
       }
     if (!found) return errorResponse(404, "experiment " + std::to_string(c.id) + " has no finished run " + std::to_string(cell));

@@ -191,17 +191,24 @@ TEST(Workbench, AnEvolutionsPostEvaluationTrialReplaysWithItsScenario) {
   Fixture f;
   ServerProcess server(f.db, f.web);
   const unsigned short port = server.port();
-  const long id = submit(port, {{"kind", "evolution"},
-                                {"params", {{"scenario", "active"}, {"generations", 1}, {"population", 4}, {"trials", 1}, {"duration", 5},
-                                            {"runs", 1}, {"post_evaluations", 2}}}});
-  waitForEnd(port, id);
-  const HttpReply r = httpGet(port, "/experiments/" + std::to_string(id) + "/replay?cell=0&trial=1&every=10");
-  ASSERT_EQ(r.status, 200) << r.body;
-  const json j = body(r);
-  EXPECT_EQ(j["setup"]["active"], 10);  // the scenario's, not 5 + 5
-  EXPECT_EQ(j["setup"]["passive"], 0);
-  EXPECT_EQ(j["outcome"]["fitness"].get<double>(), j["stored"]["fitness"].get<double>());
-  EXPECT_EQ(j["trajectory"]["frames"].size(), 6u);  // every second of 5 s, and t = 0
+  // the run's chosen controller is replayed: under "mean" not its best (that replay once
+  // differed from the stored trial)
+  for (const char* selection : {"best-ever", "mean"}) {
+    const long id = submit(port, {{"kind", "evolution"},
+                                  {"params", {{"scenario", "active"}, {"generations", 2}, {"population", 4}, {"trials", 1}, {"duration", 5},
+                                              {"runs", 1}, {"post_evaluations", 2}, {"selection", selection}}}});
+    waitForEnd(port, id);
+    const HttpReply r = httpGet(port, "/experiments/" + std::to_string(id) + "/replay?cell=0&trial=1&every=10");
+    ASSERT_EQ(r.status, 200) << r.body;
+    const json j = body(r);
+    EXPECT_EQ(j["setup"]["active"], 10) << selection;  // the scenario's, not 5 + 5
+    EXPECT_EQ(j["setup"]["passive"], 0) << selection;
+    EXPECT_EQ(j["outcome"]["fitness"].get<double>(), j["stored"]["fitness"].get<double>()) << selection;
+    EXPECT_EQ(j["trajectory"]["frames"].size(), 6u);  // every second of 5 s, and t = 0
+    const json run = body(httpGet(port, "/experiments/" + std::to_string(id) + "/results"))["runs"][0];
+    EXPECT_EQ(j["setup"]["controller"]["values"], run["chosen"]["values"]) << selection;
+    if (std::string(selection) == "mean") EXPECT_NE(run["chosen"]["values"], run["best"]["values"]);
+  }
 }
 
 TEST(Workbench, CompareGivesStatisticsPerCellAsJsonAndCsv) {
