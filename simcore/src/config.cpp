@@ -1,7 +1,8 @@
 #include "herdlab/simcore/config.h"
 
 #include <cmath>
-#include <sstream>
+#include <cstdio>
+#include <cstdlib>
 
 namespace herdlab {
 namespace {
@@ -27,10 +28,15 @@ class Checker {
   void add(std::string field, std::string problem) {
     out_.push_back({std::move(field), std::move(problem)});
   }
+  // the shortest form that reads back to v (-100000.5 was said as -100000)
   static std::string num(double v) {
-    std::ostringstream s;
-    s << v;
-    return s.str();
+    if (!std::isfinite(v)) return std::isnan(v) ? "nan" : v > 0 ? "inf" : "-inf";
+    char buf[32];
+    for (int digits = 6; digits <= 17; ++digits) {
+      std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+      if (std::strtod(buf, nullptr) == v) break;
+    }
+    return buf;
   }
 
  private:
@@ -38,6 +44,7 @@ class Checker {
 };
 
 constexpr double kMaxPositionCm = 1e5;
+constexpr double kMaxFlightTerm = 1e6;
 
 // Whether x is an integer multiple of unit, to within rounding.
 bool isMultiple(double x, double unit) {
@@ -82,12 +89,15 @@ FieldErrors WorldConfig::validate() const {
   c.range("sensor_noise.goal_fn", sensor_noise.goal_fn, 0.0, 1.0);
   c.range("sensor_noise.element_fp", sensor_noise.element_fp, 0.0, 1.0);
   c.range("sensor_noise.element_fn", sensor_noise.element_fn, 0.0, 1.0);
-  c.nonNegative("active.k_el", active.k_el);
-  c.nonNegative("active.k_sh", active.k_sh);
-  c.nonNegative("active.d_el", active.d_el_cm);
-  c.nonNegative("active.d_sh", active.d_sh_cm);
-  c.finite("active.c1", active.c1);
-  c.finite("active.c2", active.c2);
+  // the flight terms: far beyond any reading of the model, yet finite in every product
+  // (c1 = c2 = 1e308 made positions infinite, and a diverged trial's worst F overflowed
+  // its cell's mean)
+  c.range("active.k_el", active.k_el, 0.0, kMaxFlightTerm);
+  c.range("active.k_sh", active.k_sh, 0.0, kMaxFlightTerm);
+  c.range("active.d_el", active.d_el_cm, 0.0, kMaxPositionCm);
+  c.range("active.d_sh", active.d_sh_cm, 0.0, kMaxPositionCm);
+  c.range("active.c1", active.c1, -kMaxFlightTerm, kMaxFlightTerm);
+  c.range("active.c2", active.c2, -kMaxFlightTerm, kMaxFlightTerm);
   c.range("active.wheel_noise_std", active.wheel_noise_std_cm_s, 0.0, 100.0);
   c.range("active.speed", active.speed, 0.0, 10.0);
   c.range("passive.mu", passive.mu, 0.0, 100.0);
@@ -104,7 +114,7 @@ FieldErrors WorldConfig::validate() const {
   const double fastest = max_wheel_speed_cm_s * std::max(1.0, active.speed) * (1.0 + motor_noise);
   if (std::isfinite(fastest) && std::isfinite(physics_dt_s) && fastest * physics_dt_s > 1.0)
     c.add("physics_dt", "too large for the wheel speeds: a body would move " +
-                            Checker::num(fastest * physics_dt_s) + " cm per step (at most 1)");
+                            Checker::num(std::round(fastest * physics_dt_s * 1000) / 1000) + " cm per step (at most 1)");
   if (solver.velocity_iterations < 1 || solver.position_iterations < 0)
     c.add("solver", "iterations must be positive");
   return errors;

@@ -54,6 +54,18 @@ TEST(Config, PositionsStayWhereBox2dCanHoldThem) {
   EXPECT_TRUE(names(e, "init_region.center.x"));
   EXPECT_TRUE(names(e, "init_region.center.y"));
   EXPECT_EQ(e.size(), 4u);
+  EXPECT_NE(e[0].problem.find("got 1e+100"), std::string::npos) << e[0].problem;
+  w.goal.x_cm = -100000.5;  // said as it is, not rounded to -100000
+  EXPECT_NE(w.validate()[0].problem.find("got -100000.5"), std::string::npos) << w.validate()[0].problem;
+  // the flight terms stay finite in every product (c1 = c2 = 1e308 made positions infinite)
+  WorldConfig flight;
+  flight.active.c1 = 1e308;
+  flight.active.k_sh = -1;
+  flight.active.d_el_cm = 1e6;
+  const FieldErrors f = flight.validate();
+  EXPECT_TRUE(names(f, "active.c1"));
+  EXPECT_TRUE(names(f, "active.k_sh"));
+  EXPECT_TRUE(names(f, "active.d_el"));
   w.goal = {};
   w.goal.x_cm = -1e5;
   w.init_region.center_cm = {1e5, -1e5};
