@@ -42,7 +42,8 @@ Response Api::createController(const Call& c) {
   {
     jobs::ObjectReader r(body, "", problems);
     if (!r.string("name", name) && !r.has("name")) problems.push_back({"/name", "is required"});
-    r.string("description", description);
+    if (r.string("description", description) && !description.empty())
+      if (const std::string why = jobs::textProblem(description, 2000, true); !why.empty()) problems.push_back({"/description", why});
     if (const json* v = r.field("values")) {
       if (!v->is_array()) problems.push_back({"/values", "must be an array of 8 numbers in [-1, 1]"});
       else values = jobs::resolveController(*v, "/values", problems);

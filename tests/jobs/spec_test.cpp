@@ -130,6 +130,12 @@ TEST(Spec, EveryProblemAtItsPointer) {
   EXPECT_TRUE(pointers(json{{"kind", "evaluation"}, {"name", std::string("a\nb")}}).count("/name"));
   EXPECT_TRUE(pointers(json{{"kind", "evaluation"}, {"name", std::string("a\0b", 3)}}).count("/name"));
   EXPECT_FALSE(pointers(json{{"kind", "evaluation"}, {"name", "Ratio, 10 × 20 — rerun"}}).count("/name"));
+  std::string e200;
+  for (int i = 0; i < 200; ++i) e200 += "é";  // 200 characters, 400 bytes
+  EXPECT_FALSE(pointers(json{{"kind", "evaluation"}, {"name", e200}}).count("/name"));
+  EXPECT_TRUE(pointers(json{{"kind", "evaluation"}, {"name", e200 + "é"}}).count("/name"));
+  for (const char* bad : {"   ", "a\u0085b", "report\u202Efdp.csv", "a\u2028b", "\u200F"})
+    EXPECT_TRUE(pointers(json{{"kind", "evaluation"}, {"name", bad}}).count("/name")) << bad;
   for (const char* bad : {"..", ".", "a/b", "", "x y"})
     EXPECT_TRUE(pointers(json{{"kind", "evolution"}, {"params", {{"controller_name", bad}}}}).count("/params/controller_name")) << bad;
   EXPECT_FALSE(pointers(json{{"kind", "evolution"}, {"params", {{"controller_name", "mine-2.1"}}}}).count("/params/controller_name"));

@@ -1,6 +1,7 @@
 #include "herdlab/jobs/spec/json_reader.h"
 
 #include <cmath>
+#include <cstdio>
 #include <optional>
 #include <set>
 #include <vector>
@@ -8,6 +9,33 @@
 namespace herdlab::jobs {
 
 using nlohmann::json;
+
+std::string textProblem(const std::string& text, std::size_t max_chars, bool multiline) {
+  std::size_t chars = 0;
+  bool visible = false;
+  for (std::size_t i = 0; i < text.size();) {
+    const auto byte = static_cast<unsigned char>(text[i]);
+    const std::size_t len = byte < 0x80 ? 1 : byte < 0xE0 ? 2 : byte < 0xF0 ? 3 : 4;
+    char32_t cp = len == 1 ? byte : byte & (0x7F >> len);
+    for (std::size_t k = 1; k < len && i + k < text.size(); ++k) cp = (cp << 6) | (static_cast<unsigned char>(text[i + k]) & 0x3F);
+    i += len;
+    ++chars;
+    const bool line = cp == U'\n' || cp == U'\t' || cp == U'\r';
+    if ((cp < 0x20 && !(multiline && line)) || (cp >= 0x7F && cp <= 0x9F))
+      return "must not hold control characters (U+" + [&] {
+        char hex[8];
+        std::snprintf(hex, sizeof hex, "%04X", static_cast<unsigned>(cp));
+        return std::string(hex);
+      }() + (multiline ? "; line breaks and tabs are fine)" : ", e.g. a line break, tab or NUL)");
+    if (cp == 0x200E || cp == 0x200F || cp == 0x2028 || cp == 0x2029 || (cp >= 0x202A && cp <= 0x202E) ||
+        (cp >= 0x2066 && cp <= 0x2069) || cp == 0xFEFF)
+      return "must not hold invisible characters that turn or hide text (U+200E-F, U+2028-9, U+202A-E, U+2066-9, U+FEFF)";
+    if (cp != U' ' && !line && cp != 0xA0 && cp != 0x3000) visible = true;
+  }
+  if (!visible) return "must not be empty or only spaces";
+  if (chars > max_chars) return "must be at most " + std::to_string(max_chars) + " characters, got " + std::to_string(chars);
+  return {};
+}
 
 json parseJsonDocument(const std::string& text) {
   // where the parser is: per open object its keys so far and the current one, per open

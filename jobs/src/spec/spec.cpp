@@ -1,6 +1,5 @@
 #include "herdlab/jobs/spec/spec.h"
 
-#include <algorithm>
 #include <cstdio>
 
 #include "herdlab/jobs/spec/json_reader.h"
@@ -35,10 +34,8 @@ TopLevel readTopLevel(const json& input, ExperimentSpec& spec, Problems& problem
   }
   spec.name = t.kind_name;
   // a name is a title (lists, CSV cells, file names): one line of text
-  const auto control = [](unsigned char ch) { return ch < 0x20 || ch == 0x7f; };
-  if (top.string("name", spec.name) &&
-      (spec.name.empty() || spec.name.size() > 200 || std::any_of(spec.name.begin(), spec.name.end(), control)))
-    problems.push_back({"/name", "must be a non-empty string of at most 200 characters, without control characters (line breaks, tabs, NUL)"});
+  if (top.string("name", spec.name))
+    if (const std::string why = textProblem(spec.name, 200); !why.empty()) problems.push_back({"/name", why});
   top.uint64("seed", spec.seed);
   if (const json* w = top.field("world")) applyWorldJson(*w, spec.world, "/world", problems);
   if (const json* p = top.field("params")) t.params = *p;

@@ -21,6 +21,13 @@ std::string jsonTypeName(const nlohmann::json& j);
 // ValidationError naming the pointer of a key given twice in one object, which nlohmann
 // would otherwise take silently, the last one winning ({"kind": "evaluation", "kind":
 // "sweep"} ran a sweep).
+// What is wrong with `text` as a title (an experiment's name) or, with `multiline`, a
+// description: empty or only spaces, more than `max_chars` characters (code points, not
+// bytes), or holding control characters (C0 and C1; line breaks and tabs only if
+// multiline) or the invisible ones that turn or hide text (U+200E-F, U+2028-9,
+// U+202A-E, U+2066-9, U+FEFF). Empty if it is fine; `text` is valid UTF-8 (JSON's).
+std::string textProblem(const std::string& text, std::size_t max_chars, bool multiline = false);
+
 // Nesting deeper than kMaxJsonDepth is refused the same way.
 inline constexpr std::size_t kMaxJsonDepth = 100;
 nlohmann::json parseJsonDocument(const std::string& text);
