@@ -1,6 +1,7 @@
 #include "cli_common.h"
 
 #include <charconv>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -41,6 +42,11 @@ CLI::Validator wholeNumber(std::uint64_t min, std::uint64_t max) {
 }
 
 std::optional<nlohmann::json> readJsonFile(const std::string& command, const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    std::cerr << "herdlab " << command << ": " << path << " is a folder, not a JSON file\n";
+    return std::nullopt;
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     std::cerr << "herdlab " << command << ": cannot read " << path << "\n";

@@ -1,9 +1,11 @@
 #include "cli_simulate.h"
 
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <set>
 #include <sstream>
 
 #include "cli_common.h"
@@ -42,9 +44,16 @@ FlagMap simulateFlags(const SimulateFlags& f) {
 bool parseWorldFlag(const std::string& text, nlohmann::json& out, jobs::Problems& problems) {
   std::string body = text;
   if (!text.empty() && text[0] == '@') {
-    std::ifstream in(text.substr(1), std::ios::binary);
+    const std::string path = text.substr(1);
+    // a regular file of at most 1 MiB, as a request body (a folder threw, /dev/zero hung)
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(path, ec) || std::filesystem::file_size(path, ec) > (1u << 20) || ec) {
+      problems.push_back({"/world", "cannot read " + path + " (a JSON file of at most 1 MiB)"});
+      return false;
+    }
+    std::ifstream in(path, std::ios::binary);
     if (!in) {
-      problems.push_back({"/world", "cannot read " + text.substr(1)});
+      problems.push_back({"/world", "cannot read " + path});
       return false;
     }
     body.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
@@ -69,6 +78,7 @@ bool parseNoise(const std::string& text, nlohmann::json& out, jobs::Problems& pr
   std::stringstream ss(text);
   std::string item;
   bool ok = true;
+  std::set<std::string> given;
   while (std::getline(ss, item, ',')) {
     const auto eq = item.find('=');
     const std::string key = item.substr(0, eq);
@@ -79,6 +89,11 @@ bool parseNoise(const std::string& text, nlohmann::json& out, jobs::Problems& pr
     else if (key == "element-fn") field = "element_fn";
     if (field.empty() || eq == std::string::npos) {
       problems.push_back({"/world/sensor_noise", "expected goal-fp=P, goal-fn=P, element-fp=P or element-fn=P, got \"" + item + "\""});
+      ok = false;
+      continue;
+    }
+    if (!given.insert(field).second) {
+      problems.push_back({"/world/sensor_noise/" + field, key + " is given twice"});
       ok = false;
       continue;
     }

@@ -125,7 +125,10 @@ INSTANTIATE_TEST_SUITE_P(
                       // a bad --world field is named, and not blamed on a flag that was not given
                       BadFlag{{"--world", R"({"body":{"mass":0}})"}, "--world: /world/body/mass: must lie in"},
                       BadFlag{{"--world", R"({"active":{"speed":"fast"}})"}, "--world: /world/active/speed"},
-                      BadFlag{{"--world", R"({"goal":{"x":1e100}})"}, "--world: /world/goal/x"}),
+                      BadFlag{{"--world", R"({"goal":{"x":1e100}})"}, "--world: /world/goal/x"},
+                      BadFlag{{"--world", "@/tmp"}, "--world: cannot read /tmp (a JSON file of at most 1 MiB)"},
+                      BadFlag{{"--world", "@/dev/zero"}, "--world: cannot read /dev/zero"},
+                      BadFlag{{"--noise", "goal-fp=0.1,goal-fp=0.2"}, "goal-fp is given twice"}),
     badFlagName);
 
 }  // namespace
