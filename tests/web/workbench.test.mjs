@@ -155,6 +155,20 @@ test('on a phone the list is one card per experiment with its actions in view', 
     assert.ok(r.actions.length >= 2);
     for (const [left, right, width] of r.actions) assert.ok(left >= 0 && right <= 390 && width > 0, `an action at ${left}–${right}`);
   }
+  // the sort buttons are a line above the cards, seen where the keyboard reaches them
+  const sorts = await page.$$eval('th[data-sort] button', (bs) => bs.map((b) => { const r = b.getBoundingClientRect(); return [r.width, r.height, r.right]; }));
+  assert.ok(sorts.length >= 10);
+  for (const [width, height, right] of sorts) assert.ok(width > 10 && height > 10 && right <= 390, `a sort button ${width}×${height} ending at ${right}`);
+  await page.done();
+});
+
+test('on a desktop the list\'s actions are in view even when the table is wider than the window', async () => {
+  const page = await open('/#/experiments', { width: 1024, height: 768 });
+  await page.waitForSelector('table.experiments td.actions button');
+  const [right, width] = await page.evaluate(() => [
+    Math.max(...[...document.querySelectorAll('table.experiments tbody tr:first-child td.actions a, table.experiments tbody tr:first-child td.actions button')].map((b) => b.getBoundingClientRect().right)),
+    window.innerWidth]);
+  assert.ok(right <= width, `the last action ends at ${right} px in a ${width} px window`);
   await page.done();
 });
 
