@@ -109,7 +109,10 @@ void waitWithProgress(const RunFlags& f, jobs::Pool& pool, jobs::Storage& storag
   progress.committed(before);
   const int token = pool.subscribe([&](const jobs::Event& e) {
     if (e.experiment != id) return;
-    if (e.type == jobs::Event::Type::kProgress) progress.committed(e.done);
+    if (e.type == jobs::Event::Type::kProgress || e.type == jobs::Event::Type::kGeneration) {
+      if (e.total > 0) progress.total(e.total);
+      if (e.type == jobs::Event::Type::kProgress) progress.committed(e.done);
+    }
     if (e.type == jobs::Event::Type::kGeneration)
       progress.note("run " + std::to_string(e.data["run"].get<int>() + 1) + " gen " +
                     std::to_string(e.data["generation"].get<int>()) + ": best " + std::to_string(e.data["best"].get<double>()));

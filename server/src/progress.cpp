@@ -50,14 +50,18 @@ std::string Progress::formatDuration(double s) {
 
 std::string Progress::status() const { return statusAt(shownDone()); }
 
-long Progress::percentOf(long done) const { return total_ > 0 ? done * 100 / total_ : 100; }
+long Progress::percentOf(long done) const {
+  const long total = total_.load();
+  return total > 0 ? done * 100 / total : 100;
+}
 
 std::string Progress::statusAt(long done) const {
-  const double frac = total_ > 0 ? static_cast<double>(done) / static_cast<double>(total_) : 1.0;
+  const long total = total_.load();
+  const double frac = total > 0 ? static_cast<double>(done) / static_cast<double>(total) : 1.0;
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   // throughput and ETA from what this process did
   const double rate = elapsed > 0 ? static_cast<double>(done - already_) / elapsed : 0.0;
-  const double eta = rate > 0 ? static_cast<double>(total_ - done) / rate : NAN;
+  const double eta = rate > 0 ? static_cast<double>(total - done) / rate : NAN;
   std::ostringstream o;
   if (tty_) {
     const int width = 24, filled = static_cast<int>(frac * width);
@@ -65,10 +69,10 @@ std::string Progress::statusAt(long done) const {
   } else {
     o << label_ << ": ";
   }
-  o << percentOf(done) << "% " << done << "/" << total_ << " trials";
+  o << percentOf(done) << "% " << done << "/" << total << " trials";
   if (const long c = committed_.load(); c >= 0) o << ", " << c << " committed";
   o << ", " << std::setprecision(3) << rate << " trials/s, elapsed " << formatDuration(elapsed) << ", ETA "
-    << (done >= total_ ? "0s" : formatDuration(eta));
+    << (done >= total ? "0s" : formatDuration(eta));
   std::lock_guard<std::mutex> lock(mutex_);
   if (!note_.empty()) o << " | " << note_;
   return o.str();

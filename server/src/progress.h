@@ -26,6 +26,8 @@ class Progress {
   void tick() { done_.fetch_add(1, std::memory_order_relaxed); }
   // Thread-safe: units stored durably so far (shown as "N committed").
   void committed(long n) { committed_.store(n, std::memory_order_relaxed); }
+  // Thread-safe: the total changed (an evolution whose run stopped early runs fewer).
+  void total(long n) { total_.store(n, std::memory_order_relaxed); }
   // Set the note shown after the counts (e.g. "run 2/30 gen 14: best 1.2e9").
   void note(const std::string& text);
   // A plain line now (non-terminal mode), with the current counts.
@@ -46,7 +48,7 @@ class Progress {
   long percentOf(long done) const;  // whole percent of the total, rounded down
 
   const std::string label_;
-  const long total_;
+  std::atomic<long> total_;
   const long already_;
   std::atomic<long> done_;
   std::atomic<long> committed_{-1};

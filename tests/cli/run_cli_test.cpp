@@ -141,6 +141,14 @@ TEST(ImportCli, EvolutionBringsItsGenerationsAndController) {
                 {"trials.csv", "generations.csv"});
 }
 
+// a run that CMA-ES stopped early: its archive's total is the trials it ran
+TEST(ImportCli, AnEvolutionStoppedEarlyImportsWithTheTrialsItRan) {
+  importMatches({{"kind", "evolution"}, {"seed", 8},
+                 {"params", {{"generations", 200}, {"population", 2}, {"sigma0", 1e-12}, {"trials", 1}, {"duration", 0.1}, {"runs", 2},
+                             {"post_evaluations", 2}}}},
+                {"trials.csv", "generations.csv"});
+}
+
 TEST(ImportCli, BadFilesAreRefusedWithTheirProblemAndWriteNothing) {
   const std::string dir = makeTempDir();
   const std::string spec = writeSpec(dir, "spec.json", {{"kind", "speed"}, {"params", {{"controllers", {"A"}}, {"active_speeds", {1}}, {"trials", 3}, {"duration", 10}}}});

@@ -193,6 +193,28 @@ TEST(Evolution, ReevaluateTopBeyondTheCandidatesRatedReratesThemAllAndCountsThat
   EXPECT_EQ(s.row.trials_total, 20);
 }
 
+// CMA-ES stops a run whose ratings no longer change (tol_fun): the experiment's total is
+// then the trials it ran, not the spec's (it ended "done" at 65 %)
+TEST(Evolution, ARunStoppedEarlyCountsTheTrialsItRan) {
+  json params = tinyParams();
+  params.update({{"generations", 200}, {"population", 2}, {"sigma0", 1e-12}, {"trials", 1}, {"duration", 0.1}, {"runs", 2},
+                 {"post_evaluations", 2}, {"selection", "reevaluate"}, {"reevaluate_top", 1000}, {"reevaluate_trials", 1}});
+  const json spec = specOf(params);
+  const long planned = configOf(spec).totalTrials();
+  const Study s = evolve(spec, 2);
+  EXPECT_EQ(s.row.status, Status::kDone);
+  long ran = 0;
+  for (const json& run : s.results["runs"]) {
+    const int g = run["generations"].get<int>();
+    EXPECT_LT(g, 200) << run["stop_reason"];
+    ran += 2L * g + static_cast<long>(run["chosen"]["reevaluated"].size()) + 2;
+    EXPECT_EQ(run["chosen"]["reevaluated"].size(), 2u * g);
+  }
+  EXPECT_EQ(s.row.trials_total, ran);
+  EXPECT_EQ(s.row.trials_done, ran);
+  EXPECT_LT(ran, planned);
+}
+
 TEST(Evolution, EvaluateEveryRatesTheMeanIntoALearningCurve) {
   json params = tinyParams();
   params["generations"] = 5;

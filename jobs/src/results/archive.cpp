@@ -226,7 +226,8 @@ void checkExperiment(const ExperimentRow& e, const ExperimentSpec& spec, const s
   if (specHash(e.resolved) != e.spec_hash)
     problems.push_back({at + "/spec_hash", "does not match the resolved spec (the file was edited)"});
   if (e.kind != kindName(spec.kind)) problems.push_back({at + "/kind", std::string("must be \"") + kindName(spec.kind) + "\", the resolved spec's"});
-  if (e.trials_total != spec.totalTrials())
+  // (an evolution's may be fewer, if CMA-ES stopped a run early: checkRuns counts them)
+  if (!spec.evolution && e.trials_total != spec.totalTrials())
     problems.push_back({at + "/trials_total", "must be " + std::to_string(spec.totalTrials()) + ", as the spec makes"});
 }
 
@@ -327,6 +328,24 @@ void checkRuns(const ExperimentArchive& a, const ExperimentSpec& spec, const std
     if (r.run >= 0 && r.run < runs) runs_seen.insert(r.run);
   if (static_cast<int>(runs_seen.size()) != runs || static_cast<int>(a.runs.size()) != runs)
     problems.push_back({pointer + "/runs", "must hold runs 0 .. " + std::to_string(runs - 1) + " once each"});
+  // the trials its runs ran, as the pool counts them; archives from before a run's early
+  // stop was counted hold the spec's total
+  const EvolutionConfig& c = spec.evolution->config;
+  long ran = 0;
+  try {
+    for (const RunRow& r : a.runs) {
+      const int g = r.outcome.at("generations").get<int>();
+      const auto chosen = r.outcome.find("chosen");
+      const long reevaluated = chosen != r.outcome.end() && chosen->contains("reevaluated") ? static_cast<long>(chosen->at("reevaluated").size()) : 0;
+      ran += static_cast<long>(g) * c.population * c.trials + c.meanEvaluationTrials(g) + reevaluated * c.reevaluate_trials + c.post_evaluations;
+    }
+  } catch (const json::exception&) {
+    problems.push_back({pointer + "/runs", "each run must say its generations (and what it re-rated)"});
+    return;
+  }
+  const long total = a.experiment.trials_total;
+  if (total != ran && total != spec.totalTrials())
+    problems.push_back({pointer + "/experiment/trials_total", "must be " + std::to_string(ran) + ", the trials its runs ran"});
   if (!a.controller) problems.push_back({pointer + "/controller", "missing: an evolution's final controller"});
 }
 

@@ -45,7 +45,8 @@ struct Task {
 //    commits, never the scheduler nor the other workers.
 class Job {
  public:
-  Job(Pool& pool, long id, ExperimentSpec spec) : pool_(pool), id_(id), spec_(std::move(spec)) {}
+  Job(Pool& pool, long id, ExperimentSpec spec)
+      : pool_(pool), id_(id), spec_(std::move(spec)), total_(spec_.totalTrials()) {}
   virtual ~Job() = default;
   long id() const { return id_; }
 
@@ -117,7 +118,7 @@ class Job {
     e.experiment = id_;
     e.status = Status::kRunning;
     e.done = done;
-    e.total = spec_.totalTrials();
+    e.total = total_.load();
     pool_.emit(e);
   }
   void emitEvent(const Event& e) { pool_.emit(e); }
@@ -178,6 +179,9 @@ class Job {
   Pool& pool_;
   const long id_;
   const ExperimentSpec spec_;
+  // the trials it will have run: the spec's, less what runs that CMA-ES stopped early
+  // will not run (EvolutionJob::expectedTotal)
+  std::atomic<long> total_;
   std::mutex mutex_;
   std::string error_;                         // guarded by mutex_
   std::deque<std::function<void()>> writes_;  // guarded by mutex_
@@ -368,6 +372,7 @@ class EvolutionJob : public Job {
       } else {
         writeFinal();  // killed after the last run, before the final controller
       }
+      updateTotal();  // (killed before the total was stored)
     }
     commitQueued();
   }
@@ -434,16 +439,39 @@ class EvolutionJob : public Job {
            static_cast<long>(reevaluated) * cfg_.reevaluate_trials + post;
   }
 
+  static std::size_t reevaluatedOf(const json& run) {
+    const auto chosen = run.find("chosen");
+    return chosen != run.end() && chosen->contains("reevaluated") ? chosen->at("reevaluated").size() : 0;
+  }
+
   long trialsDone() const {
     long done = 0;
-    for (const json& r : runs_done_) {
-      const auto chosen = r.find("chosen");
-      const std::size_t reevaluated = chosen != r.end() && chosen->contains("reevaluated") ? chosen->at("reevaluated").size() : 0;
-      done += runTrials(r["generations"].get<int>(), reevaluated, r["post_evaluation"]["trials"].get<long>());
-    }
+    for (const json& r : runs_done_) done += runTrials(r["generations"].get<int>(), reevaluatedOf(r), r["post_evaluation"]["trials"].get<long>());
     if (run_ < cfg_.runs && es_)
       done += runTrials(es_->state().generation, phase_ == Phase::kPost ? choice_.reevaluated.size() : 0, post_committed_);
     return done;
+  }
+
+  // Under mutex_: the trials the study will have run. The spec counts every run to its
+  // last generation; a run that CMA-ES stopped early (tol_fun, ...) runs only its own
+  // generations, and its reevaluation re-rates the candidates it kept.
+  long expectedTotal() const {
+    long total = 0;
+    for (const json& r : runs_done_) total += runTrials(r["generations"].get<int>(), reevaluatedOf(r), cfg_.post_evaluations);
+    long rest = cfg_.runs - static_cast<long>(runs_done_.size());
+    if (run_ < cfg_.runs && es_ && es_->stopped()) {
+      total += runTrials(es_->state().generation, cfg_.selection == Selection::kReevaluate ? top_.size() : 0, cfg_.post_evaluations);
+      --rest;
+    }
+    return total + rest * cfg_.trialsPerRun();
+  }
+
+  // Under mutex_: after a run stopped early, the experiment's total is what will be run,
+  // stored and streamed, so that its progress ends at 100 % (it ended "done" at 65 %)
+  void updateTotal() {
+    const long total = expectedTotal();
+    if (total_.exchange(total) == total) return;
+    queueWrite([this, total] { retrying([&] { storage().setTrialsTotal(id_, total); }); });
   }
 
   void startBatch(Phase phase, int size) {
@@ -539,7 +567,8 @@ class EvolutionJob : public Job {
     e.experiment = id_;
     e.status = Status::kRunning;
     e.done = trialsDone();
-    e.total = spec_.totalTrials();
+    if (es_->stopped()) updateTotal();
+    e.total = total_.load();
     e.data = generationToJson(row);
     queueWrite([this, row = std::move(row), e = std::move(e)] {
       retrying([&] { storage().commitGeneration(id_, row, e.done); });

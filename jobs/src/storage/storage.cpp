@@ -637,6 +637,14 @@ void Storage::commitGeneration(long id, const GenerationRow& g, long trials_done
   });
 }
 
+void Storage::setTrialsTotal(long id, long trials_total) {
+  write([&] {
+    Statement up(*db_, "UPDATE experiments SET trials_total = ?2 WHERE id = ?1");
+    up.bind(1, id).bind(2, trials_total);
+    up.run();
+  });
+}
+
 void Storage::insertGeneration(long id, const GenerationRow& g) {
   Statement s(*db_,
               "INSERT INTO generations (experiment_id, run, generation, best, median, mean, sigma, best_so_far, "

@@ -197,6 +197,8 @@ class Storage {
 
   // A generation and the experiment's trials_done, in one transaction.
   void commitGeneration(long id, const GenerationRow& g, long trials_done);
+  // An evolution whose run CMA-ES stopped early runs fewer trials than its spec counts.
+  void setTrialsTotal(long id, long trials_total);
   std::vector<GenerationRow> generations(long id, bool with_state = false);
   // The last committed generation of a run (with its state).
   std::optional<GenerationRow> lastGeneration(long id, int run);
