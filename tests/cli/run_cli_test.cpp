@@ -199,6 +199,50 @@ TEST(ImportCli, BadFilesAreRefusedWithTheirProblemAndWriteNothing) {
   EXPECT_FALSE(fs::exists(db));
 }
 
+// An evolution's archive holds together as its run made it: generations, post-evaluations,
+// the final controller, and the experiment's own fields
+TEST(ImportCli, AnEditedEvolutionArchiveIsRefused) {
+  const std::string dir = makeTempDir();
+  const std::string spec = writeSpec(dir, "spec.json", {{"kind", "evolution"}, {"seed", 3},
+      {"params", {{"generations", 3}, {"population", 4}, {"trials", 1}, {"duration", 10}, {"runs", 2}, {"post_evaluations", 3}}}});
+  ASSERT_EQ(herdlabRun({spec, "--db", dir + "/a.db", "--out", dir + "/r.json"}).exit_code, 0);
+  const json good = json::parse(readFile(dir + "/r.json"));
+  const std::string db = dir + "/target.db";
+  auto refused = [&](const json& doc, const std::string& expect) {
+    writeSpec(dir, "bad.json", doc);
+    const ProcessResult r = herdlabImport(dir + "/bad.json", db);
+    EXPECT_EQ(r.exit_code, 2) << expect << "\n" << r.err;
+    EXPECT_NE(r.err.find(expect), std::string::npos) << r.err;
+  };
+  json t = good;
+  t["archive"]["runs"][1]["post_evaluation"]["mean_fitness"] = 1.0;
+  refused(t, "/archive/runs/1/post_evaluation: is not the statistics of run 1's trials");
+  t = good;
+  t["archive"]["controller"]["values"][0] = 0.123;
+  refused(t, "/archive/controller/values: must be the choice of run");
+  t = good;
+  t["archive"]["controller"]["name"] = "..";
+  refused(t, "/archive/controller/name");
+  t = good;
+  t["archive"]["generations"].erase(1);
+  refused(t, "/archive/generations: must hold run 0's generations 1 .. 3 once each");
+  t = good;
+  t["archive"]["generations"].push_back(t["archive"]["generations"][0]);
+  refused(t, "/archive/generations: run 0 generation 1 is not a generation of this study, or a repeated one");
+  t = good;
+  t["archive"]["experiment"]["created_at"] = "garbage";
+  refused(t, "/archive/experiment/created_at: must be an ISO 8601 UTC time");
+  t = good;
+  t["archive"]["experiment"]["estimate"] = "x";
+  refused(t, "/archive/experiment/estimate: must be an object or null");
+  t = good;
+  t["archive"]["experiment"]["name"] = "a\nb";
+  refused(t, "/archive/experiment/name: must not hold control characters");
+  EXPECT_FALSE(fs::exists(db));
+  // and the file as written imports
+  EXPECT_EQ(herdlabImport(dir + "/r.json", db).exit_code, 0);
+}
+
 // Provenance: `herdlab --version` names the build; the results and the archive record it;
 // an archive made by another build imports with a note saying so, and keeps its own.
 TEST(RunCli, ProvenanceIsRecordedAndAnotherBuildsArchiveIsNoted) {

@@ -141,6 +141,20 @@ Controller chosenController(const json& run) {
   return (it != run.end() ? it->at("values") : run.at("best").at("values")).get<Controller>();
 }
 
+std::vector<RunOutcome> storedOutcomes(const std::vector<json>& runs) {
+  std::vector<RunOutcome> outcomes;
+  for (const json& r : runs) {
+    RunOutcome o;
+    o.run = r.at("run").get<int>();
+    o.best_fitness = r.at("best").at("fitness").get<double>();
+    o.post.trials = r.at("post_evaluation").at("trials").get<int>();
+    o.post.stats.mean_fitness = r.at("post_evaluation").at("mean_fitness").get<double>();
+    o.best = chosenController(r);
+    outcomes.push_back(o);
+  }
+  return outcomes;
+}
+
 json ratedCandidatesToJson(const std::vector<RatedCandidate>& top) {
   json out = json::array();
   for (const RatedCandidate& c : top) {

@@ -6,8 +6,10 @@
 #include <set>
 
 #include "herdlab/jobs/evolution/evolution.h"
+#include "herdlab/jobs/evolution/evolution_json.h"
 #include "herdlab/jobs/results/results.h"
 #include "herdlab/jobs/results/stats.h"
+#include "herdlab/jobs/spec/controllers.h"
 #include "herdlab/jobs/spec/json_reader.h"
 #include "herdlab/jobs/spec/spec.h"
 #include "herdlab/simcore/rng.h"
@@ -107,17 +109,19 @@ namespace {
 // The fields of "experiment": what the archive says it is.
 void readExperiment(ObjectReader& x, ExperimentRow& e) {
   std::string status;
-  x.string("name", e.name);
+  if (x.string("name", e.name))
+    if (const std::string why = textProblem(e.name, 200); !why.empty()) x.problem(x.pointerOf("name"), why);
   x.string("kind", e.kind);
   x.string("spec_hash", e.spec_hash);
   if (x.string("status", status) && status != "done")
     x.problem(x.pointerOf("status"), "is \"" + status + "\": only a finished (done) experiment can be imported");
   e.status = Status::kDone;
-  x.string("created_at", e.created_at);
+  if (x.string("created_at", e.created_at) && !parseTime(e.created_at))
+    x.problem(x.pointerOf("created_at"), "must be an ISO 8601 UTC time, e.g. 2026-12-18T20:04:33.123Z");
   for (auto [key, out] : {std::pair{"started_at", &e.started_at}, std::pair{"finished_at", &e.finished_at}})
     if (const json* v = x.field(key); v && !v->is_null()) {
-      if (v->is_string()) *out = v->get<std::string>();
-      else x.problem(x.pointerOf(key), "must be a string or null");
+      if (v->is_string() && parseTime(v->get<std::string>())) *out = v->get<std::string>();
+      else x.problem(x.pointerOf(key), "must be an ISO 8601 UTC time or null");
     }
   int total = 0, done = 0;
   x.integer("trials_total", total, 0);
@@ -127,6 +131,8 @@ void readExperiment(ObjectReader& x, ExperimentRow& e) {
   for (auto [key, out] : {std::pair{"spec", &e.spec}, std::pair{"resolved", &e.resolved},
                           std::pair{"estimate", &e.estimate}, std::pair{"summary", &e.summary}})
     if (const json* v = x.field(key)) *out = *v;
+  if (!e.estimate.is_null() && !e.estimate.is_object()) x.problem(x.pointerOf("estimate"), "must be an object or null");
+  if (!e.summary.is_null() && !e.summary.is_object()) x.problem(x.pointerOf("summary"), "must be an object or null");
   if (!e.resolved.is_object()) x.problem(x.pointerOf("resolved"), "must be the resolved spec (an object)");
   // what made it; absent or null in archives from before herdlab recorded it
   if (const json* v = x.field("provenance"); v && !v->is_null()) {
@@ -349,6 +355,66 @@ void checkRuns(const ExperimentArchive& a, const ExperimentSpec& spec, const std
   if (!a.controller) problems.push_back({pointer + "/controller", "missing: an evolution's final controller"});
 }
 
+// An evolution's values hold together as a run makes them: each run's generations 1 .. G
+// once, its post-evaluation the statistics of its stored trials, and the controller the
+// choice of the run selectFinal picks, under a name GET /controllers/{name} reaches. Run
+// after checkRuns found each run once.
+void checkEvolutionValues(const ExperimentArchive& a, const ExperimentSpec& spec, const std::string& pointer, Problems& problems) {
+  if (!spec.evolution) {
+    if (a.controller) problems.push_back({pointer + "/controller", "must be null: a " + a.experiment.kind + " evolves no controller"});
+    return;
+  }
+  std::vector<json> runs(a.runs.size());
+  for (const RunRow& r : a.runs) runs[static_cast<std::size_t>(r.run)] = r.outcome;
+  try {
+    std::map<int, std::set<int>> generations;
+    for (const GenerationRow& g : a.generations)
+      if (g.run < 0 || g.run >= static_cast<int>(runs.size()) || !generations[g.run].insert(g.generation).second) {
+        problems.push_back({pointer + "/generations", "run " + std::to_string(g.run) + " generation " + std::to_string(g.generation) +
+                                                          " is not a generation of this study, or a repeated one"});
+        return;
+      }
+    for (std::size_t r = 0; r < runs.size(); ++r) {
+      const int g = runs[r].at("generations").get<int>();
+      const std::set<int>& had = generations[static_cast<int>(r)];
+      if (static_cast<int>(had.size()) != g || (g > 0 && (*had.begin() != 1 || *had.rbegin() != g)))
+        problems.push_back({pointer + "/generations", "must hold run " + std::to_string(r) + "'s generations 1 .. " + std::to_string(g) + " once each"});
+    }
+    // each run's post-evaluation is its trials' statistics, computed as the run did
+    std::map<int, std::vector<const TrialRow*>> by_run;
+    for (const TrialRow& t : a.trials) by_run[t.cell].push_back(&t);
+    for (std::size_t r = 0; r < runs.size(); ++r) {
+      std::vector<const TrialRow*>& rows = by_run[static_cast<int>(r)];
+      std::sort(rows.begin(), rows.end(), [](const TrialRow* x, const TrialRow* y) { return x->trial < y->trial; });
+      std::vector<double> success, fitness;
+      std::vector<std::optional<double>> completion;
+      for (const TrialRow* t : rows) {
+        success.push_back(t->success);
+        completion.push_back(t->completion_time);
+        fitness.push_back(t->fitness);
+      }
+      const CellStats want = cellStats(success, completion, fitness);
+      const json& post = runs[r].at("post_evaluation");
+      const json median = want.completion_median ? json(*want.completion_median) : json(nullptr);
+      if (post.at("trials").get<int>() != want.trials || post.at("mean_fitness").get<double>() != want.mean_fitness ||
+          post.at("mean_success").get<double>() != want.mean_success || post.at("std_success").get<double>() != want.std_success ||
+          post.at("completed").get<int>() != want.completed || post.at("median_completion_time") != median)
+        problems.push_back({pointer + "/runs/" + std::to_string(r) + "/post_evaluation",
+                            "is not the statistics of run " + std::to_string(r) + "'s trials (the file was edited)"});
+    }
+    if (!problems.empty() || !a.controller) return;
+    const std::vector<RunOutcome> outcomes = storedOutcomes(runs);
+    const RunOutcome& final_run = outcomes[static_cast<std::size_t>(EvolutionStudy::selectFinal(outcomes))];
+    if (a.controller->values != final_run.best)
+      problems.push_back({pointer + "/controller/values", "must be the choice of run " + std::to_string(final_run.run) +
+                                                              ", whose post-evaluation is the lowest (the file was edited)"});
+    if (const std::string why = controllerNameProblem(a.controller->name); !why.empty())
+      problems.push_back({pointer + "/controller/name", why});
+  } catch (const json::exception&) {
+    problems.push_back({pointer + "/runs", "each run must hold its generations, best, choice and post-evaluation as herdlab writes them"});
+  }
+}
+
 }  // namespace
 
 ExperimentArchive archiveFromJson(const json& j, const std::string& pointer) {
@@ -365,6 +431,7 @@ ExperimentArchive archiveFromJson(const json& j, const std::string& pointer) {
   // the shape holds: now the values
   checkTrialValues(a, spec, pointer, problems);
   checkCellStats(a, pointer, problems);
+  checkEvolutionValues(a, spec, pointer, problems);
   if (!problems.empty()) throw ValidationError(problems);
   a.experiment.trials_done = a.experiment.trials_total;
   return a;

@@ -150,8 +150,6 @@ GenerationRow generationFromJson(const json& j) {
   return g;
 }
 
-namespace {
-// seconds since the epoch of an ISO 8601 UTC time as Storage::now() writes it
 std::optional<double> parseTime(const std::string& iso) {
   std::tm tm{};
   const char* rest = strptime(iso.c_str(), "%Y-%m-%dT%H:%M:%S", &tm);
@@ -160,7 +158,6 @@ std::optional<double> parseTime(const std::string& iso) {
   if (*rest == '.') frac = std::atof(rest);
   return static_cast<double>(timegm(&tm)) + frac;
 }
-}  // namespace
 
 std::optional<double> etaSeconds(const ExperimentRow& e, std::optional<double> now) {
   if (e.status == Status::kDone) return 0.0;

@@ -643,16 +643,7 @@ class EvolutionJob : public Job {
 
   void writeFinal() {
     // the run whose choice has the lowest post-evaluated mean F (EvolutionStudy::selectFinal)
-    std::vector<RunOutcome> outcomes;
-    for (const json& r : runs_done_) {
-      RunOutcome o;
-      o.run = r["run"].get<int>();
-      o.best_fitness = r["best"]["fitness"].get<double>();
-      o.post.trials = r["post_evaluation"]["trials"].get<int>();
-      o.post.stats.mean_fitness = r["post_evaluation"]["mean_fitness"].get<double>();
-      o.best = chosenController(r);
-      outcomes.push_back(o);
-    }
+    const std::vector<RunOutcome> outcomes = storedOutcomes(runs_done_);
     const int best = EvolutionStudy::selectFinal(outcomes);
     std::string name = spec_.evolution->controller_name;
     if (name.empty()) name = "evolved-" + std::to_string(id_);

@@ -37,6 +37,10 @@ GenerationRow generationFromJson(const nlohmann::json& j);
 // Seconds left: from the throughput since the experiment was last started or resumed,
 // or the estimate before a trial finished since; 0 when done, none when failed or
 // cancelled. `now`: seconds since the epoch (default: the clock).
+// Seconds since the epoch of an ISO 8601 UTC time as Storage::now() writes it; nullopt if
+// it is not one.
+std::optional<double> parseTime(const std::string& iso);
+
 std::optional<double> etaSeconds(const ExperimentRow& e, std::optional<double> now = std::nullopt);
 // The experiment as JSON: id, name, kind, status, progress, timestamps, error, estimate,
 // the list's aggregates (trials_stored, mean_success, completed_share,
