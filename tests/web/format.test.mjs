@@ -1,7 +1,8 @@
 // The dashboard's duration format (web/js/api.js), without a browser.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { fmtCorrection, fmtDuration } from '../../web/js/api.js';
+import { fmtAbout, fmtCorrection, fmtDuration, fmtWorkers } from '../../web/js/api.js';
+import { KINDS, fieldProblem } from '../../web/js/forms.js';
 
 test('durations read as seconds, minutes or hours, and a few milliseconds as under 0.1 s', () => {
   assert.equal(fmtDuration(0.012), 'under 0.1 s');  // not "0.0 s" beside a percentage
@@ -13,6 +14,22 @@ test('durations read as seconds, minutes or hours, and a few milliseconds as und
   assert.equal(fmtDuration(7260), '2 h 1 min');
   assert.equal(fmtDuration(null), '—');
   assert.equal(fmtDuration(Infinity), '—');
+  assert.equal(fmtDuration(18750 * 3600), '18,750 h 0 min');
+  assert.equal(fmtAbout(0.01), 'under 0.1 s');  // not "about under 0.1 s"
+  assert.equal(fmtAbout(125), 'about 2 min 5 s');
+  assert.equal(fmtWorkers(1), '1 worker');
+  assert.equal(fmtWorkers(2), '2 workers');
+});
+
+test('the form says what the browser can tell of a field before the server is asked', () => {
+  const field = (key) => KINDS.ratio.find((f) => f.key === key);
+  assert.equal(fieldProblem(field('trials'), '2.5'), '');  // a number: the server says it must be whole
+  assert.equal(fieldProblem(field('trials'), 'ten'), '"ten" is not a number');
+  assert.match(fieldProblem(field('active_counts'), '0, 5, x'), /^"x" is not a number/);
+  assert.equal(fieldProblem(field('active_counts'), '0, 5, 10'), '');
+  assert.match(fieldProblem(field('world'), '{"active": '), /^is not valid JSON/);
+  assert.equal(fieldProblem(field('world'), '{"active": {"speed": 1}}'), '');
+  assert.equal(fieldProblem(field('world'), ''), '');
 });
 
 test('an estimate corrected by finished runs says by how much and from how many', () => {

@@ -58,8 +58,13 @@ export function fmtDuration(s) {
   if (s > 0 && s < 0.05) return 'under 0.1 s';
   if (s < 60) return `${s.toFixed(s < 10 ? 1 : 0)} s`;
   if (s < 3600) return `${Math.floor(s / 60)} min ${Math.round(s % 60)} s`;
-  return `${Math.floor(s / 3600)} h ${Math.round((s % 3600) / 60)} min`;
+  return `${Math.floor(s / 3600).toLocaleString('en')} h ${Math.round((s % 3600) / 60)} min`;
 }
+
+// "about 3 min 5 s", but "under 0.1 s" as it is
+export const fmtAbout = (s) => { const d = fmtDuration(s); return d.startsWith('under') ? d : `about ${d}`; };
+// "on 1 worker", "on 2 workers"
+export const fmtWorkers = (n) => `${n} worker${n === 1 ? '' : 's'}`;
 
 // what an estimate's correction from this machine's finished experiments says, or ''
 // when it has none (jobs/running/cost_model.h: CostCorrection)

@@ -2,10 +2,10 @@
 // (#/experiments?kind=ratio&sort=name&order=asc, #/experiment?id=3&cell=2,
 // #/new?kind=noise&quick=1, #/new?preset=noise:quick, #/new?clone=3,
 // #/replay?experiment=3&cell=2&trial=7, #/compare?ids=3,5), so every view has a permalink.
-import { csvHref, del, el, fmt, fmtCorrection, fmtDuration, getJson, postJson, problemText, runSeconds } from './api.js';
+import { csvHref, del, el, fmt, fmtAbout, fmtCorrection, fmtDuration, fmtWorkers, getJson, postJson, problemText, runSeconds } from './api.js';
 import { compareView } from './compare.js';
 import { experimentView } from './experiment.js';
-import { KINDS, fieldValue } from './forms.js';
+import { KINDS, fieldProblem, fieldValue } from './forms.js';
 import { Replay } from './replay.js';
 import { go, hashOf, newNavigation, onLeave, params, viewSetter } from './view.js';
 
@@ -220,12 +220,29 @@ async function newView() {
     if (err && !details.length) general.textContent = err.message;
   }
   let timer = null, last = null, confirmed = false;
+  // what the browser can tell before asking the server: text that is not a number, or a
+  // world override that is not JSON (the server could only say "got a string")
+  function localProblems() {
+    const details = [];
+    for (const f of fields) {
+      const why = fieldProblem(f, inputs[f.key].value);
+      if (why) details.push({ pointer: f.key === 'world' ? '/world' : `/params/${f.key}`, problem: why });
+    }
+    return details.length ? { body: { error: { details } } } : null;
+  }
   async function check() {
+    const local = localProblems();
+    if (local) {
+      last = null;
+      estimate.textContent = 'invalid: see the messages';
+      showProblems(local);
+      return false;
+    }
     try {
       const r = await postJson('/experiments?dry_run=true', spec());
       showProblems(null);
       last = r.estimate;
-      estimate.textContent = `${last.trials.toLocaleString('en')} trials, ${fmtDuration(last.simulated_seconds)} simulated, about ${fmtDuration(last.wall_seconds)} on ${last.workers} workers${fmtCorrection(last)}`;
+      estimate.textContent = `${last.trials.toLocaleString('en')} trials, ${fmtDuration(last.simulated_seconds)} simulated, ${fmtAbout(last.wall_seconds)} on ${fmtWorkers(last.workers)}${fmtCorrection(last)}`;
       return true;
     } catch (err) {
       last = null;
@@ -245,7 +262,7 @@ async function newView() {
     }
     // above 10 minutes, ask first (the defaults are the published scale)
     if (last && last.wall_seconds > 600 && !confirmed) {
-      confirmBox.replaceChildren(el('p', {}, `This is about ${fmtDuration(last.wall_seconds)} of work (${last.trials.toLocaleString('en')} trials). Queue it anyway?`),
+      confirmBox.replaceChildren(el('p', {}, `This is ${fmtAbout(last.wall_seconds)} of work (${last.trials.toLocaleString('en')} trials). Queue it anyway?`),
         el('button', { type: 'button', id: 'f-confirm', onclick: () => { confirmed = true; form.requestSubmit(); } }, 'Queue it'), ' ',
         el('button', { type: 'button', onclick: () => { confirmBox.hidden = true; quickBox.focus(); } }, 'Not now'));
       confirmBox.hidden = false;

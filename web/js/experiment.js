@@ -3,7 +3,7 @@
 // resolved spec with the world's overrides as a diff from the defaults, the plots, the
 // cells (or an evolution's runs, the chosen one marked), and the trials of a cell, each
 // with a link to its exact replay (#/replay?experiment=N&cell=C&trial=I).
-import { del, el, fmt, fmtCorrection, fmtDuration, getJson, plotly, postJson, problemText } from './api.js';
+import { del, el, fmt, fmtCorrection, fmtDuration, fmtWorkers, getJson, plotly, postJson, problemText } from './api.js';
 import { cellTable, controllerTable, draw } from './plots.js';
 import { go, hashOf, onLeave, params, viewSetter } from './view.js';
 
@@ -136,7 +136,7 @@ export async function experimentView(route) {
     times.textContent = [t('created', now.created_at), t('started', now.started_at), t('finished', now.finished_at)].filter(Boolean).join(' · ');
     // the estimate beside what it took (wall_seconds: the time it ran, over every process)
     const est = now.estimate && now.estimate.wall_seconds;
-    cost.textContent = [est != null ? `estimated ${fmtDuration(est)} on ${now.estimate.workers} workers${fmtCorrection(now.estimate)}` : null,
+    cost.textContent = [est != null ? `estimated ${fmtDuration(est)} on ${fmtWorkers(now.estimate.workers)}${fmtCorrection(now.estimate)}` : null,
       now.wall_seconds != null ? `${now.status === 'done' ? 'took' : 'ran so far'} ${fmtDuration(now.wall_seconds)}` : null,
       // under a second the start-up dominates: no error then (as in /metrics)
       now.estimate_error != null && now.wall_seconds >= 1 ? `(estimate ${now.estimate_error >= 0 ? '+' : '−'}${Math.abs(Math.round(100 * now.estimate_error))} %)` : null]

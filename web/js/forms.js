@@ -65,6 +65,23 @@ for (const fields of Object.values(KINDS)) fields.push(world);
 
 const split = (s) => String(s).split(',').map((x) => x.trim()).filter((x) => x !== '');
 
+// What is wrong with a field's text that the browser can tell: a number or list element
+// that is not a number, or world overrides that are not JSON; '' if nothing.
+export function fieldProblem(f, text) {
+  const notNumber = (x) => x.trim() !== '' && !Number.isFinite(Number(x));
+  switch (f.type) {
+    case 'int': case 'number': return notNumber(text) ? `"${text.trim()}" is not a number` : '';
+    case 'ints': case 'numbers': {
+      const bad = split(text).filter(notNumber);
+      return bad.length ? `${bad.map((x) => `"${x}"`).join(', ')} ${bad.length === 1 ? 'is' : 'are'} not a number; give numbers separated by commas` : '';
+    }
+    case 'json':
+      if (text.trim() === '') return '';
+      try { JSON.parse(text); return ''; } catch (e) { return `is not valid JSON (${e.message}); e.g. {"active": {"speed": 1}}`; }
+    default: return '';
+  }
+}
+
 // A field's text as the JSON value the API expects (NaN and the like are left for the
 // server to reject, with its message next to the field).
 export function fieldValue(f, text) {

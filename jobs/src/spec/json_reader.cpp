@@ -58,7 +58,10 @@ json parseJsonDocument(const std::string& text) {
   };
   const auto pointer_here = [&] {
     std::string pointer;
-    for (const Frame& g : open) pointer += "/" + (g.object ? escaped(g.key) : std::to_string(g.elements));
+    for (const Frame& g : open) {
+      pointer += '/';  // (not "/" + ...: GCC 12 warns -Wrestrict about that, a false positive)
+      pointer += g.object ? escaped(g.key) : std::to_string(g.elements);
+    }
     return pointer;
   };
   // nesting beyond any document of herdlab's: a deep one would overflow the stack of
@@ -156,7 +159,8 @@ bool ObjectReader::integer(const char* key, int& out, long lo, long hi) {
   } else if (v->is_number_float() && std::floor(v->get<double>()) == v->get<double>()) {
     d = v->get<double>();
   } else {
-    problem(pointerOf(key), "must be an integer, got " + jsonTypeName(*v));
+    // say the number itself: "must be an integer, got a number" said nothing of 2.5
+    problem(pointerOf(key), "must be a whole number, got " + (v->is_number() ? v->dump() : jsonTypeName(*v)));
     return false;
   }
   if (d < static_cast<double>(lo) || d > static_cast<double>(hi)) {
@@ -175,7 +179,10 @@ bool ObjectReader::uint64(const char* key, std::uint64_t& out) {
     out = v->get<std::uint64_t>();
     return true;
   }
-  problem(pointerOf(key), "must be a non-negative integer (up to 2^64 - 1), got " + v->dump());
+  if (v->is_number_float() && v->get<double>() >= 18446744073709551615.0)
+    problem(pointerOf(key), "must be a whole number up to 18446744073709551615 (2^64 - 1); this one is larger");
+  else
+    problem(pointerOf(key), "must be a whole number from 0 to 18446744073709551615 (2^64 - 1), got " + (v->is_number() ? v->dump() : jsonTypeName(*v)));
   return false;
 }
 
