@@ -79,7 +79,15 @@ std::string Progress::statusAt(long done) const {
 }
 
 void Progress::line() {
-  if (!tty_) std::fprintf(stderr, "%s\n", status().c_str());
+  if (tty_) return;
+  const long done = shownDone(), committed = committed_.load();
+  {
+    // not the same counts again (the 100 % line may be written already, with another rate)
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (printed_ == std::pair{done, committed}) return;
+    printed_ = {done, committed};
+  }
+  std::fprintf(stderr, "%s\n", statusAt(done).c_str());
 }
 
 void Progress::drawLoop() {
@@ -109,6 +117,7 @@ void Progress::lineLoop() {
     if (s == last_step && now - last_line < kLineEvery) continue;
     last_step = s;
     last_line = now;
+    printed_ = {done, committed_.load()};
     lock.unlock();
     std::fprintf(stderr, "%s\n", statusAt(done).c_str());
     lock.lock();

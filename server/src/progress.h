@@ -10,6 +10,7 @@
 #include <mutex>
 #include <string>
 #include <thread>
+#include <utility>
 
 namespace herdlab::cli {
 
@@ -56,6 +57,7 @@ class Progress {
   const std::chrono::steady_clock::time_point start_;
   mutable std::mutex mutex_;
   std::string note_;
+  std::pair<long, long> printed_{-1, -1};  // under mutex_: done and committed of the last plain line
   std::condition_variable cv_;
   bool stop_ = false;
   std::thread drawer_;
