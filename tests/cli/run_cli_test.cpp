@@ -12,6 +12,7 @@
 #include <optional>
 #include <random>
 #include <regex>
+#include <set>
 #include <sstream>
 
 #include "run_process.h"
@@ -386,11 +387,13 @@ TEST(RunCli, AShortRunsProgressNeverCountsATrialTwice) {
     const std::string spec = writeSpec(dir, "s.json", {{"kind", "evaluation"}, {"seed", trials}, {"params", {{"trials", trials}, {"duration", 1}}}});
     const ProcessResult r = herdlabRun({spec, "--db", dir + "/h.db"});
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    const std::regex line_re(R"(herdlab run: (\d+)% (\d+)/(\d+) trials)");
+    const std::regex line_re(R"(herdlab run: (\d+)% (\d+)/(\d+) trials, (\d+) committed)");
     int lines = 0;
+    std::set<std::string> counts;  // no line says the same counts twice
     for (std::sregex_iterator it(r.err.begin(), r.err.end(), line_re), end; it != end; ++it, ++lines) {
       EXPECT_LE(std::stoi((*it)[1]), 100) << r.err;
       EXPECT_LE(std::stol((*it)[2]), std::stol((*it)[3])) << r.err;
+      EXPECT_TRUE(counts.insert((*it)[2].str() + "," + (*it)[4].str()).second) << r.err;
     }
     EXPECT_GE(lines, 1) << r.err;
     EXPECT_NE(r.err.find("100% " + std::to_string(trials) + "/" + std::to_string(trials) + " trials"), std::string::npos) << r.err;
