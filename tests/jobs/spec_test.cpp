@@ -118,6 +118,7 @@ TEST(Spec, EveryProblemAtItsPointer) {
   EXPECT_TRUE(p.count("/params/extra"));
   EXPECT_TRUE(p.count("/params/trials"));
   EXPECT_TRUE(pointers(json{{"kind", "dance"}}).count("/kind"));
+  EXPECT_TRUE(pointers(json{{"kind", "evaluation"}, {"a/b~c", 1}}).count("/a~1b~0c"));  // an unknown key, escaped (RFC 6901)
   EXPECT_TRUE(pointers(json{{"name", "x"}}).count("/kind"));
   EXPECT_TRUE(pointers(json::array()).count(""));
   EXPECT_TRUE(pointers(json{{"kind", "ratio"}, {"params", {{"active_counts", {3, 12}}}}}).count("/params/active_counts/1"));

@@ -10,6 +10,19 @@ namespace herdlab::jobs {
 
 using nlohmann::json;
 
+namespace {
+// A key as a JSON pointer's token (RFC 6901): ~ and / escaped
+std::string pointerToken(const std::string& key) {
+  std::string out;
+  for (char c : key) {
+    if (c == '~') out += "~0";
+    else if (c == '/') out += "~1";
+    else out += c;
+  }
+  return out;
+}
+}  // namespace
+
 std::string textProblem(const std::string& text, std::size_t max_chars, bool multiline) {
   std::size_t chars = 0;
   bool visible = false;
@@ -48,11 +61,6 @@ json parseJsonDocument(const std::string& text) {
   };
   std::vector<Frame> open;
   std::optional<std::string> twice;
-  const auto escaped = [](const std::string& key) {  // RFC 6901
-    std::string out;
-    for (char c : key) out += c == '~' ? "~0" : c == '/' ? "~1" : std::string(1, c);
-    return out;
-  };
   const auto element_ended = [&] {
     if (!open.empty() && !open.back().object) ++open.back().elements;
   };
@@ -60,7 +68,7 @@ json parseJsonDocument(const std::string& text) {
     std::string pointer;
     for (const Frame& g : open) {
       pointer += '/';  // (not "/" + ...: GCC 12 warns -Wrestrict about that, a false positive)
-      pointer += g.object ? escaped(g.key) : std::to_string(g.elements);
+      pointer += g.object ? pointerToken(g.key) : std::to_string(g.elements);
     }
     return pointer;
   };
@@ -122,7 +130,7 @@ void ObjectReader::finish() {
   finished_ = true;
   for (auto it = obj_->begin(); it != obj_->end(); ++it)
     if (!seen_.count(it.key()))
-      problems_.push_back({pointer_ + "/" + it.key(), "unknown field '" + it.key() + "'"});
+      problems_.push_back({pointer_ + "/" + pointerToken(it.key()), "unknown field '" + it.key() + "'"});
 }
 
 bool ObjectReader::has(const char* key) const { return obj_ && obj_->contains(key); }
