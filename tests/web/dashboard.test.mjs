@@ -143,6 +143,16 @@ test('the replay plays, pauses and scrubs', async () => {
   assert.equal(await frame(), 100, 'the scrubber seeks');
   assert.match(await page.textContent('#r-info'), /t = 10\.0 s, inside \d+ %/);
   assert.equal(await page.getAttribute('#r-csv', 'download'), 'trajectory.csv');
+  // at the end the button reads Play again, and plays it from the start
+  const last = await page.$eval('#r-scrub', (e) => Number(e.max));
+  await page.selectOption('#r-speed', '100');
+  await page.$eval('#r-scrub', (e) => { e.value = String(Number(e.max) - 3); e.dispatchEvent(new Event('input')); });
+  await page.click('#r-play');
+  await page.waitForFunction(() => document.querySelector('#r-play')?.textContent === 'Play', null, { timeout: 30000 });
+  assert.equal(await frame(), last, 'stopped at the last frame');
+  await page.click('#r-play');
+  await page.waitForFunction((end) => { const f = Number(document.querySelector('#r-info')?.dataset.frame); return f > 0 && f < end; }, last, { timeout: 30000 });
+  await page.click('#r-play');  // pause
   await page.screenshot({ path: join(shots, 'replay.png') });
   assert.deepEqual(errors, [], errors.join('; '));
   await page.close();

@@ -323,6 +323,7 @@ async function replayView() {
       info.textContent = `t = ${t.toFixed(1)} s, inside ${(inside * 100).toFixed(0)} %`;
       info.dataset.frame = frame;
     });
+    replay.onEnd = () => { playBtn.textContent = 'Play'; };  // at the end: Play plays it again
     canvas.dataset.scaleCm = replay.scaleBar.cm;
     replay.speed = Number(speed.value);
     scrub.max = trajectory.frames.length - 1;

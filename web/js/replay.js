@@ -105,8 +105,11 @@ export class Replay {
     this.draw();
   }
 
+  // plays on from this frame (from the start again once at the end); onEnd is told when
+  // it reaches the last frame
   play() {
     if (this.playing) return;
+    if (this.frame >= this.t.frames.length - 1) this.seek(0);
     this.playing = true;
     this.last = null;
     const step = (now) => {
@@ -120,6 +123,7 @@ export class Replay {
         if (this.frame + n >= this.t.frames.length - 1) {
           this.seek(this.t.frames.length - 1);
           this.pause();
+          this.onEnd?.();
           return;
         }
         this.seek(this.frame + n);
