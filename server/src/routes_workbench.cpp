@@ -21,6 +21,7 @@
 #include "herdlab/jobs/results/results.h"
 #include "herdlab/jobs/running/simulate.h"
 #include "herdlab/jobs/spec/spec.h"
+#include "herdlab/jobs/spec/world_json.h"
 #include "herdlab/jobs/results/stats.h"
 #include "responses.h"
 
@@ -77,10 +78,53 @@ struct Side {
   std::optional<std::string> controller;
   // cells in order: their variables and their committed trials
   std::vector<std::pair<ordered_json, std::vector<jobs::TrialRow>>> cells;
+  // each cell's world, as worldToJson gives it (none for an evolution's)
+  std::vector<json> worlds;
   std::string label() const {
     return row.name + " (#" + std::to_string(row.id) + ")" + (controller ? " · " + *controller : "");
   }
 };
+
+// The variables two sides' cells are matched on: those both have, the controller left out
+// when each side has one. A world field that only one side varies (a sweep over
+// init_region.side beside one that keeps it at 300) is read from the other side's worlds,
+// so cells are paired only where their setups agree; a variable that cannot be (another
+// kind's) is left out of the match, and `notes` says so.
+std::vector<std::string> matchVariables(std::vector<Side>& sides, json& notes) {
+  std::vector<std::string> on;
+  if (sides[0].cells.empty() || sides[1].cells.empty()) return on;
+  auto controllersOf = [](const Side& s) {
+    std::set<std::string> names;
+    for (const auto& [vars, trials] : s.cells) names.insert(vars.value("controller", std::string()));
+    return names.size();
+  };
+  const bool drop_controller = controllersOf(sides[0]) == 1 && controllersOf(sides[1]) == 1;
+  std::vector<std::string> keys;  // both sides' variables, the first side's order first
+  for (const Side& side : sides)
+    for (auto it = side.cells.front().first.begin(); it != side.cells.front().first.end(); ++it)
+      if (std::find(keys.begin(), keys.end(), it.key()) == keys.end()) keys.push_back(it.key());
+  for (const std::string& k : keys) {
+    if (drop_controller && k == "controller") continue;
+    bool everywhere = true;
+    for (Side& side : sides) {
+      if (side.cells.front().first.contains(k)) continue;
+      if (!jobs::worldField(k) || side.worlds.size() != side.cells.size()) {
+        everywhere = false;
+        continue;
+      }
+      const json::json_pointer at("/" + [&] {
+        std::string path = k;
+        std::replace(path.begin(), path.end(), '.', '/');
+        return path;
+      }());
+      for (std::size_t i = 0; i < side.cells.size(); ++i)
+        side.cells[i].first[k] = side.worlds[i].contains(at) ? ordered_json(side.worlds[i].at(at)) : ordered_json(nullptr);
+    }
+    if (everywhere) on.push_back(k);
+    else notes.push_back("cells are matched without '" + k + "', which only one of them has");
+  }
+  return on;
+}
 
 json sampleJson(const std::vector<jobs::TrialRow>& trials) {
   const jobs::CellStats s = statsOf(trials);
@@ -265,7 +309,7 @@ Response Api::compare(const Call& c) {
     const long id = ids[controllers.empty() ? k : 0];
     const auto row = storage_.experiment(id);
     if (!row) return errorResponse(404, "no experiment " + std::to_string(id));
-    Side side{*row, controllers.empty() ? std::nullopt : std::optional<std::string>(controllers[k]), {}};
+    Side side{*row, controllers.empty() ? std::nullopt : std::optional<std::string>(controllers[k]), {}, {}};
     sides.push_back(std::move(side));
   }
 
@@ -309,25 +353,14 @@ Response Api::compare(const Call& c) {
         ordered_json vars = jobs::cellVars(cell);
         if (side.controller && vars.value("controller", std::string()) != *side.controller) continue;
         side.cells.push_back({std::move(vars), by_cell[cell.index]});
+        side.worlds.push_back(jobs::worldToJson(cell.world));
       }
       if (side.controller && side.cells.empty())
         return errorResponse(400, "invalid query", {{"controllers", "experiment " + std::to_string(side.row.id) + " has no cell of controller '" + *side.controller + "'"}});
     }
   }
 
-  // match on the variables both sides have; leave out the controller when each side has one
-  std::vector<std::string> on;
-  if (comparable && !sides[0].cells.empty() && !sides[1].cells.empty()) {
-    auto controllersOf = [](const Side& s) {
-      std::set<std::string> names;
-      for (const auto& [vars, trials] : s.cells) names.insert(vars.value("controller", std::string()));
-      return names.size();
-    };
-    const bool drop_controller = controllersOf(sides[0]) == 1 && controllersOf(sides[1]) == 1;
-    const ordered_json& first = sides[0].cells.front().first;
-    for (auto it = first.begin(); it != first.end(); ++it)
-      if (sides[1].cells.front().first.contains(it.key()) && !(drop_controller && it.key() == "controller")) on.push_back(it.key());
-  }
+  const std::vector<std::string> on = comparable ? matchVariables(sides, notes) : std::vector<std::string>{};
   auto keyOf = [&](const ordered_json& vars) {
     ordered_json key = ordered_json::object();
     for (const std::string& k : on) key[k] = vars.value(k, ordered_json(nullptr));

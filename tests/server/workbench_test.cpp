@@ -207,8 +207,30 @@ TEST(Workbench, AnEvolutionsPostEvaluationTrialReplaysWithItsScenario) {
     EXPECT_EQ(j["trajectory"]["frames"].size(), 6u);  // every second of 5 s, and t = 0
     const json run = body(httpGet(port, "/experiments/" + std::to_string(id) + "/results"))["runs"][0];
     EXPECT_EQ(j["setup"]["controller"]["values"], run["chosen"]["values"]) << selection;
-    if (std::string(selection) == "mean") EXPECT_NE(run["chosen"]["values"], run["best"]["values"]);
+    if (std::string(selection) == "mean") {
+      EXPECT_NE(run["chosen"]["values"], run["best"]["values"]);
+    }
   }
+}
+
+// A sweep over sensor_half_angle beside one over sensor_half_angle x init_region.side: the
+// first's cells (side 300, its default) pair only with the second's side-300 cells (they
+// were paired with its side-100 ones, on the half-angle alone)
+TEST(Workbench, CompareMatchesAWorldFieldOnlyOneSideVaries) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  const long one = submit(port, {{"kind", "sweep"}, {"params", {{"controllers", {"A"}}, {"parameters", {{"sensor_half_angle", {0, 5}}}},
+                                                                {"trials", 2}, {"duration", 10}}}});
+  const long two = submit(port, {{"kind", "sweep"}, {"params", {{"controllers", {"A"}},
+                                                                {"parameters", {{"init_region.side", {100, 300}}, {"sensor_half_angle", {0, 5}}}},
+                                                                {"trials", 2}, {"duration", 10}}}});
+  for (long id : {one, two}) waitForEnd(port, id);
+  const json j = body(httpGet(port, "/compare?ids=" + std::to_string(one) + "," + std::to_string(two)));
+  ASSERT_EQ(j["cells"].size(), 2u) << j.dump();
+  for (const json& c : j["cells"]) EXPECT_EQ(c["vars"]["init_region.side"], 300.0) << c["vars"];
+  EXPECT_EQ(j["cells"][0]["vars"]["sensor_half_angle"], 0.0);
+  EXPECT_EQ(j["cells"][1]["vars"]["sensor_half_angle"], 5.0);
 }
 
 TEST(Workbench, CompareGivesStatisticsPerCellAsJsonAndCsv) {
