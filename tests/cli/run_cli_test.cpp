@@ -93,6 +93,14 @@ ProcessResult herdlabImport(const std::string& file, const std::string& db) {
   return runProcess({HERDLAB_BIN, "import", file, "--db", db});
 }
 
+// `doc` written into `dir` and imported into `db`: exit code 2, saying `expect`
+void expectImportRefused(const std::string& dir, const std::string& db, const json& doc, const std::string& expect) {
+  writeSpec(dir, "bad.json", doc);
+  const ProcessResult r = herdlabImport(dir + "/bad.json", db);
+  EXPECT_EQ(r.exit_code, 2) << expect << "\n" << r.err;
+  EXPECT_NE(r.err.find(expect), std::string::npos) << r.err;
+}
+
 // Runs `spec` into one database with --out, imports the file into a fresh one, and
 // compares the CSV files that each database gives.
 void importMatches(const json& spec_json, const std::vector<std::string>& files) {
@@ -156,12 +164,7 @@ TEST(ImportCli, BadFilesAreRefusedWithTheirProblemAndWriteNothing) {
   ASSERT_EQ(herdlabRun({spec, "--db", dir + "/a.db", "--out", dir + "/r.json"}).exit_code, 0);
   const json good = json::parse(readFile(dir + "/r.json"));
   const std::string db = dir + "/target.db";
-  auto refused = [&](const json& doc, const std::string& expect) {
-    writeSpec(dir, "bad.json", doc);
-    const ProcessResult r = herdlabImport(dir + "/bad.json", db);
-    EXPECT_EQ(r.exit_code, 2) << expect;
-    EXPECT_NE(r.err.find(expect), std::string::npos) << r.err;
-  };
+  auto refused = [&](const json& doc, const std::string& expect) { expectImportRefused(dir, db, doc, expect); };
   refused(json::parse(readFile(spec)), "/format: must be \"herdlab-experiment\"");  // a spec, not results
   json t = good;
   t["archive"]["trials"][1][0] = 7;
@@ -209,12 +212,7 @@ TEST(ImportCli, AnEditedEvolutionArchiveIsRefused) {
   ASSERT_EQ(herdlabRun({spec, "--db", dir + "/a.db", "--out", dir + "/r.json"}).exit_code, 0);
   const json good = json::parse(readFile(dir + "/r.json"));
   const std::string db = dir + "/target.db";
-  auto refused = [&](const json& doc, const std::string& expect) {
-    writeSpec(dir, "bad.json", doc);
-    const ProcessResult r = herdlabImport(dir + "/bad.json", db);
-    EXPECT_EQ(r.exit_code, 2) << expect << "\n" << r.err;
-    EXPECT_NE(r.err.find(expect), std::string::npos) << r.err;
-  };
+  auto refused = [&](const json& doc, const std::string& expect) { expectImportRefused(dir, db, doc, expect); };
   json t = good;
   t["archive"]["runs"][1]["post_evaluation"]["mean_fitness"] = 1.0;
   refused(t, "/archive/runs/1/post_evaluation: is not the statistics of run 1's trials");

@@ -293,22 +293,27 @@ void checkTrialValues(const ExperimentArchive& a, const ExperimentSpec& spec, co
   if (bad > 5) problems.push_back({pointer + "/trials", std::to_string(bad) + " trials hold values no simulation gives"});
 }
 
+// The statistics of one cell's (or run's) trials as a run computes them: in trial order,
+// so bit for bit.
+CellStats statsInTrialOrder(std::vector<const TrialRow*> rows) {
+  std::sort(rows.begin(), rows.end(), [](const TrialRow* x, const TrialRow* y) { return x->trial < y->trial; });
+  std::vector<double> success, fitness;
+  std::vector<std::optional<double>> completion;
+  for (const TrialRow* t : rows) {
+    success.push_back(t->success);
+    completion.push_back(t->completion_time);
+    fitness.push_back(t->fitness);
+  }
+  return cellStats(success, completion, fitness);
+}
+
 // Each cell's statistics are those of its trials, computed as a run computes them (in
 // trial order, so bit for bit). Run after checkCells found each cell once.
 void checkCellStats(const ExperimentArchive& a, const std::string& pointer, Problems& problems) {
   std::map<int, std::vector<const TrialRow*>> by_cell;
   for (const TrialRow& t : a.trials) by_cell[t.cell].push_back(&t);
   for (std::size_t i = 0; i < a.cells.size(); ++i) {
-    std::vector<const TrialRow*>& rows = by_cell[a.cells[i].cell];
-    std::sort(rows.begin(), rows.end(), [](const TrialRow* x, const TrialRow* y) { return x->trial < y->trial; });
-    std::vector<double> success, fitness;
-    std::vector<std::optional<double>> completion;
-    for (const TrialRow* t : rows) {
-      success.push_back(t->success);
-      completion.push_back(t->completion_time);
-      fitness.push_back(t->fitness);
-    }
-    const CellStats want = cellStats(success, completion, fitness), &got = a.cells[i].stats;
+    const CellStats want = statsInTrialOrder(by_cell[a.cells[i].cell]), &got = a.cells[i].stats;
     const bool same = got.trials == want.trials && got.mean_success == want.mean_success && got.std_success == want.std_success &&
                       got.completed == want.completed && got.mean_fitness == want.mean_fitness &&
                       got.completion_q1 == want.completion_q1 && got.completion_median == want.completion_median &&
@@ -384,16 +389,7 @@ void checkEvolutionValues(const ExperimentArchive& a, const ExperimentSpec& spec
     std::map<int, std::vector<const TrialRow*>> by_run;
     for (const TrialRow& t : a.trials) by_run[t.cell].push_back(&t);
     for (std::size_t r = 0; r < runs.size(); ++r) {
-      std::vector<const TrialRow*>& rows = by_run[static_cast<int>(r)];
-      std::sort(rows.begin(), rows.end(), [](const TrialRow* x, const TrialRow* y) { return x->trial < y->trial; });
-      std::vector<double> success, fitness;
-      std::vector<std::optional<double>> completion;
-      for (const TrialRow* t : rows) {
-        success.push_back(t->success);
-        completion.push_back(t->completion_time);
-        fitness.push_back(t->fitness);
-      }
-      const CellStats want = cellStats(success, completion, fitness);
+      const CellStats want = statsInTrialOrder(by_run[static_cast<int>(r)]);
       const json& post = runs[r].at("post_evaluation");
       const json median = want.completion_median ? json(*want.completion_median) : json(nullptr);
       if (post.at("trials").get<int>() != want.trials || post.at("mean_fitness").get<double>() != want.mean_fitness ||
