@@ -99,6 +99,11 @@ test('tiny experiments of each kind end with their plots drawn', async () => {
       assert.equal(await page.$$eval('[data-plot=fitness] .scatterlayer .trace', (x) => x.length), 4);
       // axis titles are drawn (Plotly 3+ ignores titles given as plain strings)
       assert.deepEqual(await page.$$eval('[data-plot=fitness] .xtitle, [data-plot=fitness] .ytitle', (x) => x.map((t) => t.textContent)), ['generation', 'F (lower is better)']);
+      // its legend sits under the x-axis title, not on it, and inside the figure
+      const box = (sel) => page.$eval(`[data-plot=fitness] ${sel}`, (x) => { const r = x.getBoundingClientRect(); return { top: r.top, bottom: r.bottom }; });
+      const [title, legend, figure] = [await box('.xtitle'), await box('.legend'), await box('.main-svg')];
+      assert.ok(legend.top >= title.bottom - 1, `the legend (from ${legend.top}) on the axis title (to ${title.bottom})`);
+      assert.ok(legend.bottom <= figure.bottom + 1, `the legend (to ${legend.bottom}) below the figure (to ${figure.bottom})`);
       await page.waitForSelector('table.controller');
     }
     if (kind === 'sweep' && panels === 2) assert.equal(await page.$$eval('.plot .heatmaplayer', (x) => x.length), 2);

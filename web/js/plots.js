@@ -48,6 +48,14 @@ export const CONFIG = { responsive: true, displaylogo: false, showSendToCloud: f
 export function react(div, traces, lay) {
   div.setAttribute('role', 'img');
   div.setAttribute('aria-label', lay.title?.text || 'plot');
+  // a legend (more than one trace in it) goes under the x-axis title, at the figure's foot,
+  // with room made for it: at a fraction of the plot's height it sat on that title
+  const legends = traces.filter((t) => t.showlegend !== false).length;
+  if (legends > 1 && lay.legend?.orientation === 'h' && lay.legend.yref !== 'container') {
+    const rows = Math.ceil(legends / Math.max(1, Math.floor((div.clientWidth || 600) / 110)));
+    lay = { ...lay, legend: { ...lay.legend, yref: 'container', y: 0, yanchor: 'bottom' },
+      margin: { ...lay.margin, b: Math.max(lay.margin?.b ?? 55, 70 + 20 * rows) } };
+  }
   const done = Plotly.react(div, traces, lay, CONFIG);
   for (const a of div.querySelectorAll('.modebar-btn, a')) a.setAttribute('tabindex', '-1');
   return done;
@@ -136,6 +144,9 @@ export function drawCompletion(results, container, xvar, trials = []) {
   const categories = [...new Set(cells.map(xOf))];
   const groups = [...groupBy(cells, (c) => c.vars.controller)];
   const boxes = [], bars = [], notes = [];
+  const crowded = cells.length > 8;
+  if (crowded) notes.push({ x: 0, y: 1, xref: 'paper', yref: 'paper', xanchor: 'right', yanchor: 'bottom', showarrow: false,
+    text: 'never', font: { size: 9, color: '#444' }, name: 'never-label' });
   groups.forEach(([ctrl, group], i) => {
     const colour = COLOURS[i % COLOURS.length];
     const x = [], y = [];
@@ -143,17 +154,19 @@ export function drawCompletion(results, container, xvar, trials = []) {
       const ts = byCell.get(c.cell) || [];
       for (const t of ts) if (t.completion_time != null) { x.push(xOf(c)); y.push(t.completion_time); }
       const never = ts.filter((t) => t.completion_time == null).length;
-      // over its box: grouped boxes share a category's width (0.8) evenly
+      // over its box: grouped boxes share a category's width (0.8) evenly; many boxes get
+      // the bare count (one "never" label says what it is)
       const offset = groups.length > 1 ? (i - (groups.length - 1) / 2) * (0.8 / groups.length) : 0;
       notes.push({ x: categories.indexOf(xOf(c)) + offset, y: 1, xref: 'x', yref: 'paper', yanchor: 'bottom', showarrow: false,
-        text: `never ${never}`, font: { size: 10, color: '#444' }, name: `never-${ctrl}-${c.cell}` });
+        text: crowded ? String(never) : `never ${never}`, font: { size: crowded ? 9 : 10, color: '#444' },
+        name: `never-${ctrl}-${c.cell}` });
     }
     boxes.push({ type: 'box', name: ctrl, x, y, boxpoints: 'outliers', marker: { color: colour }, legendgroup: ctrl,
       hovertemplate: `${ctrl}: %{y:.1f} s<extra></extra>` });
     bars.push({ type: 'bar', name: ctrl, x: group.map(xOf), y: group.map((g) => g.mean_success), marker: { color: colour }, legendgroup: ctrl, showlegend: false });
   });
   const xt = AXIS[xvar];
-  react(panel(container, 'completion'), boxes, layout('completion time of the trials that completed', {
+  react(panel(container, 'completion'), boxes, layout('completion times (trials that completed)', {
     boxmode: 'group', annotations: notes, margin: { l: 60, r: 15, t: 80, b: 55 },
     xaxis: { title: xt, type: 'category', categoryarray: categories }, yaxis: { title: AXIS.completion, rangemode: 'tozero' } }));
   react(panel(container, 'success'), bars, layout('mean success', { barmode: 'group', yaxis: { range: [0, 1], title: AXIS.success },
