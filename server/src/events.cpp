@@ -1,9 +1,11 @@
 // GET /experiments/{id}/events: Server-Sent Events (status, progress, generation; end
 // when the experiment ends, or when the server stops, so that no client is cut off
 // mid-stream).
+#include <algorithm>
 #include <condition_variable>
 #include <deque>
 #include <mutex>
+#include <optional>
 
 #include "api.h"
 #include "herdlab/jobs/results/results.h"
@@ -15,6 +17,15 @@ using nlohmann::json;
 
 namespace {
 std::string sseEvent(const std::string& type, const json& data) { return "event: " + type + "\ndata: " + dumpJson(data) + "\n\n"; }
+
+// A progress event: done and total, and the ETA when `row` is at hand (as the
+// experiment's progress.eta_seconds has it; the list kept the first one's and then lost it)
+json progressJson(long id, long done, long total, const jobs::ExperimentRow* row) {
+  json j = {{"id", id}, {"done", done}, {"total", total}};
+  if (row)
+    if (const std::optional<double> eta = jobs::etaSeconds(*row)) j["eta_seconds"] = *eta;
+  return j;
+}
 }  // namespace
 
 Response Api::events(const Call& c) {
@@ -71,7 +82,7 @@ Response Api::events(const Call& c) {
         // its commits are the events then
         if (auto now = storage.experiment(id); now && (now->trials_done != last_done || jobs::isFinal(now->status))) {
           last_done = now->trials_done;
-          std::string out = sseEvent("progress", {{"id", id}, {"done", now->trials_done}, {"total", now->trials_total}});
+          std::string out = sseEvent("progress", progressJson(id, now->trials_done, now->trials_total, &*now));
           if (jobs::isFinal(now->status)) out += statusEvent(*now) + sseEvent("end", {{"id", id}});
           if (!sink.write(out) || jobs::isFinal(now->status)) return;
           continue;
@@ -83,9 +94,13 @@ Response Api::events(const Call& c) {
       idle = 0;
       std::string out;
       bool final = false;
+      // the batch's last progress carries the ETA (one read of the experiment per batch)
+      const auto last_progress = std::find_if(batch.rbegin(), batch.rend(), [](const jobs::Event& e) { return e.type == jobs::Event::Type::kProgress; });
       for (const jobs::Event& e : batch) {
         if (e.type == jobs::Event::Type::kProgress) {
-          out += sseEvent("progress", {{"id", id}, {"done", e.done}, {"total", e.total}});
+          std::optional<jobs::ExperimentRow> latest;
+          if (&e == &*last_progress) latest = storage.experiment(id);
+          out += sseEvent("progress", progressJson(id, e.done, e.total, latest ? &*latest : nullptr));
           last_done = e.done;
         } else if (e.type == jobs::Event::Type::kGeneration) {
           out += sseEvent("generation", e.data);

@@ -119,6 +119,7 @@ TEST(Server, ExperimentsOfOtherProcessesAppear) {
   cli.join();
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_NE(events.find("event: progress"), std::string::npos) << events;
+  EXPECT_NE(events.find("\"eta_seconds\""), std::string::npos) << events;  // the list's ETA goes on with it
   EXPECT_NE(events.find("\"status\":\"done\""), std::string::npos) << events;
   EXPECT_NE(events.find("event: end"), std::string::npos) << events;
   EXPECT_EQ(countLines(httpGet(port, "/experiments/2/trials.csv").body), 301u);
@@ -160,6 +161,7 @@ TEST(Server, EvolutionStreamsGenerationsAndSavesItsController) {
     gens.push_back(json::parse(events.substr(start, events.find('\n', start) - start)));
   }
   ASSERT_GE(gens.size(), 1u) << events;
+  EXPECT_NE(events.find("\"eta_seconds\""), std::string::npos) << events;  // in the pool's progress events too
   EXPECT_LE(gens.size(), 6u);
   EXPECT_EQ(gens.back()["run"], 1);
   EXPECT_EQ(gens.back()["generation"], 3);
