@@ -304,6 +304,11 @@ test('a run page: every trial links to its exact replay, the world diff, clone i
   assert.match(await page.textContent('#r-check'), /reproduces the stored outcome exactly/);
   assert.equal(await page.inputValue('#r-seed'), trials.find((t) => t.cell === 1 && t.trial === 2).seed);
   assert.equal(await page.inputValue('#r-active'), '10');
+  // running the form after it says that this is a new trial in today's default world
+  await page.click('main form button[type=submit]');
+  await page.waitForSelector('#r-new-trial');
+  assert.match(await page.textContent('#r-new-trial'), new RegExp(`not experiment ${id}'s stored world`));
+  assert.equal(await page.$('#r-check'), null);
   // clone into the form
   await page.goto(`${base}/#/experiment?id=${id}`);
   await page.click('#x-clone');

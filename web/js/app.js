@@ -349,7 +349,9 @@ async function replayView() {
       seed: value('seed'), duration: Number(value('duration')), trajectory: { every: 1 },
     };
     history.replaceState(null, '', hashOf('replay', { controller: ctext, shepherds: body.shepherds, active: body.active, passive: body.passive, seed: body.seed, duration: body.duration }));
-    about.replaceChildren();
+    // after a stored trial, say that this is another trial (the form has no world overrides)
+    about.replaceChildren(...(stored ? [el('p', { class: 'note', id: 'r-new-trial' }, `A new trial of the form's setup in today's default world, not experiment ${p.experiment}'s stored world: it may differ from the stored trial, which `,
+      el('a', { href: hashOf('replay', { experiment: p.experiment, cell: p.cell, trial: p.trial }) }, 'replays here'), '.')] : []));
     problem.textContent = '';
     try {
       show((await postJson('/trials', body)).trajectory);
