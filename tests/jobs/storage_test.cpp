@@ -5,6 +5,7 @@
 #include <chrono>
 #include <ctime>
 #include <filesystem>
+#include <functional>
 #include <thread>
 
 #include "herdlab/jobs/storage/migrations.h"
@@ -22,10 +23,16 @@ std::string tempDb() {
   return (dir / "sub" / "h.db").string();  // parent directories are created
 }
 
-// A database as the schema of `version` left it (migrations 1 to `version`, in order).
-void migrateTo(Database& db, int version) {
+// The path of a new database as the schema of `version` left it (migrations 1 to
+// `version`, in order), with the rows `fill` puts in it.
+std::string oldDatabase(int version, const std::function<void(Database&)>& fill) {
+  const std::string path = tempDb();
+  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
+  Database db(path);
   for (int m = 0; m < version; ++m) db.exec(migrations().at(static_cast<std::size_t>(m)).sql);
   db.exec("PRAGMA user_version = " + std::to_string(version));
+  fill(db);
+  return path;
 }
 
 TEST(Storage, MigratesSeedsPresetsAndReopens) {
@@ -53,16 +60,12 @@ TEST(Storage, MigratesSeedsPresetsAndReopens) {
 }
 
 TEST(Storage, ADatabaseOfTheFirstSchemaIsMigratedWithItsData) {
-  const std::string path = tempDb();
-  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
-  {
-    // as the first release left it: migration 1 only, one running experiment
-    Database old(path);
-    migrateTo(old, 1);
+  // as the first release left it: migration 1 only, one running experiment
+  const std::string path = oldDatabase(1, [](Database& old) {
     old.exec("INSERT INTO experiments (name, kind, spec, resolved, spec_hash, status, created_at, started_at, trials_total, "
              "trials_done) VALUES ('old', 'ratio', '{}', '{}', 'h', 'running', '2026-12-01T00:00:00.000Z', "
              "'2026-12-01T00:00:00.000Z', 10, 4)");
-  }
+  });
   ASSERT_GE(Storage::schemaVersion(), 2);
   Storage s(path);
   const ExperimentRow e = *s.experiment(1);
@@ -260,19 +263,15 @@ TEST(Storage, IdsAreNeverReusedAfterADelete) {
 // Migration 3 rebuilds the experiments table: every row keeps its id and everything that
 // points to it (trials, an evolved controller), and the largest id is never given again.
 TEST(Storage, MigrationToUniqueIdsKeepsEveryRowAndReference) {
-  const std::string path = tempDb();
-  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
-  {
-    // as schema version 2 left it: experiments 1 and 5 (2 to 4 were deleted), with trials
-    Database old(path);
-    migrateTo(old, 2);
+  // as schema version 2 left it: experiments 1 and 5 (2 to 4 were deleted), with trials
+  const std::string path = oldDatabase(2, [](Database& old) {
     for (const char* id : {"1", "5"})
       old.exec(std::string("INSERT INTO experiments (id, name, kind, spec, resolved, spec_hash, status, created_at, "
                            "trials_total, trials_done, resumed_done) VALUES (") + id +
                ", 'e', 'ratio', '{}', '{}', 'h', 'done', '2026-12-01T00:00:00.000Z', 2, 2, 2)");
     old.exec("INSERT INTO trials VALUES (5, 0, 0, '7', 1, 3.5, 10, NULL), (5, 0, 1, '8', 0.5, NULL, 20, NULL)");
     old.exec("INSERT INTO controllers VALUES ('evolved-5', '[0,0,0,0,0,0,0,0]', 'evolved', 5, '', '2026-12-01T00:00:00.000Z')");
-  }
+  });
   Storage s(path);
   EXPECT_EQ(s.integrityCheck(), "ok");
   EXPECT_EQ(s.experiment(1)->name, "e");
@@ -290,14 +289,10 @@ TEST(Storage, MigrationToUniqueIdsKeepsEveryRowAndReference) {
 // Migration 4 adds provenance: rows stored before keep everything and have none; a new
 // experiment records this build's.
 TEST(Storage, ProvenanceIsRecordedForNewExperimentsAndUnknownForOldOnes) {
-  const std::string path = tempDb();
-  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
-  {
-    Database old(path);
-    migrateTo(old, 3);
+  const std::string path = oldDatabase(3, [](Database& old) {
     old.exec("INSERT INTO experiments (name, kind, spec, resolved, spec_hash, status, created_at, trials_total, trials_done) "
              "VALUES ('old', 'ratio', '{}', '{\"kind\": \"ratio\"}', 'h', 'done', '2026-12-01T00:00:00.000Z', 2, 2)");
-  }
+  });
   Storage s(path);
   EXPECT_EQ(s.integrityCheck(), "ok");
   const ExperimentRow old = *s.experiment(1);
@@ -342,14 +337,10 @@ TEST(Storage, AWriteWaitsForABusyDatabaseThenSaysItIsBusy) {
 // Migration 9 keys cost observations by their worker count: those stored before (workers
 // 0) stay, and correct no pool's estimates.
 TEST(Storage, CostObservationsFromBeforeTheWorkerKeyCorrectNothing) {
-  const std::string path = tempDb();
-  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
-  {
-    Database old(path);
-    migrateTo(old, 8);
+  const std::string path = oldDatabase(8, [](Database& old) {
     old.exec("INSERT INTO cost_observations (experiment_id, machine, binary, calibrated_at, observed_at, trials, cpu_seconds, "
              "model_seconds) VALUES (1, 'm', 'b', 'c', '2026-12-18T00:00:00.000Z', 10, 3.0, 2.0)");
-  }
+  });
   Storage s(path);
   EXPECT_EQ(s.integrityCheck(), "ok");
   EXPECT_TRUE(s.costRatios("m", "b", "c", 2, 10).empty());
