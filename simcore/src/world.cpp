@@ -53,6 +53,9 @@ World::World(const WorldConfig& config, int shepherds, int active, int passive,
       sensor_rng_(Rng::forStream(trial_seed, Stream::kSensorNoise)) {
   // a body moves at most 0.26 cm per step against a 3.7 cm radius: no continuous collision
   world_->SetContinuousPhysics(false);
+  // Enki resolves each contact once per step, one pair after the other, from the speeds
+  // the bodies have: one velocity iteration, no impulses carried over from the last step
+  world_->SetWarmStarting(config.solver.warm_starting);
   world_->SetAllowSleeping(config.solver.allow_sleeping);
 
   // the goal object: static cylinder, restitution 0.9
@@ -69,10 +72,6 @@ World::World(const WorldConfig& config, int shepherds, int active, int passive,
   goal_fix.restitutionThreshold = toBox2d(kRestitutionThresholdCmS);
   goal->CreateFixture(&goal_fix);
 
-  // the ground that engaged passive elements rub against (no fixture: it touches nothing)
-  b2BodyDef ground_def;
-  ground_ = world_->CreateBody(&ground_def);
-
   const int n = shepherds + active + passive;
   bodies_.reserve(n);
   kinds_.reserve(n);
@@ -81,10 +80,9 @@ World::World(const WorldConfig& config, int shepherds, int active, int passive,
                        : i < shepherds + active ? BodyKind::kActive
                                                 : BodyKind::kPassive;
     kinds_.push_back(k);
-    bodies_.push_back(createBody(k));
+    bodies_.push_back(createBody());
   }
   drive_.assign(n, Drive{});
-  ground_joints_.assign(n, nullptr);
   state_.assign(n, BodyState{});
   near_.assign(n, kApart);
   readings_.assign(shepherds, Reading{});
@@ -97,13 +95,14 @@ World::World(const WorldConfig& config, int shepherds, int active, int passive,
 
 World::~World() = default;
 
-b2Body* World::createBody(BodyKind kind) {
+b2Body* World::createBody() {
   const WorldConfig& c = config_;
   b2BodyDef def;
   def.type = b2_dynamicBody;
   def.fixedRotation = true;  // headings are integrated here (see BodyState)
   def.enabled = false;       // free until it comes within reach of something
-  if (kind == BodyKind::kPassive) def.linearDamping = static_cast<float>(c.passive.viscous_per_s);
+  // no damping in Box2D: the passive elements' friction and damping act on their speeds
+  // before they move (applyPassiveFriction), as in Enki
   b2Body* body = world_->CreateBody(&def);
   b2CircleShape shape;
   shape.m_radius = toBox2d(c.body.radius_cm);
@@ -312,9 +311,6 @@ namespace {
 // kReleaseCm farther than that from everything.
 double engageGap(double fastest, double dt) { return 2.0 * (2.0 * fastest) * dt + 0.5; }
 constexpr double kReleaseCm = 1.5;
-// Bodies closer than touching plus this overlap, or nearly, at the start of a step (Box2D
-// holds their positions in single precision).
-constexpr double kTouchMarginCm = 0.01;
 // Candidates are found for bodies up to this much faster than the fastest now; a body
 // that gets faster than that (kicked by a collision) makes them be found again at once.
 constexpr double kCandidateHeadroom = 1.25;
@@ -411,22 +407,19 @@ void World::updateEngagement() {
   const double in_goal = c.goal.radius_cm + c.body.radius_cm + gap, out_goal = in_goal + kReleaseCm;
   std::fill(near_.begin(), near_.end(), kApart);
   const double in_goal2 = in_goal * in_goal, out_goal2 = out_goal * out_goal;
-  const double touch_goal = c.goal.radius_cm + c.body.radius_cm + kTouchMarginCm;
-  const double touch_goal2 = touch_goal * touch_goal;
   for (int i : goal_candidates_) {
     const double gx = state_[i].x - c.goal.x_cm, gy = state_[i].y - c.goal.y_cm;
     const double d2 = gx * gx + gy * gy;
-    if (d2 < out_goal2) near_[i] = d2 < touch_goal2 ? kTouching : d2 < in_goal2 ? kWithinEngage : kWithinRelease;
+    if (d2 < out_goal2) near_[i] = d2 < in_goal2 ? kWithinEngage : kWithinRelease;
   }
   const double in2 = in_pair * in_pair, out2 = out_pair * out_pair, touch2 = touch * touch;
-  const double touching2 = (touch + kTouchMarginCm) * (touch + kTouchMarginCm);
   for (const auto& [i, j] : candidates_) {
     const BodyState& a = state_[i];
     const BodyState& b = state_[j];
     const double dx = a.x - b.x, dy = a.y - b.y;
     const double d2 = dx * dx + dy * dy;
     if (d2 >= out2) continue;  // most candidates, most of the time
-    const Reach level = d2 < touching2 ? kTouching : d2 < in2 ? kWithinEngage : kWithinRelease;
+    const Reach level = d2 < in2 ? kWithinEngage : kWithinRelease;
     near_[i] = std::max(near_[i], level);
     near_[j] = std::max(near_[j], level);
     if (d2 < touch2 && !a.engaged && !b.engaged) ++missed_contacts_;  // overlapping unseen
@@ -434,33 +427,17 @@ void World::updateEngagement() {
   const int n = bodyCount();
   if (!c.solver.free_flight)
     for (Reach& level : near_) level = std::max(level, kWithinEngage);
-  const int first_passive = shepherds_ + active_;
   for (int i = 0; i < n; ++i) {
     if (!state_[i].engaged && near_[i] >= kWithinEngage) engage(i);
     else if (state_[i].engaged && near_[i] == kApart) release(i);
-    // a passive element that touches something rubs against the ground inside Box2D's solver
-    if (i >= first_passive) setGroundJoint(i, state_[i].engaged && near_[i] == kTouching);
   }
 }
 
-void World::setGroundJoint(int body, bool on) {
-  b2Joint*& joint = ground_joints_[body];
-  if (on == (joint != nullptr) || config_.passive.mu <= 0) return;
-  if (on) {
-    b2FrictionJointDef jd;
-    jd.bodyA = ground_;
-    jd.bodyB = bodies_[body];
-    jd.localAnchorA.SetZero();
-    jd.localAnchorB.SetZero();
-    jd.maxForce = static_cast<float>(config_.passive.mu * kEnkiGravity * kUnitsPerCm * bodies_[body]->GetMass());
-    jd.maxTorque = 0.0f;  // fixed rotation: the spin's friction is in applyPassiveFriction
-    joint = world_->CreateJoint(&jd);
-  } else {
-    world_->DestroyJoint(joint);
-    joint = nullptr;
-  }
-}
-
+// One physics step, in Enki's order (docs/model.md §10): the robots' speeds are set from
+// their wheels and the ground slows the passive elements; every body moves with the speed
+// it has; Box2D, given the moved positions, finds the contacts and resolves their
+// collision impulses on the speeds (its own position update is not used); then bodies
+// that overlap are moved apart by their mass ratio, and out of the goal object.
 void World::physicsStep() {
   const WorldConfig& c = config_;
   const double dt = c.physics_dt_s;
@@ -470,14 +447,24 @@ void World::physicsStep() {
   engaged_body_steps_ += engaged_count_;
   setRobotVelocities();
   applyPassiveFriction(dt);
-  if (engaged_count_ > 0)
-    world_->Step(static_cast<float>(dt), c.solver.velocity_iterations, c.solver.position_iterations);
   moveBodies(dt);
+  if (engaged_count_ > 0) {
+    for (int i = 0; i < n; ++i) {
+      const BodyState& s = state_[i];
+      if (!s.engaged) continue;
+      b2Body* b = bodies_[i];
+      b->SetTransform(toBox2d(s.x, s.y), 0.0f);
+      b->SetLinearVelocity(toBox2d(s.vx, s.vy));
+    }
+    world_->Step(static_cast<float>(dt), c.solver.velocity_iterations, c.solver.position_iterations);
+    takeCollisionSpeeds();
+    deinterlace();
+  }
 }
 
 void World::setRobotVelocities() {
   // robots do not slip: their velocity is set before every step, along the mid-step
-  // heading theta + omega dt / 2 (Enki); contacts act on it within the step
+  // heading theta + omega dt / 2 (Enki); a collision's impulse on it is dropped
   const int robots = shepherds_ + active_;
   for (int i = 0; i < robots; ++i) {
     const Drive& d = drive_[i];
@@ -486,8 +473,6 @@ void World::setRobotVelocities() {
     const double hs = s.sin_h * d.cos_half + s.cos_h * d.sin_half;
     s.vx = d.forward_cm_s * hc;
     s.vy = d.forward_cm_s * hs;
-    if (s.engaged)
-      bodies_[i]->SetLinearVelocity(toBox2d(s.vx, s.vy));
   }
 }
 
@@ -495,59 +480,36 @@ void World::applyPassiveFriction(double dt) {
   const WorldConfig& c = config_;
   const int robots = shepherds_ + active_;
   const int n = bodyCount();
-  // passive elements: Enki's ground friction, a capped impulse each step (docs/model.md §3) that
-  // stops a body rather than reversing it; Box2D adds the viscous damping to engaged ones
+  // passive elements: Enki's ground friction, a capped impulse each step (docs/model.md §3)
+  // that stops a body rather than reversing it, then the viscous damping
   const double dv = c.passive.mu * kEnkiGravity * dt;
+  const double damp = 1.0 / (1.0 + dt * c.passive.viscous_per_s);
   for (int i = robots; i < n; ++i) {
     BodyState& s = state_[i];
     if (s.omega != 0) s.omega = std::abs(s.omega) <= dv ? 0.0 : s.omega - std::copysign(dv, s.omega);
-    if (ground_joints_[i] != nullptr) continue;  // Box2D's friction joint stops it
-    if (s.engaged) {
-      const b2Vec2 v = bodies_[i]->GetLinearVelocity();
-      s.vx = v.x * kCmPerUnit;
-      s.vy = v.y * kCmPerUnit;
-    }
+    s.omega *= damp;
     const double speed2 = s.vx * s.vx + s.vy * s.vy;
     if (speed2 > 0) {
       const double speed = std::sqrt(speed2);
-      const double keep = speed <= dv ? 0.0 : (speed - dv) / speed;
+      const double keep = speed <= dv ? 0.0 : damp * (speed - dv) / speed;
       s.vx *= keep;
       s.vy *= keep;
-      if (s.engaged) bodies_[i]->SetLinearVelocity(toBox2d(s.vx, s.vy));
     }
   }
 }
 
 void World::moveBodies(double dt) {
-  const WorldConfig& c = config_;
   const int robots = shepherds_ + active_;
   const int n = bodyCount();
-  // engaged bodies: as Box2D left them; free ones move as Box2D would move them
-  const double damp = 1.0 / (1.0 + dt * c.passive.viscous_per_s);
+  // every body moves with the speed it has now, in Box2D or not (Enki: pos += speed dt)
   for (int i = 0; i < n; ++i) {
     BodyState& s = state_[i];
-    const bool passive = i >= robots;
-    if (s.engaged) {
-      const b2Body* b = bodies_[i];
-      const b2Vec2& p = b->GetPosition();
-      const b2Vec2& v = b->GetLinearVelocity();
-      s.x = p.x * kCmPerUnit;
-      s.y = p.y * kCmPerUnit;
-      s.vx = v.x * kCmPerUnit;
-      s.vy = v.y * kCmPerUnit;
-    } else {
-      if (passive) {
-        s.vx *= damp;
-        s.vy *= damp;
-      }
-      s.x += dt * s.vx;
-      s.y += dt * s.vy;
-    }
-    if (passive) s.omega *= damp;
+    s.x += dt * s.vx;
+    s.y += dt * s.vy;
     if (s.omega != 0) {
       // the heading turns by omega dt; robots keep its unit vector exactly by rotation
       s.heading += dt * s.omega;
-      if (passive) {
+      if (i >= robots) {
         s.cos_h = std::cos(s.heading);
         s.sin_h = std::sin(s.heading);
       } else {
@@ -559,6 +521,54 @@ void World::moveBodies(double dt) {
         s.cos_h = hc;
       }
     }
+  }
+}
+
+void World::takeCollisionSpeeds() {
+  // the passive elements in Box2D leave the step with the speeds its collision impulses
+  // gave them; a robot's speed is set from its wheels again before the next step, so the
+  // impulse on it is dropped, as in Enki
+  const int n = bodyCount();
+  for (int i = shepherds_ + active_; i < n; ++i) {
+    BodyState& s = state_[i];
+    if (!s.engaged) continue;
+    const b2Vec2 v = bodies_[i]->GetLinearVelocity();
+    s.vx = v.x * kCmPerUnit;
+    s.vy = v.y * kCmPerUnit;
+  }
+}
+
+void World::deinterlace() {
+  // Enki's deinterlace: two mobile bodies that overlap are moved apart along the line of
+  // their centres by their mass ratio (equal masses: half the overlap each), one pair after
+  // the other; then a body that overlaps the goal object is moved out of it
+  const WorldConfig& c = config_;
+  const double touch = 2.0 * c.body.radius_cm;
+  const double touch2 = touch * touch;
+  for (const auto& [i, j] : candidates_) {
+    BodyState& a = state_[i];
+    BodyState& b = state_[j];
+    if (!a.engaged || !b.engaged) continue;
+    const double dx = a.x - b.x, dy = a.y - b.y;
+    const double d2 = dx * dx + dy * dy;
+    if (d2 >= touch2 || d2 <= 0) continue;
+    const double d = std::sqrt(d2);
+    const double half = 0.5 * (touch - d) / d;
+    a.x += half * dx;
+    a.y += half * dy;
+    b.x -= half * dx;
+    b.y -= half * dy;
+  }
+  const double out = c.goal.radius_cm + c.body.radius_cm;
+  for (int i : goal_candidates_) {
+    BodyState& a = state_[i];
+    if (!a.engaged) continue;
+    const double dx = a.x - c.goal.x_cm, dy = a.y - c.goal.y_cm;
+    const double d2 = dx * dx + dy * dy;
+    if (d2 >= out * out || d2 <= 0) continue;
+    const double d = std::sqrt(d2);
+    a.x = c.goal.x_cm + dx * out / d;
+    a.y = c.goal.y_cm + dy * out / d;
   }
 }
 

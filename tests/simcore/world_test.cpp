@@ -199,39 +199,78 @@ TEST(Active, ZeroSpeedNeverMoves) {
   EXPECT_EQ(w.pose(2).x, 8.0);
 }
 
-// docs/model.md §2: a robot is never slowed by friction and pushes a passive element at nearly its
-// own speed; Enki's figure is 12.66 of 12.8 cm/s. herdlab's Box2D contact (restitution
-// 0.81 against the element's friction each step) gives 12.55; within 1 % of Enki's.
-TEST(Passive, PushedAtEnkisSpeed) {
-  const WorldConfig cfg = quietWorld();
-  World w(cfg, 1, 0, 1, 2);
-  w.setPose(0, {0, 0, 0});
-  w.setPose(1, {8, 0, 0});
-  run(w, uniform(1, 1), 1);  // contact established
-  const Pose start = w.pose(1);
-  run(w, uniform(1, 1), 4);
-  const double speed = (w.pose(1).x - start.x) / 4.0;
-  EXPECT_NEAR(speed, 12.66, 0.01 * 12.66);
-  EXPECT_GT(w.pose(1).x, w.pose(0).x);  // still in front
+// Enki's collision (docs/model.md §10): bodies move with the speed they had, then two that
+// overlap get the collision impulse on their speeds (restitution e = 0.81) and are moved
+// apart by their mass ratio, half the overlap each. A robot driving straight at v into a
+// resting passive element therefore pushes it, once the pair is in step, at v - f / (1 + e),
+// where f = mu g dt is the speed the ground takes from the element in one step: the
+// element's speed after the kick, less f, must still close on the robot by exactly
+// f / (1 + e) per step (the overlap the deinterlace halves). Where f exceeds what a kick
+// can give ((1 + e) v), the element stops every step and moves only by the deinterlace:
+// v / 2. This is the same recursion written out in one dimension.
+double enkiPushSpeed(double v, double mu, double dt, double e, double seconds) {
+  double robot = 0, element = 7.4, u = 0;  // centres 7.4 cm apart: touching
+  const double f = mu * kEnkiGravity * dt;
+  double x1 = 0;
+  const int steps = static_cast<int>(std::lround(seconds / dt));
+  for (int k = 0; k < steps; ++k) {
+    u = std::max(0.0, u - f);  // Enki's dry friction stops the element rather than reversing it
+    u /= 1.0 + 0.01 * dt;      // and the viscous damping
+    robot += v * dt;
+    element += u * dt;
+    const double overlap = 7.4 - (element - robot);
+    if (overlap > 0) {
+      u += 0.5 * (1.0 + e) * (v - u);  // equal masses: the element gets half of (1 + e) (v - u)
+      robot -= 0.5 * overlap;
+      element += 0.5 * overlap;
+    }
+    if (k == steps / 5) x1 = element;
+  }
+  return (element - x1) / (seconds - (steps / 5 + 1) * dt);
 }
 
-// docs/model.md §3: a passive element's ground friction is a Box2D friction joint while it
-// touches something, so it acts inside the contact solve like static friction: a robot
-// creeping into it at 0.1 cm/s (below mu g dt / (1 + e) = 0.135 cm/s) cannot shift it,
-// one at 1 cm/s can. Friction applied to the velocity before the solve would let the
-// creeping robot push it along at about its own speed, which loosens gathered herds.
-TEST(Passive, FrictionActsInsideTheContactSolve) {
-  auto pushed = [](double speed_cm_s) {
-    const WorldConfig cfg = quietWorld();
+// docs/model.md §2-3: a robot is never slowed by friction, and whatever the element's
+// friction it moves the element it drives into as Enki does: 12.66 of 12.8 cm/s at mu 2.5,
+// 11.45 at mu 25, 7.38 at mu 100 (the recursion above). Before herdlab took Enki's
+// collision, the element's friction acted inside Box2D's contact solve and stalled the
+// robot: 3.3 cm/s at mu 100.
+TEST(Passive, PushedAtEnkisSpeedAtAnyFriction) {
+  for (const double mu : {0.0, 2.5, 10.0, 25.0, 50.0, 100.0}) {
+    WorldConfig cfg = quietWorld();
+    cfg.passive.mu = mu;
     World w(cfg, 1, 0, 1, 2);
     w.setPose(0, {0, 0, 0});
-    w.setPose(1, {7.39, 0, 0});  // touching the robot (0.01 cm of overlap)
-    const double f = speed_cm_s / cfg.max_wheel_speed_cm_s;
-    run(w, uniform(f, f), 2);
-    return w.pose(1).x - 7.39;
-  };
-  EXPECT_LT(std::abs(pushed(0.1)), 0.01);
-  EXPECT_GT(pushed(1.0), 0.5);
+    w.setPose(1, {8, 0, 0});
+    run(w, uniform(1, 1), 1);  // contact established
+    const Pose start = w.pose(1);
+    run(w, uniform(1, 1), 4);
+    const double speed = (w.pose(1).x - start.x) / 4.0;
+    const double enki = enkiPushSpeed(cfg.max_wheel_speed_cm_s, mu, cfg.physics_dt_s, cfg.restitution.mobile, 5.0);
+    EXPECT_NEAR(speed, enki, 0.01 * enki) << "mu " << mu;
+    EXPECT_GT(w.pose(1).x, w.pose(0).x);                     // still in front
+    EXPECT_LT(dist(w.pose(0), w.pose(1)), 2 * 3.7 + 0.5);    // and still at the robot
+    EXPECT_NEAR(w.pose(1).y, 0.0, 1e-6);                     // straight ahead
+  }
+  // the rule's own figures, for the reader
+  EXPECT_NEAR(enkiPushSpeed(12.8, 2.5, 0.01, 0.81, 5.0), 12.8 - 0.24525 / 1.81, 0.01);
+  EXPECT_NEAR(enkiPushSpeed(12.8, 100, 0.01, 0.81, 5.0), 12.8 - 9.81 / 1.81, 0.05);
+  EXPECT_NEAR(enkiPushSpeed(12.8, 1000, 0.01, 0.81, 5.0), 6.4, 0.01);
+}
+
+// Enki's deinterlace: a robot creeping into a resting element (here at 0.1 cm/s, far below
+// what the ground takes from the element in a step) still displaces it, at half its speed,
+// as in Enki; friction never stalls a push.
+TEST(Passive, ACreepingRobotDisplacesARestingElementAtHalfItsSpeed) {
+  for (const double mu : {2.5, 100.0}) {
+    WorldConfig cfg = quietWorld();
+    cfg.passive.mu = mu;
+    World w(cfg, 1, 0, 1, 2);
+    w.setPose(0, {0, 0, 0});
+    w.setPose(1, {7.4, 0, 0});  // touching the robot
+    const double v = 0.1;
+    run(w, uniform(v / cfg.max_wheel_speed_cm_s, v / cfg.max_wheel_speed_cm_s), 10);
+    EXPECT_NEAR(w.pose(1).x - 7.4, 0.5 * v * 10, 0.05 * 0.5 * v * 10) << "mu " << mu;
+  }
 }
 
 TEST(Passive, ReleasedAt10cmPerSecondStopsAfter041s) {

@@ -95,7 +95,13 @@ struct InitRegionConfig {
 // Box2D solver settings. Not part of the published model: they only control how exactly
 // Box2D resolves contacts. Not exposed in specs.
 struct SolverConfig {
-  int velocity_iterations = 8;
+  // Box2D computes the collision impulses of a step (docs/model.md §10); as Enki, it goes
+  // once over the contacts, from the speeds the bodies have (no warm starting). More
+  // iterations solve every contact of a crowd at once, which kicks a gathered herd apart.
+  int velocity_iterations = 1;
+  bool warm_starting = false;
+  // Box2D's own position correction is not used (Enki's deinterlace is); it stays on
+  // because Box2D lets bodies sleep only after it
   int position_iterations = 3;
   bool allow_sleeping = true;  // sleeping leaves results unchanged (bodies at rest)
   // bodies that cannot touch anything within a step move outside Box2D (World); false

@@ -16,7 +16,6 @@
 
 class b2World;
 class b2Body;
-class b2Joint;
 
 namespace herdlab {
 
@@ -96,29 +95,28 @@ class World {
   };
   void refreshDisks() const;
   void setWheels(int body, double wl, double wr);
-  b2Body* createBody(BodyKind kind);
+  b2Body* createBody();
   // Which bodies Box2D must hold for the next step (and the candidates for it, once per
   // control period); moves bodies in and out of Box2D.
   void updateEngagement();
-  // the pieces of physicsStep, in order (Box2D steps between the last two)
+  // the pieces of physicsStep, in order (Box2D steps after moveBodies)
   void setRobotVelocities();
   void applyPassiveFriction(double dt);
   void moveBodies(double dt);
+  void takeCollisionSpeeds();
+  void deinterlace();
   void refreshCandidates(double fastest);
   void engage(int body);
   // order_: the bodies sorted by x; shepherd_order_ and element_order_ the same split by
   // kind, element_rank_[i - m]: where element i is in element_order_
   void sortByX();
   void release(int body);
-  void setGroundJoint(int body, bool on);
   double fastestSpeed() const;
 
   const WorldConfig& config_;
   int shepherds_, active_, passive_;
   std::unique_ptr<b2World> world_;
   std::vector<b2Body*> bodies_;
-  b2Body* ground_ = nullptr;           // the ground passive elements rub against
-  std::vector<b2Joint*> ground_joints_;  // per body: its friction joint to the ground, if any
   std::vector<BodyKind> kinds_;
   std::vector<Drive> drive_;
   std::vector<BodyState> state_;
@@ -142,7 +140,6 @@ class World {
     kApart = 0,        // farther than the release gap: it leaves Box2D
     kWithinRelease,    // within the release gap: it stays as it is
     kWithinEngage,     // within the engage gap: Box2D takes it
-    kTouching,         // overlapping (to kTouchMarginCm): a passive one rubs the ground
   };
   std::vector<Reach> near_;          // scratch: per body, this step
   std::vector<int> order_, shepherd_order_, element_order_, element_rank_;
