@@ -16,8 +16,7 @@ constexpr int kPlacementAttempts = 100000;
 // boundary: configs, state and outputs stay in cm. Box2D 2.4 is tuned for bodies of
 // 0.1-10 units; in cm an e-puck (3.7) moves 0.128 units a step, more than the 0.1 units
 // by which the broad phase pads each box, so every body was re-inserted into the tree
-// every step. In dm (radius 0.37, 0.0128 units a step) a box lasts about ten steps, and
-// Box2D's linear slop of 0.005 units allows 0.05 cm of overlap (1.4 % of a radius).
+// every step. In dm (radius 0.37, 0.0128 units a step) a box lasts about ten steps.
 constexpr double kUnitsPerCm = 0.1;
 constexpr double kCmPerUnit = 10.0;
 b2Vec2 toBox2d(double x_cm, double y_cm) {
@@ -54,7 +53,9 @@ World::World(const WorldConfig& config, int shepherds, int active, int passive,
   // a body moves at most 0.26 cm per step against a 3.7 cm radius: no continuous collision
   world_->SetContinuousPhysics(false);
   // Enki resolves each contact once per step, one pair after the other, from the speeds
-  // the bodies have: one velocity iteration, no impulses carried over from the last step
+  // the bodies have; the nearest Box2D comes (an approximation: Box2D computes every
+  // contact's bounce from the speeds before the step's first impulse) is one velocity
+  // iteration with no impulses carried over from the last step
   world_->SetWarmStarting(config.solver.warm_starting);
   world_->SetAllowSleeping(config.solver.allow_sleeping);
 
@@ -307,7 +308,10 @@ namespace {
 // most that two bodies can close in one step, and half a centimetre more. Within one step
 // no body becomes faster than twice the fastest now: a velocity-driven robot shoots an
 // element off at most at (1 + restitution) times its own speed, and collisions between
-// equal masses make nothing faster than that. A body leaves Box2D only once it is
+// equal masses make nothing faster than that; the factor 2 and the half centimetre also
+// cover the deinterlace, which moves a body by half an overlap, a step's closing at most
+// (the missed-contact count of the tests would show a body it moved into an unseen one).
+// A body leaves Box2D only once it is
 // kReleaseCm farther than that from everything.
 double engageGap(double fastest, double dt) { return 2.0 * (2.0 * fastest) * dt + 0.5; }
 constexpr double kReleaseCm = 1.5;
@@ -422,7 +426,7 @@ void World::updateEngagement() {
     const Reach level = d2 < in2 ? kWithinEngage : kWithinRelease;
     near_[i] = std::max(near_[i], level);
     near_[j] = std::max(near_[j], level);
-    if (d2 < touch2 && !a.engaged && !b.engaged) ++missed_contacts_;  // overlapping unseen
+    if (d2 < touch2 && (!a.engaged || !b.engaged)) ++missed_contacts_;  // overlapping, one unseen
   }
   const int n = bodyCount();
   if (!c.solver.free_flight)
@@ -528,13 +532,16 @@ void World::takeCollisionSpeeds() {
   // the passive elements in Box2D leave the step with the speeds its collision impulses
   // gave them; a robot's speed is set from its wheels again before the next step, so the
   // impulse on it is dropped, as in Enki
+  // (only the change Box2D made is taken, so that a body that touched nothing keeps its
+  // speed in double precision, in Box2D or not)
   const int n = bodyCount();
   for (int i = shepherds_ + active_; i < n; ++i) {
     BodyState& s = state_[i];
     if (!s.engaged) continue;
     const b2Vec2 v = bodies_[i]->GetLinearVelocity();
-    s.vx = v.x * kCmPerUnit;
-    s.vy = v.y * kCmPerUnit;
+    const b2Vec2 sent = toBox2d(s.vx, s.vy);
+    s.vx += (v.x - sent.x) * kCmPerUnit;
+    s.vy += (v.y - sent.y) * kCmPerUnit;
   }
 }
 
@@ -545,10 +552,13 @@ void World::deinterlace() {
   const WorldConfig& c = config_;
   const double touch = 2.0 * c.body.radius_cm;
   const double touch2 = touch * touch;
+  // (a body it moves is woken: Box2D does not look again at contacts between sleeping bodies)
+  auto wake = [&](int i) {
+    if (state_[i].engaged) bodies_[i]->SetAwake(true);
+  };
   for (const auto& [i, j] : candidates_) {
     BodyState& a = state_[i];
     BodyState& b = state_[j];
-    if (!a.engaged || !b.engaged) continue;
     const double dx = a.x - b.x, dy = a.y - b.y;
     const double d2 = dx * dx + dy * dy;
     if (d2 >= touch2 || d2 <= 0) continue;
@@ -558,17 +568,19 @@ void World::deinterlace() {
     a.y += half * dy;
     b.x -= half * dx;
     b.y -= half * dy;
+    wake(i);
+    wake(j);
   }
   const double out = c.goal.radius_cm + c.body.radius_cm;
   for (int i : goal_candidates_) {
     BodyState& a = state_[i];
-    if (!a.engaged) continue;
     const double dx = a.x - c.goal.x_cm, dy = a.y - c.goal.y_cm;
     const double d2 = dx * dx + dy * dy;
     if (d2 >= out * out || d2 <= 0) continue;
     const double d = std::sqrt(d2);
     a.x = c.goal.x_cm + dx * out / d;
     a.y = c.goal.y_cm + dy * out / d;
+    wake(i);
   }
 }
 

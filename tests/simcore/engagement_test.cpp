@@ -127,7 +127,7 @@ TEST(FixedScene, TrajectoryHashIsPinned) {
       mix(w.pose(i).heading);
     }
   }
-  EXPECT_EQ(h, 0x2394eeb2cf47befaULL) << std::hex << "hash 0x" << h;
+  EXPECT_EQ(h, 0xde4a5d70ad867152ULL) << std::hex << "hash 0x" << h;
 }
 
 }  // namespace

@@ -233,7 +233,7 @@ double enkiPushSpeed(double v, double mu, double dt, double e, double seconds) {
 // friction it moves the element it drives into as Enki does: 12.66 of 12.8 cm/s at mu 2.5,
 // 11.45 at mu 25, 7.38 at mu 100 (the recursion above). Before herdlab took Enki's
 // collision, the element's friction acted inside Box2D's contact solve and stalled the
-// robot: 3.3 cm/s at mu 100.
+// robot: 4.1 cm/s at mu 100.
 TEST(Passive, PushedAtEnkisSpeedAtAnyFriction) {
   for (const double mu : {0.0, 2.5, 10.0, 25.0, 50.0, 100.0}) {
     WorldConfig cfg = quietWorld();

@@ -50,7 +50,9 @@ class World {
   // One control tick, in the order of docs/model.md §2: read the sensors, pick the wheel speeds, draw
   // the motor noise. The new speeds drive the very next physics step.
   void controlTick(const Controller& controller);
-  // One physics step: robots' velocities set from their wheels (no slip), Box2D steps.
+  // One physics step in Enki's order (docs/model.md §10): robots' velocities set from their
+  // wheels (no slip) and the passive elements slowed by the ground, every body moved, Box2D's
+  // collision impulses on the speeds, overlapping bodies moved apart.
   void physicsStep();
 
   int bodyCount() const { return static_cast<int>(kinds_.size()); }
@@ -81,9 +83,9 @@ class World {
   };
   // Every body's state, kept here in double precision; Box2D holds a body only while it
   // is engaged, i.e. may touch another body or the goal within the next physics step.
-  // A body that cannot touch anything moves freely, exactly as Box2D would move it without
-  // contacts (x += v dt, with the passive elements' friction and damping), for a fraction
-  // of the cost (docs: performance). Box2D's bodies have a fixed rotation: circles without
+  // Every body moves here (x += v dt, with the passive elements' friction and damping);
+  // Box2D computes the collision impulses of the engaged ones only, so that a body that
+  // cannot touch anything costs a fraction of one in Box2D (docs: performance). Box2D's bodies have a fixed rotation: circles without
   // friction never exert torque on each other, so each heading is integrated here.
   struct BodyState {
     double x = 0, y = 0;            // cm
