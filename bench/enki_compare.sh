@@ -13,7 +13,9 @@
 # (libenki-dev, bench/CMakeLists.txt), and this script installs nothing: without it, it
 # says so and exits 2. Prints a Markdown table, mean success with its 95 % Wilson interval
 # over trials x elements, on stdout; a cell agrees when the two means differ by at most
-# 0.05 or their intervals overlap. Exits 1 if a cell does not agree. With the defaults
+# 0.05 or their intervals overlap. Exits 1 if a cell does not agree. Each side's median
+# completion time follows (a trial that never completed counts as later than any, so
+# "never" when fewer than half completed, as herdlab's own tables say it). With the defaults
 # 45 cells, about 12 min on 2 cores (15 cells x 10 trials at one mu took 3.6 min with -j 1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -62,8 +64,8 @@ h_total=0 e_total=0
 
 echo "herdlab ($herdlab) against Enki ($enki): $trials trials x $duration s per cell, seed $seed"
 echo
-echo "| controller | m | n_a + n_p | mu | herdlab success (95 % interval) | Enki success (95 % interval) | difference | agree |"
-echo "|---|---|---|---|---|---|---|---|"
+echo "| controller | m | n_a + n_p | mu | herdlab success (95 % interval) | Enki success (95 % interval) | difference | agree | median completion, herdlab / Enki |"
+echo "|---|---|---|---|---|---|---|---|---|"
 status=0
 for cell in "${cells[@]}"; do
   [[ $cell =~ ^([^:]+):([0-9]+):([0-9]+)\+([0-9]+)$ ]]
@@ -84,12 +86,19 @@ for cell in "${cells[@]}"; do
     # herdlab's summary: the top-level "mean_success" (the trials' rows say "success")
     h=$(grep -o '"mean_success": [-0-9.eE+]*' "$work/herdlab.json" | head -1 | awk '{print $2}')
     e=$(awk -F, 'NR > 1 {s += $2; n++} END {if (n) printf "%.6f", s / n}' "$work/enki.csv")
+    hm=$(grep -o '"median_completion_time": [-0-9.eEnul+]*' "$work/herdlab.json" | head -1 | awk '{print $2}')
+    [ "$hm" = null ] && hm=never || hm=$(awk -v x="$hm" 'BEGIN {printf "%.0f s", x}')
+    # Enki's median: never-completed trials sort last (as +infinity)
+    em=$(awk -F, 'NR > 1 {t[n++] = ($3 == "" ? 1e300 : $3)} END {
+           for (i = 1; i < n; i++) { x = t[i]; for (j = i - 1; j >= 0 && t[j] > x; j--) t[j + 1] = t[j]; t[j + 1] = x }
+           m = n % 2 ? t[(n - 1) / 2] : (t[n / 2 - 1] + t[n / 2]) / 2
+           if (m >= 1e299) print "never"; else printf "%.0f s", m }' "$work/enki.csv")
     rows=$(($(wc -l <"$work/enki.csv") - 1))
     if [ -z "$h" ] || [ -z "$e" ] || [ "$rows" -ne "$trials" ]; then
       echo "$me: could not read the outcomes of $cell at mu $mu" >&2
       exit 1
     fi
-    awk -v c="$c" -v m="$m" -v na="$na" -v np="$np" -v mu="$mu" -v h="$h" -v e="$e" \
+    awk -v c="$c" -v m="$m" -v na="$na" -v np="$np" -v mu="$mu" -v h="$h" -v e="$e" -v hm="$hm" -v em="$em" \
         -v n="$((trials * (na + np)))" '
       # the 95 % Wilson interval of a proportion p over n Bernoulli draws
       function wilson(p, n, which,    z, d, centre, half) {
@@ -104,8 +113,8 @@ for cell in "${cells[@]}"; do
         diff = e - h
         if (diff > -0.0005 && diff < 0.0005) diff = 0  # (no "-0.000")
         ok = (diff <= 0.05 + 1e-9 && diff >= -0.05 - 1e-9) || (hl <= eh && el <= hh)
-        printf "| %s | %s | %s + %s | %s | %.3f (%.3f to %.3f) | %.3f (%.3f to %.3f) | %+.3f | %s |\n",
-               c, m, na, np, mu, h, hl, hh, e, el, eh, diff, ok ? "yes" : "**no**"
+        printf "| %s | %s | %s + %s | %s | %.3f (%.3f to %.3f) | %.3f (%.3f to %.3f) | %+.3f | %s | %s / %s |\n",
+               c, m, na, np, mu, h, hl, hh, e, el, eh, diff, ok ? "yes" : "**no**", hm, em
         exit !ok
       }' || status=1
     echo "$me:   herdlab $(secs "$t0" "$t1") s, Enki $(secs "$t1" "$t2") s" >&2
