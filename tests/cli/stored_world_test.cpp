@@ -1,6 +1,7 @@
 // Experiments stored by an older herdlab keep the world they resolved: a database made by
 // herdlab 0.1.0 (tests/fixtures/db-0.1.0, the random walk's default then 1 cm/s) resumes
-// and exports in that world, byte for byte, and its archive imports the same.
+// and exports in that world, byte for byte, and its archive imports the same; and one made
+// by the last build with the friction joint (tests/fixtures/db-11ee12a) does the same.
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
@@ -20,16 +21,17 @@ using nlohmann::json;
 namespace fs = std::filesystem;
 
 const std::string kFixture = HERDLAB_FIXTURES "/db-0.1.0";
+const std::string kJointFixture = HERDLAB_FIXTURES "/db-11ee12a";  // see its tests below
 
 ProcessResult herdlab(std::vector<std::string> args) {
   args.insert(args.begin(), HERDLAB_BIN);
   return runProcess(args);
 }
 
-// A copy of the stored database in a fresh directory.
-std::string copyOfStoredDb() {
+// A copy of a fixture's stored database in a fresh directory.
+std::string copyOfStoredDb(const std::string& fixture = kFixture) {
   const std::string dir = makeTempDir();
-  fs::copy_file(kFixture + "/stored.db", dir + "/stored.db");
+  fs::copy_file(fixture + "/stored.db", dir + "/stored.db");
   return dir;
 }
 
@@ -182,6 +184,92 @@ TEST(StoredWorld, TheSameSpecFileNowResolvesTheNewDefault) {
   ASSERT_EQ(again.exit_code, 0) << again.err;
   EXPECT_EQ(json::parse(again.out)["experiment"]["id"], 1);
   EXPECT_EQ(readFile(dir + "/again/trials.csv"), readFile(kFixture + "/eval/trials.csv"));
+}
+
+// A database of the last build whose passive friction was a Box2D friction joint (commit
+// 11ee12a, tests/fixtures/db-11ee12a): contacts have changed since (docs/model.md §10),
+// the stored experiments have not. A finished one exports and imports the same bytes in
+// its world; the interrupted friction sweep keeps its 13 committed trials as they were and
+// finishes the others in its stored worlds (passive.mu 2.5 and 25), as this build
+// computes them; the same spec file is still the same experiment.
+
+double frictionOf(const json& results) { return results["spec"]["world"]["passive"]["mu"].get<double>(); }
+
+TEST(StoredWorld, AFrictionJointExperimentExportsAndImportsTheSameBytes) {
+  const std::string dir = copyOfStoredDb(kJointFixture);
+  const ProcessResult r = herdlab({"resume", "1", "--db", dir + "/stored.db", "--csv", dir + "/eval"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(readFile(dir + "/eval/trials.csv"), readFile(kJointFixture + "/eval/trials.csv"));
+  EXPECT_EQ(readFile(dir + "/eval/cells.csv"), readFile(kJointFixture + "/eval/cells.csv"));
+  EXPECT_EQ(frictionOf(json::parse(r.out)), 2.5);
+  EXPECT_EQ(json::parse(r.out)["provenance"]["git_commit"].get<std::string>().substr(0, 7), "11ee12a") << r.out.substr(0, 400);
+
+  const ProcessResult i = herdlab({"import", kJointFixture + "/eval/results.json", "--db", dir + "/imported.db"});
+  ASSERT_EQ(i.exit_code, 0) << i.err;
+  const ProcessResult e = herdlab({"resume", "1", "--db", dir + "/imported.db", "--csv", dir + "/imported"});
+  ASSERT_EQ(e.exit_code, 0) << e.err;
+  EXPECT_EQ(readFile(dir + "/imported/trials.csv"), readFile(kJointFixture + "/eval/trials.csv"));
+  EXPECT_EQ(readFile(dir + "/imported/cells.csv"), readFile(kJointFixture + "/eval/cells.csv"));
+
+  // the same spec file resolves the same world, so it is experiment 1 again, done
+  const ProcessResult again = herdlab({"run", kJointFixture + "/eval.json", "--db", dir + "/stored.db", "--csv", dir + "/again"});
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(json::parse(again.out)["experiment"]["id"], 1);
+  EXPECT_EQ(readFile(dir + "/again/trials.csv"), readFile(kJointFixture + "/eval/trials.csv"));
+}
+
+TEST(StoredWorld, AnInterruptedFrictionSweepFinishesInItsStoredWorlds) {
+  const std::string dir = copyOfStoredDb(kJointFixture);
+  // resumed by this build
+  const ProcessResult resumed_run = herdlab({"resume", "2", "--db", dir + "/stored.db", "--csv", dir + "/resumed", "--threads", "1"});
+  ASSERT_EQ(resumed_run.exit_code, 0) << resumed_run.err;
+  const json results = json::parse(resumed_run.out);
+  EXPECT_EQ(results["experiment"]["status"], "done");
+  EXPECT_EQ(results["spec"]["params"]["parameters"]["passive.mu"], json::parse("[2.5, 25.0]"));
+
+  std::map<std::string, std::string> committed;  // "cell,trial" -> outcome columns
+  {
+    sqlite3* db = nullptr;
+    // (a copy: SQLite opens even a read-only WAL database with files beside it)
+    fs::copy_file(kJointFixture + "/stored.db", dir + "/committed.db");
+    ASSERT_EQ(sqlite3_open_v2((dir + "/committed.db").c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+    sqlite3_stmt* st = nullptr;
+    ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT cell, trial, success FROM trials WHERE experiment_id = 2", -1, &st, nullptr),
+              SQLITE_OK);
+    while (sqlite3_step(st) == SQLITE_ROW)
+      committed[std::to_string(sqlite3_column_int(st, 0)) + "," + std::to_string(sqlite3_column_int(st, 1))] =
+          std::to_string(sqlite3_column_double(st, 2));
+    sqlite3_finalize(st);
+    sqlite3_close(db);
+  }
+  ASSERT_EQ(committed.size(), 13u);
+
+  // the same resolved spec run from nothing by this build
+  std::ofstream(dir + "/resolved.json") << results["spec"].dump();
+  const ProcessResult fresh = herdlab({"run", dir + "/resolved.json", "--db", dir + "/fresh.db", "--csv", dir + "/fresh"});
+  ASSERT_EQ(fresh.exit_code, 0) << fresh.err;
+  const auto resumed = columns(readFile(dir + "/resumed/trials.csv"));
+  const auto same = columns(readFile(dir + "/fresh/trials.csv"));
+  ASSERT_EQ(resumed.at("trial").size(), 48u);
+  ASSERT_EQ(same.at("trial").size(), 48u);
+  int kept = 0, recomputed = 0, differ = 0;
+  for (std::size_t k = 0; k < 48; ++k) {
+    const std::string key = resumed.at("cell")[k] + "," + resumed.at("trial")[k];
+    EXPECT_EQ(resumed.at("passive.mu")[k], same.at("passive.mu")[k]);
+    if (committed.count(key)) {
+      // as the old build stored it
+      EXPECT_EQ(std::to_string(std::stod(resumed.at("success")[k])), committed.at(key)) << key;
+      ++kept;
+      differ += resumed.at("fitness")[k] != same.at("fitness")[k];
+    } else {
+      EXPECT_EQ(resumed.at("fitness")[k], same.at("fitness")[k]) << key;
+      EXPECT_EQ(resumed.at("success")[k], same.at("success")[k]) << key;
+      ++recomputed;
+    }
+  }
+  EXPECT_EQ(kept, 13);
+  EXPECT_EQ(recomputed, 35);
+  EXPECT_GT(differ, 0);  // the contacts did change: the test can tell the two builds apart
 }
 
 }  // namespace
