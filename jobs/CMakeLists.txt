@@ -21,6 +21,7 @@ add_library(jobs STATIC
   src/evolution/evolution_json.cpp
   src/provenance.cpp
   src/results/archive.cpp
+  src/results/csv.cpp
   src/results/results.cpp
   src/results/compare_stats.cpp
   src/results/stats.cpp

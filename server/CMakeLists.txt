@@ -31,6 +31,7 @@ herdlab_embed(herdlab_server embeddedPresets herdlab::server ${PROJECT_SOURCE_DI
 
 add_executable(herdlab
   src/main.cpp
+  src/cli_backup.cpp
   src/cli_common.cpp
   src/cli_evolve.cpp
   src/cli_calibrate.cpp

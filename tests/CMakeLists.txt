@@ -35,7 +35,7 @@ if(HERDLAB_SANITIZE)
 else()
   herdlab_test(jobs_tests
     SOURCES jobs/stats_test.cpp jobs/compare_stats_test.cpp jobs/simulate_test.cpp jobs/world_json_test.cpp jobs/evolution_test.cpp
-            jobs/spec_test.cpp jobs/storage_test.cpp jobs/pool_test.cpp jobs/cost_model_test.cpp
+            jobs/spec_test.cpp jobs/storage_test.cpp jobs/pool_test.cpp jobs/cost_model_test.cpp jobs/csv_test.cpp
     LIBS jobs)
 endif()
 target_compile_definitions(jobs_tests PRIVATE HERDLAB_PRESETS_DIR="${PROJECT_SOURCE_DIR}/presets")
@@ -56,7 +56,7 @@ endif()
 
 herdlab_test(server_tests
   SOURCES server/server_test.cpp server/security_test.cpp server/http_test.cpp server/trials_test.cpp
-          server/recovery_test.cpp server/serve_test.cpp server/workbench_test.cpp server/test_server.cpp cli/run_process.cpp
+          server/recovery_test.cpp server/durability_test.cpp server/serve_test.cpp server/workbench_test.cpp server/test_server.cpp cli/run_process.cpp
   LIBS nlohmann_json::nlohmann_json Boost::headers Threads::Threads SQLite::SQLite3 ZLIB::ZLIB)
 target_compile_definitions(server_tests PRIVATE HERDLAB_BIN="$<TARGET_FILE:herdlab>")
 add_dependencies(server_tests herdlab)

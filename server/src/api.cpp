@@ -31,7 +31,7 @@ const std::vector<Route>& Api::routes() {
       {"GET", "/experiments/{id}", &Api::getExperiment, {}},
       {"DELETE", "/experiments/{id}", &Api::deleteExperiment, {}},
       {"GET", "/experiments/{id}/results", &Api::results, {"since"}},
-      {"GET", "/experiments/{id}/trials", &Api::experimentTrials, {"cell"}},
+      {"GET", "/experiments/{id}/trials", &Api::experimentTrials, {"cell", "limit", "cursor"}},
       {"GET", "/experiments/{id}/replay", &Api::replayTrial, {"cell", "trial", "every"}},
       {"GET", "/experiments/{id}/trials.csv", &Api::trialsCsv, {}},
       {"GET", "/experiments/{id}/cells.csv", &Api::cellsCsv, {}},

@@ -49,6 +49,14 @@ struct Route {
 
 // A synchronous trial request's bound: trials x simulated seconds x bodies.
 inline constexpr double kMaxTrialBodySeconds = 300000;
+// GET /experiments/{id}/trials: trials per page by default and at most.
+inline constexpr long kTrialsPageDefault = 1000;
+inline constexpr long kTrialsPageMax = 10000;
+// A trajectory in an answer: bodies x frames at most (about 30 bytes of JSON each).
+inline constexpr long kMaxTrajectoryPoints = 1000000;
+// The smallest `every` (control steps between frames) that keeps a trajectory of `bodies`
+// over `duration_s` within kMaxTrajectoryPoints.
+int smallestEvery(double duration_s, double control_dt_s, int bodies);
 
 class Api {
  public:
@@ -93,9 +101,11 @@ class Api {
   // routes_trials.cpp
   Response runTrials(const Call& c);
   // `setups` on the simulation workers for a request that waits (at most
-  // max_trial_requests at once); an answer if they did not run (503), else their results
+  // max_trial_requests at once); an answer if they did not run (503), else their results.
+  // `slot`: the request's place among those max_trial_requests, which the answer holds
+  // (Response::hold) until it is sent.
   std::optional<Response> runOnWorkers(const Call& c, const WorldConfig& world, const std::vector<TrialSetup>& setups,
-                                       std::vector<TrialResult>& out);
+                                       std::vector<TrialResult>& out, std::shared_ptr<void>& slot);
   // routes_workbench.cpp: what the dashboard's run, replay and compare pages read
   Response experimentTrials(const Call& c);
   Response replayTrial(const Call& c);

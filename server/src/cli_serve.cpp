@@ -3,6 +3,7 @@
 #include <pthread.h>
 #include <signal.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
@@ -105,6 +106,11 @@ bool allowHostsValid(const ServeFlags& f) {
   return true;
 }
 
+// Seconds without a commit after which the server checkpoints the database (emptying the
+// log), and between checkpoints while it is busy.
+constexpr int kIdleCheckpointSeconds = 10;
+constexpr int kBusyCheckpointSeconds = 60;
+
 // Serves until SIGINT or SIGTERM.
 int serve(const ServeFlags& f, const std::string& token, const boost::asio::ip::address& address, const std::string& web);
 
@@ -121,7 +127,7 @@ int runServe(const ServeFlags& f) {
 }
 
 int serve(const ServeFlags& f, const std::string& token, const boost::asio::ip::address& address, const std::string& web) {
-  // SIGINT and SIGTERM are taken by sigwait below, in this thread only
+  // SIGINT and SIGTERM are taken by sigtimedwait below, in this thread only
   sigset_t signals;
   sigemptyset(&signals);
   sigaddset(&signals, SIGINT);
@@ -169,8 +175,29 @@ int serve(const ServeFlags& f, const std::string& token, const boost::asio::ip::
        << (web.empty() ? ", no dashboard" : "") << ")\n";
   std::cerr << line.str() << std::flush;
 
+  // Until a signal: the write-ahead log is copied into the database file when the server
+  // has been idle a while (and, while it is busy, about every minute), so that the file
+  // alone holds every experiment (SQLite itself does so only past 1,000 log pages).
   int sig = 0;
-  sigwait(&signals, &sig);
+  auto last_checkpoint = std::chrono::steady_clock::now();
+  bool checkpoint_failed = false;
+  for (;;) {
+    const timespec wait{2, 0};
+    sig = sigtimedwait(&signals, nullptr, &wait);
+    if (sig == SIGINT || sig == SIGTERM) break;
+    if (!storage.uncheckpointed()) continue;
+    const bool idle = storage.sinceLastWrite() > std::chrono::seconds(kIdleCheckpointSeconds);
+    const bool due = std::chrono::steady_clock::now() - last_checkpoint >= std::chrono::seconds(kBusyCheckpointSeconds);
+    if (!(idle && !checkpoint_failed) && !due) continue;  // after a failure: once a minute
+    try {
+      storage.checkpoint(/*truncate=*/idle);
+      checkpoint_failed = false;
+    } catch (const std::exception& e) {
+      if (!checkpoint_failed) std::cerr << "herdlab: checkpoint of " << storage.path() << " failed (tried again every minute): " << e.what() << "\n";
+      checkpoint_failed = true;
+    }
+    last_checkpoint = std::chrono::steady_clock::now();
+  }
   std::cerr << "herdlab: " << (sig == SIGINT ? "SIGINT" : "SIGTERM") << ": stopping" << std::endl;
   http.stop();      // no new requests; open streams end
   pool.shutdown();  // running trials stop; what finished is committed; the next start resumes

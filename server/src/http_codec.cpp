@@ -144,6 +144,11 @@ ResponseHead responseHead(const Response& r, int version, bool head, bool keep_a
   };
   field("Server", "herdlab");
   if (!r.content_type.empty() && !no_content) field("Content-Type", r.content_type);
+  // every answer: its type is the one it says (no sniffing), and no other site frames it
+  // (a framed dashboard could be clicked through: clickjacking)
+  field("X-Content-Type-Options", "nosniff");
+  field("X-Frame-Options", "DENY");
+  field("Content-Security-Policy", r.content_type.rfind("text/html", 0) == 0 ? kDashboardPolicy : kApiPolicy);
   for (const auto& [k, v] : r.headers) field(k, v);
   if (h.framing == Framing::kLength && !no_content) field("Content-Length", std::to_string(r.body.size()));
   if (h.framing == Framing::kChunked) field("Transfer-Encoding", "chunked");

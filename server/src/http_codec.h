@@ -73,4 +73,13 @@ ResponseHead responseHead(const Response& r, int version, bool head, bool keep_a
 std::string chunk(std::string_view data);
 inline constexpr std::string_view kLastChunk = "0\r\n\r\n";
 
+// The Content-Security-Policy of every answer. The dashboard's page: scripts, data and
+// plots only from this server (no inline script, no eval), no plugins, never framed;
+// inline styles are allowed because the plotting library sets them. Every other answer
+// (JSON, CSV, the dashboard's files): nothing at all, and never framed.
+inline const std::string kDashboardPolicy =
+    "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; "
+    "connect-src 'self'; object-src 'none'; base-uri 'none'; form-action 'self'; frame-ancestors 'none'";
+inline const std::string kApiPolicy = "default-src 'none'; frame-ancestors 'none'; sandbox";
+
 }  // namespace herdlab::server

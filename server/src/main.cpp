@@ -5,6 +5,7 @@
 #include <utility>
 #include <vector>
 
+#include "cli_backup.h"
 #include "cli_common.h"
 #include "cli_calibrate.h"
 #include "cli_evolve.h"
@@ -31,6 +32,7 @@ int main(int argc, char** argv) {
   add(herdlab::cli::addServeCommand);
   add(herdlab::cli::addImportCommand);
   add(herdlab::cli::addCalibrateCommand);
+  add(herdlab::cli::addBackupCommand);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <functional>
+#include <memory>
 #include <map>
 #include <string>
 #include <string_view>
@@ -46,6 +47,8 @@ struct Response {
   // up to the closed connection for HTTP/1.0)
   std::function<void(Sink&)> stream;
   std::string route;  // the matched route pattern, for metrics ("/experiments/{id}")
+  // what the answer keeps until it has been sent (a trial request's slot)
+  std::shared_ptr<void> hold;
 };
 
 }  // namespace herdlab::server

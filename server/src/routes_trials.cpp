@@ -4,6 +4,9 @@
 // max_trial_requests run at once (503 beyond), and its trials stop as soon as its client
 // goes away or the server stops.
 #include "api.h"
+
+#include <cmath>
+
 #include "herdlab/jobs/running/simulate.h"
 #include "herdlab/jobs/spec/json_reader.h"
 #include "responses.h"
@@ -41,23 +44,42 @@ Response Api::runTrials(const Call& c) {
   if (problems.empty() && cost > kMaxTrialBodySeconds)
     problems.push_back({"/trials", "trials x duration x bodies is " + thousands(cost) + " body-seconds; a synchronous request may have " +
                                        thousands(kMaxTrialBodySeconds) + " (fewer trials, a shorter duration or fewer bodies; or POST /experiments)"});
+  if (problems.empty() && sim.trajectory_every > 0) {
+    const int least = smallestEvery(sim.duration_s, sim.world.control_dt_s, static_cast<int>(bodies));
+    if (sim.trajectory_every < least)
+      problems.push_back({"/trajectory/every", "must be at least " + std::to_string(least) + " for " + std::to_string(static_cast<int>(bodies)) +
+                                                   " bodies over " + std::to_string(static_cast<long>(sim.duration_s)) + " s: a trajectory has at most " +
+                                                   thousands(kMaxTrajectoryPoints) + " body-frames"});
+  }
   if (!problems.empty()) return errorResponse(400, "invalid trial", problems);
 
   std::vector<TrialResult> results;
-  if (auto refused = runOnWorkers(c, sim.world, jobs::trialSetups(sim), results)) return *refused;
+  std::shared_ptr<void> slot;
+  if (auto refused = runOnWorkers(c, sim.world, jobs::trialSetups(sim), results, slot)) return *refused;
   const jobs::SimulateResult out = jobs::summarize(sim, std::move(results));
   json j = out.summary;
   if (out.trajectory) j["trajectory"] = jobs::trajectoryToJson(*out.trajectory, sim.world);
-  return jsonResponse(200, j);
+  Response r = jsonResponse(200, j);
+  r.hold = std::move(slot);
+  return r;
+}
+
+int smallestEvery(double duration_s, double control_dt_s, int bodies) {
+  const double steps = std::floor(duration_s / control_dt_s + 1e-9);
+  // frames = floor(steps / every) + 1
+  for (int every = 1; every < 1000000; every = every < 16 ? every + 1 : every * 5 / 4)
+    if ((std::floor(steps / every) + 1) * bodies <= static_cast<double>(kMaxTrajectoryPoints)) return every;
+  return 1000000;
 }
 
 std::optional<Response> Api::runOnWorkers(const Call& c, const WorldConfig& world, const std::vector<TrialSetup>& setups,
-                                          std::vector<TrialResult>& out) {
+                                          std::vector<TrialResult>& out, std::shared_ptr<void>& held) {
   // at most max_trial_requests at once: the rest are told to come back
   struct Slot {
     std::atomic<int>& running;
     ~Slot() { --running; }
-  } slot{trial_requests_running_};
+  };
+  std::shared_ptr<Slot> slot(new Slot{trial_requests_running_});  // (one Slot: a copy would count down twice)
   if (++trial_requests_running_ > options_.max_trial_requests) {
     ++trial_requests_refused_;
     return unavailable(std::to_string(options_.max_trial_requests) + " trial requests are running, as many as this server runs at once; try again shortly", 1);
@@ -70,6 +92,7 @@ std::optional<Response> Api::runOnWorkers(const Call& c, const WorldConfig& worl
   }
   ++trial_requests_done_;
   out = std::move(*results);
+  held = std::move(slot);
   return std::nullopt;
 }
 

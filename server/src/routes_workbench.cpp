@@ -17,6 +17,7 @@
 
 #include "api.h"
 #include "herdlab/jobs/results/compare_stats.h"
+#include "herdlab/jobs/results/csv.h"
 #include "herdlab/jobs/evolution/evolution_json.h"
 #include "herdlab/jobs/results/results.h"
 #include "herdlab/jobs/running/simulate.h"
@@ -145,27 +146,45 @@ json sampleJson(const std::vector<jobs::TrialRow>& trials) {
 
 std::string csvNumber(const json& v) { return v.is_null() ? std::string() : v.dump(); }
 
-std::string csvText(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string out = "\"";
-  for (char ch : s) out += ch == '"' ? std::string("\"\"") : std::string(1, ch);
-  return out + "\"";
-}
 
 }  // namespace
 
 Response Api::experimentTrials(const Call& c) {
   const auto row = storage_.experiment(c.id);
   if (!row) return errorResponse(404, "no experiment " + std::to_string(c.id));
+  jobs::Problems problems;
   std::optional<int> cell;
   if (auto it = c.query.find("cell"); it != c.query.end()) {
     auto v = parseQueryInt(it->second, 0, 100000000);
-    if (!v) return errorResponse(400, "invalid query", {{"cell", "must be an integer >= 0 (a cell index, or for an evolution a run)"}});
-    cell = static_cast<int>(*v);
+    if (!v) problems.push_back({"cell", "must be an integer >= 0 (a cell index, or for an evolution a run)"});
+    cell = static_cast<int>(v.value_or(0));
+  }
+  long limit = kTrialsPageDefault;
+  if (auto it = c.query.find("limit"); it != c.query.end()) {
+    auto v = parseQueryInt(it->second, 1, kTrialsPageMax);
+    if (!v) problems.push_back({"limit", "must be an integer in [1, " + std::to_string(kTrialsPageMax) + "] (trials per page)"});
+    limit = v.value_or(limit);
+  }
+  // the cursor is the position "CELL.TRIAL" of the last trial of the page before
+  std::optional<std::pair<int, int>> after;
+  if (auto it = c.query.find("cursor"); it != c.query.end()) {
+    const std::string& v = it->second;
+    const std::size_t dot = v.find('.');
+    const auto cell_at = dot == std::string::npos ? std::nullopt : parseQueryInt(v.substr(0, dot), 0, 100000000);
+    const auto trial_at = dot == std::string::npos ? std::nullopt : parseQueryInt(v.substr(dot + 1), 0, 100000000);
+    if (!cell_at || !trial_at) problems.push_back({"cursor", "must be the next_cursor of the page before (CELL.TRIAL)"});
+    else after = {static_cast<int>(*cell_at), static_cast<int>(*trial_at)};
+  }
+  if (!problems.empty()) return errorResponse(400, "invalid query", problems);
+  std::vector<jobs::TrialRow> page = storage_.trialsPage(c.id, cell, after, static_cast<int>(limit) + 1);
+  json next = nullptr;
+  if (page.size() > static_cast<std::size_t>(limit)) {
+    page.resize(static_cast<std::size_t>(limit));
+    next = std::to_string(page.back().cell) + "." + std::to_string(page.back().trial);
   }
   json trials = json::array();
-  for (const jobs::TrialRow& t : storage_.trials(c.id, cell)) trials.push_back(trialJson(t));
-  return jsonResponse(200, {{"experiment_id", c.id}, {"trials", trials}});
+  for (const jobs::TrialRow& t : page) trials.push_back(trialJson(t));
+  return jsonResponse(200, {{"experiment_id", c.id}, {"trials", trials}, {"limit", limit}, {"next_cursor", next}});
 }
 
 Response Api::replayTrial(const Call& c) {
@@ -184,12 +203,11 @@ Response Api::replayTrial(const Call& c) {
   };
   const int cell = static_cast<int>(number("cell", 0, 100000000, std::nullopt, "an integer >= 0 (a cell index, or for an evolution a run)"));
   const int index = static_cast<int>(number("trial", 0, 100000000, std::nullopt, "an integer >= 0 (the trial's index in its cell)"));
-  const int every = static_cast<int>(number("every", 1, 1000, 1, "an integer in [1, 1000] (control steps between frames)"));
+  const bool every_given = c.query.count("every") > 0;
+  int every = static_cast<int>(number("every", 1, 1000000, 1, "an integer in [1, 1000000] (control steps between frames)"));
   if (!problems.empty()) return errorResponse(400, "invalid query", problems);
 
-  std::optional<jobs::TrialRow> stored;
-  for (const jobs::TrialRow& t : storage_.trials(c.id, cell))
-    if (t.trial == index) stored = t;
+  const std::optional<jobs::TrialRow> stored = storage_.trial(c.id, cell, index);
   if (!stored)
     return errorResponse(404, "experiment " + std::to_string(c.id) + " has no stored trial " + std::to_string(index) + " in " +
                                   (row->kind == "evolution" ? "run " : "cell ") + std::to_string(cell));
@@ -231,14 +249,22 @@ Response Api::replayTrial(const Call& c) {
   }
   setup.controller = controller.values;
   setup.seed = stored->seed;
-  setup.trajectory_every = every;
   const double bodies = setup.shepherds + setup.active + setup.passive;
   if (setup.duration_s * bodies > kMaxTrialBodySeconds)
     return errorResponse(400, "invalid query", {{"trial", "this trial simulates " + std::to_string(static_cast<long>(setup.duration_s * bodies)) +
                                                               " body-seconds, more than a synchronous replay may (" +
                                                               std::to_string(static_cast<long>(kMaxTrialBodySeconds)) + ")"}});
+  // the answer stays bounded: without `every`, frames as often as that bound allows
+  const int least = smallestEvery(setup.duration_s, world.control_dt_s, static_cast<int>(bodies));
+  if (every_given && every < least)
+    return errorResponse(400, "invalid query", {{"every", "must be at least " + std::to_string(least) + " for this trial's " +
+                                                              std::to_string(static_cast<long>(bodies)) + " bodies: a replay has at most " +
+                                                              std::to_string(kMaxTrajectoryPoints) + " body-frames"}});
+  every = std::max(every, least);
+  setup.trajectory_every = every;
   std::vector<TrialResult> results;
-  if (auto refused = runOnWorkers(c, world, {setup}, results)) return *refused;
+  std::shared_ptr<void> slot;
+  if (auto refused = runOnWorkers(c, world, {setup}, results, slot)) return *refused;
   const TrialResult& r = results.at(0);
   json out = {{"experiment_id", c.id},
               {"kind", row->kind},
@@ -250,7 +276,9 @@ Response Api::replayTrial(const Call& c) {
               {"stored", trialJson(*stored)},
               {"outcome", {{"success", r.metrics.success}, {"completion_time", orNull(r.metrics.completion_time)}, {"fitness", r.metrics.fitness}}}};
   if (r.trajectory) out["trajectory"] = jobs::trajectoryToJson(*r.trajectory, world);
-  return jsonResponse(200, out);
+  Response answer = jsonResponse(200, out);
+  answer.hold = std::move(slot);
+  return answer;
 }
 
 json Api::partialCells(const jobs::ExperimentRow& row) {
@@ -395,7 +423,7 @@ Response Api::compare(const Call& c) {
     for (const json& cell : cells) {
       for (const std::string& k : on) {
         const json& v = cell["vars"][k];
-        text += (v.is_string() ? csvText(v.get<std::string>()) : csvNumber(v)) + ",";
+        text += (v.is_string() ? jobs::csvText(v.get<std::string>()) : csvNumber(v)) + ",";
       }
       for (const char* s : {"a", "b"}) {
         const json& x = cell[s];

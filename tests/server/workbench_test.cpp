@@ -187,6 +187,75 @@ TEST(Workbench, AStoredTrialReplaysExactlyWithItsWorldAndSeed) {
   EXPECT_EQ(httpGet(port, "/experiments/999/replay?cell=0&trial=0").status, 404);
 }
 
+// An answer that grows with the experiment comes a page at a time, whatever its size.
+TEST(Workbench, TrialsComeAPageAtATimeInKeyOrder) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  const long id = submit(port, {{"kind", "ratio"}, {"params", {{"controllers", {"A"}}, {"active_counts", {0, 10}}, {"trials", 5}, {"duration", 2}}}});
+  waitForEnd(port, id);
+  const std::string base = "/experiments/" + std::to_string(id) + "/trials";
+  const json all = body(httpGet(port, base));
+  EXPECT_EQ(all["limit"], 1000);  // the default page
+  EXPECT_TRUE(all["next_cursor"].is_null());
+  ASSERT_EQ(all["trials"].size(), 10u);
+  // pages of 3, each after the cursor of the one before, are the whole list in order
+  json paged = json::array();
+  std::string cursor;
+  int pages = 0;
+  for (;;) {
+    const json page = body(httpGet(port, base + "?limit=3" + (cursor.empty() ? "" : "&cursor=" + cursor)));
+    ++pages;
+    for (const json& t : page["trials"]) paged.push_back(t);
+    if (page["next_cursor"].is_null()) break;
+    EXPECT_EQ(page["trials"].size(), 3u);
+    cursor = page["next_cursor"];
+    ASSERT_LT(pages, 10);
+  }
+  EXPECT_EQ(pages, 4);
+  EXPECT_EQ(paged, all["trials"]);
+  // one cell, two at a time
+  const json first = body(httpGet(port, base + "?cell=1&limit=2"));
+  ASSERT_EQ(first["trials"].size(), 2u);
+  const json second = body(httpGet(port, base + "?cell=1&limit=2&cursor=" + first["next_cursor"].get<std::string>()));
+  ASSERT_EQ(second["trials"].size(), 2u);
+  EXPECT_EQ(second["trials"][0]["cell"], 1);
+  EXPECT_EQ(second["trials"][0]["trial"], 2);
+  for (const auto& [query, name] : std::vector<std::pair<std::string, std::string>>{
+           {"?limit=0", "limit"}, {"?limit=10001", "limit"}, {"?limit=x", "limit"}, {"?cursor=abc", "cursor"}, {"?cursor=1.", "cursor"}, {"?cursor=-1.2", "cursor"}}) {
+    const HttpReply bad = httpGet(port, base + query);
+    EXPECT_EQ(bad.status, 400) << query;
+    EXPECT_EQ(body(bad)["error"]["details"][0]["pointer"], name) << query;
+  }
+}
+
+// A trajectory in an answer has at most 1,000,000 body-frames: a replay without `every`
+// takes the smallest that fits; a smaller one asked for is a 400 that names it.
+TEST(Workbench, AReplayAndATrialRequestAreBoundedInSize) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  // a frame every 0.01 s: 60,001 frames of 20 bodies would be 1.2 million
+  const long id = submit(port, {{"kind", "evaluation"}, {"world", {{"control_dt", 0.01}}},
+                                {"params", {{"shepherds", 10}, {"active", 5}, {"passive", 5}, {"trials", 1}, {"duration", 600}}}});
+  waitForEnd(port, id);
+  const std::string base = "/experiments/" + std::to_string(id) + "/replay?cell=0&trial=0";
+  const HttpReply r = httpGet(port, base);
+  ASSERT_EQ(r.status, 200) << r.body;
+  const json j = body(r);
+  EXPECT_EQ(j["trajectory"]["every"], 2);
+  EXPECT_EQ(j["trajectory"]["frames"].size(), 30001u);
+  EXPECT_EQ(j["outcome"]["fitness"].get<double>(), j["stored"]["fitness"].get<double>());
+  const HttpReply small = httpGet(port, base + "&every=1");
+  EXPECT_EQ(small.status, 400);
+  EXPECT_EQ(body(small)["error"]["details"][0]["pointer"], "every");
+  EXPECT_NE(body(small)["error"]["details"][0]["problem"].get<std::string>().find("at least 2"), std::string::npos) << small.body;
+  const HttpReply trial = httpPostJson(port, "/trials", R"({"shepherds":100,"active":50,"passive":50,"duration":1500,"trajectory":{"every":1}})");
+  EXPECT_EQ(trial.status, 400);
+  EXPECT_EQ(body(trial)["error"]["details"][0]["pointer"], "/trajectory/every");
+  EXPECT_NE(body(trial)["error"]["details"][0]["problem"].get<std::string>().find("at least 4"), std::string::npos) << trial.body;
+}
+
 TEST(Workbench, AnEvolutionsPostEvaluationTrialReplaysWithItsScenario) {
   Fixture f;
   ServerProcess server(f.db, f.web);

@@ -547,3 +547,33 @@ test('two generalizations compare as a difference heat map', async () => {
   assert.deepEqual(z.map((row) => row[0]), [2, 3].map((m) => success(rb, m) - success(ra, m)));
   await page.done();
 });
+
+test('a name is text in every plot: no link, no style from it', async () => {
+  const evil = '<a href="https://evil.example/phish">x</a><span style="font-size:80px;color:red">big</span>';
+  const evo = (name, seed) => submit({ kind: 'evolution', name, seed, params: { generations: 2, population: 4, trials: 1, duration: 5, runs: 1, post_evaluations: 1 } });
+  const a = await evo(evil, 1), b = await evo('plain', 2);
+  await toEnd(a); await toEnd(b);
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open(`/#/compare?ids=${a},${b}`, viewport);
+    await page.waitForSelector('.legendtext');
+    const legend = await page.$$eval('.legendtext', (ts) => ts.map((t) => t.textContent));
+    assert.ok(legend.includes(`${evil} (#${a})`), legend.join(' | '));
+    assert.equal(await page.$$eval('a', (as) => as.filter((x) => /evil\.example/.test(x.getAttribute('href') || x.getAttribute('xlink:href') || '')).length), 0);
+    assert.equal(await page.$$eval('svg [style*="80px"]', (s) => s.length), 0);
+    await page.done();
+  }
+});
+
+test('the dashboard cannot be framed by another page, and runs under its own policy without a violation', async () => {
+  const reply = await fetch(base + '/');
+  assert.match(reply.headers.get('content-security-policy'), /frame-ancestors 'none'/);
+  assert.equal(reply.headers.get('x-frame-options'), 'DENY');
+  const page = await browser.newPage({ viewport: DESKTOP });
+  const blocked = [];
+  page.on('console', (m) => blocked.push(m.text()));
+  await page.setContent(`<iframe id="f" src="${base}/#/experiments" width="800" height="600"></iframe>`);
+  await until(() => blocked.some((t) => /frame-ancestors|refused to (display|frame)/i.test(t)), 'the refusal to frame', 10000);
+  const frame = page.frames().find((f) => f !== page.mainFrame());
+  assert.equal(await frame.$('#app, nav, main'), null, 'nothing of the dashboard is drawn in the frame');
+  await page.close();
+});

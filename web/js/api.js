@@ -22,6 +22,23 @@ export async function getJson(path) {
   return answer(await fetch(path));
 }
 
+// The stored trials of an experiment (of one cell, or run, if `cell` is given), page after
+// page (the server answers at most 10,000 at a time); at most `max` of them, `more` when
+// there are others.
+export async function getTrials(id, { cell = null, max = 200000 } = {}) {
+  const trials = [];
+  let cursor = null;
+  do {
+    const q = new URLSearchParams({ limit: String(Math.min(10000, max - trials.length)) });
+    if (cell != null) q.set('cell', cell);
+    if (cursor) q.set('cursor', cursor);
+    const page = await getJson(`/experiments/${id}/trials?${q}`);
+    trials.push(...page.trials);
+    cursor = page.next_cursor;
+  } while (cursor && trials.length < max);
+  return { trials, more: Boolean(cursor) };
+}
+
 export async function postJson(path, data) {
   return answer(await fetch(path, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: toJson(data) }));
 }

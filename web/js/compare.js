@@ -3,7 +3,7 @@
 // specs differ, and for two experiments the statistics of GET /compare per cell: success
 // with its Wilson 95 % interval, median completion with its bootstrap 95 % interval, and
 // the Mann-Whitney U test. #/compare?controllers=A,P runs controllers on the same trials.
-import { el, fmt, getJson, plotly, postJson, problemText } from './api.js';
+import { el, fmt, getJson, getTrials, plotly, postJson, problemText } from './api.js';
 import { flatten } from './experiment.js';
 import { AXIS, COLOURS, draw, layout, react } from './plots.js';
 import { go, params, viewSetter } from './view.js';
@@ -155,7 +155,7 @@ export async function compareView() {
   if (sameKind) {
     // the kind's own figures, every experiment on the same axes
     const boxes = ['ratio', 'speed'].includes(all[0].e.kind);
-    const trialsOf = boxes ? await Promise.all(all.map(({ e }) => getJson(`/experiments/${e.id}/trials`).then((d) => d.trials))) : [];
+    const trialsOf = boxes ? await Promise.all(all.map(({ e }) => getTrials(e.id).then((d) => d.trials))) : [];
     const o = overlay(all, trialsOf);
     plot.replaceWith(el('h2', {}, `The ${o.kind} figures, overlaid`), overlays);
     draw(o.kind, o.results, overlays, o.trials);

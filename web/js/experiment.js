@@ -3,7 +3,7 @@
 // resolved spec with the world's overrides as a diff from the defaults, the plots, the
 // cells (or an evolution's runs, the chosen one marked), and the trials of a cell, each
 // with a link to its exact replay (#/replay?experiment=N&cell=C&trial=I).
-import { del, el, fmt, fmtCorrection, fmtDuration, fmtWorkers, getJson, plotly, postJson, problemText } from './api.js';
+import { del, el, fmt, fmtCorrection, fmtDuration, fmtWorkers, getJson, getTrials, plotly, postJson, problemText } from './api.js';
 import { cellTable, controllerTable, draw } from './plots.js';
 import { go, hashOf, onLeave, params, viewSetter } from './view.js';
 
@@ -127,7 +127,7 @@ export async function experimentView(route) {
     // the status first: the results read after it are at least as new (a "done" page has its final controller)
     const now = await getJson(`/experiments/${id}`);
     const [results, trials] = await Promise.all([getJson(`/experiments/${id}/results`),
-      boxKinds ? getJson(`/experiments/${id}/trials`).then((d) => d.trials) : Promise.resolve([])]);
+      boxKinds ? getTrials(id).then((d) => d.trials) : Promise.resolve([])]);
     head.textContent = `${now.status}: ${now.progress.done} of ${now.progress.total} trials` +
       (now.progress.eta_seconds && !['done', 'failed', 'cancelled'].includes(now.status) ? `, about ${fmtDuration(now.progress.eta_seconds)} left` : '') + (now.error ? ` (${now.error})` : '');
     head.className = `status status-${now.status}`;
@@ -162,8 +162,11 @@ export async function experimentView(route) {
       extra.append(el('h2', {}, 'Cells'), el('div', { class: 'table-wrap' }, cellTable(results, cellHref)));
     }
     if (p.cell != null) {
-      const list = (await getJson(`/experiments/${id}/trials?cell=${encodeURIComponent(p.cell)}`)).trials;
+      const shown = 1000;
+      const { trials: list, more } = await getTrials(id, { cell: p.cell, max: shown });
       trialsBox.replaceChildren(el('h2', { id: 'x-trials-title' }, `Trials of ${e.kind === 'evolution' ? 'run' : 'cell'} ${p.cell}`),
+        ...(more ? [el('p', { class: 'help', id: 'x-trials-more' }, `The first ${shown.toLocaleString('en')} trials; all of them are in `,
+          el('a', { href: `/experiments/${id}/trials.csv` }, 'trials.csv'), '.')] : []),
         el('div', { class: 'table-wrap' }, trialsTable(id, e.kind, Number(p.cell), list)));
     }
     return now;

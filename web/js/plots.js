@@ -44,10 +44,43 @@ export function layout(title, extra = {}) {
 export const CONFIG = { responsive: true, displaylogo: false, showSendToCloud: false, showEditInChartStudio: false, plotlyServerURL: '',
   modeBarButtonsToRemove: ['sendChartToCloud', 'sendDataToCloud', 'editInChartStudio', 'lasso2d', 'select2d'], toImageButtonOptions: { format: 'svg' } };
 
+// Plotly reads the text it draws (names, labels, titles, annotations) as its own markup:
+// "<a href=...>" becomes a link, "<span style=...>" styles. Every such text is given to it
+// with &, < and > as entities, which it draws as those characters: a name is only text.
+export function plain(s) {
+  return typeof s === 'string' ? s.replace(/&/g, '&amp;').replace(/</g, '&lt;').replace(/>/g, '&gt;') : s;
+}
+const plainAll = (v) => (Array.isArray(v) ? v.map(plain) : plain(v));
+const plainTitle = (t) => (t && typeof t === 'object' ? { ...t, text: plain(t.text) } : plain(t));
+function plainTrace(t) {
+  const out = { ...t };
+  for (const k of ['name', 'x', 'y', 'text', 'labels']) if (k in out) out[k] = plainAll(out[k]);
+  if (out.legendgrouptitle) out.legendgrouptitle = plainTitle(out.legendgrouptitle);
+  if (out.colorbar?.title) out.colorbar = { ...out.colorbar, title: plainTitle(out.colorbar.title) };
+  return out;
+}
+function plainLayout(lay) {
+  const out = { ...lay };
+  if (out.title) out.title = plainTitle(out.title);
+  for (const [k, v] of Object.entries(out)) {
+    if (!/^[xy]axis\d*$/.test(k) || !v || typeof v !== 'object') continue;
+    const axis = { ...v };
+    if (axis.title) axis.title = plainTitle(axis.title);
+    for (const a of ['categoryarray', 'tickvals', 'ticktext']) if (axis[a]) axis[a] = plainAll(axis[a]);
+    out[k] = axis;
+  }
+  if (out.annotations) out.annotations = out.annotations.map((a) => ({ ...a, text: plain(a.text) }));
+  return out;
+}
+
 // Draws and gives the plot an accessible name; its toolbar stays out of the tab order.
+// Traces and layout carry plain text (see plain()); templates (hovertemplate) are the
+// only markup, and name no user text but through %{...}.
 export function react(div, traces, lay) {
   div.setAttribute('role', 'img');
   div.setAttribute('aria-label', lay.title?.text || 'plot');
+  traces = traces.map(plainTrace);
+  lay = plainLayout(lay);
   // a legend (more than one trace in it) goes under the x-axis title, at the figure's foot,
   // with room made for it: at a fraction of the plot's height it sat on that title
   const legends = traces.filter((t) => t.showlegend !== false).length;
@@ -162,7 +195,7 @@ export function drawCompletion(results, container, xvar, trials = []) {
         name: `never-${ctrl}-${c.cell}` });
     }
     boxes.push({ type: 'box', name: ctrl, x, y, boxpoints: 'outliers', marker: { color: colour }, legendgroup: ctrl,
-      hovertemplate: `${ctrl}: %{y:.1f} s<extra></extra>` });
+      hovertemplate: '%{fullData.name}: %{y:.1f} s<extra></extra>' });
     bars.push({ type: 'bar', name: ctrl, x: group.map(xOf), y: group.map((g) => g.mean_success), marker: { color: colour }, legendgroup: ctrl, showlegend: false });
   });
   const xt = AXIS[xvar];

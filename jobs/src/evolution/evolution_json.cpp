@@ -174,9 +174,4 @@ std::vector<RatedCandidate> ratedCandidatesFromJson(const json& j) {
   return out;
 }
 
-std::string csvNumber(double x) {
-  if (!std::isfinite(x)) return "";
-  return json(x).dump();
-}
-
 }  // namespace herdlab::jobs

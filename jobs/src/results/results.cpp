@@ -7,6 +7,8 @@
 #include <map>
 #include <sstream>
 
+#include "herdlab/jobs/results/csv.h"
+
 namespace herdlab::jobs {
 
 using nlohmann::json;
@@ -16,13 +18,7 @@ namespace {
 
 std::string csvCell(const ojson& v) {
   if (v.is_null()) return "";
-  if (v.is_string()) {
-    const std::string s = v.get<std::string>();
-    if (s.find_first_of(",\"\n") == std::string::npos) return s;
-    std::string q = "\"";
-    for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
-    return q + "\"";
-  }
+  if (v.is_string()) return csvText(v.get<std::string>());
   return v.dump();
 }
 

@@ -37,6 +37,44 @@ void Database::exec(const std::string& sql) {
 }
 
 long long Database::lastInsertId() const { return sqlite3_last_insert_rowid(db_); }
+
+bool Database::checkpoint(Checkpoint mode) {
+  int log_frames = 0, copied = 0;
+  const int rc = sqlite3_wal_checkpoint_v2(db_, nullptr, mode == Checkpoint::kTruncate ? SQLITE_CHECKPOINT_TRUNCATE : SQLITE_CHECKPOINT_PASSIVE,
+                                           &log_frames, &copied);
+  if ((rc & 0xff) == SQLITE_BUSY) return false;  // someone held it: the next one copies the rest
+  if (rc != SQLITE_OK) fail(rc, std::string("checkpoint failed: ") + sqlite3_errmsg(db_));
+  return log_frames <= 0 || copied == log_frames;
+}
+
+void Database::backupTo(const std::string& dest) {
+  sqlite3* out = nullptr;
+  int rc = sqlite3_open_v2(dest.c_str(), &out, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
+  struct Close {
+    sqlite3*& db;
+    ~Close() { sqlite3_close_v2(db); }
+  } close{out};
+  if (rc != SQLITE_OK) throw SqliteError("cannot open " + dest + ": " + (out ? sqlite3_errmsg(out) : "out of memory"));
+  sqlite3_busy_timeout(out, 1000);
+  sqlite3_backup* b = sqlite3_backup_init(out, "main", db_, "main");
+  if (!b) throw SqliteError("cannot back up into " + dest + ": " + sqlite3_errmsg(out));
+  // a few hundred pages at a time, so that writers are not held up for the whole copy
+  // (locked by a writer: waited for, up to about a minute in all)
+  int waits = 0;
+  do {
+    rc = sqlite3_backup_step(b, 256);
+    if (rc == SQLITE_BUSY || rc == SQLITE_LOCKED) sqlite3_sleep(20), ++waits;
+  } while (rc == SQLITE_OK || ((rc == SQLITE_BUSY || rc == SQLITE_LOCKED) && waits < 3000));
+  sqlite3_backup_finish(b);
+  if (rc != SQLITE_DONE) throw SqliteError("backup into " + dest + " failed: " + sqlite3_errstr(rc));
+  // the copy is one file: no write-ahead log beside it
+  char* err = nullptr;
+  if (sqlite3_exec(out, "PRAGMA journal_mode = DELETE", nullptr, nullptr, &err) != SQLITE_OK) {
+    const std::string msg = err ? err : sqlite3_errmsg(out);
+    sqlite3_free(err);
+    throw SqliteError("backup into " + dest + ": " + msg);
+  }
+}
 int Database::changes() const { return sqlite3_changes(db_); }
 
 Statement::Statement(Database& db, const char* sql) : db_(db.handle()), sql_(sql) {

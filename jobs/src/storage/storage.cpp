@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
+#include <cstdint>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
@@ -200,10 +201,37 @@ long Storage::busyTimeoutMs() const { return std::min<long>(kBusyTimeoutMs, stat
 
 int Storage::schemaVersion() { return migrations().empty() ? 0 : migrations().back().version; }
 
+namespace {
+// A database file in WAL mode whose log is gone while the file holds no schema: every
+// commit was in that log (never checkpointed), and opening it would start an empty
+// database in its place. Read from the file's header (sqlite.org/fileformat.html: bytes
+// 18-19 are 2 in WAL mode, 40-43 the schema cookie, 60-63 the user version).
+void refuseLostLog(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec) || std::filesystem::exists(path + "-wal", ec)) return;
+  unsigned char header[100] = {};
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return;
+  const std::size_t n = std::fread(header, 1, sizeof header, f);
+  std::fclose(f);
+  if (n < sizeof header || std::memcmp(header, "SQLite format 3", 16) != 0) return;
+  auto word = [&](int at) {
+    return (std::uint32_t(header[at]) << 24) | (std::uint32_t(header[at + 1]) << 16) | (std::uint32_t(header[at + 2]) << 8) | header[at + 3];
+  };
+  const bool wal = header[18] == 2 && header[19] == 2;
+  if (wal && word(40) == 0 && word(60) == 0)
+    throw SqliteError("database " + path + " is in WAL mode but its write-ahead log (" + path +
+                      "-wal) is missing, and the file alone holds no table: its data were in that log. "
+                      "Put the log back beside it (or restore a backup made with `herdlab backup`); "
+                      "herdlab does not start an empty database in its place");
+}
+}  // namespace
+
 Storage::Storage(const std::string& path, StorageOptions options) : path_(path), options_(options) {
   if (path != ":memory:") {
     const std::filesystem::path parent = std::filesystem::path(path).parent_path();
     if (!parent.empty()) std::filesystem::create_directories(parent);
+    refuseLostLog(path);
   }
   db_ = std::make_unique<Database>(path);
   db_->exec("PRAGMA busy_timeout = " + std::to_string(busyTimeoutMs()));
@@ -211,6 +239,7 @@ Storage::Storage(const std::string& path, StorageOptions options) : path_(path),
   db_->exec("PRAGMA synchronous = NORMAL");
   db_->exec("PRAGMA foreign_keys = ON");
   migrate();
+  uncheckpointed_ = true;
   // the list's median of experiments that ended before migration 7, or whose trials
   // changed since (an import), once
   write([&] {
@@ -227,6 +256,34 @@ Storage::Storage(const std::string& path, StorageOptions options) : path_(path),
     ControllerRow c{p.name, p.values, "preset", std::nullopt, p.description, now()};
     addController(c);
   }
+}
+
+Storage::~Storage() {
+  try {
+    checkpoint();  // never waits; closing the last connection also empties the log
+  } catch (const std::exception&) {
+    // closing the last connection checkpoints too; a database that cannot be written
+    // keeps its log, which the next open reads
+  }
+}
+
+bool Storage::checkpoint(bool truncate) {
+  if (path_ == ":memory:") return true;
+  std::lock_guard<std::mutex> lock(mutex_);
+  // (a commit after this one sets it again)
+  uncheckpointed_ = false;
+  const bool all = db_->checkpoint(truncate ? Database::Checkpoint::kTruncate : Database::Checkpoint::kPassive);
+  if (!all) uncheckpointed_ = true;
+  return all;
+}
+
+std::chrono::steady_clock::duration Storage::sinceLastWrite() const {
+  return std::chrono::steady_clock::now().time_since_epoch() - std::chrono::steady_clock::duration(last_write_ns_.load());
+}
+
+void Storage::backup(const std::string& dest) {
+  ReadLease lease = readLease();
+  lease.db().backupTo(dest);
 }
 
 void Storage::migrate() {
@@ -383,6 +440,14 @@ void Storage::setStatus(long id, Status status, const std::string& error) {
     std::lock_guard<std::mutex> lock(mutex_);
     running_.erase(id);
   }
+  // an experiment that ended is in the database file itself, not only in the log
+  if (isFinal(status)) {
+    try {
+      checkpoint();
+    } catch (const SqliteError&) {
+      // the next checkpoint (idle, or at close) copies it
+    }
+  }
 }
 
 void Storage::storeCompletionMedian(long id) {
@@ -524,16 +589,31 @@ std::set<std::pair<int, int>> Storage::committedTrials(long id) {
 }
 
 std::vector<TrialRow> Storage::trials(long id, std::optional<int> cell) {
+  return trialsPage(id, cell, std::nullopt, -1);  // (LIMIT -1: no limit)
+}
+
+std::vector<TrialRow> Storage::trialsPage(long id, std::optional<int> cell, std::optional<std::pair<int, int>> after, int limit) {
   std::vector<TrialRow> out;
   ReadLease lease = readLease();
+  // a seek on the key (experiment_id, cell, trial), whichever page is asked for
   Statement s(lease.db(), cell ? "SELECT cell, trial, seed, success, completion_time, fitness, warning FROM trials "
-                           "WHERE experiment_id = ?1 AND cell = ?2 ORDER BY cell, trial"
-                         : "SELECT cell, trial, seed, success, completion_time, fitness, warning FROM trials "
-                           "WHERE experiment_id = ?1 ORDER BY cell, trial");
+                                 "WHERE experiment_id = ?1 AND cell = ?2 AND (cell, trial) > (?3, ?4) ORDER BY cell, trial LIMIT ?5"
+                               : "SELECT cell, trial, seed, success, completion_time, fitness, warning FROM trials "
+                                 "WHERE experiment_id = ?1 AND (cell, trial) > (?3, ?4) ORDER BY cell, trial LIMIT ?5");
   s.bind(1, id);
   if (cell) s.bind(2, *cell);
+  s.bind(3, after ? after->first : -1).bind(4, after ? after->second : -1).bind(5, static_cast<long>(limit));
   while (s.step()) out.push_back(readTrial(s));
   return out;
+}
+
+std::optional<TrialRow> Storage::trial(long id, int cell, int trial) {
+  ReadLease lease = readLease();
+  Statement s(lease.db(), "SELECT cell, trial, seed, success, completion_time, fitness, warning FROM trials "
+                          "WHERE experiment_id = ?1 AND cell = ?2 AND trial = ?3");
+  s.bind(1, id).bind(2, cell).bind(3, trial);
+  if (!s.step()) return std::nullopt;
+  return readTrial(s);
 }
 
 std::vector<TrialRow> Storage::trialsOfUnfinishedCells(long id) {

@@ -33,7 +33,4 @@ std::vector<RunOutcome> storedOutcomes(const std::vector<nlohmann::json>& runs);
 nlohmann::json ratedCandidatesToJson(const std::vector<RatedCandidate>& top);
 std::vector<RatedCandidate> ratedCandidatesFromJson(const nlohmann::json& j);
 
-// A double as CSV text: shortest form that reads back exactly; empty for none.
-std::string csvNumber(double x);
-
 }  // namespace herdlab::jobs

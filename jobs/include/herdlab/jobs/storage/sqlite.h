@@ -38,6 +38,14 @@ class Database {
   sqlite3* handle() { return db_; }
   long long lastInsertId() const;
   int changes() const;  // rows changed by the last statement
+  // A WAL checkpoint of this connection's database: kPassive copies what it can without
+  // waiting for anyone; kTruncate waits (busy timeout) for readers and writers, copies
+  // all and empties the log. True when every frame of the log is in the database file.
+  enum class Checkpoint { kPassive, kTruncate };
+  bool checkpoint(Checkpoint mode);
+  // A consistent copy of the whole database into the file `dest` (SQLite's online backup
+  // API: pages are copied while others go on writing, and copied again if they change).
+  void backupTo(const std::string& dest);
 
  private:
   sqlite3* db_ = nullptr;

@@ -10,6 +10,7 @@
 // errors throw (SqliteError).
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <functional>
@@ -160,7 +161,13 @@ class Storage {
  public:
   // Opens or creates the database at `path` (parent directories are created), migrates
   // it and seeds the preset controllers.
+  // A database whose write-ahead log is missing while its file holds none of the
+  // schema (the data were in that log) is refused (SqliteError), never opened as empty.
   explicit Storage(const std::string& path, StorageOptions options = {});
+  // Checkpoints: the database file alone holds everything when it is closed.
+  ~Storage();
+  Storage(const Storage&) = delete;
+  Storage& operator=(const Storage&) = delete;
   static int schemaVersion();  // the newest migration
 
   long createExperiment(const std::string& name, const std::string& kind, const nlohmann::json& spec,
@@ -186,6 +193,10 @@ class Storage {
   void commitTrials(long id, const std::vector<TrialRow>& trials, long trials_done);
   std::set<std::pair<int, int>> committedTrials(long id);
   std::vector<TrialRow> trials(long id, std::optional<int> cell = std::nullopt);
+  // At most `limit` trials in (cell, trial) order after the position `after` (none: from
+  // the first), of one cell or of all: a page of an answer that must stay bounded (-1: all).
+  std::vector<TrialRow> trialsPage(long id, std::optional<int> cell, std::optional<std::pair<int, int>> after, int limit);
+  std::optional<TrialRow> trial(long id, int cell, int trial);  // one stored trial
   // The trials of the cells that have no aggregate yet (an unfinished experiment's partial
   // cells), in (cell, trial) order, read by key range: the finished cells' trials are not read.
   std::vector<TrialRow> trialsOfUnfinishedCells(long id);
@@ -242,6 +253,19 @@ class Storage {
   std::string integrityCheck();
   std::string path() const { return path_; }
 
+  // Copies what the write-ahead log holds into the database file, so that a copy of the
+  // file alone holds every committed experiment (done when an experiment ends, by the
+  // server when it has been idle, and at close). `truncate` also empties the log,
+  // waiting briefly for readers. True when the file holds every commit.
+  bool checkpoint(bool truncate = false);
+  // Whether anything was committed since the last complete checkpoint, and how long ago
+  // the last commit was.
+  bool uncheckpointed() const { return uncheckpointed_.load(); }
+  std::chrono::steady_clock::duration sinceLastWrite() const;
+  // A consistent copy of the whole database, as one file, while it is in use (SQLite's
+  // online backup). Throws SqliteError.
+  void backup(const std::string& dest);
+
   static std::string now();  // ISO 8601 UTC with milliseconds
 
  private:
@@ -289,11 +313,17 @@ class Storage {
     if constexpr (std::is_void_v<std::invoke_result_t<Fn&>>) {
       fn();
       tx.commit();
+      wrote();
     } else {
       auto result = fn();
       tx.commit();
+      wrote();
       return result;
     }
+  }
+  void wrote() {
+    uncheckpointed_ = true;
+    last_write_ns_ = std::chrono::steady_clock::now().time_since_epoch().count();
   }
   // statements of the writes above, without the lock or a transaction (write() holds both)
   void insertTrials(long id, const std::vector<TrialRow>& trials);
@@ -310,6 +340,8 @@ class Storage {
   std::unique_ptr<Database> db_;
   // experiments this object set running: since when, and their wall_seconds then (mutex_)
   std::map<long, std::pair<std::chrono::steady_clock::time_point, double>> running_;
+  std::atomic<bool> uncheckpointed_{false};
+  std::atomic<std::int64_t> last_write_ns_{0};  // steady_clock, of the last commit
   std::mutex readers_mutex_;  // guards readers_ (idle read connections)
   std::vector<std::unique_ptr<Database>> readers_;
 };

@@ -1,0 +1,19 @@
+// CSV fields as every download writes them (RFC 4180), safe to open in a spreadsheet.
+#pragma once
+
+#include <string>
+
+namespace herdlab::jobs {
+
+// A double: the shortest form that reads back exactly; empty for none (NaN, infinities).
+std::string csvNumber(double x);
+
+// A text field: quoted when it holds a comma, a quote or a line break. A text that a
+// spreadsheet would run as a formula (it begins with =, +, -, @, a tab or a carriage
+// return: OWASP's CSV injection rule) is written with a leading apostrophe, quoted, so
+// "=HYPERLINK(...)" arrives as the text it is. A text made only of numbers (digits, signs,
+// '.', 'e', ';' and spaces, such as the controller label "-0.5;1;...") cannot call
+// anything and is left as it is.
+std::string csvText(const std::string& s);
+
+}  // namespace herdlab::jobs
