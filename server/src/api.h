@@ -27,6 +27,7 @@ struct ApiOptions {
   std::string web_dir;        // the dashboard's files; empty: none
   int workers = 2;
   int max_trial_requests = 8;  // POST /trials running at once; more get 503
+  jobs::SpecLimits spec_limits;  // what one POST /experiments may ask for
 };
 
 // What a handler gets: the request, its path parameters and its query (each name once,

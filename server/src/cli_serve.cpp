@@ -32,6 +32,8 @@ struct ServeFlags {
   std::string token;
   std::vector<std::string> allow_hosts;
   int max_trial_requests = 8;
+  long max_spec_trials = jobs::SpecLimits{}.trials;
+  double max_spec_body_seconds = jobs::SpecLimits{}.body_seconds;
   int max_connections = 256;
   double request_timeout_s = 10;
   int http_nice = 0;
@@ -54,6 +56,10 @@ bool flagsInRange(const ServeFlags& f) {
   }
   if (f.max_trial_requests < 1) {
     std::cerr << "herdlab serve: --max-trial-requests: must be >= 1\n";
+    return false;
+  }
+  if (f.max_spec_trials < 0 || !(f.max_spec_body_seconds >= 0)) {
+    std::cerr << "herdlab serve: --max-spec-trials and --max-spec-body-seconds: must be >= 0 (0: no bound)\n";
     return false;
   }
   return true;
@@ -153,6 +159,7 @@ int serve(const ServeFlags& f, const std::string& token, const boost::asio::ip::
   ao.web_dir = web;
   ao.workers = f.workers;
   ao.max_trial_requests = f.max_trial_requests;
+  ao.spec_limits = {f.max_spec_trials, f.max_spec_body_seconds};
   server::Api api(storage, pool, ao);
   server::ServerOptions so;
   so.host = address.to_string();
@@ -221,6 +228,11 @@ std::function<int()> addServeCommand(CLI::App& app) {
                   "A name this server may be reached by, besides localhost and its address (repeatable; e.g. behind a proxy)")
       ->allow_extra_args(false);
   cmd->add_option("--max-trial-requests", f->max_trial_requests, "POST /trials requests running at once (more get 503)")
+      ->capture_default_str();
+  cmd->add_option("--max-spec-trials", f->max_spec_trials, "Trials one submitted experiment may have in all (0: no bound)")
+      ->capture_default_str();
+  cmd->add_option("--max-spec-body-seconds", f->max_spec_body_seconds,
+                  "Simulated body-seconds (trials x duration x bodies) one submitted experiment may have (0: no bound)")
       ->capture_default_str();
   cmd->add_option("--token", f->token, "Require 'Authorization: Bearer TOKEN' for changes (or set HERDLAB_TOKEN)");
   cmd->add_option("--max-connections", f->max_connections, "Open connections at most")->capture_default_str();

@@ -107,8 +107,11 @@ Response Api::createExperiment(const Call& c) {
     if (!flag) return errorResponse(400, "invalid query", {{"dry_run", "must be true or false (or 1/0, yes/no, on/off; bare ?dry_run is true)"}});
     dry = *flag;
   }
+  // its size is checked before anything is stored or queued
+  const jobs::ExperimentSpec parsed = jobs::parseSpec(spec, pool_.controllerLookup());
+  if (jobs::Problems too_big = jobs::sizeProblems(parsed, options_.spec_limits); !too_big.empty())
+    return errorResponse(400, "the experiment is too large for this server", too_big);
   if (dry) {
-    const jobs::ExperimentSpec parsed = jobs::parseSpec(spec, pool_.controllerLookup());
     return jsonResponse(200, {{"valid", true}, {"estimate", jobs::estimateToJson(jobs::estimate(parsed, options_.workers, pool_.costModel()))},
                               {"resolved", parsed.resolved}});
   }

@@ -19,16 +19,6 @@ namespace {
 constexpr std::size_t kMaxTrialBodies = 250;
 constexpr double kMaxTrialDuration = 1500;
 
-// 300000 -> "300,000"
-std::string thousands(double v) {
-  const std::string digits = std::to_string(static_cast<long long>(v));
-  std::string out;
-  for (std::size_t i = 0; i < digits.size(); ++i) {
-    if (i > 0 && (digits.size() - i) % 3 == 0) out.push_back(',');
-    out.push_back(digits[i]);
-  }
-  return out;
-}
 }  // namespace
 
 Response Api::runTrials(const Call& c) {
@@ -42,14 +32,14 @@ Response Api::runTrials(const Call& c) {
   if (bodies > kMaxTrialBodies) problems.push_back({"/shepherds", "at most 250 bodies in a synchronous trial"});
   const double cost = sim.trials * sim.duration_s * bodies;
   if (problems.empty() && cost > kMaxTrialBodySeconds)
-    problems.push_back({"/trials", "trials x duration x bodies is " + thousands(cost) + " body-seconds; a synchronous request may have " +
-                                       thousands(kMaxTrialBodySeconds) + " (fewer trials, a shorter duration or fewer bodies; or POST /experiments)"});
+    problems.push_back({"/trials", "trials x duration x bodies is " + jobs::thousands(cost) + " body-seconds; a synchronous request may have " +
+                                       jobs::thousands(kMaxTrialBodySeconds) + " (fewer trials, a shorter duration or fewer bodies; or POST /experiments)"});
   if (problems.empty() && sim.trajectory_every > 0) {
     const int least = smallestEvery(sim.duration_s, sim.world.control_dt_s, static_cast<int>(bodies));
     if (sim.trajectory_every < least)
       problems.push_back({"/trajectory/every", "must be at least " + std::to_string(least) + " for " + std::to_string(static_cast<int>(bodies)) +
                                                    " bodies over " + std::to_string(static_cast<long>(sim.duration_s)) + " s: a trajectory has at most " +
-                                                   thousands(kMaxTrajectoryPoints) + " body-frames"});
+                                                   jobs::thousands(kMaxTrajectoryPoints) + " body-frames"});
   }
   if (!problems.empty()) return errorResponse(400, "invalid trial", problems);
 

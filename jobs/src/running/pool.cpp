@@ -2,12 +2,14 @@
 
 #include "herdlab/jobs/running/cost_model.h"
 
+#include <malloc.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <iostream>
+#include <map>
 #include <set>
 #include <type_traits>
 
@@ -178,7 +180,7 @@ class Job {
 
   Pool& pool_;
   const long id_;
-  const ExperimentSpec spec_;
+  ExperimentSpec spec_;  // a sweep's cells only while it runs (SweepJob)
   // the trials it will have run: the spec's, less what runs that CMA-ES stopped early
   // will not run (EvolutionJob::expectedTotal)
   std::atomic<long> total_;
@@ -252,17 +254,44 @@ class TrialBatch {
 // ratio, speed, noise, generalization, evaluation, sweep: cells x trials.
 class SweepJob : public Job {
  public:
-  using Job::Job;
+  // A queued experiment holds no cells (a large sweep's are tens of MB): they are made
+  // again from its stored spec when it starts.
+  SweepJob(Pool& pool, long id, ExperimentSpec spec) : Job(pool, id, std::move(spec)) { std::vector<Cell>().swap(spec_.cells); }
 
   void load() override {
-    const auto committed = retrying([&] { return storage().committedTrials(id_); });
-    committed_ = static_cast<long>(committed.size());
-    remaining_per_cell_.assign(spec_.cells.size(), spec_.trials);
-    for (const auto& [cell, trial] : committed)
-      if (cell >= 0 && cell < static_cast<int>(spec_.cells.size())) --remaining_per_cell_[cell];
-    for (const Cell& c : spec_.cells)
-      for (int t = 0; t < spec_.trials; ++t)
-        if (!committed.count({c.index, t})) pending_.push_back({c.index, t});
+    if (spec_.cells.empty()) {
+      const std::optional<ExperimentRow> row = retrying([&] { return storage().experiment(id_); });
+      if (!row) throw std::runtime_error("experiment " + std::to_string(id_) + " is no longer stored");
+      spec_.cells = parseSpec(row->resolved, pool_.controllerLookup()).cells;
+    }
+    // what is committed, as one bit per trial of the cells partly done: the job holds no
+    // list of its trials, whatever its size
+    const int cells = static_cast<int>(spec_.cells.size());
+    retrying([&] {
+      remaining_per_cell_.assign(spec_.cells.size(), spec_.trials);
+      committed_in_.clear();
+      long committed = 0;
+      storage().forEachCommittedTrial(id_, [&](int cell, int trial) {
+        if (cell < 0 || cell >= cells || trial < 0 || trial >= spec_.trials) return;
+        std::vector<bool>& bits = committed_in_[cell];
+        if (bits.empty()) bits.assign(static_cast<std::size_t>(spec_.trials), false);
+        if (bits[trial]) return;
+        bits[trial] = true;
+        --remaining_per_cell_[cell];
+        ++committed;
+      });
+      committed_ = committed;
+    });
+    skip_cell_.assign(spec_.cells.size(), false);
+    for (auto it = committed_in_.begin(); it != committed_in_.end();) {
+      if (remaining_per_cell_[it->first] > 0) {
+        ++it;
+        continue;
+      }
+      skip_cell_[it->first] = true;  // done: skipped whole
+      it = committed_in_.erase(it);
+    }
+    to_run_ = spec_.totalTrials() - committed_.load();
     // cells complete before this process (e.g. killed before their aggregates)
     const auto stored = retrying([&] { return storage().cells(id_); });
     std::set<int> have;
@@ -272,8 +301,21 @@ class SweepJob : public Job {
   }
 
   std::optional<Task> next() override {
-    if (stopRequested() || next_ >= pending_.size()) return std::nullopt;
-    const auto [cell, trial] = pending_[next_++];
+    if (stopRequested()) return std::nullopt;
+    // the next trial in (cell, trial) order that was not committed when loaded
+    int cell = -1, trial = -1;
+    while (next_cell_ < static_cast<int>(spec_.cells.size())) {
+      if (skip_cell_[next_cell_] || next_trial_ >= spec_.trials) {
+        ++next_cell_, next_trial_ = 0;
+        continue;
+      }
+      const int t = next_trial_++;
+      const auto partly = committed_in_.find(next_cell_);
+      if (partly != committed_in_.end() && partly->second[t]) continue;
+      cell = next_cell_, trial = t;
+      break;
+    }
+    if (cell < 0) return std::nullopt;
     const Cell& c = spec_.cells[cell];
     Task t;
     t.cell = cell;
@@ -290,7 +332,7 @@ class SweepJob : public Job {
       std::lock_guard<std::mutex> lock(mutex_);
       batch_.add(rowOf(task, r));
       ++finished_;
-      if (batch_.due(options()) || finished_ == static_cast<long>(pending_.size())) queueBatch();
+      if (batch_.due(options()) || finished_ == to_run_) queueBatch();
     }
     commitQueued();
   }
@@ -329,8 +371,12 @@ class SweepJob : public Job {
     });
   }
 
-  std::vector<std::pair<int, int>> pending_;  // (cell, trial) not committed when loaded; set by load()
-  std::size_t next_ = 0;                      // guarded by the pool's mutex_
+  // set by load(): cells done when loaded, the committed trials of cells partly done, and
+  // how many trials were left to run
+  std::vector<bool> skip_cell_;
+  std::map<int, std::vector<bool>> committed_in_;
+  long to_run_ = 0;
+  int next_cell_ = 0, next_trial_ = 0;  // the next to hand out; guarded by the pool's mutex_
   std::vector<int> remaining_per_cell_;       // the committing thread's (load() sets it first)
   // written by the committing thread; atomic, so that the scheduler reads it without waiting for a commit
   std::atomic<long> committed_{0};
@@ -694,9 +740,18 @@ class EvolutionJob : public Job {
   std::atomic<bool> final_written_{false};  // set by the last write (the committing thread)
 };
 
+// A job's memory goes back to the system when its last reference goes (a large spec's
+// cells are many small allocations, which the allocator would otherwise keep).
+void deleteJob(Job* job) {
+  delete job;
+#ifdef __GLIBC__
+  malloc_trim(0);
+#endif
+}
+
 std::shared_ptr<Job> makeJob(Pool& pool, long id, ExperimentSpec spec) {
-  if (spec.evolution) return std::make_shared<EvolutionJob>(pool, id, std::move(spec));
-  return std::make_shared<SweepJob>(pool, id, std::move(spec));
+  if (spec.evolution) return std::shared_ptr<Job>(new EvolutionJob(pool, id, std::move(spec)), deleteJob);
+  return std::shared_ptr<Job>(new SweepJob(pool, id, std::move(spec)), deleteJob);
 }
 
 }  // namespace

@@ -18,4 +18,15 @@ std::string pointerFromDotted(const std::string& prefix, const std::string& dott
   return p;
 }
 
+std::string thousands(double v) {
+  const std::string digits = std::to_string(static_cast<long long>(v));
+  const std::size_t sign = digits[0] == '-' ? 1 : 0;
+  std::string out = digits.substr(0, sign);
+  for (std::size_t i = sign; i < digits.size(); ++i) {
+    if (i > sign && (digits.size() - i) % 3 == 0) out.push_back(',');
+    out.push_back(digits[i]);
+  }
+  return out;
+}
+
 }  // namespace herdlab::jobs

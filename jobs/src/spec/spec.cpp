@@ -61,6 +61,32 @@ double ExperimentSpec::simulatedSeconds() const {
   return static_cast<double>(totalTrials()) * duration_s;
 }
 
+double ExperimentSpec::bodySeconds() const {
+  if (evolution) {
+    const EvolutionConfig& c = evolution->config;
+    return c.simulatedSeconds() * (c.shepherds + c.active + c.passive);
+  }
+  double bodies = 0;  // summed over cells (they differ in their counts)
+  for (const Cell& c : cells) bodies += c.shepherds + c.active + c.passive;
+  return bodies * trials * duration_s;
+}
+
+Problems sizeProblems(const ExperimentSpec& spec, const SpecLimits& limits) {
+  Problems out;
+  const std::string trials_at = spec.evolution ? "/params/generations" : "/params/trials";
+  const long trials = spec.totalTrials();
+  const std::string made_of = spec.evolution ? "" : " (" + thousands(static_cast<double>(spec.cells.size())) + " cells x " + thousands(spec.trials) + " trials)";
+  if (limits.trials > 0 && trials > limits.trials)
+    out.push_back({trials_at, "the experiment has " + thousands(static_cast<double>(trials)) + " trials in all" + made_of +
+                                  ", more than this server takes in one experiment (" + thousands(static_cast<double>(limits.trials)) +
+                                  "; its operator sets that with --max-spec-trials): split it, or run it with herdlab run"});
+  const double body_seconds = spec.bodySeconds();
+  if (limits.body_seconds > 0 && body_seconds > limits.body_seconds)
+    out.push_back({"/params/duration", "the experiment simulates " + thousands(body_seconds) + " body-seconds (trials x duration x bodies), more than this server takes in one experiment (" +
+                                           thousands(limits.body_seconds) + "; its operator sets that with --max-spec-body-seconds)"});
+  return out;
+}
+
 ExperimentSpec parseSpec(const json& input, const ControllerLookup& lookup) {
   ExperimentSpec spec;
   Problems problems;

@@ -579,13 +579,11 @@ void Storage::insertTrials(long id, const std::vector<TrialRow>& trials) {
   }
 }
 
-std::set<std::pair<int, int>> Storage::committedTrials(long id) {
+void Storage::forEachCommittedTrial(long id, const std::function<void(int cell, int trial)>& fn) {
   ReadLease lease = readLease();
-  Statement s(lease.db(), "SELECT cell, trial FROM trials WHERE experiment_id = ?1");
+  Statement s(lease.db(), "SELECT cell, trial FROM trials WHERE experiment_id = ?1 ORDER BY cell, trial");
   s.bind(1, id);
-  std::set<std::pair<int, int>> out;
-  while (s.step()) out.emplace(static_cast<int>(s.columnInt(0)), static_cast<int>(s.columnInt(1)));
-  return out;
+  while (s.step()) fn(static_cast<int>(s.columnInt(0)), static_cast<int>(s.columnInt(1)));
 }
 
 std::vector<TrialRow> Storage::trials(long id, std::optional<int> cell) {

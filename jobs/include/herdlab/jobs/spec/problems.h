@@ -23,6 +23,9 @@ class ValidationError : public std::runtime_error {
   Problems problems_;
 };
 
+// A count for a message, its digits grouped: 300000 -> "300,000"
+std::string thousands(double v);
+
 // "/world" + "active.speed" -> "/world/active/speed"
 std::string pointerFromDotted(const std::string& prefix, const std::string& dotted);
 

@@ -60,7 +60,18 @@ struct ExperimentSpec {
 
   long totalTrials() const;
   double simulatedSeconds() const;
+  double bodySeconds() const;  // simulated seconds times bodies, over every trial
 };
+
+// The most one spec may ask for, as an operator sets it (herdlab serve --max-spec-trials,
+// --max-spec-body-seconds); 0: no bound. The defaults take about 20 published-size studies.
+struct SpecLimits {
+  long trials = 10000000;
+  double body_seconds = 1e12;
+};
+// What of `spec` is beyond `limits`, each problem naming its field and the bound (empty:
+// within them).
+Problems sizeProblems(const ExperimentSpec& spec, const SpecLimits& limits);
 
 // Parses and validates a spec; throws ValidationError listing every problem.
 // `lookup` resolves stored controller names (presets are always known).

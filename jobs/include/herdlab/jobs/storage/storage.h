@@ -191,7 +191,8 @@ class Storage {
 
   // Commits a batch of trials (one transaction) and the experiment's trials_done.
   void commitTrials(long id, const std::vector<TrialRow>& trials, long trials_done);
-  std::set<std::pair<int, int>> committedTrials(long id);
+  // Calls fn(cell, trial) for every committed trial of the experiment (in key order).
+  void forEachCommittedTrial(long id, const std::function<void(int cell, int trial)>& fn);
   std::vector<TrialRow> trials(long id, std::optional<int> cell = std::nullopt);
   // At most `limit` trials in (cell, trial) order after the position `after` (none: from
   // the first), of one cell or of all: a page of an answer that must stay bounded (-1: all).
