@@ -107,6 +107,11 @@ class Api {
   // (Response::hold) until it is sent.
   std::optional<Response> runOnWorkers(const Call& c, const WorldConfig& world, const std::vector<TrialSetup>& setups,
                                        std::vector<TrialResult>& out, std::shared_ptr<void>& slot);
+  // A place among the max_trial_requests heavy requests (trials, replays, comparisons)
+  // that run at once, held until the answer is sent (Response::hold); null when all are
+  // taken (then heavyRefused(), a 503).
+  std::shared_ptr<void> heavySlot();
+  Response heavyRefused() const;
   // routes_workbench.cpp: what the dashboard's run, replay and compare pages read
   Response experimentTrials(const Call& c);
   Response replayTrial(const Call& c);

@@ -54,6 +54,26 @@ Response Api::runTrials(const Call& c) {
   return r;
 }
 
+std::shared_ptr<void> Api::heavySlot() {
+  // at most max_trial_requests at once: the rest are told to come back
+  struct Slot {
+    std::atomic<int>& running;
+    ~Slot() { --running; }
+  };
+  std::shared_ptr<Slot> slot(new Slot{trial_requests_running_});  // (one Slot: a copy would count down twice)
+  if (++trial_requests_running_ > options_.max_trial_requests) {
+    ++trial_requests_refused_;
+    return nullptr;
+  }
+  return slot;
+}
+
+Response Api::heavyRefused() const {
+  return unavailable(std::to_string(options_.max_trial_requests) +
+                         " trial requests and comparisons are running, as many as this server runs at once; try again shortly",
+                     1);
+}
+
 int smallestEvery(double duration_s, double control_dt_s, int bodies) {
   const double steps = std::floor(duration_s / control_dt_s + 1e-9);
   // frames = floor(steps / every) + 1
@@ -64,16 +84,8 @@ int smallestEvery(double duration_s, double control_dt_s, int bodies) {
 
 std::optional<Response> Api::runOnWorkers(const Call& c, const WorldConfig& world, const std::vector<TrialSetup>& setups,
                                           std::vector<TrialResult>& out, std::shared_ptr<void>& held) {
-  // at most max_trial_requests at once: the rest are told to come back
-  struct Slot {
-    std::atomic<int>& running;
-    ~Slot() { --running; }
-  };
-  std::shared_ptr<Slot> slot(new Slot{trial_requests_running_});  // (one Slot: a copy would count down twice)
-  if (++trial_requests_running_ > options_.max_trial_requests) {
-    ++trial_requests_refused_;
-    return unavailable(std::to_string(options_.max_trial_requests) + " trial requests are running, as many as this server runs at once; try again shortly", 1);
-  }
+  std::shared_ptr<void> slot = heavySlot();
+  if (!slot) return heavyRefused();
   std::optional<std::vector<TrialResult>> results =
       pool_.runTrials(world, setups, [&] { return c.request.abandoned && c.request.abandoned(); });
   if (!results) {

@@ -113,11 +113,10 @@ std::vector<std::string> matchVariables(std::vector<Side>& sides, json& notes) {
         everywhere = false;
         continue;
       }
-      const json::json_pointer at("/" + [&] {
-        std::string path = k;
-        std::replace(path.begin(), path.end(), '.', '/');
-        return path;
-      }());
+      std::string path = k;  // "init_region.side" -> "/init_region/side"
+      std::replace(path.begin(), path.end(), '.', '/');
+      path.insert(path.begin(), '/');
+      const json::json_pointer at(path);
       for (std::size_t i = 0; i < side.cells.size(); ++i)
         side.cells[i].first[k] = side.worlds[i].contains(at) ? ordered_json(side.worlds[i].at(at)) : ordered_json(nullptr);
     }
@@ -302,6 +301,9 @@ json Api::partialCells(const jobs::ExperimentRow& row) {
   return out;
 }
 
+// trials read at once by /compare
+constexpr int kComparePage = 10000;
+
 Response Api::compare(const Call& c) {
   jobs::Problems problems;
   std::vector<long> ids;
@@ -331,6 +333,13 @@ Response Api::compare(const Call& c) {
       problems.push_back({"controllers", "must name two controllers of the one experiment in ids (e.g. ids=3&controllers=A,P)"});
   }
   if (!problems.empty()) return errorResponse(400, "invalid query", problems);
+
+  // it reads every trial of both experiments: one of the heavy requests, and it stops as
+  // soon as its client goes or the server stops
+  std::shared_ptr<void> slot = heavySlot();
+  if (!slot) return heavyRefused();
+  const auto abandoned = [&] { return c.request.abandoned && c.request.abandoned(); };
+  const Response stopped = unavailable("the comparison was stopped: the server is stopping", 1);
 
   std::vector<Side> sides;
   for (std::size_t k = 0; k < 2; ++k) {
@@ -364,7 +373,15 @@ Response Api::compare(const Call& c) {
       const std::optional<jobs::ExperimentSpec> spec = storedSpec(side.row, pool_.controllerLookup());
       if (!spec) return errorResponse(409, "experiment " + std::to_string(side.row.id) + "'s stored spec no longer resolves");
       std::map<int, std::vector<jobs::TrialRow>> by_cell;
-      for (const jobs::TrialRow& t : storage_.trials(side.row.id)) by_cell[t.cell].push_back(t);
+      // a page at a time, asking between pages whether anyone still waits
+      std::optional<std::pair<int, int>> after;
+      for (;;) {
+        if (abandoned()) return stopped;
+        const std::vector<jobs::TrialRow> page = storage_.trialsPage(side.row.id, std::nullopt, after, kComparePage);
+        for (const jobs::TrialRow& t : page) by_cell[t.cell].push_back(t);
+        if (page.size() < static_cast<std::size_t>(kComparePage)) break;
+        after = {page.back().cell, page.back().trial};
+      }
       if (spec->evolution) {
         // the final controller's run: its post-evaluation trials
         const json& s = side.row.summary;
@@ -403,6 +420,7 @@ Response Api::compare(const Call& c) {
     auto it = second.find(key.dump());
     if (it == second.end() || !matched.insert(key.dump()).second) continue;
     if (trials.empty() || it->second->empty()) continue;
+    if (abandoned()) return stopped;
     std::vector<std::optional<double>> a, b;
     for (const auto& t : trials) a.push_back(t.completion_time);
     for (const auto& t : *it->second) b.push_back(t.completion_time);
@@ -439,14 +457,17 @@ Response Api::compare(const Call& c) {
     r.body = std::move(text);
     r.headers.emplace_back("Content-Disposition", "attachment; filename=\"compare-" + std::to_string(sides[0].row.id) + "-" +
                                                       std::to_string(sides[1].row.id) + ".csv\"");
+    r.hold = std::move(slot);
     return r;
   }
   json experiments = json::array();
   for (const Side& s : sides)
     experiments.push_back({{"id", s.row.id}, {"name", s.row.name}, {"kind", s.row.kind}, {"status", jobs::statusName(s.row.status)},
                            {"controller", s.controller ? json(*s.controller) : json(nullptr)}, {"label", s.label()}});
-  return jsonResponse(200, {{"experiments", experiments}, {"comparable", comparable}, {"matched_on", on}, {"notes", notes},
-                            {"cells", cells}});
+  Response r = jsonResponse(200, {{"experiments", experiments}, {"comparable", comparable}, {"matched_on", on}, {"notes", notes},
+                                  {"cells", cells}});
+  r.hold = std::move(slot);
+  return r;
 }
 
 }  // namespace herdlab::server

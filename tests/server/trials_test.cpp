@@ -43,6 +43,11 @@ TEST(Trials, BeyondTheBoundA503AndAClientThatLeavesStopsItsTrials) {
   EXPECT_EQ(second.status, 503) << second.body;
   EXPECT_EQ(second.header("retry-after"), "1");
   EXPECT_EQ(metric(port, "herdlab_trial_requests_total{outcome=\"refused\"}"), 1);
+  // a comparison reads every trial of two experiments: it waits its turn among the same few
+  const HttpReply compare = httpGet(port, "/compare?ids=1,2");
+  EXPECT_EQ(compare.status, 503) << compare.body;
+  EXPECT_EQ(compare.header("retry-after"), "1");
+  EXPECT_NE(compare.body.find("comparisons"), std::string::npos) << compare.body;
   // the first client leaves: its trials stop (the request ends as abandoned) and the
   // worker is free again long before the trials would have finished
   first.close();
