@@ -85,6 +85,9 @@ Response Api::handle(const Request& request) {
     r = dispatch(request, route);
   } catch (const jobs::ValidationError& e) {
     r = errorResponse(400, "invalid request", e.problems());
+  } catch (const jobs::DiskFull& e) {
+    logInternal(request.method + " " + route + ": " + e.what());
+    r = errorResponse(507, "the disk that holds the database is full: nothing was stored; free some space and try again");
   } catch (const jobs::DatabaseBusy& e) {
     logInternal(request.method + " " + route + ": " + e.what());
     r = unavailable("the database is busy: another process holds it locked; try again shortly", 2);

@@ -10,6 +10,7 @@
 #include <atomic>
 #include <chrono>
 #include <map>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -127,6 +128,10 @@ class Api {
   const std::chrono::steady_clock::time_point started_;
   // POST /trials: how many run now, and how each ended (for /metrics)
   std::atomic<int> trial_requests_running_{0};
+  // cancel, resume and delete of experiments, one at a time: each checks the state and acts
+  // on it as one step (a resume and a delete at the same instant: one wins, the other is
+  // told why not)
+  std::mutex lifecycle_mutex_;
   std::atomic<long> trial_requests_done_{0}, trial_requests_refused_{0}, trial_requests_abandoned_{0};
 };
 

@@ -26,7 +26,7 @@ bool namesOtherVersion(std::string_view line) {
   if (space == std::string_view::npos || std::count(line.begin(), line.end(), ' ') != 2) return false;
   const std::string_view v = line.substr(space + 1);
   return v.size() == 8 && v.substr(0, 5) == "HTTP/" && std::isdigit(static_cast<unsigned char>(v[5])) && v[6] == '.' &&
-         std::isdigit(static_cast<unsigned char>(v[7])) && v[5] != '1';
+         std::isdigit(static_cast<unsigned char>(v[7])) && v != "HTTP/1.0" && v != "HTTP/1.1";
 }
 }  // namespace
 
@@ -68,6 +68,13 @@ std::optional<RequestReader::Result> RequestReader::checkHeader() {
     if (lowerTrimmed(codings) != "chunked")
       return error(501, "Transfer-Encoding '" + codings + "' is not supported; only 'chunked' (alone) is");
   }
+  // Expect (RFC 9110 10.1.1): 100-continue is answered with "100 Continue" before the body
+  // is read (HTTP/1.1); any other expectation cannot be met
+  if (auto expect = m.find(http::field::expect); expect != m.end()) {
+    if (lowerTrimmed(std::string_view(expect->value().data(), expect->value().size())) != "100-continue")
+      return error(417, "Expect '" + std::string(expect->value()) + "' cannot be met; only '100-continue' is understood");
+    continue_ = m.version() == 11 && !parser_->is_done();
+  }
   return std::nullopt;
 }
 
@@ -81,6 +88,14 @@ RequestReader::Result RequestReader::next() {
     }
     if (parser_->is_done()) break;
     if (buffer_.size() == 0) return {};
+    if (!started_) {
+      // empty lines before a request line are ignored (RFC 9112 2.2): a client may send a
+      // CRLF after a body
+      const std::string_view ahead(static_cast<const char*>(buffer_.data().data()), buffer_.size());
+      const std::size_t blank = std::min(ahead.find_first_not_of("\r\n"), ahead.size());
+      buffer_.consume(blank);
+      if (buffer_.size() == 0) return {};
+    }
     const std::string_view data(static_cast<const char*>(buffer_.data().data()), buffer_.size());
     if (!started_) {
       // the request line alone (Beast would count a long one against the header limit)

@@ -9,6 +9,7 @@
 #include <cstddef>
 #include <optional>
 #include <string>
+#include <utility>
 #include <string_view>
 
 #include "message.h"
@@ -43,6 +44,9 @@ class RequestReader {
     std::string message;      // kError
   };
   Result next();
+  // The request waiting for its body asked `Expect: 100-continue`: true once, when the
+  // interim "100 Continue" is to be sent.
+  bool takeContinue() { return std::exchange(continue_, false); }
 
  private:
   Result error(int status, std::string message);
@@ -52,6 +56,7 @@ class RequestReader {
   std::optional<boost::beast::http::request_parser<boost::beast::http::string_body>> parser_;
   bool started_ = false;         // the parser has taken bytes of the current request
   bool header_checked_ = false;  // checkHeader() ran for it
+  bool continue_ = false;        // a 100 Continue is due (takeContinue)
 };
 
 // How a response's body travels (RFC 9112 6): Content-Length; chunked (HTTP/1.1

@@ -316,6 +316,8 @@ std::optional<RequestReader::Result> HttpServer::receive(Connection& c, RequestR
     setIdle(c, false);
     reader.append(std::string_view(buf, static_cast<std::size_t>(n)));
     in = reader.next();
+    if (in.kind == RequestReader::Result::Kind::kNeedMore && reader.takeContinue() && !sendAll(fd, "HTTP/1.1 100 Continue\r\n\r\n"))
+      return std::nullopt;
   }
   return in;
 }

@@ -134,6 +134,7 @@ Response Api::getExperiment(const Call& c) {
 
 Response Api::deleteExperiment(const Call& c) {
   if (auto bad = refuseBody(c)) return *bad;
+  std::lock_guard<std::mutex> one_at_a_time(lifecycle_mutex_);
   const auto row = storage_.experiment(c.id);
   if (!row) return errorResponse(404, "no " + name(c.id));
   if (!jobs::isFinal(row->status) || pool_.isActive(c.id))
@@ -147,19 +148,21 @@ Response Api::deleteExperiment(const Call& c) {
 
 Response Api::cancelExperiment(const Call& c) {
   if (auto bad = refuseBody(c)) return *bad;
+  std::lock_guard<std::mutex> one_at_a_time(lifecycle_mutex_);
   const auto row = storage_.experiment(c.id);
   if (!row) return errorResponse(404, "no " + name(c.id));
   if (jobs::isFinal(row->status)) return errorResponse(409, name(c.id) + " is " + jobs::statusName(row->status) + " already");
   if (pool_.cancel(c.id)) return jsonResponse(202, {{"id", c.id}, {"status", "cancelling"}});
   // not this server's: another process may run it (herdlab run, MPI rank 0)
   if (!storage_.claim(c.id))
-    return errorResponse(409, name(c.id) + " is being run by another process on this database (herdlab run); stop that process to stop it");
+    return errorResponse(409, name(c.id) + " is being run by another process on this database (a herdlab run, or another herdlab serve); stop that process to stop it");
   storage_.setStatus(c.id, jobs::Status::kCancelled);  // nobody runs it
   return jsonResponse(200, {{"id", c.id}, {"status", "cancelled"}});
 }
 
 Response Api::resumeExperiment(const Call& c) {
   if (auto bad = refuseBody(c)) return *bad;
+  std::lock_guard<std::mutex> one_at_a_time(lifecycle_mutex_);
   const auto row = storage_.experiment(c.id);
   if (!row) return errorResponse(404, "no " + name(c.id));
   if (row->status == jobs::Status::kDone) return errorResponse(409, name(c.id) + " is done; there is nothing to resume");
@@ -168,7 +171,7 @@ Response Api::resumeExperiment(const Call& c) {
     // failed, cancelled, or left running by a process that died: on from what was committed
     pool_.resume(c.id);
   } catch (const jobs::RunElsewhere&) {
-    return errorResponse(409, name(c.id) + " is being run by another process on this database (herdlab run)");
+    return errorResponse(409, name(c.id) + " is being run by another process on this database (a herdlab run, or another herdlab serve)");
   }
   const auto now = storage_.experiment(c.id);
   return jsonResponse(202, {{"id", c.id}, {"status", jobs::statusName(now ? now->status : jobs::Status::kQueued)},

@@ -35,6 +35,21 @@ std::string oldDatabase(int version, const std::function<void(Database&)>& fill)
   return path;
 }
 
+
+// A full disk is its own error (the API answers it 507), not an internal one.
+TEST(Sqlite, AFullDiskIsDiskFull) {
+  const std::string path = tempDb();
+  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
+  Database db(path);
+  db.exec("PRAGMA max_page_count = 3");  // as if the disk held three pages
+  db.exec("CREATE TABLE t (x TEXT)");
+  EXPECT_THROW(
+      {
+        for (int i = 0; i < 100; ++i) db.exec("INSERT INTO t VALUES (hex(randomblob(1000)))");
+      },
+      DiskFull);
+}
+
 TEST(Storage, MigratesSeedsPresetsAndReopens) {
   const std::string path = tempDb();
   long id = 0;

@@ -115,6 +115,40 @@ TEST(Durability, ADatabaseWhoseLogIsGoneIsRefusedNotStartedEmpty) {
   EXPECT_FALSE(std::filesystem::exists(f.dir + "/b.db"));
 }
 
+// A download cut short by a DELETE must not look complete: the chunked body ends without
+// its last chunk, and the client sees an error.
+TEST(Downloads, ADeleteDuringTrialsCsvCutsTheStreamOff) {
+  Fixture f;
+  long id = 0;
+  {
+    ServerProcess server(f.db, f.web);
+    id = submit(server.port(), small("big"));
+    ASSERT_NE(waitForEnd(server.port(), id).find("\"status\":\"done\""), std::string::npos);
+    ASSERT_EQ(server.stop(SIGTERM), 0);
+  }
+  // 300,000 more trials in its one cell (about 20 MB of CSV: more than the sockets buffer)
+  {
+    sqlite3* c = nullptr;
+    ASSERT_EQ(sqlite3_open(f.db.c_str(), &c), SQLITE_OK);
+    const std::string sql = "WITH RECURSIVE n(i) AS (SELECT 2 UNION ALL SELECT i + 1 FROM n WHERE i < 300001) "
+                            "INSERT INTO trials (experiment_id, cell, trial, seed, success, completion_time, fitness) "
+                            "SELECT " + std::to_string(id) + ", 0, i, i, 0.5, NULL, 0.25 FROM n";
+    ASSERT_EQ(sqlite3_exec(c, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(c);
+    sqlite3_close(c);
+  }
+  ServerProcess server(f.db, f.web);
+  RawConnection download(server.port());
+  download.send("GET /experiments/" + std::to_string(id) + "/trials.csv HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+  ASSERT_TRUE(download.readUntil([](const std::string& got) { return got.size() > 100000; }).size() > 100000);
+  // the server is blocked on a full socket now; the experiment goes
+  ASSERT_EQ(httpChange(server.port(), "DELETE", "/experiments/" + std::to_string(id)).status, 204);
+  const std::string& got = download.readToClose(std::chrono::seconds(30));
+  EXPECT_TRUE(download.closed());
+  EXPECT_NE(got.find("Transfer-Encoding: chunked"), std::string::npos);
+  EXPECT_FALSE(got.size() >= 7 && got.compare(got.size() - 7, 7, "\r\n0\r\n\r\n") == 0) << "the body ended as if complete";
+  EXPECT_LT(countLines(got), 300000u) << "it was cut off before the end";
+}
+
 TEST(Headers, NoAnswerCanBeFramedOrSniffed) {
   Fixture f;
   ServerProcess server(f.db, f.web);

@@ -99,6 +99,46 @@ TEST(Http, TransferCodingsOtherThanChunkedAre501) {
 
 // Hole 8: HTTP/1.1 without Host was served; absolute-form targets were refused; the
 // Bearer scheme was case-sensitive; a 100 KB URL got 431 instead of 414.
+// Expect: 100-continue is answered before the body is sent; a CRLF after a body is no
+// request; a version other than 1.0 and 1.1 is 505, an expectation not understood 417.
+TEST(Http, ContinueBlankLinesAndVersionsAsTheRfcsSay) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const std::string spec = R"({"kind":"evaluation"})";
+  {
+    RawConnection c(server.port());
+    c.send("POST /experiments?dry_run=true HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+           "Expect: 100-continue\r\nContent-Length: " + std::to_string(spec.size()) + "\r\n\r\n");
+    // the interim answer comes before any byte of the body is sent
+    const std::string& interim = c.readUntil([](const std::string& got) { return got.find("\r\n\r\n") != std::string::npos; });
+    EXPECT_EQ(interim, "HTTP/1.1 100 Continue\r\n\r\n");
+    c.send(spec);
+    const std::string& all = c.readUntil([](const std::string& got) { return parseReply(got.substr(got.find("\r\n\r\n") + 4)).has_value(); });
+    const auto reply = parseReply(all.substr(all.find("\r\n\r\n") + 4));
+    ASSERT_TRUE(reply) << all;
+    EXPECT_EQ(reply->reply.status, 200) << all;
+  }
+  {
+    // a body, a CRLF the client added after it, and the next request on the same connection
+    RawConnection c(server.port());
+    c.send("POST /experiments?dry_run=true HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: " +
+           std::to_string(spec.size()) + "\r\n\r\n" + spec + "\r\n" + "GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+    const std::string all = c.readToClose();
+    const auto first = parseReply(all);
+    ASSERT_TRUE(first) << all;
+    EXPECT_EQ(first->reply.status, 200) << all;
+    const auto second = parseReply(all.substr(first->size));
+    ASSERT_TRUE(second) << all;
+    EXPECT_EQ(second->reply.status, 200) << all;
+  }
+  for (const std::string version : {"HTTP/1.2", "HTTP/2.0", "HTTP/0.9"}) {
+    const std::string all = rawExchange(server.port(), "GET /health " + version + "\r\nHost: 127.0.0.1\r\n\r\n");
+    EXPECT_EQ(all.substr(0, 12), "HTTP/1.1 505") << version << ": " << all;
+  }
+  const std::string odd = rawExchange(server.port(), "GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\nExpect: teapot\r\n\r\n");
+  EXPECT_EQ(odd.substr(0, 12), "HTTP/1.1 417") << odd;
+}
+
 TEST(Http, HostTargetsSchemesAndLongUrlsAsTheRfcsSay) {
   Fixture f;
   ServerProcess server(f.db, f.web, {"--token", "s3cret"});

@@ -60,8 +60,8 @@ TEST(OpenApi, EveryOperationListsTheCodesAnyRequestCanGet) {
   const json doc = document();
   for (auto& [path, item] : doc["paths"].items())
     for (auto& [method, op] : item.items()) {
-      std::set<std::string> codes = {"400", "405", "408", "413", "414", "421", "431", "500", "501", "503", "505"};
-      if (method == "post" || method == "delete") codes.insert({"401", "403", "415"});
+      std::set<std::string> codes = {"400", "405", "408", "413", "414", "417", "421", "431", "500", "501", "503", "505"};
+      if (method == "post" || method == "delete") codes.insert({"401", "403", "415", "507"});
       if (path.find('{') != std::string::npos) codes.insert("404");
       for (const std::string& code : codes) EXPECT_TRUE(op["responses"].contains(code)) << method << " " << path << " lacks " << code;
       for (auto& [code, r] : op["responses"].items())

@@ -42,6 +42,36 @@ const json kEvolution = {{"kind", "evolution"}, {"seed", 3},
                          {"params", {{"generations", 6}, {"population", 4}, {"trials", 2}, {"duration", 100}, {"runs", 2}, {"post_evaluations", 4}}}};
 
 // Hole 4: deleting the newest experiment gave its id to the next one.
+// A resume and a delete of the same stopped experiment at the same instant: one wins,
+// the other is refused, and no job runs on an experiment that is gone.
+TEST(Recovery, AResumeAndADeleteAtOnceOneWins) {
+  Fixture f;
+  ServerProcess server(f.db, f.web, {"--workers", "1"});
+  const unsigned short port = server.port();
+  for (int round = 0; round < 15; ++round) {
+    const long id = submit(port, longSpec());
+    ASSERT_EQ(httpChange(port, "POST", "/experiments/" + std::to_string(id) + "/cancel").status, 202);
+    ASSERT_TRUE(waitFor([&] { return status(port, id) == "cancelled"; }));
+    const std::string base = "/experiments/" + std::to_string(id);
+    int resumed = 0, deleted = 0;
+    std::thread resume([&] { resumed = httpChange(port, "POST", base + "/resume").status; });
+    std::thread del([&] { deleted = httpChange(port, "DELETE", base).status; });
+    resume.join();
+    del.join();
+    if (resumed == 202) {
+      EXPECT_EQ(deleted, 409) << round;
+      EXPECT_EQ(httpChange(port, "POST", base + "/cancel").status, 202) << round;  // it runs: stop it
+      ASSERT_TRUE(waitFor([&] { return status(port, id) == "cancelled"; }));
+    } else {
+      EXPECT_EQ(deleted, 204) << round;
+      EXPECT_EQ(resumed, 404) << round;  // it is gone
+      EXPECT_EQ(httpGet(port, base).status, 404);
+    }
+  }
+  EXPECT_EQ(server.log().find("FOREIGN KEY"), std::string::npos) << server.log();
+  EXPECT_EQ(metric(port, "herdlab_running_experiments"), 0);
+}
+
 TEST(Recovery, IdsAreNeverGivenTwice) {
   Fixture f;
   ServerProcess server(f.db, f.web);

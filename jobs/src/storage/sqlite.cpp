@@ -9,6 +9,7 @@ namespace {
 [[noreturn]] void fail(int rc, const std::string& message) {
   const int primary = rc & 0xff;
   if (primary == SQLITE_BUSY || primary == SQLITE_LOCKED) throw DatabaseBusy(message);
+  if (primary == SQLITE_FULL) throw DiskFull(message);
   throw SqliteError(message);
 }
 }  // namespace

@@ -647,23 +647,15 @@ std::vector<TrialRow> Storage::trialsOfUnfinishedCells(long id) {
 
 void Storage::forEachTrial(long id, const std::function<void(const TrialRow&)>& fn) {
   // pages of 2,000 rows by key, so memory stays flat and the lock is not held throughout
-  int last_cell = -1, last_trial = -1;
+  std::optional<std::pair<int, int>> after;
   for (;;) {
-    std::vector<TrialRow> page;
-    {
-      ReadLease lease = readLease();
-      Statement s(lease.db(),
-                  "SELECT cell, trial, seed, success, completion_time, fitness, warning FROM trials "
-                  "WHERE experiment_id = ?1 AND (cell > ?2 OR (cell = ?2 AND trial > ?3)) "
-                  "ORDER BY cell, trial LIMIT 2000");
-      s.bind(1, id).bind(2, last_cell).bind(3, last_trial);
-      while (s.step()) page.push_back(readTrial(s));
-    }
-    if (page.empty()) return;
+    const std::vector<TrialRow> page = trialsPage(id, std::nullopt, after, 2000);
+    if (page.empty()) break;
     for (const TrialRow& t : page) fn(t);
-    last_cell = page.back().cell;
-    last_trial = page.back().trial;
+    after = {page.back().cell, page.back().trial};
   }
+  // deleted while it was read: what was read is not the whole of it
+  if (!experiment(id)) throw SqliteError("experiment " + std::to_string(id) + " was deleted while its trials were read");
 }
 
 void Storage::putCell(long id, const CellRow& c) {

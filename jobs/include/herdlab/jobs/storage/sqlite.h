@@ -26,6 +26,12 @@ class DatabaseBusy : public SqliteError {
   using SqliteError::SqliteError;
 };
 
+// The disk holding the database (or its log) is full (SQLITE_FULL): nothing was written.
+class DiskFull : public SqliteError {
+ public:
+  using SqliteError::SqliteError;
+};
+
 class Database {
  public:
   // Opens (creating if missing) the database file; ":memory:" for an in-memory one.

@@ -201,7 +201,8 @@ class Storage {
   // The trials of the cells that have no aggregate yet (an unfinished experiment's partial
   // cells), in (cell, trial) order, read by key range: the finished cells' trials are not read.
   std::vector<TrialRow> trialsOfUnfinishedCells(long id);
-  // Streams every trial in (cell, trial) order without holding them all in memory.
+  // Streams every trial in (cell, trial) order without holding them all in memory. Throws
+  // SqliteError when the experiment was deleted meanwhile (what was read is not all of it).
   void forEachTrial(long id, const std::function<void(const TrialRow&)>& fn);
 
   void putCell(long id, const CellRow& cell);
