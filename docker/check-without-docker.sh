@@ -53,7 +53,7 @@ for f in index.html css js vendor; do cp -r "$build/src/web/$f" "$runtime/usr/lo
 # ENTRYPOINT as the herdlab user, with the token; then the HEALTHCHECK's command
 entry=$(sed -n 's/^ENTRYPOINT \[\(.*\)\]$/\1/p' docker/Dockerfile | tr -d '",')
 port=18080
-in_root "$runtime" su -s /bin/sh herdlab -c "cd /var/lib/herdlab && HERDLAB_TOKEN=check exec ${entry/8080/$port}" \
+in_root "$runtime" su -s /bin/sh herdlab -c "cd /var/lib/herdlab && HERDLAB_TOKEN=check-token-0123456789 exec ${entry/8080/$port}" \
   >"$work/serve.log" 2>&1 &
 trap 'pkill -f "herdlab serve --host 0.0.0.0 --port $port" || true; cleanup' EXIT
 for _ in $(seq 100); do curl -fsS "http://127.0.0.1:$port/health" >/dev/null 2>&1 && break; sleep 0.1; done

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -30,6 +31,7 @@ struct ServeFlags {
   std::string web = defaultWebDir();  // next to the executable (install_layout.h)
   bool web_given = false;  // --web on the command line (the default may be missing: then no dashboard)
   std::string token;
+  std::string token_file;
   std::vector<std::string> allow_hosts;
   int max_trial_requests = 8;
   long max_spec_trials = jobs::SpecLimits{}.trials;
@@ -112,6 +114,9 @@ bool allowHostsValid(const ServeFlags& f) {
   return true;
 }
 
+// A token shorter than this is refused: it could be guessed.
+constexpr std::size_t kMinTokenLength = 16;
+
 // Seconds without a commit after which the server checkpoints the database (emptying the
 // log), and between checkpoints while it is busy.
 constexpr int kIdleCheckpointSeconds = 10;
@@ -120,11 +125,40 @@ constexpr int kBusyCheckpointSeconds = 60;
 // Serves until SIGINT or SIGTERM.
 int serve(const ServeFlags& f, const std::string& token, const boost::asio::ip::address& address, const std::string& web);
 
+// The token from --token-file (its first line), HERDLAB_TOKEN or --token (with a warning:
+// every local user can read a command line); nullopt after a message when it is unusable.
+std::optional<std::string> tokenOf(const ServeFlags& f) {
+  if (!f.token.empty() && !f.token_file.empty()) {
+    std::cerr << "herdlab serve: --token and --token-file: give one of them\n";
+    return std::nullopt;
+  }
+  std::string token = f.token;
+  if (!f.token_file.empty()) {
+    std::ifstream in(f.token_file);
+    if (!in || !std::getline(in, token)) {
+      std::cerr << "herdlab serve: --token-file " << f.token_file << ": cannot be read\n";
+      return std::nullopt;
+    }
+    while (!token.empty() && (token.back() == '\r' || token.back() == ' ' || token.back() == '\t')) token.pop_back();
+  } else if (!token.empty()) {
+    std::cerr << "herdlab serve: warning: --token can be read by every user of this machine (ps, /proc/PID/cmdline); "
+                 "give it in HERDLAB_TOKEN or in a file with --token-file instead\n";
+  } else if (const char* env = std::getenv("HERDLAB_TOKEN")) {
+    token = env;
+  }
+  if (!token.empty() && token.size() < kMinTokenLength) {
+    std::cerr << "herdlab serve: the token has " << token.size() << " characters; it must have at least " << kMinTokenLength
+              << " (e.g. head -c 24 /dev/urandom | base64)\n";
+    return std::nullopt;
+  }
+  return token;
+}
+
 int runServe(const ServeFlags& f) {
   if (!flagsInRange(f)) return kExitUsage;
-  std::string token = f.token;
-  if (token.empty())
-    if (const char* env = std::getenv("HERDLAB_TOKEN")) token = env;
+  const std::optional<std::string> read_token = tokenOf(f);
+  if (!read_token) return kExitUsage;
+  const std::string token = *read_token;
   const std::optional<boost::asio::ip::address> address = listenAddress(f, token);
   if (!address) return kExitUsage;
   const std::optional<std::string> web = dashboardDir(f);
@@ -234,7 +268,9 @@ std::function<int()> addServeCommand(CLI::App& app) {
   cmd->add_option("--max-spec-body-seconds", f->max_spec_body_seconds,
                   "Simulated body-seconds (trials x duration x bodies) one submitted experiment may have (0: no bound)")
       ->capture_default_str();
-  cmd->add_option("--token", f->token, "Require 'Authorization: Bearer TOKEN' for changes (or set HERDLAB_TOKEN)");
+  cmd->add_option("--token-file", f->token_file,
+                  "Require 'Authorization: Bearer TOKEN' for changes, TOKEN the first line of this file (or set HERDLAB_TOKEN)");
+  cmd->add_option("--token", f->token, "The token itself (visible to every local user: prefer --token-file or HERDLAB_TOKEN)");
   cmd->add_option("--max-connections", f->max_connections, "Open connections at most")->capture_default_str();
   cmd->add_option("--request-timeout", f->request_timeout_s, "Seconds a request may take to arrive (slow clients are dropped)")
       ->check(CLI::Range(0.1, 3600.0))

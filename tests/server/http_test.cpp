@@ -141,7 +141,8 @@ TEST(Http, ContinueBlankLinesAndVersionsAsTheRfcsSay) {
 
 TEST(Http, HostTargetsSchemesAndLongUrlsAsTheRfcsSay) {
   Fixture f;
-  ServerProcess server(f.db, f.web, {"--token", "s3cret"});
+  std::ofstream(f.dir + "/token") << "s3cret-0123456789abcdef\n";
+  ServerProcess server(f.db, f.web, {"--token-file", f.dir + "/token"});
   const unsigned short port = server.port();
   const std::string p = std::to_string(port);
   EXPECT_EQ(rawExchange(port, "GET /health HTTP/1.1\r\nConnection: close\r\n\r\n").substr(0, 12), "HTTP/1.1 400");
@@ -154,10 +155,10 @@ TEST(Http, HostTargetsSchemesAndLongUrlsAsTheRfcsSay) {
             "HTTP/1.1 421");
   // RFC 7235: the scheme is case-insensitive
   for (const std::string scheme : {"Bearer", "bearer", "BEARER"}) {
-    const HttpReply r = httpPostJson(port, "/experiments?dry_run=1", R"({"kind":"evaluation"})", {{"Authorization", scheme + " s3cret"}});
+    const HttpReply r = httpPostJson(port, "/experiments?dry_run=1", R"({"kind":"evaluation"})", {{"Authorization", scheme + " s3cret-0123456789abcdef"}});
     EXPECT_EQ(r.status, 200) << scheme << ": " << r.body;
   }
-  EXPECT_EQ(httpPostJson(port, "/experiments?dry_run=1", R"({"kind":"evaluation"})", {{"Authorization", "Basic s3cret"}}).status, 401);
+  EXPECT_EQ(httpPostJson(port, "/experiments?dry_run=1", R"({"kind":"evaluation"})", {{"Authorization", "Basic s3cret-0123456789abcdef"}}).status, 401);
   // a URL of 100 KB: 414 (the headers are small)
   const std::string huge = rawExchange(port, "GET /experiments?name=" + std::string(100 * 1024, 'a') + " HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
   EXPECT_EQ(huge.substr(0, 12), "HTTP/1.1 414") << huge.substr(0, 200);

@@ -328,7 +328,8 @@ TEST(Server, SlowClientsAreDropped) {
 
 TEST(Server, TokenGuardsChangesNotReads) {
   Fixture f;
-  ServerProcess server(f.db, f.web, {"--token", "s3cret"});
+  std::ofstream(f.dir + "/token") << "s3cret-0123456789abcdef\n";
+  ServerProcess server(f.db, f.web, {"--token-file", f.dir + "/token"});
   const unsigned short port = server.port();
   const HttpReply denied = httpPostJson(port, "/experiments", R"({"kind":"evaluation"})");
   EXPECT_EQ(denied.status, 401);
@@ -337,9 +338,33 @@ TEST(Server, TokenGuardsChangesNotReads) {
   EXPECT_EQ(httpPostJson(port, "/controllers", R"({"name":"x","values":[0,0,0,0,0,0,0,0]})").status, 401);
   EXPECT_EQ(httpGet(port, "/experiments").status, 200);
   EXPECT_EQ(httpGet(port, "/controllers").status, 200);
-  const long id = submit(port, {{"kind", "evaluation"}, {"params", {{"trials", 2}, {"duration", 5}}}}, {{"Authorization", "Bearer s3cret"}});
+  const long id = submit(port, {{"kind", "evaluation"}, {"params", {{"trials", 2}, {"duration", 5}}}}, {{"Authorization", "Bearer s3cret-0123456789abcdef"}});
   EXPECT_EQ(id, 1);
   EXPECT_EQ(httpChange(port, "DELETE", "/experiments/1").status, 401);
+}
+
+// A token stays out of the process list, and is long enough not to be guessed.
+TEST(Server, ATokenFromAFileOrTheEnvironmentOfSixteenCharactersAtLeast) {
+  Fixture f;
+  auto serve = [&](std::vector<std::string> extra) {
+    // stops after the token, at the dashboard folder that is not there
+    std::vector<std::string> argv = {HERDLAB_BIN, "serve", "--port", "0", "--db", f.db, "--web", f.dir + "/nonexistent"};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    return runProcess(argv);
+  };
+  std::ofstream(f.dir + "/short") << "s3cret\n";
+  const ProcessResult short_file = serve({"--token-file", f.dir + "/short"});
+  EXPECT_EQ(short_file.exit_code, 2);
+  EXPECT_NE(short_file.err.find("at least 16"), std::string::npos) << short_file.err;
+  const ProcessResult short_flag = serve({"--token", "s3cret"});
+  EXPECT_EQ(short_flag.exit_code, 2);
+  EXPECT_NE(short_flag.err.find("/proc/PID/cmdline"), std::string::npos) << "a warning about the flag: " << short_flag.err;
+  EXPECT_EQ(serve({"--token-file", f.dir + "/none"}).exit_code, 2);
+  std::ofstream(f.dir + "/long") << "0123456789abcdef\n";
+  EXPECT_EQ(serve({"--token-file", f.dir + "/long", "--token", "0123456789abcdef"}).exit_code, 2);
+  const ProcessResult good = serve({"--token-file", f.dir + "/long"});
+  EXPECT_NE(good.err.find("--web"), std::string::npos) << "the token passed, the folder did not: " << good.err;
+  EXPECT_EQ(good.err.find("token"), std::string::npos) << good.err;
 }
 
 TEST(Server, BeyondLoopbackOnlyWithAToken) {

@@ -3,7 +3,7 @@
 // test on a console error. Tests run in order: the first sees an empty database.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { mkdirSync, mkdtempSync } from 'node:fs';
+import { mkdirSync, mkdtempSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -576,4 +576,55 @@ test('the dashboard cannot be framed by another page, and runs under its own pol
   const frame = page.frames().find((f) => f !== page.mainFrame());
   assert.equal(await frame.$('#app, nav, main'), null, 'nothing of the dashboard is drawn in the frame');
   await page.close();
+});
+
+test('with a token the dashboard asks for it once, keeps it in the tab, and says when a change is refused', async () => {
+  const dir = mkdtempSync(join(tmpdir(), 'herdlab-token-'));
+  const token = 'a-token-of-24-characters';
+  writeFileSync(join(dir, 'token'), `${token}\n`);
+  const guarded = await startServer(bin, join(dir, 'h.db'), web, ['--token-file', join(dir, 'token')]);
+  try {
+    const submitWith = async (name) => {
+      const r = await fetch(`${guarded.base}/experiments`, { method: 'POST', headers: { 'Content-Type': 'application/json', Authorization: `Bearer ${token}` },
+        body: JSON.stringify({ kind: 'ratio', name, params: { trials: 100, duration: 1500 } }) });
+      assert.equal(r.status, 201);
+      return (await r.json()).id;
+    };
+    const a = await submitWith('guarded one'), b = await submitWith('guarded two');
+    for (const viewport of [DESKTOP, PHONE]) {
+      const page = await browser.newPage({ viewport });
+      const errors = [];
+      page.on('pageerror', (e) => errors.push(String(e)));
+      page.on('dialog', (d) => d.accept());
+      await page.goto(`${guarded.base}/#/experiments`);
+      const row = (id) => page.locator(`tr[data-id="${id}"]`);
+      // the user gives none: the refusal is said
+      await row(viewport === DESKTOP ? a : b).getByRole('button', { name: 'Cancel' }).click();
+      await page.waitForSelector('#token-dialog[open]');
+      await page.click('#token-cancel');
+      assert.match(await page.textContent('#notice'), /token/i);
+      // a wrong one, then the right one
+      await row(viewport === DESKTOP ? a : b).getByRole('button', { name: 'Cancel' }).click();
+      await page.fill('#token-input', 'not-the-right-token-at-all');
+      await page.click('#token-ok');
+      await page.waitForSelector('#token-dialog[open]');
+      assert.match(await page.textContent('#token-dialog'), /not accepted/);
+      await page.fill('#token-input', token);
+      await page.click('#token-ok');
+      const id = viewport === DESKTOP ? a : b;
+      await until(async () => (await (await fetch(`${guarded.base}/experiments/${id}`)).json()).status === 'cancelled', 'the cancel');
+      assert.equal(await page.evaluate(() => sessionStorage.getItem('herdlab-token')), token);
+      assert.equal(await page.evaluate(() => localStorage.length), 0);
+      assert.ok(!page.url().includes(token));
+      // kept: the next change goes through without asking
+      await page.waitForSelector(`tr[data-id="${id}"] button:has-text("Delete")`);
+      await row(id).getByRole('button', { name: 'Delete' }).click();
+      await until(async () => (await fetch(`${guarded.base}/experiments/${id}`)).status === 404, 'the delete');
+      assert.equal(await page.locator('#token-dialog').count(), 0);
+      assert.deepEqual(errors, []);
+      await page.close();
+    }
+  } finally {
+    guarded.server.kill('SIGTERM');
+  }
 });

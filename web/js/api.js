@@ -39,14 +39,64 @@ export async function getTrials(id, { cell = null, max = 200000 } = {}) {
   return { trials, more: Boolean(cursor) };
 }
 
+// A server started with a token (herdlab serve --token-file) takes changes only with it.
+// The user gives it once, when a change is first refused (401); it is kept in this tab's
+// session storage, never in the page's address or in local storage.
+const TOKEN_KEY = 'herdlab-token';
+
+function askToken(refused) {
+  return new Promise((resolve) => {
+    const input = el('input', { type: 'password', id: 'token-input', autocomplete: 'off', required: '' });
+    const form = el('form', { method: 'dialog' },
+      el('h2', { id: 'token-title' }, 'This server needs its token'),
+      el('p', {}, refused ? 'That token was not accepted. ' : '',
+        'Changes (submit, cancel, resume, delete) need the token the server was started with. It is kept in this tab only.'),
+      el('label', { for: 'token-input' }, 'Token '), input,
+      el('div', { class: 'toolbar' }, el('button', { value: 'ok', id: 'token-ok' }, 'Use it'),
+        el('button', { value: 'cancel', type: 'button', id: 'token-cancel', onclick: () => dialog.close('cancel') }, 'Cancel')));
+    const dialog = el('dialog', { id: 'token-dialog', 'aria-labelledby': 'token-title' }, form);
+    dialog.addEventListener('close', () => {
+      const token = dialog.returnValue === 'ok' ? input.value.trim() : '';
+      dialog.remove();
+      resolve(token || null);
+    });
+    document.body.append(dialog);
+    dialog.showModal();
+  });
+}
+
+// Every change is JSON (the server refuses others: an HTML form cannot send it), with the
+// token when there is one; a 401 asks for it (twice at most) and tries again.
+async function change(method, path, body) {
+  for (let asked = 0; ; asked++) {
+    const token = sessionStorage.getItem(TOKEN_KEY);
+    const headers = { 'Content-Type': 'application/json', ...(token ? { Authorization: `Bearer ${token}` } : {}) };
+    const r = await fetch(path, { method, headers, body });
+    if (r.status !== 401 || asked === 2) return r;
+    const given = await askToken(Boolean(token));
+    if (!given) return r;  // the user gave none: the 401 is the answer
+    sessionStorage.setItem(TOKEN_KEY, given);
+  }
+}
+
 export async function postJson(path, data) {
-  return answer(await fetch(path, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: toJson(data) }));
+  return answer(await change('POST', path, toJson(data)));
 }
 
 export async function del(path) {
-  // every change is JSON (the server refuses others: an HTML form cannot send it)
-  const r = await fetch(path, { method: 'DELETE', headers: { 'Content-Type': 'application/json' } });
+  const r = await change('DELETE', path);
   if (!r.ok) await answer(r);
+}
+
+// An action's failure, said at the top of the page (role=alert) when its view has no place
+// of its own for it.
+export function reportProblem(err) {
+  let box = document.getElementById('notice');
+  if (!box) {
+    box = el('div', { id: 'notice', class: 'problem', role: 'alert' });
+    document.querySelector('main')?.before(box);
+  }
+  box.textContent = err.status === 401 ? `Refused: ${err.message}` : problemText(err);
 }
 
 // A problem list from an error answer, as one line.

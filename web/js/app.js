@@ -2,7 +2,7 @@
 // (#/experiments?kind=ratio&sort=name&order=asc, #/experiment?id=3&cell=2,
 // #/new?kind=noise&quick=1, #/new?preset=noise:quick, #/new?clone=3,
 // #/replay?experiment=3&cell=2&trial=7, #/compare?ids=3,5), so every view has a permalink.
-import { csvHref, del, el, fmt, fmtAbout, fmtCorrection, fmtDuration, fmtWorkers, getJson, postJson, problemText, runSeconds } from './api.js';
+import { csvHref, del, el, fmt, fmtAbout, fmtCorrection, fmtDuration, fmtWorkers, getJson, postJson, problemText, reportProblem, runSeconds } from './api.js';
 import { compareView } from './compare.js';
 import { experimentView } from './experiment.js';
 import { KINDS, fieldProblem, fieldValue } from './forms.js';
@@ -49,7 +49,7 @@ async function experimentsView() {
     const actions = el('td', { class: 'actions', 'data-label': 'Actions' },
       el('a', { href: `/experiments/${e.id}/trials.csv`, download: '', class: 'csv' }, 'trials.csv'));
     if (e.status === 'queued' || e.status === 'running') {
-      actions.append(el('button', { type: 'button', onclick: async () => { await postJson(`/experiments/${e.id}/cancel`, {}); route(); } }, 'Cancel'));
+      actions.append(el('button', { type: 'button', onclick: () => postJson(`/experiments/${e.id}/cancel`, {}).then(route, reportProblem) }, 'Cancel'));
       if (e.started_at) running.push([e, duration]);
       live.push(() => {
         const source = new EventSource(`/experiments/${e.id}/events`);
@@ -69,7 +69,7 @@ async function experimentsView() {
         onLeave(() => source.close());
       });
     } else {
-      actions.append(el('button', { type: 'button', onclick: async () => { if (confirm(`Delete experiment ${e.id}?`)) { await del(`/experiments/${e.id}`); route(); } } }, 'Delete'));
+      actions.append(el('button', { type: 'button', onclick: () => { if (confirm(`Delete experiment ${e.id}?`)) del(`/experiments/${e.id}`).then(route, reportProblem); } }, 'Delete'));
     }
     body.append(el('tr', { 'data-id': e.id, 'data-status': e.status },
       el('td', { class: 'name', 'data-label': 'Name' }, el('input', { type: 'checkbox', class: 'pick', value: e.id, 'data-kind': e.kind, 'data-status': e.status, 'aria-label': `select ${e.name}` }), ' ',
@@ -100,7 +100,12 @@ async function experimentsView() {
   const bulk = el('button', { type: 'button', id: 'bulk-delete', onclick: async () => {
     const ids = picked().filter((c) => ['done', 'failed', 'cancelled'].includes(c.dataset.status)).map((c) => c.value);
     if (!ids.length || !confirm(`Delete ${ids.length} experiment${ids.length > 1 ? 's' : ''} (${ids.join(', ')})?`)) return;
-    for (const id of ids) await del(`/experiments/${id}`);
+    try {
+      for (const id of ids) await del(`/experiments/${id}`);
+    } catch (err) {
+      reportProblem(err);
+      return;
+    }
     route();
   } }, 'Delete selected');
   // the whole list with these filters and this order, from the server (GET /experiments.csv)
@@ -388,6 +393,7 @@ const ROUTES = { experiments: experimentsView, experiment: experimentView, new: 
 
 async function route() {
   newNavigation();
+  document.getElementById('notice')?.remove();  // the last view's problem
   const setView = viewSetter('Error');
   const name = (location.hash.slice(2).split('?')[0]) || 'experiments';
   const viewFn = ROUTES[name] || experimentsView;

@@ -8,8 +8,8 @@ const web = join(dirname(fileURLToPath(import.meta.url)), '..');
 
 // Starts `bin serve --port 0 --db DB --web WEBDIR` and resolves to { server, base } once it
 // says where it listens (rejects after 30 s).
-export function startServer(bin, db, webDir) {
-  const server = spawn(bin, ['serve', '--port', '0', '--db', db, '--web', webDir], { stdio: ['ignore', 'ignore', 'pipe'] });
+export function startServer(bin, db, webDir, extra = []) {
+  const server = spawn(bin, ['serve', '--port', '0', '--db', db, '--web', webDir, ...extra], { stdio: ['ignore', 'ignore', 'pipe'] });
   return new Promise((resolve, reject) => {
     let log = '';
     const timer = setTimeout(() => reject(new Error(`herdlab serve did not start: ${log}`)), 30000);
