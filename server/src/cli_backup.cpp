@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <cerrno>
+
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -35,16 +37,32 @@ int runBackup(const BackupFlags& f) {
   }
   // written beside DEST under another name, renamed when complete: DEST is a whole copy or absent
   const std::string partial = f.dest + ".partial-" + std::to_string(::getpid());
+  auto clean = [&] {
+    for (const char* suffix : {"", "-journal", "-wal", "-shm"}) fs::remove(partial + suffix, ec);
+  };
   try {
-    jobs::Storage storage(f.db);  // may be in use by herdlab serve or run: the copy is consistent
-    storage.backup(partial);
-    fs::rename(partial, f.dest);
+    jobs::Storage::backup(f.db, partial);  // may be in use by herdlab serve or run: the copy is consistent
   } catch (const std::exception& e) {
-    fs::remove(partial, ec);
-    fs::remove(partial + "-journal", ec);
+    clean();
     std::cerr << "herdlab backup: " << e.what() << "\n";
     return kExitFailure;
   }
+  // a hard link never replaces a file (a DEST made meanwhile stays); rename where links are not
+  if (::link(partial.c_str(), f.dest.c_str()) != 0) {
+    const int err = errno;
+    if (err == EEXIST) {
+      clean();
+      std::cerr << "herdlab backup: " << f.dest << " exists: herdlab backup does not overwrite a file; name a new one\n";
+      return kExitUsage;
+    }
+    fs::rename(partial, f.dest, ec);
+    if (ec) {
+      clean();
+      std::cerr << "herdlab backup: cannot write " << f.dest << ": " << ec.message() << "\n";
+      return kExitFailure;
+    }
+  }
+  clean();
   std::cerr << "herdlab backup: " << f.db << " copied into " << f.dest << " (one file, opens alone)\n";
   return kExitOk;
 }

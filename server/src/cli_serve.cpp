@@ -139,7 +139,12 @@ std::optional<std::string> tokenOf(const ServeFlags& f) {
       std::cerr << "herdlab serve: --token-file " << f.token_file << ": cannot be read\n";
       return std::nullopt;
     }
-    while (!token.empty() && (token.back() == '\r' || token.back() == ' ' || token.back() == '\t')) token.pop_back();
+    const std::size_t from = token.find_first_not_of(" \t\r"), to = token.find_last_not_of(" \t\r");
+    token = from == std::string::npos ? std::string() : token.substr(from, to - from + 1);
+    if (token.empty()) {
+      std::cerr << "herdlab serve: --token-file " << f.token_file << ": its first line is empty (no token)\n";
+      return std::nullopt;
+    }
   } else if (!token.empty()) {
     std::cerr << "herdlab serve: warning: --token can be read by every user of this machine (ps, /proc/PID/cmdline); "
                  "give it in HERDLAB_TOKEN or in a file with --token-file instead\n";
@@ -226,13 +231,14 @@ int serve(const ServeFlags& f, const std::string& token, const boost::asio::ip::
     const timespec wait{2, 0};
     sig = sigtimedwait(&signals, nullptr, &wait);
     if (sig == SIGINT || sig == SIGTERM) break;
+    jobs::Pool::releaseFreedMemory();  // what finished experiments held, back to the system
     if (!storage.uncheckpointed()) continue;
     const bool idle = storage.sinceLastWrite() > std::chrono::seconds(kIdleCheckpointSeconds);
     const bool due = std::chrono::steady_clock::now() - last_checkpoint >= std::chrono::seconds(kBusyCheckpointSeconds);
     if (!(idle && !checkpoint_failed) && !due) continue;  // after a failure: once a minute
     try {
-      storage.checkpoint(/*truncate=*/idle);
-      checkpoint_failed = false;
+      // false: a reader or another process held it; like a failure, tried again in a minute
+      checkpoint_failed = !storage.checkpoint(/*truncate=*/idle);
     } catch (const std::exception& e) {
       if (!checkpoint_failed) std::cerr << "herdlab: checkpoint of " << storage.path() << " failed (tried again every minute): " << e.what() << "\n";
       checkpoint_failed = true;

@@ -73,7 +73,8 @@ std::optional<RequestReader::Result> RequestReader::checkHeader() {
   if (auto expect = m.find(http::field::expect); expect != m.end()) {
     if (lowerTrimmed(std::string_view(expect->value().data(), expect->value().size())) != "100-continue")
       return error(417, "Expect '" + std::string(expect->value()) + "' cannot be met; only '100-continue' is understood");
-    continue_ = m.version() == 11 && !parser_->is_done();
+    // (due only while none of the body has arrived: a client that sent it along waits for nothing)
+    continue_ = m.version() == 11 && !parser_->is_done() && buffer_.size() == 0;
   }
   return std::nullopt;
 }
@@ -84,7 +85,7 @@ RequestReader::Result RequestReader::next() {
       parser_.emplace();
       parser_->header_limit(static_cast<std::uint32_t>(limits_.header_limit));
       parser_->body_limit(limits_.body_limit);
-      started_ = header_checked_ = false;
+      started_ = header_checked_ = continue_ = false;
     }
     if (parser_->is_done()) break;
     if (buffer_.size() == 0) return {};
@@ -127,7 +128,7 @@ RequestReader::Result RequestReader::next() {
   out.kind = Result::Kind::kRequest;
   http::request<http::string_body> m = parser_->release();
   parser_.reset();
-  started_ = false;
+  started_ = continue_ = false;
   Request& r = out.request;
   r.method = std::string(m.method_string());
   r.target = std::string(m.target());

@@ -294,6 +294,8 @@ std::optional<RequestReader::Result> HttpServer::receive(Connection& c, RequestR
   const int fd = c.fd;
   // plain descriptors and poll(), so that every wait has a deadline and wakes at stop()
   RequestReader::Result in = reader.next();
+  if (in.kind == RequestReader::Result::Kind::kNeedMore && reader.takeContinue() && !sendAll(fd, "HTTP/1.1 100 Continue\r\n\r\n"))
+    return std::nullopt;
   const auto idle_deadline = Clock::now() + std::chrono::milliseconds(first ? options_.request_timeout_ms : options_.idle_timeout_ms);
   auto request_deadline = Clock::now() + std::chrono::milliseconds(options_.request_timeout_ms);
   while (in.kind == RequestReader::Result::Kind::kNeedMore) {

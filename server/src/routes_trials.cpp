@@ -5,6 +5,7 @@
 // goes away or the server stops.
 #include "api.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "herdlab/jobs/running/simulate.h"
@@ -75,11 +76,11 @@ Response Api::heavyRefused() const {
 }
 
 int smallestEvery(double duration_s, double control_dt_s, int bodies) {
-  const double steps = std::floor(duration_s / control_dt_s + 1e-9);
-  // frames = floor(steps / every) + 1
-  for (int every = 1; every < 1000000; every = every < 16 ? every + 1 : every * 5 / 4)
-    if ((std::floor(steps / every) + 1) * bodies <= static_cast<double>(kMaxTrajectoryPoints)) return every;
-  return 1000000;
+  // a trial of `ticks` control steps records ceil(ticks / every) + 1 frames (simcore's runTrial)
+  const long ticks = std::lround(duration_s / control_dt_s);
+  const long frames = kMaxTrajectoryPoints / std::max(1, bodies);  // at most
+  if (frames < 2) return 1000000;
+  return static_cast<int>(std::clamp<long>((ticks + frames - 2) / (frames - 1), 1, 1000000));
 }
 
 std::optional<Response> Api::runOnWorkers(const Call& c, const WorldConfig& world, const std::vector<TrialSetup>& setups,

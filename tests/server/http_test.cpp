@@ -131,6 +131,22 @@ TEST(Http, ContinueBlankLinesAndVersionsAsTheRfcsSay) {
     ASSERT_TRUE(second) << all;
     EXPECT_EQ(second->reply.status, 200) << all;
   }
+  {
+    // the body sent along with the header: no 100 Continue, for it or for the next request
+    RawConnection c(server.port());
+    c.send("POST /experiments?dry_run=true HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nExpect: 100-continue\r\n"
+           "Content-Length: " + std::to_string(spec.size()) + "\r\n\r\n" + spec +
+           "POST /experiments?dry_run=true HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nConnection: close\r\n"
+           "Content-Length: " + std::to_string(spec.size()) + "\r\n\r\n" + spec);
+    const std::string all = c.readToClose();
+    EXPECT_EQ(all.find("100 Continue"), std::string::npos) << all;
+    const auto first = parseReply(all);
+    ASSERT_TRUE(first) << all;
+    EXPECT_EQ(first->reply.status, 200);
+    const auto second = parseReply(all.substr(first->size));
+    ASSERT_TRUE(second) << all;
+    EXPECT_EQ(second->reply.status, 200);
+  }
   for (const std::string version : {"HTTP/1.2", "HTTP/2.0", "HTTP/0.9"}) {
     const std::string all = rawExchange(server.port(), "GET /health " + version + "\r\nHost: 127.0.0.1\r\n\r\n");
     EXPECT_EQ(all.substr(0, 12), "HTTP/1.1 505") << version << ": " << all;

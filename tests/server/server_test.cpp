@@ -360,6 +360,10 @@ TEST(Server, ATokenFromAFileOrTheEnvironmentOfSixteenCharactersAtLeast) {
   EXPECT_EQ(short_flag.exit_code, 2);
   EXPECT_NE(short_flag.err.find("/proc/PID/cmdline"), std::string::npos) << "a warning about the flag: " << short_flag.err;
   EXPECT_EQ(serve({"--token-file", f.dir + "/none"}).exit_code, 2);
+  std::ofstream(f.dir + "/empty") << "  \n";
+  const ProcessResult empty = serve({"--token-file", f.dir + "/empty"});
+  EXPECT_EQ(empty.exit_code, 2) << "an empty file is no token, not no protection";
+  EXPECT_NE(empty.err.find("empty"), std::string::npos) << empty.err;
   std::ofstream(f.dir + "/long") << "0123456789abcdef\n";
   EXPECT_EQ(serve({"--token-file", f.dir + "/long", "--token", "0123456789abcdef"}).exit_code, 2);
   const ProcessResult good = serve({"--token-file", f.dir + "/long"});

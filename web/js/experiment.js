@@ -101,13 +101,14 @@ export async function experimentView(route) {
   const actions = el('div', { class: 'toolbar actions', id: 'x-actions' });
   const problem = el('div', { class: 'problem', role: 'alert' });
   const plots = el('div', { class: 'plots' });
+  const boxNote = el('p', { class: 'help', id: 'x-box-note' });
   const extra = el('div', { id: 'x-extra' });
   const trialsBox = el('section', { id: 'x-trials' });
   const csv = ['trials', e.kind === 'evolution' ? 'generations' : 'cells'];
   const links = el('ul', { class: 'links' }, csv.map((w) => el('li', {}, el('a', { href: `/experiments/${id}/${w}.csv`, download: '' }, `${w}.csv`))),
     el('li', {}, el('a', { href: `/experiments/${id}/results` }, 'results.json')));
   const title = el('h1', {}, `${e.name} `, el('small', {}, `(${e.kind}, #${id})`));
-  if (!setView(title, head, bar, times, cost, made, actions, problem, links, await specSection(e), plots, extra, trialsBox)) return;
+  if (!setView(title, head, bar, times, cost, made, actions, problem, links, await specSection(e), boxNote, plots, extra, trialsBox)) return;
   document.title = `${e.name} · experiment ${id} · herdlab`;
 
   const act = (label, fn, attrs = {}) => el('button', { type: 'button', ...attrs, onclick: async () => {
@@ -126,8 +127,9 @@ export async function experimentView(route) {
   const refresh = async () => {
     // the status first: the results read after it are at least as new (a "done" page has its final controller)
     const now = await getJson(`/experiments/${id}`);
-    const [results, trials] = await Promise.all([getJson(`/experiments/${id}/results`),
-      boxKinds ? getTrials(id).then((d) => d.trials) : Promise.resolve([])]);
+    const [results, { trials, more }] = await Promise.all([getJson(`/experiments/${id}/results`),
+      boxKinds ? getTrials(id) : Promise.resolve({ trials: [], more: false })]);
+    boxNote.textContent = more ? `The completion-time boxes are drawn from the first ${trials.length.toLocaleString('en')} trials (in cell order); the tables count every trial.` : '';
     head.textContent = `${now.status}: ${now.progress.done} of ${now.progress.total} trials` +
       (now.progress.eta_seconds && !['done', 'failed', 'cancelled'].includes(now.status) ? `, about ${fmtDuration(now.progress.eta_seconds)} left` : '') + (now.error ? ` (${now.error})` : '');
     head.className = `status status-${now.status}`;

@@ -740,13 +740,14 @@ class EvolutionJob : public Job {
   std::atomic<bool> final_written_{false};  // set by the last write (the committing thread)
 };
 
-// A job's memory goes back to the system when its last reference goes (a large spec's
-// cells are many small allocations, which the allocator would otherwise keep).
+// Set when a job's memory is freed: Pool::releaseFreedMemory gives it back to the system
+// (a large spec's cells are many small allocations, which the allocator would otherwise
+// keep). Not done here: the last reference may go under the pool's lock.
+std::atomic<bool> job_freed{false};
+
 void deleteJob(Job* job) {
   delete job;
-#ifdef __GLIBC__
-  malloc_trim(0);
-#endif
+  job_freed = true;
 }
 
 std::shared_ptr<Job> makeJob(Pool& pool, long id, ExperimentSpec spec) {
@@ -833,6 +834,13 @@ ControllerLookup Pool::controllerLookup() {
     if (auto c = storage_.controller(name)) return c->values;
     return std::nullopt;
   };
+}
+
+void Pool::releaseFreedMemory() {
+  if (!job_freed.exchange(false)) return;
+#ifdef __GLIBC__
+  malloc_trim(0);
+#endif
 }
 
 long Pool::submit(const json& spec_json) {

@@ -14,8 +14,9 @@ namespace {
 }
 }  // namespace
 
-Database::Database(const std::string& path) {
-  const int rc = sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr);
+Database::Database(const std::string& path, bool read_only) {
+  const int flags = (read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE) | SQLITE_OPEN_NOMUTEX;
+  const int rc = sqlite3_open_v2(path.c_str(), &db_, flags, nullptr);
   if (rc != SQLITE_OK) {
     const std::string msg = db_ ? sqlite3_errmsg(db_) : "out of memory";
     sqlite3_close(db_);
@@ -59,13 +60,14 @@ void Database::backupTo(const std::string& dest) {
   sqlite3_busy_timeout(out, 1000);
   sqlite3_backup* b = sqlite3_backup_init(out, "main", db_, "main");
   if (!b) throw SqliteError("cannot back up into " + dest + ": " + sqlite3_errmsg(out));
-  // a few hundred pages at a time, so that writers are not held up for the whole copy
-  // (locked by a writer: waited for, up to about a minute in all)
+  // all pages in one step, under one read snapshot: in WAL mode writers go on meanwhile
+  // (copied in steps, every commit of theirs would start the copy again); a lock is
+  // waited for, up to about a minute in all
   int waits = 0;
   do {
-    rc = sqlite3_backup_step(b, 256);
+    rc = sqlite3_backup_step(b, -1);
     if (rc == SQLITE_BUSY || rc == SQLITE_LOCKED) sqlite3_sleep(20), ++waits;
-  } while (rc == SQLITE_OK || ((rc == SQLITE_BUSY || rc == SQLITE_LOCKED) && waits < 3000));
+  } while ((rc == SQLITE_BUSY || rc == SQLITE_LOCKED) && waits < 3000);
   sqlite3_backup_finish(b);
   if (rc != SQLITE_DONE) throw SqliteError("backup into " + dest + " failed: " + sqlite3_errstr(rc));
   // the copy is one file: no write-ahead log beside it

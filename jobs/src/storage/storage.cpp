@@ -201,12 +201,11 @@ long Storage::busyTimeoutMs() const { return std::min<long>(kBusyTimeoutMs, stat
 
 int Storage::schemaVersion() { return migrations().empty() ? 0 : migrations().back().version; }
 
-namespace {
 // A database file in WAL mode whose log is gone while the file holds no schema: every
 // commit was in that log (never checkpointed), and opening it would start an empty
 // database in its place. Read from the file's header (sqlite.org/fileformat.html: bytes
 // 18-19 are 2 in WAL mode, 40-43 the schema cookie, 60-63 the user version).
-void refuseLostLog(const std::string& path) {
+void Storage::refuseLostLog(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec) || std::filesystem::exists(path + "-wal", ec)) return;
   unsigned char header[100] = {};
@@ -223,9 +222,8 @@ void refuseLostLog(const std::string& path) {
     throw SqliteError("database " + path + " is in WAL mode but its write-ahead log (" + path +
                       "-wal) is missing, and the file alone holds no table: its data were in that log. "
                       "Put the log back beside it (or restore a backup made with `herdlab backup`); "
-                      "herdlab does not start an empty database in its place");
+                      "herdlab does not start an empty database in its place (if it never held anything, delete it)");
 }
-}  // namespace
 
 Storage::Storage(const std::string& path, StorageOptions options) : path_(path), options_(options) {
   if (path != ":memory:") {
@@ -281,9 +279,11 @@ std::chrono::steady_clock::duration Storage::sinceLastWrite() const {
   return std::chrono::steady_clock::now().time_since_epoch() - std::chrono::steady_clock::duration(last_write_ns_.load());
 }
 
-void Storage::backup(const std::string& dest) {
-  ReadLease lease = readLease();
-  lease.db().backupTo(dest);
+void Storage::backup(const std::string& src, const std::string& dest) {
+  refuseLostLog(src);
+  Database db(src, /*read_only=*/true);
+  db.exec("PRAGMA busy_timeout = " + std::to_string(kBusyTimeoutMs));
+  db.backupTo(dest);
 }
 
 void Storage::migrate() {

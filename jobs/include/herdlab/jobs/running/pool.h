@@ -61,6 +61,10 @@ class Pool {
   Pool(const Pool&) = delete;
   Pool& operator=(const Pool&) = delete;
 
+  // Gives the memory of finished jobs back to the system, if any was freed since the last
+  // call (call it without holding anything: it may take a while on a large heap).
+  static void releaseFreedMemory();
+
   // Stored controllers for spec parsing (presets included).
   ControllerLookup controllerLookup();
   // The cost model estimates use: this machine's calibration from the database, measured

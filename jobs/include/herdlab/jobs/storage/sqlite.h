@@ -35,7 +35,8 @@ class DiskFull : public SqliteError {
 class Database {
  public:
   // Opens (creating if missing) the database file; ":memory:" for an in-memory one.
-  explicit Database(const std::string& path);
+  // `read_only`: opens a file that is there, to read it only (nothing is created or changed).
+  explicit Database(const std::string& path, bool read_only = false);
   ~Database();
   Database(const Database&) = delete;
   Database& operator=(const Database&) = delete;

@@ -264,9 +264,13 @@ class Storage {
   // the last commit was.
   bool uncheckpointed() const { return uncheckpointed_.load(); }
   std::chrono::steady_clock::duration sinceLastWrite() const;
-  // A consistent copy of the whole database, as one file, while it is in use (SQLite's
-  // online backup). Throws SqliteError.
-  void backup(const std::string& dest);
+  // A consistent copy of the database file `src`, as one file `dest`, while it is in use
+  // (SQLite's online backup; `src` is only read: not migrated, not changed). Throws
+  // SqliteError.
+  static void backup(const std::string& src, const std::string& dest);
+  // Throws SqliteError when `path` is in WAL mode, its log is missing and the file holds
+  // no table (the data were in that log): opening it would start an empty database.
+  static void refuseLostLog(const std::string& path);
 
   static std::string now();  // ISO 8601 UTC with milliseconds
 
