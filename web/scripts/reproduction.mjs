@@ -123,6 +123,8 @@ controllers are the published A, P and A+P (docs/model.md §5), in the world of 
 ${names.map((n) => `| ${titles[n] || n} | \`${results[n].experiment.name}\` | ${results[n].experiment.progress.total.toLocaleString('en')} | ${hm(results[n].experiment.estimate.wall_seconds)} | ${hm(Number(times[n]))} |`).join('\n')}
 | all | | | | ${hm(total)} |
 
+Made by herdlab ${results[names[0]].provenance?.herdlab_version ?? ''} at commit \`${results[names[0]].provenance?.git_commit ?? 'unknown'}\`.
+${existsSync(join(run, 'note.md')) ? `${readFileSync(join(run, 'note.md'), 'utf8').trim()}\n` : ''}
 `;
   for (const name of names) {
     const r = results[name];
