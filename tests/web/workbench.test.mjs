@@ -616,7 +616,9 @@ test('with a token the dashboard asks for it once, keeps it in the tab, and says
       assert.equal(await page.evaluate(() => sessionStorage.getItem('herdlab-token')), token);
       assert.equal(await page.evaluate(() => localStorage.length), 0);
       assert.ok(!page.url().includes(token));
-      // kept: the next change goes through without asking
+      // kept: the next change goes through without asking (the list drawn again shows the
+      // cancelled one with its Delete)
+      await page.reload();
       await page.waitForSelector(`tr[data-id="${id}"] button:has-text("Delete")`);
       await row(id).getByRole('button', { name: 'Delete' }).click();
       await until(async () => (await fetch(`${guarded.base}/experiments/${id}`)).status === 404, 'the delete');
