@@ -301,9 +301,6 @@ json Api::partialCells(const jobs::ExperimentRow& row) {
   return out;
 }
 
-// trials read at once by /compare
-constexpr int kComparePage = 10000;
-
 Response Api::compare(const Call& c) {
   jobs::Problems problems;
   std::vector<long> ids;
@@ -374,14 +371,16 @@ Response Api::compare(const Call& c) {
       if (!spec) return errorResponse(409, "experiment " + std::to_string(side.row.id) + "'s stored spec no longer resolves");
       std::map<int, std::vector<jobs::TrialRow>> by_cell;
       // a page at a time, asking between pages whether anyone still waits
-      std::optional<std::pair<int, int>> after;
-      for (;;) {
-        if (abandoned()) return stopped;
-        const std::vector<jobs::TrialRow> page = storage_.trialsPage(side.row.id, std::nullopt, after, kComparePage);
-        for (const jobs::TrialRow& t : page) by_cell[t.cell].push_back(t);
-        if (page.size() < static_cast<std::size_t>(kComparePage)) break;
-        after = {page.back().cell, page.back().trial};
+      bool read = false;
+      try {
+        read = storage_.forEachTrial(side.row.id, [&](const jobs::TrialRow& t) { by_cell[t.cell].push_back(t); }, abandoned);
+      } catch (const jobs::DatabaseBusy&) {
+        throw;  // a 503, as for any busy read
+      } catch (const jobs::SqliteError&) {
+        if (storage_.experiment(side.row.id)) throw;
+        return errorResponse(404, "experiment " + std::to_string(side.row.id) + " was deleted while it was compared");
       }
+      if (!read) return stopped;
       if (spec->evolution) {
         // the final controller's run: its post-evaluation trials
         const json& s = side.row.summary;

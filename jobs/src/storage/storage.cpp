@@ -645,10 +645,11 @@ std::vector<TrialRow> Storage::trialsOfUnfinishedCells(long id) {
   return out;
 }
 
-void Storage::forEachTrial(long id, const std::function<void(const TrialRow&)>& fn) {
+bool Storage::forEachTrial(long id, const std::function<void(const TrialRow&)>& fn, const std::function<bool()>& stop) {
   // pages of 2,000 rows by key, so memory stays flat and the lock is not held throughout
   std::optional<std::pair<int, int>> after;
   for (;;) {
+    if (stop && stop()) return false;
     const std::vector<TrialRow> page = trialsPage(id, std::nullopt, after, 2000);
     if (page.empty()) break;
     for (const TrialRow& t : page) fn(t);
@@ -656,6 +657,7 @@ void Storage::forEachTrial(long id, const std::function<void(const TrialRow&)>& 
   }
   // deleted while it was read: what was read is not the whole of it
   if (!experiment(id)) throw SqliteError("experiment " + std::to_string(id) + " was deleted while its trials were read");
+  return true;
 }
 
 void Storage::putCell(long id, const CellRow& c) {

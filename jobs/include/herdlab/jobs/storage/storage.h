@@ -203,7 +203,8 @@ class Storage {
   std::vector<TrialRow> trialsOfUnfinishedCells(long id);
   // Streams every trial in (cell, trial) order without holding them all in memory. Throws
   // SqliteError when the experiment was deleted meanwhile (what was read is not all of it).
-  void forEachTrial(long id, const std::function<void(const TrialRow&)>& fn);
+  // `stop`, asked between pages of 2,000: true ends the read early (then false is returned).
+  bool forEachTrial(long id, const std::function<void(const TrialRow&)>& fn, const std::function<bool()>& stop = {});
 
   void putCell(long id, const CellRow& cell);
   std::vector<CellRow> cells(long id, int since = -1);
