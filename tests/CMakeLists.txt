@@ -60,6 +60,11 @@ herdlab_test(server_tests
   LIBS nlohmann_json::nlohmann_json Boost::headers Threads::Threads SQLite::SQLite3 ZLIB::ZLIB)
 target_compile_definitions(server_tests PRIVATE HERDLAB_BIN="$<TARGET_FILE:herdlab>")
 add_dependencies(server_tests herdlab)
+# a database that turns read-only under a running server (LD_PRELOAD; see the file)
+add_library(herdlab_test_readonly_vfs MODULE server/readonly_vfs.cpp)
+target_link_libraries(herdlab_test_readonly_vfs PRIVATE SQLite::SQLite3)
+target_compile_definitions(server_tests PRIVATE HERDLAB_TEST_READONLY_VFS="$<TARGET_FILE:herdlab_test_readonly_vfs>")
+add_dependencies(server_tests herdlab_test_readonly_vfs)
 
 herdlab_test(api_tests
   SOURCES server/openapi_test.cpp server/api_test.cpp

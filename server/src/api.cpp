@@ -88,6 +88,9 @@ Response Api::handle(const Request& request) {
   } catch (const jobs::DiskFull& e) {
     logInternal(request.method + " " + route + ": " + e.what());
     r = errorResponse(507, "the disk that holds the database is full: nothing was stored; free some space and try again");
+  } catch (const jobs::WriteRefused& e) {
+    logInternal(request.method + " " + route + ": " + e.what());
+    r = unavailable("the database does not take writes now (its file turned read-only, or the disk failed a write): nothing was stored; try again once it does", 10);
   } catch (const jobs::DatabaseBusy& e) {
     logInternal(request.method + " " + route + ": " + e.what());
     r = unavailable("the database is busy: another process holds it locked; try again shortly", 2);

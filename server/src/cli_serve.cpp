@@ -232,6 +232,9 @@ int serve(const ServeFlags& f, const std::string& token, const boost::asio::ip::
     sig = sigtimedwait(&signals, nullptr, &wait);
     if (sig == SIGINT || sig == SIGTERM) break;
     jobs::Pool::releaseFreedMemory();  // what finished experiments held, back to the system
+    // statuses the database refused (read-only, a failing or full disk): stored once it takes them
+    if (storage.heldStatuses() > 0 && storage.storeHeldStatuses() == 0)
+      std::cerr << "herdlab: the database takes writes again: every experiment's status is stored\n";
     if (!storage.uncheckpointed()) continue;
     const bool idle = storage.sinceLastWrite() > std::chrono::seconds(kIdleCheckpointSeconds);
     const bool due = std::chrono::steady_clock::now() - last_checkpoint >= std::chrono::seconds(kBusyCheckpointSeconds);

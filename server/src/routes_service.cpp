@@ -26,6 +26,10 @@ Response Api::metricsText(const Call&) {
   o << "# HELP herdlab_experiments Experiments by status.\n# TYPE herdlab_experiments gauge\n";
   for (const auto& [status, n] : storage_.countByStatus()) o << "herdlab_experiments{status=\"" << status << "\"} " << n << "\n";
   const jobs::Pool::Stats s = pool_.stats();
+  o << "# HELP herdlab_statuses_unstored Experiments whose status the database did not take (read-only, or a failing or "
+       "full disk): held in memory, counted above by that status, and stored once the database takes writes.\n"
+       "# TYPE herdlab_statuses_unstored gauge\nherdlab_statuses_unstored "
+    << storage_.heldStatuses() << "\n";
   o << "# HELP herdlab_trials_done_total Trials finished by this server since it started.\n"
        "# TYPE herdlab_trials_done_total counter\nherdlab_trials_done_total "
     << s.trials_done << "\n";

@@ -7,7 +7,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "fixture.h"
@@ -52,6 +54,89 @@ TEST(Durability, AnEndedExperimentIsInTheDatabaseFileAlone) {
   EXPECT_EQ(server.stop(SIGTERM), 0);
   EXPECT_FALSE(std::filesystem::exists(f.db + "-wal") && std::filesystem::file_size(f.db + "-wal") > 0)
       << "the log is empty after a clean stop";
+}
+
+// The status column of an experiment in the database file itself (its log included).
+std::string storedStatus(const std::string& db, long id) {
+  sqlite3* c = nullptr;
+  std::string value;
+  if (sqlite3_open_v2(db.c_str(), &c, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
+    sqlite3_stmt* st = nullptr;
+    const std::string sql = "SELECT status FROM experiments WHERE id = " + std::to_string(id);
+    if (sqlite3_prepare_v2(c, sql.c_str(), -1, &st, nullptr) == SQLITE_OK && sqlite3_step(st) == SQLITE_ROW)
+      value = reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
+    sqlite3_finalize(st);
+  }
+  sqlite3_close(c);
+  return value;
+}
+
+// A database that turns read-only under a running experiment (tests/server/readonly_vfs.cpp
+// makes every write fail while a file exists, as a file system remounted read-only does):
+// the experiment fails, its status is held and shown as it is, the list and /metrics agree,
+// a change gets 503 saying why, and once writes go through again the status is stored and
+// the experiment resumes from what was committed.
+TEST(Durability, AStatusTheDatabaseRefusesIsHeldShownAndStoredLater) {
+  Fixture f;
+  const std::string flag = makeTempDir() + "/read-only";
+  std::string asan = std::getenv("ASAN_OPTIONS") ? std::getenv("ASAN_OPTIONS") : "";
+  ServerProcess server(f.db, f.web, {}, "127.0.0.1",
+                       {std::string("LD_PRELOAD=") + HERDLAB_TEST_READONLY_VFS, "HERDLAB_TEST_READONLY_FLAG=" + flag,
+                        "ASAN_OPTIONS=" + asan + (asan.empty() ? "" : ":") + "verify_asan_link_order=0"});
+  const unsigned short port = server.port();
+  const long id = submit(port, {{"kind", "evaluation"}, {"name", "on a failing disk"}, {"params", {{"trials", 100000}, {"duration", 30}}}});
+  const std::string self = "/experiments/" + std::to_string(id);
+  json e;
+  ASSERT_TRUE(waitFor([&] {
+    e = body(httpGet(port, self));
+    return e["progress"]["done"].get<long>() > 0;
+  })) << e.dump();
+  { std::ofstream(flag) << "writes fail from now on\n"; }
+
+  // its next commit fails, so it fails; that status cannot be stored either
+  ASSERT_TRUE(waitFor([&] {
+    e = body(httpGet(port, self));
+    return e["status"] == "failed";
+  })) << e.dump();
+  EXPECT_EQ(e["status_stored"], false);
+  EXPECT_NE(e["error"].get<std::string>().find("did not take a write"), std::string::npos) << e["error"];
+  EXPECT_EQ(storedStatus(f.db, id), "running");  // what the file still says
+  // the list (filtered or not) and /metrics say what the experiment says
+  const json list = body(httpGet(port, "/experiments"));
+  ASSERT_EQ(list["experiments"].size(), 1u);
+  EXPECT_EQ(list["experiments"][0]["status"], "failed");
+  EXPECT_EQ(body(httpGet(port, "/experiments?status=running"))["total"], 0);
+  EXPECT_EQ(body(httpGet(port, "/experiments?status=failed"))["total"], 1);
+  EXPECT_EQ(metric(port, "herdlab_experiments{status=\"running\"}"), 0);
+  EXPECT_EQ(metric(port, "herdlab_experiments{status=\"failed\"}"), 1);
+  EXPECT_EQ(metric(port, "herdlab_running_experiments"), 0);
+  EXPECT_EQ(metric(port, "herdlab_statuses_unstored"), 1);
+  // a change is refused, saying why, and nothing is stored
+  const HttpReply refused = httpPostJson(port, "/experiments", small("refused").dump());
+  EXPECT_EQ(refused.status, 503) << refused.body;
+  EXPECT_NE(refused.body.find("read-only"), std::string::npos) << refused.body;
+  EXPECT_FALSE(refused.header("retry-after").empty());
+  const HttpReply no_resume = httpChange(port, "POST", self + "/resume");
+  EXPECT_EQ(no_resume.status, 503) << no_resume.body;
+
+  // writes go through again: the held status is stored within a few seconds (tried every 2 s)
+  std::filesystem::remove(flag);
+  ASSERT_TRUE(waitFor([&] {
+    e = body(httpGet(port, self));
+    return e["status_stored"] == true;
+  })) << e.dump();
+  EXPECT_EQ(e["status"], "failed");
+  EXPECT_EQ(storedStatus(f.db, id), "failed");
+  EXPECT_EQ(metric(port, "herdlab_statuses_unstored"), 0);
+  // and it goes on from what was committed
+  const long committed = e["progress"]["done"].get<long>();
+  EXPECT_GT(committed, 0);
+  const HttpReply resumed = httpChange(port, "POST", self + "/resume");
+  ASSERT_EQ(resumed.status, 202) << resumed.body;
+  EXPECT_EQ(body(resumed)["progress"]["done"], committed);
+  ASSERT_EQ(httpChange(port, "POST", self + "/cancel").status, 202);
+  EXPECT_NE(waitForEnd(port, id).find("\"status\":\"cancelled\""), std::string::npos);
+  EXPECT_EQ(server.stop(SIGTERM), 0) << server.log();
 }
 
 TEST(Durability, BackupCopiesADatabaseInUseIntoOneFile) {

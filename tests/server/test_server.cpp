@@ -174,13 +174,15 @@ std::string rawExchange(unsigned short port, const std::string& bytes) {
 }
 
 ServerProcess::ServerProcess(const std::string& db, const std::string& web, const std::vector<std::string>& extra,
-                             const std::string& host) {
+                             const std::string& host, const std::vector<std::string>& env) {
   int err[2];
   if (pipe(err) != 0) throw std::runtime_error("pipe");
   pid_ = fork();
   if (pid_ == 0) {
     dup2(err[1], 2);
     close(err[0]);
+    std::vector<std::string> vars = env;  // putenv keeps the pointer: these live until execv
+    for (auto& v : vars) putenv(v.data());
     std::vector<std::string> args = {HERDLAB_BIN, "serve", "--host", host, "--port", "0", "--db", db, "--web", web};
     args.insert(args.end(), extra.begin(), extra.end());
     std::vector<char*> argv;

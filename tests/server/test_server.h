@@ -73,9 +73,9 @@ bool waitFor(const std::function<bool()>& condition, std::chrono::milliseconds t
 class ServerProcess {
  public:
   // Starts `herdlab serve --host HOST --port 0 --db DB --web WEB` plus `extra` and waits
-  // for the line that says where it listens.
+  // for the line that says where it listens; `env` ("NAME=value") is added to its environment.
   ServerProcess(const std::string& db, const std::string& web, const std::vector<std::string>& extra = {},
-                const std::string& host = "127.0.0.1");
+                const std::string& host = "127.0.0.1", const std::vector<std::string>& env = {});
   ~ServerProcess();  // SIGKILL if still running
   unsigned short port() const { return port_; }
   // Sends the signal and waits for the exit (at most `seconds`); returns the exit code,

@@ -188,6 +188,7 @@ json experimentToJson(const ExperimentRow& e) {
       {"name", e.name},
       {"kind", e.kind},
       {"status", statusName(e.status)},
+      {"status_stored", e.status_stored},
       {"progress", {{"done", e.trials_done}, {"total", e.trials_total}, {"eta_seconds", eta ? json(*eta) : json(nullptr)}}},
       {"created_at", e.created_at},
       {"started_at", orNull(e.started_at)},

@@ -942,6 +942,12 @@ namespace {
 // What an experiment's error says of an exception: a storage failure is logged here and
 // named only generally (its text holds SQL and paths, which the API must not show).
 std::string failureMessage(const std::exception& e) {
+  if (dynamic_cast<const WriteRefused*>(&e) || dynamic_cast<const DiskFull*>(&e)) {
+    std::cerr << "herdlab: storage error: " << e.what() << "\n";
+    return std::string("the database did not take a write (") +
+           (dynamic_cast<const DiskFull*>(&e) ? "its disk is full" : "it turned read-only, or the disk failed a write") +
+           "): the trials committed before are kept; resume the experiment once the database takes writes again";
+  }
   if (dynamic_cast<const SqliteError*>(&e)) {
     std::cerr << "herdlab: storage error: " << e.what() << "\n";
     return "the database failed while storing results (the log of the process that ran it has the details)";
@@ -975,9 +981,18 @@ void Pool::finishJob(const std::shared_ptr<Job>& job) {
     try {
       retryWhileBusy([&] { storage_.setStatus(job->id(), status, error); });
     } catch (const std::exception& e) {
-      // shutting down, or the database is gone: the next start resumes from what was committed
-      std::cerr << "herdlab: experiment " << job->id() << ": its status was not stored: " << e.what() << "\n";
-      stored = false;
+      if (shutting_down_) {
+        // the next start resumes it from what was committed
+        std::cerr << "herdlab: experiment " << job->id() << ": its status was not stored: " << e.what() << "\n";
+        stored = false;
+      } else {
+        // the database refuses writes (read-only, a failing or full disk): the status is
+        // held, with the claim, shown in place of the stored "running" and stored as soon as
+        // the database takes it (herdlab serve tries every 2 s)
+        std::cerr << "herdlab: experiment " << job->id() << ": its status (" << statusName(status)
+                  << ") was not stored; it is held until the database takes writes again: " << e.what() << "\n";
+        storage_.holdStatus(job->id(), status, error, std::move(job->claim));
+      }
     }
   }
   if (stored) emit(Event{Event::Type::kStatus, job->id(), status, 0, 0, error.empty() ? json(nullptr) : json(error)});

@@ -10,6 +10,7 @@ namespace {
   const int primary = rc & 0xff;
   if (primary == SQLITE_BUSY || primary == SQLITE_LOCKED) throw DatabaseBusy(message);
   if (primary == SQLITE_FULL) throw DiskFull(message);
+  if (primary == SQLITE_READONLY || primary == SQLITE_IOERR) throw WriteRefused(message);
   throw SqliteError(message);
 }
 }  // namespace

@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <cstdio>
 #include <map>
+#include <tuple>
 
 #include "herdlab/jobs/storage/migrations.h"
 
@@ -38,10 +39,11 @@ Controller controllerFrom(const std::string& text) {
   return c;
 }
 
-std::string filterSql(const ExperimentFilter& f) {
+// `status_sql`: the condition on the status (?2)
+std::string filterSql(const ExperimentFilter& f, const std::string& status_sql = "status = ?2") {
   std::string where = " WHERE 1";
   if (f.kind) where += " AND kind = ?1";
-  if (f.status) where += " AND status = ?2";
+  if (f.status) where += " AND " + status_sql;
   if (f.name_contains) where += " AND instr(name, ?3) > 0";
   return where;
 }
@@ -346,7 +348,9 @@ std::optional<ExperimentRow> Storage::experiment(long id) {
   Statement s(lease.db(), (std::string("SELECT ") + kExperimentColumns + " FROM experiments WHERE id = ?1").c_str());
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
-  return readExperiment(s);
+  ExperimentRow row = readExperiment(s);
+  showHeld(row);
+  return row;
 }
 
 const std::vector<std::string>& experimentSortFields() {
@@ -370,8 +374,62 @@ std::vector<ExperimentRow> Storage::experiments(const ExperimentFilter& f) {
   bindFilter(s, f);
   s.bind(4, f.limit).bind(5, f.offset);
   std::vector<ExperimentRow> out;
-  while (s.step()) out.push_back(readExperiment(s, false));
+  while (s.step()) {
+    out.push_back(readExperiment(s, false));
+    showHeld(out.back());
+  }
   return out;
+}
+
+std::string Storage::filterSql(const ExperimentFilter& f) {
+  std::lock_guard<std::mutex> lock(held_mutex_);
+  if (!f.status || held_.empty()) return herdlab::jobs::filterSql(f);
+  // a held status counts, not the stored one it stands in for (ids are numbers: no text
+  // from a request reaches the SQL)
+  std::string held, held_here;
+  for (const auto& [id, h] : held_) {
+    if (!held.empty()) held += ',';
+    held += std::to_string(id);
+    if (statusName(h.status) != *f.status) continue;
+    if (!held_here.empty()) held_here += ',';
+    held_here += std::to_string(id);
+  }
+  return herdlab::jobs::filterSql(f, "((status = ?2 AND id NOT IN (" + held + ")) OR id IN (" + held_here + "))");
+}
+
+void Storage::showHeld(ExperimentRow& row) {
+  std::lock_guard<std::mutex> lock(held_mutex_);
+  const auto it = held_.find(row.id);
+  if (it == held_.end()) return;
+  row.status = it->second.status;
+  row.error = it->second.error;
+  row.status_stored = false;
+}
+
+void Storage::holdStatus(long id, Status status, const std::string& error, ExperimentClaim claim) {
+  std::lock_guard<std::mutex> lock(held_mutex_);
+  held_[id] = HeldStatus{status, error, std::move(claim)};
+}
+
+std::size_t Storage::heldStatuses() {
+  std::lock_guard<std::mutex> lock(held_mutex_);
+  return held_.size();
+}
+
+std::size_t Storage::storeHeldStatuses() {
+  std::vector<std::tuple<long, Status, std::string>> todo;
+  {
+    std::lock_guard<std::mutex> lock(held_mutex_);
+    for (const auto& [id, h] : held_) todo.emplace_back(id, h.status, h.error);
+  }
+  for (const auto& [id, status, error] : todo) {
+    try {
+      setStatus(id, status, error);  // (forgets it, and its claim, once stored)
+    } catch (const std::exception&) {
+      // still refused: tried again at the next call
+    }
+  }
+  return heldStatuses();
 }
 
 long Storage::countExperiments(const ExperimentFilter& f) {
@@ -398,7 +456,10 @@ std::vector<ExperimentRow> Storage::experimentsNamed(const std::string& kind, co
   Statement s(lease.db(), sql.c_str());
   s.bind(1, kind).bind(2, name);
   std::vector<ExperimentRow> out;
-  while (s.step()) out.push_back(readExperiment(s));
+  while (s.step()) {
+    out.push_back(readExperiment(s));
+    showHeld(out.back());
+  }
   return out;
 }
 
@@ -436,6 +497,11 @@ void Storage::setStatus(long id, Status status, const std::string& error) {
     s.run();
     if (isFinal(status)) storeCompletionMedian(id);
   });
+  {
+    // stored: a status held for it is out of date (and its claim, if any, goes with it)
+    std::lock_guard<std::mutex> held_lock(held_mutex_);
+    held_.erase(id);
+  }
   if (status != Status::kRunning) {
     std::lock_guard<std::mutex> lock(mutex_);
     running_.erase(id);
@@ -471,12 +537,15 @@ void Storage::setSummary(long id, const json& summary) {
 }
 
 bool Storage::deleteExperiment(long id) {
-  return write([&] {
+  const bool deleted = write([&] {
     Statement s(*db_, "DELETE FROM experiments WHERE id = ?1");
     s.bind(1, id);
     s.run();
     return db_->changes() > 0;
   });
+  std::lock_guard<std::mutex> lock(held_mutex_);
+  held_.erase(id);
+  return deleted;
 }
 
 std::map<std::string, long> Storage::countByStatus() {
@@ -485,6 +554,15 @@ std::map<std::string, long> Storage::countByStatus() {
   for (const char* n : kStatusNames) out[n] = 0;
   Statement s(lease.db(), "SELECT status, count(*) FROM experiments GROUP BY status");
   while (s.step()) out[s.columnText(0)] = static_cast<long>(s.columnInt(1));
+  // a held status in place of the stored one it stands in for
+  std::lock_guard<std::mutex> held_lock(held_mutex_);
+  for (const auto& [id, h] : held_) {
+    Statement stored(lease.db(), "SELECT status FROM experiments WHERE id = ?1");
+    stored.bind(1, id);
+    if (!stored.step()) continue;
+    --out[stored.columnText(0)];
+    ++out[statusName(h.status)];
+  }
   return out;
 }
 
@@ -881,6 +959,13 @@ ExperimentClaim& ExperimentClaim::operator=(ExperimentClaim&& o) noexcept {
 }
 
 std::optional<ExperimentClaim> Storage::claim(long id) {
+  std::optional<std::pair<Status, std::string>> held;
+  {
+    std::lock_guard<std::mutex> lock(held_mutex_);
+    if (const auto it = held_.find(id); it != held_.end()) held.emplace(it->second.status, it->second.error);
+  }
+  // its held status first (this process holds its claim till then); throws if still refused
+  if (held) setStatus(id, held->first, held->second);
   if (path_ == ":memory:") return ExperimentClaim();
   const std::string lock_path = path_ + "-lock";
   const int fd = open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);

@@ -32,6 +32,14 @@ class DiskFull : public SqliteError {
   using SqliteError::SqliteError;
 };
 
+// The database did not take a write for a reason that may pass (SQLITE_READONLY: its file or
+// folder turned read-only; SQLITE_IOERR: the disk failed a write or a sync): nothing of that
+// transaction was stored, and the same write may succeed later.
+class WriteRefused : public SqliteError {
+ public:
+  using SqliteError::SqliteError;
+};
+
 class Database {
  public:
   // Opens (creating if missing) the database file; ":memory:" for an in-memory one.

@@ -65,6 +65,9 @@ struct ExperimentRow {
   std::optional<double> median_completion_time;
   // an evolution's lowest F of any candidate evaluated so far
   std::optional<double> best_fitness;
+  // false while `status` (and `error`) is one the database did not take (Storage::holdStatus):
+  // the file still says what it said before
+  bool status_stored = true;
 };
 
 struct TrialRow {
@@ -184,6 +187,15 @@ class Storage {
   // Experiments still queued or running (to resume), oldest first.
   std::vector<long> unfinished();
   void setStatus(long id, Status status, const std::string& error = "");
+  // A status the database did not take (it turned read-only, the disk failed a write or is
+  // full): held here with the experiment's claim, and shown by every read of the row
+  // (experiment(), experiments(), countByStatus(); status_stored false) in place of the
+  // stored one, until it is stored: by storeHeldStatuses(), by a claim of it (resume) or
+  // by a later setStatus. Deleting the experiment forgets it.
+  void holdStatus(long id, Status status, const std::string& error, ExperimentClaim claim);
+  // Tries to store every held status; returns how many are still held (throws nothing).
+  std::size_t storeHeldStatuses();
+  std::size_t heldStatuses();
   void setSummary(long id, const nlohmann::json& summary);
   // Removes an experiment and everything it owns. False if there is none.
   bool deleteExperiment(long id);
@@ -230,6 +242,7 @@ class Storage {
 
   // The claim to run experiment `id`; nullopt while another one holds it (another
   // process, or another claim in this one). Always granted for an in-memory database.
+  // A held status of it (holdStatus) is stored first: throws what that write throws.
   std::optional<ExperimentClaim> claim(long id);
 
   // The estimated and actual wall seconds of the last `last` finished experiments that
@@ -293,6 +306,16 @@ class Storage {
     std::unique_lock<std::mutex> writer_lock_;
   };
   ReadLease readLease();
+
+  struct HeldStatus {
+    Status status = Status::kFailed;
+    std::string error;
+    ExperimentClaim claim;
+  };
+  std::mutex held_mutex_;  // guards held_ (taken alone, never around a write)
+  std::map<long, HeldStatus> held_;
+  void showHeld(ExperimentRow& row);  // a held status in place of the stored one
+  std::string filterSql(const ExperimentFilter& f);  // WHERE ..., with held statuses in place
 
   void migrate();
   long busyTimeoutMs() const;  // SQLite's own wait per statement (at most busy_wait)
