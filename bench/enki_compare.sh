@@ -2,7 +2,7 @@
 # herdlab against an independent implementation of its model on Enki, the published study's
 # simulator (bench/enki/herdlab_enki.cpp): the same cells, trials and seed in both, compared
 # in distribution (the two never agree bit for bit).
-#   bash bench/enki_compare.sh [-t TRIALS] [-d DURATION] [-m "MU ..."] [-s SEED] [-j THREADS] [CELL ...]
+#   bash bench/enki_compare.sh [-t TRIALS] [-d DURATION] [-m "MU ..."] [-s SEED] [-j THREADS] [-c DIR] [CELL ...]
 # CELL is CONTROLLER:M:NA+NP, e.g. A+P:3:0+10 (a controller name or 8 comma-separated values).
 # By default the nine cells {A, P, A+P} x {10 + 0, 5 + 5, 0 + 10} at m = 3, and m = 5 with
 # 0 + 50 and m = 10 with 0 + 30 for each controller; each at every passive friction MU
@@ -15,20 +15,24 @@
 # over trials x elements, on stdout; a cell agrees when the two means differ by at most
 # 0.05 or their intervals overlap. Exits 1 if a cell does not agree. Each side's median
 # completion time follows (a trial that never completed counts as later than any, so
-# "never" when fewer than half completed, as herdlab's own tables say it). With the defaults
+# "never" when fewer than half completed, as herdlab's own tables say it). -c DIR keeps Enki's
+# per-trial outcomes in DIR, named by cell, friction, trials, duration, seed and a checksum of
+# herdlab_enki, and reads them from there the next time: Enki's side does not change with
+# herdlab, and it is the slow one. With the defaults
 # 45 cells, about 12 min on 2 cores (15 cells x 10 trials at one mu took 3.6 min with -j 1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 me=enki_compare.sh
-trials=20 duration=1500 mus="2.5 10 25" seed=1 threads=2
+trials=20 duration=1500 mus="2.5 10 25" seed=1 threads=2 cache=""
 usage() { sed -n '5,5p' "$0" | sed 's/^#  *//' >&2; exit 2; }
-while getopts "t:d:m:s:j:h" opt; do
+while getopts "t:d:m:s:j:c:h" opt; do
   case $opt in
     t) trials=$OPTARG ;;
     d) duration=$OPTARG ;;
     m) mus=$OPTARG ;;
     s) seed=$OPTARG ;;
     j) threads=$OPTARG ;;
+    c) cache=$OPTARG ;;
     *) usage ;;
   esac
 done
@@ -77,9 +81,20 @@ for cell in "${cells[@]}"; do
       --trials "$trials" --seed "$seed" --threads "$threads" --world "{\"passive\": {\"mu\": $mu}}" \
       >"$work/herdlab.json" 2>"$work/herdlab.err" || { cat "$work/herdlab.err" >&2; exit 1; }
     t1=$(now)
-    "$enki" --controller "$c" --shepherds "$m" --active "$na" --passive "$np" --duration "$duration" \
-      --trials "$trials" --seed "$seed" --threads "$threads" --mu "$mu" \
-      >"$work/enki.csv" 2>"$work/enki.err" || { cat "$work/enki.err" >&2; exit 1; }
+    kept=""
+    if [ -n "$cache" ]; then
+      mkdir -p "$cache"
+      [ -n "${enki_sum:-}" ] || enki_sum=$(cksum <"$enki" | cut -d' ' -f1)
+      kept="$cache/${c//+/p}-m$m-$na+$np-mu$mu-t$trials-d$duration-s$seed-$enki_sum.csv"
+    fi
+    if [ -n "$kept" ] && [ -s "$kept" ]; then
+      cp "$kept" "$work/enki.csv"
+    else
+      "$enki" --controller "$c" --shepherds "$m" --active "$na" --passive "$np" --duration "$duration" \
+        --trials "$trials" --seed "$seed" --threads "$threads" --mu "$mu" \
+        >"$work/enki.csv" 2>"$work/enki.err" || { cat "$work/enki.err" >&2; exit 1; }
+      [ -z "$kept" ] || cp "$work/enki.csv" "$kept"
+    fi
     t2=$(now)
     h_total=$(awk -v s="$h_total" -v a="$t0" -v b="$t1" 'BEGIN {print s + (b - a) / 1e9}')
     e_total=$(awk -v s="$e_total" -v a="$t1" -v b="$t2" 'BEGIN {print s + (b - a) / 1e9}')

@@ -328,8 +328,9 @@ void World::refreshCandidates(double fastest) {
   const double bound = kCandidateHeadroom * fastest;
   const double period = config_.stepsPerControl() * c.physics_dt_s;
   const double reach = engageGap(bound, c.physics_dt_s) + kReleaseCm + 2.0 * bound * period + 1.0;
-  const double pair = 2.0 * c.body.radius_cm + reach;
-  const double goal = c.goal.radius_cm + c.body.radius_cm + reach;
+  // (without free flight, every pair: to check that the ones found hold every contact)
+  const double pair = c.solver.free_flight ? 2.0 * c.body.radius_cm + reach : HUGE_VAL;
+  const double goal = c.solver.free_flight ? c.goal.radius_cm + c.body.radius_cm + reach : HUGE_VAL;
   candidates_.clear();
   goal_candidates_.clear();
   // sweep along x: only bodies closer than `pair` in x can be closer than it at all
@@ -344,6 +345,13 @@ void World::refreshCandidates(double fastest) {
       const double dx = a.x - state_[j].x, dy = a.y - state_[j].y;
       if (dx * dx + dy * dy < pair * pair) candidates_.emplace_back(i, j);
     }
+  }
+  if (c.contacts == ContactSolver::kEnki) {
+    // Enki's order of the pairs: by the first body made, then the second
+    candidates_in_order_.clear();
+    for (auto [i, j] : candidates_) candidates_in_order_.emplace_back(std::min(i, j), std::max(i, j));
+    std::sort(candidates_in_order_.begin(), candidates_in_order_.end());
+    std::sort(goal_candidates_.begin(), goal_candidates_.end());
   }
   candidate_speed_bound_ = bound;
   steps_since_candidates_ = 0;
@@ -395,16 +403,20 @@ void World::release(int body) {
   --engaged_count_;
 }
 
-void World::updateEngagement() {
-  const WorldConfig& c = config_;
+void World::updateCandidates() {
   const double fastest = fastestSpeed();
   // a new control period, a jump, or a body faster than the candidates were found for
-  if (candidates_jumped_ || steps_since_candidates_ < 0 || steps_since_candidates_ >= c.stepsPerControl() ||
+  if (candidates_jumped_ || steps_since_candidates_ < 0 || steps_since_candidates_ >= config_.stepsPerControl() ||
       fastest > candidate_speed_bound_) {
     if (!candidates_jumped_ && steps_since_candidates_ > 0 && fastest > candidate_speed_bound_) ++speed_rebuilds_;
     refreshCandidates(fastest);
   }
   ++steps_since_candidates_;
+}
+
+void World::updateEngagement() {
+  const WorldConfig& c = config_;
+  const double fastest = fastestSpeed();
   const double gap = engageGap(fastest, c.physics_dt_s);
   const double touch = 2.0 * c.body.radius_cm;
   const double in_pair = touch + gap, out_pair = in_pair + kReleaseCm;
@@ -439,20 +451,26 @@ void World::updateEngagement() {
 
 // One physics step, in Enki's order (docs/model.md §10): the robots' speeds are set from
 // their wheels and the ground slows the passive elements; every body moves with the speed
-// it has; Box2D, given the moved positions, finds the contacts and resolves their
-// collision impulses on the speeds (its own position update is not used); then bodies
-// that overlap are moved apart by their mass ratio, and out of the goal object.
+// it has; then the contacts are resolved on the moved positions. kEnki: pair after pair,
+// each moved apart and given its impulse at once, then the goal object. kBox2d: Box2D,
+// given the moved positions, finds the contacts and resolves their collision impulses on
+// the speeds (its own position update is not used); then bodies that overlap are moved
+// apart by their mass ratio, and out of the goal object.
 void World::physicsStep() {
   const WorldConfig& c = config_;
   const double dt = c.physics_dt_s;
-  updateEngagement();
+  updateCandidates();
+  const bool box2d = c.contacts == ContactSolver::kBox2d;
+  if (box2d) updateEngagement();
   const int n = bodyCount();
   body_steps_ += n;
   engaged_body_steps_ += engaged_count_;
   setRobotVelocities();
   applyPassiveFriction(dt);
   moveBodies(dt);
-  if (engaged_count_ > 0) {
+  if (!box2d) {
+    resolveContactsAsEnki();
+  } else if (engaged_count_ > 0) {
     for (int i = 0; i < n; ++i) {
       const BodyState& s = state_[i];
       if (!s.engaged) continue;
@@ -545,43 +563,97 @@ void World::takeCollisionSpeeds() {
   }
 }
 
+namespace {
+// Enki's deinterlace of two mobile bodies: if they overlap, moved apart along the line of
+// their centres, half the overlap each (equal masses), and true with the unit normal from
+// b to a; false if they do not overlap.
+template <class Body>
+bool moveApart(Body& a, Body& b, double touch, double& nx, double& ny) {
+  const double dx = a.x - b.x, dy = a.y - b.y;
+  const double d2 = dx * dx + dy * dy;
+  if (d2 >= touch * touch || d2 <= 0) return false;
+  const double d = std::sqrt(d2);
+  const double half = 0.5 * (touch - d) / d;
+  a.x += half * dx;
+  a.y += half * dy;
+  b.x -= half * dx;
+  b.y -= half * dy;
+  nx = dx / d;
+  ny = dy / d;
+  return true;
+}
+
+// A body that overlaps the goal object is moved out of it along the line of their centres
+// (`out`: the two radii); true with the outward unit normal, false if it does not overlap.
+template <class Body>
+bool moveOutOfGoal(Body& a, const GoalConfig& goal, double out, double& nx, double& ny) {
+  const double dx = a.x - goal.x_cm, dy = a.y - goal.y_cm;
+  const double d2 = dx * dx + dy * dy;
+  if (d2 >= out * out || d2 <= 0) return false;
+  const double d = std::sqrt(d2);
+  a.x = goal.x_cm + dx * out / d;
+  a.y = goal.y_cm + dy * out / d;
+  nx = dx / d;
+  ny = dy / d;
+  return true;
+}
+}  // namespace
+
+void World::resolveContactsAsEnki() {
+  // Enki's PhysicalObject::collideWithObject for circles without friction: the contact is
+  // on the line of centres, so no torque. Equal masses (body.mass): each body takes half
+  // the overlap and half the impulse. A robot's speed is set from its wheels again before
+  // the next step, but within this pass its kick counts for the pairs after it, as in Enki.
+  const WorldConfig& c = config_;
+  const double touch = 2.0 * c.body.radius_cm;
+  const double bounce = 1.0 + c.restitution.mobile;
+  const double out = c.goal.radius_cm + c.body.radius_cm;
+  const double goal_bounce = 1.0 + c.restitution.goal;
+  double nx = 0, ny = 0;
+  // Enki's order: the goal object first (it was made first), then the pairs in the order
+  // the bodies were made (shepherds, active, passive), (i, j) for i < j
+  for (int i : goal_candidates_) {
+    BodyState& a = state_[i];
+    if (!moveOutOfGoal(a, c.goal, out, nx, ny)) continue;
+    // the goal object does not move (Enki: mass -1): the body alone bounces, if it approaches
+    const double vn = a.vx * nx + a.vy * ny;
+    if (vn < 0) {
+      a.vx -= goal_bounce * vn * nx;
+      a.vy -= goal_bounce * vn * ny;
+    }
+  }
+  for (const auto& [i, j] : candidates_in_order_) {
+    BodyState& a = state_[i];
+    BodyState& b = state_[j];
+    if (!moveApart(a, b, touch, nx, ny)) continue;
+    // v_ab . n < 0 when they approach; the impulse is applied either way (Enki)
+    const double kick = -0.5 * bounce * ((a.vx - b.vx) * nx + (a.vy - b.vy) * ny);
+    a.vx += kick * nx;
+    a.vy += kick * ny;
+    b.vx -= kick * nx;
+    b.vy -= kick * ny;
+  }
+}
+
 void World::deinterlace() {
   // Enki's deinterlace: two mobile bodies that overlap are moved apart along the line of
   // their centres by their mass ratio (equal masses: half the overlap each), one pair after
   // the other; then a body that overlaps the goal object is moved out of it
   const WorldConfig& c = config_;
   const double touch = 2.0 * c.body.radius_cm;
-  const double touch2 = touch * touch;
   // (a body it moves is woken: Box2D does not look again at contacts between sleeping bodies)
   auto wake = [&](int i) {
     if (state_[i].engaged) bodies_[i]->SetAwake(true);
   };
+  double nx = 0, ny = 0;
   for (const auto& [i, j] : candidates_) {
-    BodyState& a = state_[i];
-    BodyState& b = state_[j];
-    const double dx = a.x - b.x, dy = a.y - b.y;
-    const double d2 = dx * dx + dy * dy;
-    if (d2 >= touch2 || d2 <= 0) continue;
-    const double d = std::sqrt(d2);
-    const double half = 0.5 * (touch - d) / d;
-    a.x += half * dx;
-    a.y += half * dy;
-    b.x -= half * dx;
-    b.y -= half * dy;
+    if (!moveApart(state_[i], state_[j], touch, nx, ny)) continue;
     wake(i);
     wake(j);
   }
   const double out = c.goal.radius_cm + c.body.radius_cm;
-  for (int i : goal_candidates_) {
-    BodyState& a = state_[i];
-    const double dx = a.x - c.goal.x_cm, dy = a.y - c.goal.y_cm;
-    const double d2 = dx * dx + dy * dy;
-    if (d2 >= out * out || d2 <= 0) continue;
-    const double d = std::sqrt(d2);
-    a.x = c.goal.x_cm + dx * out / d;
-    a.y = c.goal.y_cm + dy * out / d;
-    wake(i);
-  }
+  for (int i : goal_candidates_)
+    if (moveOutOfGoal(state_[i], c.goal, out, nx, ny)) wake(i);
 }
 
 }  // namespace herdlab

@@ -323,8 +323,10 @@ TEST(Pool, SynchronousTrialsRunOnTheWorkersAndStopWhenAbandoned) {
   ASSERT_TRUE(results);
   EXPECT_EQ(summarize(req, *results).summary, simulate(req, 1).summary);
 
-  // 2 x 1 h of simulated time would take minutes; abandoned after 0.2 s it returns at once
-  SimulateRequest long_req = parseSimulateRequest({{"trials", 2}, {"duration", 3600}});
+  // 10 x 1 h of a crowd (20 shepherds, 100 elements) would take minutes; abandoned after
+  // 0.2 s it returns at once
+  SimulateRequest long_req = parseSimulateRequest(
+      {{"trials", 10}, {"duration", 3600}, {"shepherds", 20}, {"active", 50}, {"passive", 50}});
   const auto t0 = std::chrono::steady_clock::now();
   const auto gone = pool.runTrials(long_req.world, trialSetups(long_req),
                                    [&] { return std::chrono::steady_clock::now() - t0 > std::chrono::milliseconds(200); });

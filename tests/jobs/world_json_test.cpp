@@ -64,6 +64,34 @@ TEST(WorldJson, AWorldWithoutNewerFieldsKeepsTheirOldMeaning) {
   EXPECT_EQ(w.active.wheel_noise_std_cm_s, 1.0);
 }
 
+// `contacts` names what resolves a step's contacts (docs/model.md §10): enki by default,
+// box2d one override away; a sweep can vary it; a bad name is a problem at its pointer.
+TEST(WorldJson, ContactsAreEnkisByDefaultAndBox2dsOneOverrideAway) {
+  EXPECT_EQ(worldToJson(WorldConfig{})["contacts"], "enki");
+  WorldConfig w;
+  Problems ps;
+  applyWorldJson(json{{"contacts", "box2d"}}, w, "/world", ps);
+  EXPECT_TRUE(ps.empty());
+  EXPECT_EQ(w.contacts, ContactSolver::kBox2d);
+  applyWorldJson(json{{"contacts", "bullet"}}, w, "/world", ps);
+  EXPECT_TRUE(hasPointer(ps, "/world/contacts"));
+  WorldConfig v;
+  EXPECT_TRUE(setWorldValue(v, "contacts", "box2d"));
+  EXPECT_EQ(v.contacts, ContactSolver::kBox2d);
+  EXPECT_FALSE(setWorldValue(v, "contacts", 1.0));
+  // the two simulate different trials from the same seed
+  TrialSetup setup;
+  setup.shepherds = 5;
+  setup.active = 0;
+  setup.passive = 20;
+  setup.duration_s = 120;
+  setup.seed = 7;
+  setup.controller = *findPreset("A+P");
+  WorldConfig enki, box2d;
+  box2d.contacts = ContactSolver::kBox2d;
+  EXPECT_NE(runTrial(enki, setup).metrics.fitness, runTrial(box2d, setup).metrics.fitness);
+}
+
 // What MPI ranks receive: each cell's world as JSON. Every cell of every quick preset
 // (noise levels, speeds, counts, the sweep's parameters) must simulate the same after the
 // round trip, so that no field the trial reads is left out of the JSON.

@@ -235,8 +235,10 @@ double enkiPushSpeed(double v, double mu, double dt, double e, double seconds) {
 // collision, the element's friction acted inside Box2D's contact solve and stalled the
 // robot: 4.1 cm/s at mu 100.
 TEST(Passive, PushedAtEnkisSpeedAtAnyFriction) {
+  for (const ContactSolver contacts : {ContactSolver::kEnki, ContactSolver::kBox2d})
   for (const double mu : {0.0, 2.5, 10.0, 25.0, 50.0, 100.0}) {
     WorldConfig cfg = quietWorld();
+    cfg.contacts = contacts;
     cfg.passive.mu = mu;
     World w(cfg, 1, 0, 1, 2);
     w.setPose(0, {0, 0, 0});
@@ -261,8 +263,10 @@ TEST(Passive, PushedAtEnkisSpeedAtAnyFriction) {
 // what the ground takes from the element in a step) still displaces it, at half its speed,
 // as in Enki; friction never stalls a push.
 TEST(Passive, ACreepingRobotDisplacesARestingElementAtHalfItsSpeed) {
+  for (const ContactSolver contacts : {ContactSolver::kEnki, ContactSolver::kBox2d})
   for (const double mu : {2.5, 100.0}) {
     WorldConfig cfg = quietWorld();
+    cfg.contacts = contacts;
     cfg.passive.mu = mu;
     World w(cfg, 1, 0, 1, 2);
     w.setPose(0, {0, 0, 0});
@@ -271,6 +275,54 @@ TEST(Passive, ACreepingRobotDisplacesARestingElementAtHalfItsSpeed) {
     run(w, uniform(v / cfg.max_wheel_speed_cm_s, v / cfg.max_wheel_speed_cm_s), 10);
     EXPECT_NEAR(w.pose(1).x - 7.4, 0.5 * v * 10, 0.05 * 0.5 * v * 10) << "mu " << mu;
   }
+}
+
+// Enki's impulse acts on every pair that overlaps, whether the two approach or not: two
+// overlapping elements that move apart at 5 cm/s each are moved apart and then turned
+// towards each other, -(1 + e)(v_ab . n) / 2 each (e = 0.81): 5 - 9.05 = -4.05 cm/s.
+// Box2D's contacts leave separating bodies as they are.
+TEST(Contacts, EnkisImpulsePullsTogetherTwoThatOverlapAndSeparate) {
+  for (const ContactSolver contacts : {ContactSolver::kEnki, ContactSolver::kBox2d}) {
+    WorldConfig cfg = quietWorld();
+    cfg.contacts = contacts;
+    cfg.passive.mu = 0;
+    cfg.passive.viscous_per_s = 0;
+    World w(cfg, 0, 0, 2, 2);
+    w.setPose(0, {0, 0, 0});
+    w.setPose(1, {7.2, 0, 0});  // 0.2 cm of overlap
+    w.setVelocity(0, -5, 0);
+    w.setVelocity(1, 5, 0);
+    w.physicsStep();
+    EXPECT_NEAR(w.pose(1).x - w.pose(0).x, 7.4, 1e-6);  // apart, in both
+    if (contacts == ContactSolver::kEnki) {
+      EXPECT_NEAR(w.velocity(0).x, -5 + 0.5 * 1.81 * 10, 1e-9);
+      EXPECT_NEAR(w.velocity(1).x, 5 - 0.5 * 1.81 * 10, 1e-9);
+    } else {
+      EXPECT_NEAR(w.velocity(0).x, -5, 1e-4);
+      EXPECT_NEAR(w.velocity(1).x, 5, 1e-4);
+    }
+  }
+}
+
+// Enki resolves the pairs in the order the bodies were made (the goal object, shepherds,
+// active, passive elements), not by where they are: a robot pushing a row of two elements
+// to the right and its mirror image pushing them to the left move them the same way.
+// (Taken in order along x, the push would reach the far element a step later one way.)
+TEST(Contacts, PairsAreTakenInTheOrderTheBodiesWereMadeNotByPlace) {
+  WorldConfig cfg = quietWorld();
+  World right(cfg, 1, 0, 2, 2), left(cfg, 1, 0, 2, 2);
+  right.setPose(0, {0, 0, 0});
+  right.setPose(1, {7.5, 0, 0});
+  right.setPose(2, {14.95, 0, 0});
+  left.setPose(0, {0, 0, M_PI});
+  left.setPose(1, {-7.5, 0, 0});
+  left.setPose(2, {-14.95, 0, 0});
+  for (int k = 0; k < 30; ++k) {
+    run(right, uniform(1, 1), 0.1);
+    run(left, uniform(1, 1), 0.1);
+    for (int i = 0; i < 3; ++i) ASSERT_NEAR(right.pose(i).x, -left.pose(i).x, 1e-9) << "body " << i << ", tick " << k;
+  }
+  EXPECT_GT(right.pose(2).x, 14.95 + 5);  // the far element was pushed along
 }
 
 TEST(Passive, ReleasedAt10cmPerSecondStopsAfter041s) {

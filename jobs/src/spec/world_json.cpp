@@ -22,6 +22,11 @@ const std::vector<std::string>& choiceNames(const WalkOrder*) {
   return names;
 }
 
+const std::vector<std::string>& choiceNames(const ContactSolver*) {
+  static const std::vector<std::string> names = {"enki", "box2d"};
+  return names;
+}
+
 std::string quotedList(const std::vector<std::string>& names) {
   std::string out;
   for (std::size_t i = 0; i < names.size(); ++i)
@@ -75,6 +80,7 @@ void visitWorld(WorldConfig& w, V& v) {
     v.num("mobile", w.restitution.mobile);
     v.num("goal", w.restitution.goal);
   });
+  v.choice("contacts", w.contacts);
   v.group("init_region", [&] {
     v.choice("shape", w.init_region.shape);
     v.num("side", w.init_region.side_cm);

@@ -83,6 +83,19 @@ struct RestitutionConfig {
 
 enum class RegionShape { kSquare, kDisk };
 
+// docs/model.md §10: what resolves the contacts of a physics step, once every body has moved.
+enum class ContactSolver {
+  // herdlab, in Enki's way: one pass over the pairs that overlap, each pair moved apart
+  // by half its overlap and then given the collision impulse -(1 + e)(v_ab . n) / (1/m_a +
+  // 1/m_b), whether the two approach or not; then the bodies that overlap the goal object,
+  // moved out of it and bounced (e = restitution.goal) if they approach it
+  kEnki,
+  // Box2D's contact solver (one velocity iteration), then the same moving apart: what
+  // herdlab did from contacts in Enki's order (7599f8c) to 4ac8b3b; crowds of shepherds
+  // complete sooner than in Enki (docs/model.md §10)
+  kBox2d,
+};
+
 // docs/model.md §4: where bodies start.
 struct InitRegionConfig {
   RegionShape shape = RegionShape::kSquare;
@@ -104,8 +117,9 @@ struct SolverConfig {
   // because Box2D lets bodies sleep only after it
   int position_iterations = 3;
   bool allow_sleeping = true;  // sleeping leaves results unchanged (bodies at rest)
-  // bodies that cannot touch anything within a step move outside Box2D (World); false
-  // keeps every body in Box2D at every step, to check that this changes nothing
+  // bodies that cannot touch anything within a step move outside Box2D (World), and only
+  // the pairs that can touch within a control period are looked at; false keeps every
+  // body in Box2D at every step and looks at every pair, to check that this changes nothing
   bool free_flight = true;
 };
 
@@ -125,6 +139,7 @@ struct WorldConfig {
   PassiveConfig passive{};
   RestitutionConfig restitution{};
   InitRegionConfig init_region{};
+  ContactSolver contacts = ContactSolver::kEnki;  // world field `contacts`: "enki" or "box2d"
   SolverConfig solver{};
 
   // Physics steps per control step (control_dt / physics_dt, an integer when valid).

@@ -98,8 +98,11 @@ class World {
   void refreshDisks() const;
   void setWheels(int body, double wl, double wr);
   b2Body* createBody();
-  // Which bodies Box2D must hold for the next step (and the candidates for it, once per
-  // control period); moves bodies in and out of Box2D.
+  // The pairs that can touch within the control period (found at its first step, and
+  // again when a body outruns the speed they were found for).
+  void updateCandidates();
+  // Which bodies Box2D must hold for the next step (ContactSolver::kBox2d); moves bodies
+  // in and out of Box2D.
   void updateEngagement();
   // the pieces of physicsStep, in order (Box2D steps after moveBodies)
   void setRobotVelocities();
@@ -107,6 +110,8 @@ class World {
   void moveBodies(double dt);
   void takeCollisionSpeeds();
   void deinterlace();
+  // ContactSolver::kEnki: every overlapping pair, then the goal object (see config.h)
+  void resolveContactsAsEnki();
   void refreshCandidates(double fastest);
   void engage(int body);
   // order_: the bodies sorted by x; shepherd_order_ and element_order_ the same split by
@@ -130,6 +135,7 @@ class World {
   // and bodies that may reach the goal; rebuilt every control period
   std::vector<std::pair<int, int>> candidates_;
   std::vector<int> goal_candidates_;
+  std::vector<std::pair<int, int>> candidates_in_order_;  // candidates_ in Enki's order (kEnki)
   int steps_since_candidates_ = -1;  // -1: rebuild before the next step
   bool candidates_jumped_ = true;    // a pose or speed was set: rebuild, and do not
                                      // count pairs that jumped into reach as missed
