@@ -26,7 +26,10 @@ using Clock = std::chrono::steady_clock;
 struct HttpServer::Connection {
   int fd = -1;          // closed by its own thread as it ends, under mutex_
   std::thread thread;   // set under mutex_ before the thread can end
-  bool idle = true;     // waiting for a request, nothing of one received yet
+  // waiting for its next request after an answer, nothing of it received yet: may be
+  // closed to make room (a connection that has not had its first answer never is: its
+  // client may be about to send, and is answered 503 rather than closed unanswered)
+  bool idle = false;
   Clock::time_point idle_since = Clock::now();
   bool evicted = false;  // closed to make room for a new connection
   bool done = false;     // its thread has ended (join it)
@@ -300,7 +303,7 @@ std::optional<RequestReader::Result> HttpServer::receive(Connection& c, RequestR
   auto request_deadline = Clock::now() + std::chrono::milliseconds(options_.request_timeout_ms);
   while (in.kind == RequestReader::Result::Kind::kNeedMore) {
     const bool started = reader.pending();
-    setIdle(c, !started);
+    setIdle(c, !started && !first);
     pollfd p[2] = {{fd, POLLIN, 0}, {stop_pipe_[0], POLLIN, 0}};
     const int pr = ::poll(p, 2, msLeft(started ? request_deadline : idle_deadline));
     if (stopping_) return std::nullopt;

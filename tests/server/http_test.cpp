@@ -233,6 +233,35 @@ TEST(Http, AtTheConnectionLimitTheOldestIdleConnectionMakesRoom) {
   EXPECT_TRUE(waitFor([&] { return httpGet(port, "/health").status == 200; }));
 }
 
+// With as many clients connected as the limit, none of which has sent anything yet, a
+// newcomer is answered 503 with Retry-After, and none of the silent ones is closed
+// unanswered: each still gets its answer when it sends (244 of 500 were closed with no
+// answer at all when fresh connections counted as idle).
+TEST(Http, AtTheConnectionLimitFreshConnectionsAreKeptAndANewcomerGets503) {
+  Fixture f;
+  ServerProcess server(f.db, f.web, {"--max-connections", "4"});
+  const unsigned short port = server.port();
+  std::vector<std::unique_ptr<RawConnection>> silent;
+  for (int i = 0; i < 4; ++i) silent.push_back(std::make_unique<RawConnection>(port));
+  // the server has taken all four up once a fifth is refused (the accept loop is in order)
+  std::string reply;
+  ASSERT_TRUE(waitFor([&] {
+    RawConnection extra(port);
+    extra.send("GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+    reply = extra.readToClose();
+    return reply.rfind("HTTP/1.1 503", 0) == 0;
+  }, std::chrono::seconds(10))) << reply;
+  const std::optional<ParsedReply> parsed = parseReply(reply);
+  ASSERT_TRUE(parsed) << reply;
+  EXPECT_EQ(parsed->reply.header("retry-after"), "1");
+  for (auto& c : silent) {
+    c->send("GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+    const std::optional<ParsedReply> answer = parseReply(c->readUntil([](const std::string& s) { return parseReply(s).has_value(); }));
+    ASSERT_TRUE(answer) << c->received();
+    EXPECT_EQ(answer->reply.status, 200);
+  }
+}
+
 // Hole 9: SIGTERM cut open event streams without an `end` event or the last chunk
 // (curl: "transfer closed with outstanding read data").
 TEST(Http, SigtermEndsEventStreamsWithEndAndTheLastChunk) {
