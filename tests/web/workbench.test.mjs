@@ -616,10 +616,11 @@ test('with a token the dashboard asks for it once, keeps it in the tab, and says
       assert.equal(await page.evaluate(() => sessionStorage.getItem('herdlab-token')), token);
       assert.equal(await page.evaluate(() => localStorage.length), 0);
       assert.ok(!page.url().includes(token));
-      // kept: the next change goes through without asking (the list drawn again shows the
-      // cancelled one with its Delete)
-      await page.reload();
-      await page.waitForSelector(`tr[data-id="${id}"] button:has-text("Delete")`);
+      // kept: the next change goes through without asking. The list was drawn again at
+      // once, while the cancel was under way; its row's Cancel turns into Delete when the
+      // experiment's status event says it has ended, without a reload
+      await page.waitForSelector(`tr[data-id="${id}"][data-status="cancelled"] button:has-text("Delete")`);
+      assert.equal(await row(id).getByRole('button', { name: 'Cancel' }).count(), 0);
       await row(id).getByRole('button', { name: 'Delete' }).click();
       await until(async () => (await fetch(`${guarded.base}/experiments/${id}`)).status === 404, 'the delete');
       assert.equal(await page.locator('#token-dialog').count(), 0);

@@ -48,8 +48,12 @@ async function experimentsView() {
     const duration = el('td', { 'data-label': 'Duration', class: 'duration' }, fmtDuration(runSeconds(e)));
     const actions = el('td', { class: 'actions', 'data-label': 'Actions' },
       el('a', { href: `/experiments/${e.id}/trials.csv`, download: '', class: 'csv' }, 'trials.csv'));
+    const deleteButton = () => el('button', { type: 'button', onclick: () => { if (confirm(`Delete experiment ${e.id}?`)) del(`/experiments/${e.id}`).then(route, reportProblem); } }, 'Delete');
+    const pick = el('input', { type: 'checkbox', class: 'pick', value: e.id, 'data-kind': e.kind, 'data-status': e.status, 'aria-label': `select ${e.name}` });
+    const row = el('tr', { 'data-id': e.id, 'data-status': e.status });
     if (e.status === 'queued' || e.status === 'running') {
-      actions.append(el('button', { type: 'button', onclick: () => postJson(`/experiments/${e.id}/cancel`, {}).then(route, reportProblem) }, 'Cancel'));
+      const cancel = el('button', { type: 'button', onclick: () => postJson(`/experiments/${e.id}/cancel`, {}).then(route, reportProblem) }, 'Cancel');
+      actions.append(cancel);
       if (e.started_at) running.push([e, duration]);
       live.push(() => {
         const source = new EventSource(`/experiments/${e.id}/events`);
@@ -63,16 +67,23 @@ async function experimentsView() {
           status.textContent = d.status;
           status.className = `status-${d.status}`;
           if (d.status === 'running' && !e.started_at) { e.started_at = new Date().toISOString(); running.push([e, duration]); }
-          if (['done', 'failed', 'cancelled'].includes(d.status)) { e.finished_at = e.finished_at || new Date().toISOString(); eta.textContent = ''; }
+          row.dataset.status = d.status;
+          pick.dataset.status = d.status;
+          if (['done', 'failed', 'cancelled'].includes(d.status)) {
+            e.finished_at = e.finished_at || new Date().toISOString();
+            eta.textContent = '';
+            // it has ended: what it offers now is Delete, as the list drawn anew would
+            if (cancel.isConnected) cancel.replaceWith(deleteButton());
+          }
         });
         source.addEventListener('end', () => source.close());
         onLeave(() => source.close());
       });
     } else {
-      actions.append(el('button', { type: 'button', onclick: () => { if (confirm(`Delete experiment ${e.id}?`)) del(`/experiments/${e.id}`).then(route, reportProblem); } }, 'Delete'));
+      actions.append(deleteButton());
     }
-    body.append(el('tr', { 'data-id': e.id, 'data-status': e.status },
-      el('td', { class: 'name', 'data-label': 'Name' }, el('input', { type: 'checkbox', class: 'pick', value: e.id, 'data-kind': e.kind, 'data-status': e.status, 'aria-label': `select ${e.name}` }), ' ',
+    row.append(
+      el('td', { class: 'name', 'data-label': 'Name' }, pick, ' ',
         el('a', { href: `#/experiment?id=${e.id}` }, e.name)),
       el('td', { 'data-label': 'Kind' }, e.kind), el('td', { 'data-label': 'Key parameters', class: 'key-params' }, e.key_params_text || '—'), status,
       el('td', { 'data-label': 'Progress' }, bar, count, eta), el('td', { 'data-label': 'Created' }, new Date(e.created_at).toLocaleString()), duration,
@@ -82,7 +93,8 @@ async function experimentsView() {
       el('td', { 'data-label': 'Median completion', class: 'median' }, e.median_completion_time != null ? fmtDuration(e.median_completion_time)
         : e.trials_stored && ['done', 'failed', 'cancelled'].includes(e.status) ? 'never' : '—'),
       el('td', { 'data-label': 'Best F', class: 'best-f' }, e.best_fitness == null ? '—' : e.best_fitness.toPrecision(4)),
-      actions));
+      actions);
+    body.append(row);
   }
   // the running ones' durations go on
   const tick = setInterval(() => { for (const [e, cell] of running) cell.textContent = fmtDuration(runSeconds(e)); }, 1000);
