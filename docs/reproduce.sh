@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Runs the seven quick presets with `herdlab run`, one after another, into one database,
 # and records each run's wall time. docs/reproduction.md is made from its output:
-#   bash docs/reproduce.sh [OUT_DIR]      (default build/reproduction; about 6 min here)
+#   bash docs/reproduce.sh [OUT_DIR]      (default build/reproduction; about 1 min here)
 # then `node web/scripts/reproduction.mjs OUT_DIR` exports the plots and the tables.
 #   bash docs/reproduce.sh --full [OUT_DIR]   (default build/reproduction-full)
 # runs the sweeps at the published scale instead (presets/ratio.json, presets/speed.json,
-# docs/full/noise-20.json, docs/full/generalization.json: about 75 min here), for
+# docs/full/noise-20.json, docs/full/generalization.json: about 12 min here), for
 # `node web/scripts/reproduction.mjs --full` and docs/reproduction-full.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -73,23 +73,28 @@ TEST(CostModel, CostGrowsWithTimeAndBodies) {
 }
 
 TEST(CostModel, EachPublishedControllerHasItsOwnProfile) {
-  // measured (bench/cost_table): P leaves a 5 + 5 world spread far longer than A+P does
+  // measured (bench/cost_table): each has a table of its own (P leaves a 5 + 5 world spread
+  // far longer than A+P does; with Enki's contacts that costs about the same)
   EXPECT_EQ(costProfileOf(*findPreset("A")), CostProfile::kA);
   EXPECT_EQ(costProfileOf(*findPreset("P")), CostProfile::kP);
   EXPECT_EQ(costProfileOf(*findPreset("A+P")), CostProfile::kAP);
   EXPECT_EQ(costProfileOf(Controller{0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8}), CostProfile::kAP);
   TrialShape ap{3, 5, 5, 600, false}, p = ap;
   p.controller = CostProfile::kP;
-  EXPECT_LT(CostModel::referenceSeconds(p), 0.8 * CostModel::referenceSeconds(ap));
+  EXPECT_NE(CostModel::referenceSeconds(p), CostModel::referenceSeconds(ap));
+  TrialShape a = ap;
+  a.controller = CostProfile::kA;
+  EXPECT_NE(CostModel::referenceSeconds(a), CostModel::referenceSeconds(ap));
 }
 
 TEST(CostModel, SensorNoiseAndElementSpeedScaleTheCost) {
   const TrialShape clean{3, 5, 5, 600, false};
   EXPECT_DOUBLE_EQ(CostModel::worldFactor(clean), 1.0);
   // false element readings at every step: the shepherds never herd, the world stays spread
+  // and nothing touches (cheaper, if not by much with Enki's contacts)
   TrialShape blind = clean;
   blind.world.sensor_noise.element_fp = 1.0;
-  EXPECT_LT(CostModel::worldFactor(blind), 0.5);
+  EXPECT_LT(CostModel::worldFactor(blind), 0.8);
   EXPECT_NEAR(CostModel::referenceSeconds(blind), CostModel::worldFactor(blind) * CostModel::referenceSeconds(clean), 1e-12);
   // a level between the table's is between its neighbours' factors
   TrialShape a = clean, b = clean, mid = clean;
@@ -307,7 +312,7 @@ TEST(CostModel, FinishedSweepsCorrectTheNextEstimatesForTheirCalibration) {
   // a calibration 200 times too slow: the model puts these trials at several CPU seconds,
   // which they do not take, so the observed ratio is far below the lower bound
   const Calibration c = storedHere(s, 200.0);
-  const json spec = {{"kind", "evaluation"}, {"params", {{"trials", 6}, {"duration", 60}}}};
+  const json spec = {{"kind", "evaluation"}, {"params", {{"trials", 24}, {"duration", 60}}}};
   const ExperimentSpec parsed = parseSpec(spec);
   // enough to be observed (its estimate's CPU time on one worker)
   ASSERT_GE(estimate(parsed, 1, CostModel(c)).wall_s, kCorrectionMinSeconds);
@@ -406,7 +411,7 @@ TEST(CostModel, AnExperimentResumedByANewProcessIsObservedToo) {
   Storage s(costDb());
   const Calibration c = storedHere(s, 200.0);
   // stored and queued, as a process killed before running it leaves it
-  const json spec = {{"kind", "evaluation"}, {"params", {{"trials", 6}, {"duration", 60}}}};
+  const json spec = {{"kind", "evaluation"}, {"params", {{"trials", 24}, {"duration", 60}}}};
   const ExperimentSpec parsed = parseSpec(spec);
   const long id = s.createExperiment("resumed", "evaluation", spec, parsed.resolved, specHash(parsed.resolved),
                                      parsed.totalTrials(), json::object());

@@ -69,7 +69,8 @@ TEST(Recovery, AResumeAndADeleteAtOnceOneWins) {
     }
   }
   EXPECT_EQ(server.log().find("FOREIGN KEY"), std::string::npos) << server.log();
-  EXPECT_EQ(metric(port, "herdlab_running_experiments"), 0);
+  // (the status is stored a moment before the job counts as ended: read until it does)
+  EXPECT_TRUE(waitFor([&] { return metric(port, "herdlab_running_experiments") == 0; }, std::chrono::seconds(5)));
 }
 
 TEST(Recovery, IdsAreNeverGivenTwice) {

@@ -112,6 +112,9 @@ class Job {
 
   int in_flight = 0;  // guarded by the pool's mutex_
   ExperimentClaim claim;  // held while this pool runs it; set before the job is shared
+  // its final status is stored (or held): it no longer counts as running (Pool::stats),
+  // though it is in finishing_ until its listeners are told. Guarded by the pool's mutex_.
+  bool ended = false;
 
  protected:
   void progress(long done) {
@@ -995,6 +998,10 @@ void Pool::finishJob(const std::shared_ptr<Job>& job) {
       }
     }
   }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    job->ended = true;  // what /metrics counts agrees with the status just stored
+  }
   if (stored) emit(Event{Event::Type::kStatus, job->id(), status, 0, 0, error.empty() ? json(nullptr) : json(error)});
   // its claim goes before it leaves the pool, not when the last reference to it does (a
   // worker's, a moment later): whoever then resumes it, here or in another process, gets it
@@ -1151,7 +1158,8 @@ Pool::Stats Pool::stats() {
   std::lock_guard<std::mutex> lock(mutex_);
   Stats s;
   s.queued = static_cast<long>(waiting_.size());
-  s.running = static_cast<long>(running_.size() + starting_.size() + finishing_.size());
+  s.running = static_cast<long>(running_.size() + starting_.size() +
+                                std::count_if(finishing_.begin(), finishing_.end(), [](const auto& j) { return !j->ended; }));
   s.trials_done = trials_done_.load();
   s.workers = options_.workers;
   const auto now = Clock::now();
