@@ -23,6 +23,7 @@ seconds() {  # the wall time of one run, in seconds
   t1=$(date +%s%N)
   awk -v a="$t0" -v b="$t1" 'BEGIN {printf "%.4f", (b - a) / 1e9}'
 }
+med() { printf '%s\n' "$@" | sort -g | awk '{v[NR] = $1} END {print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2}'; }
 echo "$("$bin" --version 2>/dev/null | head -1): box2d contacts / enki contacts, $reps interleaved repetitions"
 echo
 echo "| setup | box2d | enki | ratio: median (min-max) |"
@@ -37,7 +38,6 @@ for s in "${setups[@]}"; do
     box+=("$b") enki+=("$e")
     ratios+=("$(awk -v b="$b" -v e="$e" 'BEGIN {printf "%.3f", b / e}')")
   done
-  med() { printf '%s\n' "$@" | sort -g | awk '{v[NR] = $1} END {print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2}'; }
   lo=$(printf '%s\n' "${ratios[@]}" | sort -g | head -1)
   hi=$(printf '%s\n' "${ratios[@]}" | sort -g | tail -1)
   printf "| %s | %.2f s | %.2f s | %.2fx (%.2f-%.2f) |\n" "$name" "$(med "${box[@]}")" "$(med "${enki[@]}")" "$(med "${ratios[@]}")" "$lo" "$hi"

@@ -9,7 +9,8 @@ add_library(herdlab_server STATIC
   src/downloads.cpp           # CSV downloads, streamed
   src/events.cpp              # Server-Sent Events
   src/http_codec.cpp          # HTTP/1.x framing, bytes in and out (no sockets)
-  src/http_server.cpp         # sockets, connection threads, limits, stop
+  src/http_server.cpp         # sockets on Asio, limits, stop
+  src/task_threads.cpp        # the threads that answer requests
   src/metrics.cpp             # request counts and latency for /metrics
   src/responses.cpp           # JSON answers and the error format
   src/routes_controllers.cpp

@@ -36,7 +36,8 @@ struct ServeFlags {
   int max_trial_requests = 8;
   long max_spec_trials = jobs::SpecLimits{}.trials;
   double max_spec_body_seconds = jobs::SpecLimits{}.body_seconds;
-  int max_connections = 256;
+  int max_connections = server::ServerOptions{}.max_connections;
+  int max_handlers = server::ServerOptions{}.max_handlers;
   double request_timeout_s = 10;
   int http_nice = 0;
   int worker_nice = 0;
@@ -50,6 +51,10 @@ bool flagsInRange(const ServeFlags& f) {
   }
   if (f.max_connections < 1) {
     std::cerr << "herdlab serve: --max-connections: must be >= 1\n";
+    return false;
+  }
+  if (f.max_handlers < 1 || f.max_handlers > 4096) {
+    std::cerr << "herdlab serve: --max-handlers: must be in [1, 4096]\n";
     return false;
   }
   if (f.workers < 1 || f.workers > 256) {
@@ -204,6 +209,7 @@ int serve(const ServeFlags& f, const std::string& token, const boost::asio::ip::
   so.host = address.to_string();
   so.port = static_cast<unsigned short>(f.port);
   so.max_connections = f.max_connections;
+  so.max_handlers = f.max_handlers;
   so.request_timeout_ms = static_cast<int>(f.request_timeout_s * 1000);
   so.connection_nice = f.http_nice;
   server::HttpServer http(api, so);
@@ -280,14 +286,17 @@ std::function<int()> addServeCommand(CLI::App& app) {
   cmd->add_option("--token-file", f->token_file,
                   "Require 'Authorization: Bearer TOKEN' for changes, TOKEN the first line of this file (or set HERDLAB_TOKEN)");
   cmd->add_option("--token", f->token, "The token itself (visible to every local user: prefer --token-file or HERDLAB_TOKEN)");
-  cmd->add_option("--max-connections", f->max_connections, "Open connections at most")->capture_default_str();
+  cmd->add_option("--max-connections", f->max_connections, "Open connections at most (idle ones and event streams hold no thread)")
+      ->capture_default_str();
+  cmd->add_option("--max-handlers", f->max_handlers, "Requests answered at once, a thread each (more wait their turn)")
+      ->capture_default_str();
   cmd->add_option("--request-timeout", f->request_timeout_s, "Seconds a request may take to arrive (slow clients are dropped)")
       ->check(CLI::Range(0.1, 3600.0))
       ->capture_default_str();
   cmd->add_option("--worker-nice", f->worker_nice, "Niceness of the simulation workers (0-19; the API answers first)")
       ->check(CLI::Range(0, 19))
       ->capture_default_str();
-  cmd->add_option("--http-nice", f->http_nice, "Niceness of the connection threads (0-19; higher: simulation first)")
+  cmd->add_option("--http-nice", f->http_nice, "Niceness of the threads that answer requests (0-19; higher: simulation first)")
       ->check(CLI::Range(0, 19))
       ->capture_default_str();
   return [f] { return runServe(*f); };

@@ -147,7 +147,7 @@ RequestReader::Result RequestReader::next() {
 ResponseHead responseHead(const Response& r, int version, bool head, bool keep_alive) {
   ResponseHead h;
   const bool no_content = r.status < 200 || r.status == 204 || r.status == 304;
-  h.framing = r.stream && !no_content ? (version >= 11 ? Framing::kChunked : Framing::kUntilClose) : Framing::kLength;
+  h.framing = r.streamed() && !no_content ? (version >= 11 ? Framing::kChunked : Framing::kUntilClose) : Framing::kLength;
   h.keep_alive = keep_alive && h.framing != Framing::kUntilClose;
   h.body = !head && !no_content;
   std::string& o = h.bytes;

@@ -1,19 +1,21 @@
 #include "http_server.h"
 
-#include <fcntl.h>
 #include <netdb.h>
 #include <netinet/in.h>
-#include <netinet/tcp.h>
 #include <poll.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/write.hpp>
 #include <cerrno>
 #include <chrono>
+#include <climits>
 #include <cstring>
+#include <iostream>
 #include <stdexcept>
 
 #include "responses.h"
@@ -21,24 +23,46 @@
 namespace herdlab::server {
 
 namespace net = boost::asio;
+using tcp = net::ip::tcp;
 using Clock = std::chrono::steady_clock;
+using boost::system::error_code;
 
 struct HttpServer::Connection {
-  int fd = -1;          // closed by its own thread as it ends, under mutex_
-  std::thread thread;   // set under mutex_ before the thread can end
-  // waiting for its next request after an answer, nothing of it received yet: may be
-  // closed to make room (a connection that has not had its first answer never is: its
-  // client may be about to send, and is answered 503 rather than closed unanswered)
-  bool idle = false;
-  Clock::time_point idle_since = Clock::now();
-  bool evicted = false;  // closed to make room for a new connection
-  bool done = false;     // its thread has ended (join it)
+  Connection(tcp::socket s, const HttpLimits& limits) : socket(std::move(s)), timer(socket.get_executor()), reader(limits) {}
+  // kHandling: a handler thread has it (the transport thread leaves its socket alone
+  // until the handler hands it back); every other state is the transport thread's
+  enum class State { kReading, kHandling, kWriting, kFeed, kClosing, kClosed } state = State::kReading;
+  tcp::socket socket;
+  net::steady_timer timer;
+  RequestReader reader;
+  std::list<ConnectionPtr>::iterator place;  // in connections_
+  bool counted = true;  // towards max_connections (one refused at the limit is not)
+  // no answer sent yet: never closed to make room (its client may be about to send, and
+  // a newcomer is answered 503 rather than this one closed unanswered)
+  bool first = true;
+  bool idle = false;  // waiting for its next request, none of it received: may make room
+  Clock::time_point idle_since;
+  Clock::time_point idle_deadline;     // for the next request's first byte
+  Clock::time_point request_deadline;  // for the rest of it, from its first byte
+  unsigned epoch = 0;  // each wait armed has its own: a completion of an older one does nothing
+  std::string out;     // being written
+  bool writing = false;
+  Clock::time_point write_since;
+  // a lingering close
+  std::size_t drained = 0;
+  Clock::time_point linger_until;
+  // an event stream
+  std::shared_ptr<Feed> feed;
+  Framing framing = Framing::kChunked;
+  bool keep_alive = false;    // once it has ended
+  bool turn_running = false;  // feed->next() runs on a handler thread
+  bool news = false;          // woken while a turn or a write was under way: one more after it
+  bool feed_ended = false;
 };
 
 namespace {
 
 constexpr int kWriteTimeoutMs = 30000;
-constexpr std::size_t kMaxRejected = 64;
 
 int msLeft(Clock::time_point deadline) {
   const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
@@ -89,23 +113,27 @@ class SocketSink : public Sink {
   bool failed_ = false;
 };
 
-// An error answer, then a lingering close: take (and drop) what the client still sends
-// for a moment, so that it reads this answer instead of a connection reset.
-void answerAndClose(int fd, const Response& r, std::size_t drain_limit) {
-  const ResponseHead h = responseHead(r, 11, false, false);
-  sendAll(fd, h.bytes + r.body);
-  ::shutdown(fd, SHUT_WR);
-  const auto until = Clock::now() + std::chrono::seconds(2);
-  std::size_t drained = 0;
-  char sink[16384];
-  while (drained < drain_limit && msLeft(until) > 0) {
-    pollfd p{fd, POLLIN, 0};
-    if (::poll(&p, 1, msLeft(until)) <= 0) break;
-    const ssize_t n = ::recv(fd, sink, sizeof sink, MSG_DONTWAIT);
-    if (n <= 0) break;
-    drained += static_cast<std::size_t>(n);
+// The open-file limit, raised to its hard limit (each connection takes a descriptor).
+long raiseOpenFileLimit() {
+  rlimit rl{};
+  if (::getrlimit(RLIMIT_NOFILE, &rl) != 0) return 1024;
+  if (rl.rlim_cur < rl.rlim_max) {
+    rlimit want = rl;
+    want.rlim_cur = rl.rlim_max;
+    if (::setrlimit(RLIMIT_NOFILE, &want) == 0) rl = want;
   }
+  return rl.rlim_cur == RLIM_INFINITY ? LONG_MAX : static_cast<long>(std::min<rlim_t>(rl.rlim_cur, LONG_MAX));
 }
+
+void setNice(int nice) {
+  // a transport thread may yield the CPU to the simulation workers (Linux: per thread)
+  if (nice != 0) ::setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), nice);
+}
+
+constexpr int kDescriptorsKept = 128;  // for the database, the dashboard's files, logs
+constexpr int kMaxRefused = 64;        // refused connections lingering at once (more: closed at once)
+constexpr auto kLinger = std::chrono::seconds(2);
+constexpr auto kFeedTick = std::chrono::seconds(1);
 
 }  // namespace
 
@@ -137,238 +165,429 @@ net::ip::address resolveHost(const std::string& host) {
   throw std::runtime_error("--host '" + host + "' resolves to no IP address");
 }
 
-HttpServer::HttpServer(Api& api, ServerOptions options) : api_(api), options_(std::move(options)) {}
+HttpServer::HttpServer(Api& api, ServerOptions options)
+    : api_(api),
+      options_(std::move(options)),
+      max_connections_(options_.max_connections),
+      handlers_(options_.max_handlers, 2, [nice = options_.connection_nice] { setNice(nice); }) {}
 
-HttpServer::~HttpServer() {
-  stop();
-  for (int fd : stop_pipe_)
-    if (fd >= 0) ::close(fd);
-}
+HttpServer::~HttpServer() { stop(); }
 
 void HttpServer::start() {
+  const long files = raiseOpenFileLimit();
+  if (files - kDescriptorsKept < max_connections_) {
+    max_connections_ = static_cast<int>(std::max<long>(1, files - kDescriptorsKept));
+    std::cerr << "herdlab: at most " << max_connections_ << " open connections (the open-file limit is " << files << ")\n";
+  }
   const net::ip::address address = resolveHost(options_.host);
-  const bool v6 = address.is_v6();
-  listen_fd_ = ::socket(v6 ? AF_INET6 : AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  if (listen_fd_ < 0) throw std::runtime_error(std::string("cannot open a socket: ") + std::strerror(errno));
-  const int one = 1;
-  ::setsockopt(listen_fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-  const net::ip::tcp::endpoint endpoint(address, options_.port);
-  if (::bind(listen_fd_, endpoint.data(), static_cast<socklen_t>(endpoint.size())) != 0 || ::listen(listen_fd_, SOMAXCONN) != 0)
-    throw std::runtime_error("cannot listen on " + options_.host + ":" + std::to_string(options_.port) + ": " + std::strerror(errno));
-  net::ip::tcp::endpoint bound;
-  socklen_t len = static_cast<socklen_t>(bound.capacity());
-  ::getsockname(listen_fd_, bound.data(), &len);
-  bound.resize(len);
-  port_ = bound.port();
-  if (::pipe2(stop_pipe_, O_CLOEXEC) != 0) throw std::runtime_error(std::string("cannot make a pipe: ") + std::strerror(errno));
-  acceptor_thread_ = std::thread([this] { acceptLoop(); });
-}
-
-void HttpServer::acceptLoop() {
-  for (;;) {
-    reapFinished();
-    std::vector<pollfd> fds = {{listen_fd_, POLLIN, 0}, {stop_pipe_[0], POLLIN, 0}};
-    int timeout = 1000;
-    for (const Rejected& r : rejected_) {
-      fds.push_back({r.fd, POLLIN, 0});
-      timeout = std::min(timeout, msLeft(r.until));
-    }
-    if (::poll(fds.data(), fds.size(), timeout) < 0 && errno != EINTR) break;
-    if (stopping_) break;
-    // the rejected: drained until they close or their time is up
-    for (std::size_t i = rejected_.size(); i-- > 0;) {
-      Rejected& r = rejected_[i];
-      bool close_it = msLeft(r.until) <= 0;
-      if (fds[2 + i].revents) {
-        char sink[4096];
-        const ssize_t n = ::recv(r.fd, sink, sizeof sink, MSG_DONTWAIT);
-        close_it = close_it || n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR);
-      }
-      if (close_it) {
-        ::close(r.fd);
-        rejected_.erase(rejected_.begin() + static_cast<long>(i));
-      }
-    }
-    if (!(fds[0].revents & POLLIN)) continue;
-    const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC);
-    if (fd < 0) {
-      if (errno == EMFILE || errno == ENFILE || errno == ENOBUFS || errno == ENOMEM)
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));  // out of descriptors: let some close
-      continue;
-    }
-    admit(fd);
-  }
-  for (const Rejected& r : rejected_) ::close(r.fd);
-  rejected_.clear();
-}
-
-void HttpServer::admit(int fd) {
-  std::unique_lock<std::mutex> lock(mutex_);
-  int open = 0;
-  Connection* oldest_idle = nullptr;
-  for (const auto& c : connections_) {
-    if (c->done || c->evicted) continue;
-    ++open;
-    if (c->idle && (!oldest_idle || c->idle_since < oldest_idle->idle_since)) oldest_idle = c.get();
-  }
-  if (open >= options_.max_connections) {
-    if (oldest_idle) {
-      // the connection idle longest makes room (a keep-alive client just reconnects)
-      oldest_idle->evicted = true;
-      ::shutdown(oldest_idle->fd, SHUT_RDWR);
-    } else {
-      // every connection is busy: a well-formed 503, and a lingering close from this
-      // thread (non-blocking: the answer fits the socket's buffer)
-      lock.unlock();
-      Response r = unavailable("all " + std::to_string(options_.max_connections) + " connections are busy; try again shortly", 1);
-      const ResponseHead h = responseHead(r, 11, false, false);
-      const std::string bytes = h.bytes + r.body;
-      [[maybe_unused]] const ssize_t n = ::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
-      ::shutdown(fd, SHUT_WR);
-      api_.metrics().count("connections", 503);
-      if (rejected_.size() < kMaxRejected) rejected_.push_back({fd, Clock::now() + std::chrono::seconds(2)});
-      else ::close(fd);
-      return;
-    }
-  }
-  connections_.push_back(std::make_unique<Connection>());
-  Connection& c = *connections_.back();
-  c.fd = fd;
-  c.thread = std::thread([this, &c] {
-    try {
-      session(c);
-    } catch (const std::exception& e) {
-      logInternal(std::string("connection error: ") + e.what());
-    }
-    std::lock_guard<std::mutex> l(mutex_);
-    ::close(c.fd);
-    c.fd = -1;
-    c.done = true;
-    connection_ended_.notify_all();
+  const tcp::endpoint endpoint(address, options_.port);
+  error_code ec;
+  acceptor_.open(endpoint.protocol(), ec);
+  if (!ec) acceptor_.set_option(tcp::acceptor::reuse_address(true), ec);
+  if (!ec) acceptor_.bind(endpoint, ec);
+  if (!ec) acceptor_.listen(net::socket_base::max_listen_connections, ec);
+  if (ec) throw std::runtime_error("cannot listen on " + options_.host + ":" + std::to_string(options_.port) + ": " + ec.message());
+  port_ = acceptor_.local_endpoint().port();
+  work_.emplace(io_.get_executor());
+  accept();
+  io_thread_ = std::thread([this] {
+    setNice(options_.connection_nice);
+    io_.run();
   });
 }
 
-void HttpServer::setIdle(Connection& c, bool idle) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (idle && !c.idle) c.idle_since = Clock::now();
-  c.idle = idle;
+void HttpServer::accept() {
+  acceptor_.async_accept([this](error_code ec, tcp::socket socket) {
+    if (stopping_ || !acceptor_.is_open()) return;
+    if (ec == net::error::no_descriptors || ec == net::error::no_buffer_space || ec == net::error::no_memory) {
+      // out of descriptors: let some close first
+      auto pause = std::make_shared<net::steady_timer>(io_, std::chrono::milliseconds(50));
+      pause->async_wait([this, pause](error_code) { if (!stopping_) accept(); });
+      return;
+    }
+    if (!ec) admit(std::move(socket));
+    accept();
+  });
 }
 
-void HttpServer::reapFinished() {
-  std::list<std::unique_ptr<Connection>> finished;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    for (auto it = connections_.begin(); it != connections_.end();) {
-      auto next = std::next(it);
-      if ((*it)->done) finished.splice(finished.end(), connections_, it);
-      it = next;
+void HttpServer::add(const ConnectionPtr& c) {
+  c->place = connections_.insert(connections_.end(), c);
+  (c->counted ? counted_ : refused_) += 1;
+  std::lock_guard<std::mutex> lock(open_mutex_);
+  open_ = connections_.size();
+}
+
+void HttpServer::admit(tcp::socket socket) {
+  error_code ec;
+  socket.set_option(tcp::no_delay(true), ec);
+  socket.non_blocking(true, ec);
+  if (counted_ >= max_connections_) {
+    ConnectionPtr oldest_idle;
+    for (const ConnectionPtr& c : connections_)
+      if (c->counted && c->idle && c->state == Connection::State::kReading && (!oldest_idle || c->idle_since < oldest_idle->idle_since))
+        oldest_idle = c;
+    if (oldest_idle) {
+      close(oldest_idle);  // the connection idle longest makes room (a keep-alive client just reconnects)
+    } else {
+      // every connection is busy: a well-formed 503, and a lingering close
+      api_.metrics().count("connections", 503);
+      const Response r = unavailable("all " + std::to_string(max_connections_) + " connections are busy; try again shortly", 1);
+      std::string bytes = responseHead(r, 11, false, false).bytes + r.body;
+      if (refused_ >= kMaxRefused) {
+        // non-blocking: the answer fits the socket's buffer
+        [[maybe_unused]] const ssize_t n = ::send(socket.native_handle(), bytes.data(), bytes.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+        socket.shutdown(tcp::socket::shutdown_send, ec);
+        return;  // closed as `socket` goes
+      }
+      auto c = std::make_shared<Connection>(std::move(socket), options_.limits);
+      c->counted = false;
+      add(c);
+      lingerClose(c, std::move(bytes));
+      return;
     }
   }
-  for (auto& c : finished) c->thread.join();
+  auto c = std::make_shared<Connection>(std::move(socket), options_.limits);
+  add(c);
+  readNext(c);
 }
 
-bool HttpServer::allDoneLocked() const {
-  return std::all_of(connections_.begin(), connections_.end(), [](const auto& c) { return c->done; });
+void HttpServer::close(const ConnectionPtr& c) {
+  if (c->state == Connection::State::kClosed) return;
+  c->state = Connection::State::kClosed;
+  ++c->epoch;
+  error_code ec;
+  c->timer.cancel();
+  c->socket.shutdown(tcp::socket::shutdown_both, ec);
+  c->socket.close(ec);
+  c->feed.reset();  // unsubscribes
+  (c->counted ? counted_ : refused_) -= 1;
+  connections_.erase(c->place);
+  std::lock_guard<std::mutex> lock(open_mutex_);
+  open_ = connections_.size();
+  if (open_ == 0) all_closed_.notify_all();
 }
 
-void HttpServer::session(Connection& c) {
-  const int fd = c.fd;  // stays open while this thread runs (only it closes it)
-  // a connection thread may yield the CPU to the simulation workers (Linux: per thread)
-  if (options_.connection_nice != 0) setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), options_.connection_nice);
-  const int one = 1;
-  setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-  RequestReader reader(options_.limits);
-  bool first = true;
-  while (!stopping_) {
-    std::optional<RequestReader::Result> in = receive(c, reader, first);
-    if (!in) return;
-    first = false;
-    if (in->kind == RequestReader::Result::Kind::kError) return fail(fd, in->status, in->message);
-    if (!respond(fd, in->request, in->keep_alive)) return;
+void HttpServer::readNext(const ConnectionPtr& c) {
+  if (c->state == Connection::State::kClosed) return;
+  if (stopping_) return close(c);
+  c->state = Connection::State::kReading;
+  const auto now = Clock::now();
+  c->idle_deadline = now + std::chrono::milliseconds(c->first ? options_.request_timeout_ms : options_.idle_timeout_ms);
+  c->request_deadline = now + std::chrono::milliseconds(options_.request_timeout_ms);
+  parse(c);
+}
+
+void HttpServer::parse(const ConnectionPtr& c) {
+  RequestReader::Result in = c->reader.next();
+  if (in.kind == RequestReader::Result::Kind::kError) return failAndClose(c, in.status, in.message);
+  if (in.kind == RequestReader::Result::Kind::kNeedMore) {
+    if (!c->reader.takeContinue()) return waitForBytes(c);
+    return write(c, "HTTP/1.1 100 Continue\r\n\r\n", [this, c](bool sent) {
+      if (!sent || stopping_) return close(c);
+      waitForBytes(c);
+    });
   }
+  // a request: a handler thread answers it
+  c->state = Connection::State::kHandling;
+  c->idle = false;
+  ++c->epoch;
+  c->timer.cancel();
+  auto request = std::make_shared<Request>(std::move(in.request));
+  handlers_.post([this, c, request, keep_alive = in.keep_alive] { handle(c, *request, keep_alive); });
 }
 
-void HttpServer::fail(int fd, int status, const std::string& message) {
-  answerAndClose(fd, errorResponse(status, message), 4 * options_.limits.body_limit);
+void HttpServer::waitForBytes(const ConnectionPtr& c) {
+  const bool started = c->reader.pending();
+  const bool idle = !started && !c->first;
+  if (idle && !c->idle) c->idle_since = Clock::now();
+  c->idle = idle;
+  waitReadable(c, started ? c->request_deadline : c->idle_deadline, &HttpServer::onReadable, &HttpServer::onRequestTimeout);
+}
+
+void HttpServer::waitReadable(const ConnectionPtr& c, Clock::time_point deadline, void (HttpServer::*on_readable)(const ConnectionPtr&),
+                              void (HttpServer::*on_timeout)(const ConnectionPtr&)) {
+  const unsigned e = ++c->epoch;
+  c->timer.expires_at(deadline);
+  c->timer.async_wait([this, c, e, on_timeout](error_code ec) {
+    if (ec || c->epoch != e) return;
+    ++c->epoch;
+    error_code cancelled;
+    c->socket.cancel(cancelled);
+    (this->*on_timeout)(c);
+  });
+  c->socket.async_wait(tcp::socket::wait_read, [this, c, e, on_readable](error_code ec) {
+    if (c->epoch != e) return;
+    ++c->epoch;
+    c->timer.cancel();
+    if (ec) return close(c);
+    (this->*on_readable)(c);
+  });
+}
+
+void HttpServer::onReadable(const ConnectionPtr& c) {
+  const std::size_t room = std::min(read_buffer_.size(), c->reader.room());
+  if (room == 0) return close(c);
+  error_code ec;
+  const std::size_t n = c->socket.read_some(net::buffer(read_buffer_.data(), room), ec);
+  if (ec == net::error::would_block || ec == net::error::try_again || ec == net::error::interrupted) return waitForBytes(c);
+  if (ec || n == 0) return close(c);  // closed (or broken)
+  if (!c->reader.pending()) c->request_deadline = Clock::now() + std::chrono::milliseconds(options_.request_timeout_ms);
+  c->idle = false;
+  c->reader.append(std::string_view(read_buffer_.data(), n));
+  parse(c);
+}
+
+void HttpServer::onRequestTimeout(const ConnectionPtr& c) {
+  if (c->reader.pending()) return failAndClose(c, 408, "the request did not arrive within " + std::to_string(options_.request_timeout_ms) + " ms");
+  close(c);  // the client stayed silent
+}
+
+void HttpServer::write(const ConnectionPtr& c, std::string bytes, std::function<void(bool sent)> then) {
+  c->out = std::move(bytes);
+  c->writing = true;
+  c->write_since = Clock::now();
+  const bool timed = c->state != Connection::State::kFeed;  // a stream's ticks watch its writes
+  const unsigned e = timed ? ++c->epoch : c->epoch;
+  if (timed) {
+    // a reader that stalls is dropped
+    c->timer.expires_after(std::chrono::milliseconds(kWriteTimeoutMs));
+    c->timer.async_wait([this, c, e](error_code ec) {
+      if (!ec && c->epoch == e) close(c);
+    });
+  }
+  net::async_write(c->socket, net::buffer(c->out), [this, c, timed, then = std::move(then)](error_code ec, std::size_t) {
+    c->writing = false;
+    if (c->state == Connection::State::kClosed) return;
+    if (timed) {
+      ++c->epoch;
+      c->timer.cancel();
+    }
+    std::string().swap(c->out);
+    then(!ec);
+  });
+}
+
+void HttpServer::answered(const ConnectionPtr& c, bool keep_alive) {
+  if (c->state == Connection::State::kClosed) return;
+  c->first = false;
+  if (!keep_alive) return close(c);
+  readNext(c);
+}
+
+void HttpServer::lingerClose(const ConnectionPtr& c, std::string last_bytes) {
+  c->state = Connection::State::kClosing;
+  write(c, std::move(last_bytes), [this, c](bool sent) {
+    if (!sent) return close(c);
+    error_code ec;
+    c->socket.shutdown(tcp::socket::shutdown_send, ec);
+    c->linger_until = Clock::now() + kLinger;
+    c->drained = 0;
+    drain(c);
+  });
+}
+
+void HttpServer::drain(const ConnectionPtr& c) { waitReadable(c, c->linger_until, &HttpServer::onDrainable, &HttpServer::close); }
+
+void HttpServer::onDrainable(const ConnectionPtr& c) {
+  error_code ec;
+  const std::size_t n = c->socket.read_some(net::buffer(read_buffer_), ec);
+  if (ec == net::error::would_block || ec == net::error::try_again || ec == net::error::interrupted) return drain(c);
+  c->drained += n;
+  if (ec || n == 0 || c->drained >= 4 * options_.limits.body_limit) return close(c);
+  drain(c);
+}
+
+void HttpServer::failAndClose(const ConnectionPtr& c, int status, const std::string& message) {
+  const Response r = errorResponse(status, message);
   api_.metrics().count("invalid", status);
+  lingerClose(c, responseHead(r, 11, false, false).bytes + r.body);
 }
 
-std::optional<RequestReader::Result> HttpServer::receive(Connection& c, RequestReader& reader, bool first) {
-  const int fd = c.fd;
-  // plain descriptors and poll(), so that every wait has a deadline and wakes at stop()
-  RequestReader::Result in = reader.next();
-  if (in.kind == RequestReader::Result::Kind::kNeedMore && reader.takeContinue() && !sendAll(fd, "HTTP/1.1 100 Continue\r\n\r\n"))
-    return std::nullopt;
-  const auto idle_deadline = Clock::now() + std::chrono::milliseconds(first ? options_.request_timeout_ms : options_.idle_timeout_ms);
-  auto request_deadline = Clock::now() + std::chrono::milliseconds(options_.request_timeout_ms);
-  while (in.kind == RequestReader::Result::Kind::kNeedMore) {
-    const bool started = reader.pending();
-    setIdle(c, !started && !first);
-    pollfd p[2] = {{fd, POLLIN, 0}, {stop_pipe_[0], POLLIN, 0}};
-    const int pr = ::poll(p, 2, msLeft(started ? request_deadline : idle_deadline));
-    if (stopping_) return std::nullopt;
-    if (pr < 0 && errno == EINTR) continue;
-    if (pr < 0) return std::nullopt;
-    if (pr == 0) {
-      if (started) fail(fd, 408, "the request did not arrive within " + std::to_string(options_.request_timeout_ms) + " ms");
-      return std::nullopt;  // the client stayed silent: close
+void HttpServer::handle(const ConnectionPtr& c, Request& request, bool keep_alive) {
+  // the transport thread leaves the socket alone until this hands it back (net::post)
+  const int fd = c->socket.native_handle();
+  try {
+    request.abandoned = [this, fd] { return stopping_.load() || peerGone(fd); };
+    const auto handling = Clock::now();
+    Response r = api_.handle(request);
+    const ResponseHead head = responseHead(r, request.version, request.method == "HEAD", keep_alive && !stopping_);
+    if (head.body && r.feed) {
+      net::post(io_, [this, c, head, feed = std::move(r.feed)] { startFeed(c, head, feed); });
+      return;
     }
-    char buf[16384];
-    const ssize_t n = ::recv(fd, buf, std::min(sizeof buf, reader.room()), MSG_DONTWAIT);
-    if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) continue;
-    if (n <= 0) return std::nullopt;  // closed (or evicted)
-    if (!started) request_deadline = Clock::now() + std::chrono::milliseconds(options_.request_timeout_ms);
-    setIdle(c, false);
-    reader.append(std::string_view(buf, static_cast<std::size_t>(n)));
-    in = reader.next();
-    if (in.kind == RequestReader::Result::Kind::kNeedMore && reader.takeContinue() && !sendAll(fd, "HTTP/1.1 100 Continue\r\n\r\n"))
-      return std::nullopt;
+    if (head.body && r.stream) {
+      // a download: written from this thread at the client's pace (a write that stalls ends it)
+      bool ok = sendAll(fd, head.bytes);
+      if (ok) {
+        SocketSink sink(fd, head.framing, stopping_);
+        try {
+          r.stream(sink);
+        } catch (const std::exception&) {
+          ok = false;  // the client went away mid-stream, or the stream failed: cut it off
+        }
+        ok = ok && sink.finish();
+      }
+      if (ok) api_.metrics().observe(r.route, std::chrono::duration<double>(Clock::now() - handling).count());
+      net::post(io_, [this, c, keep_alive = ok && head.keep_alive] { answered(c, keep_alive); });
+      return;
+    }
+    std::string bytes = head.bytes;
+    if (head.body) bytes += r.body;
+    std::string().swap(r.body);
+    // what the answer holds (a trial request's slot) goes once it has been sent
+    net::post(io_, [this, c, bytes = std::move(bytes), keep = head.keep_alive, hold = std::move(r.hold), route = r.route, handling]() mutable {
+      if (c->state == Connection::State::kClosed) return;
+      c->state = Connection::State::kWriting;
+      write(c, std::move(bytes), [this, c, keep, hold, route, handling](bool sent) {
+        if (sent) api_.metrics().observe(route, std::chrono::duration<double>(Clock::now() - handling).count());
+        answered(c, sent && keep);
+      });
+    });
+  } catch (const std::exception& e) {
+    logInternal(std::string("connection error: ") + e.what());
+    net::post(io_, [this, c] { close(c); });
   }
-  return in;
 }
 
-bool HttpServer::respond(int fd, Request& request, bool keep_alive) {
-  // Api::handle decides the answer; this only frames and sends it
-  request.abandoned = [this, fd] { return stopping_.load() || peerGone(fd); };
-  const auto handling = Clock::now();
-  Response r = api_.handle(request);
-  const ResponseHead head = responseHead(r, request.version, request.method == "HEAD", keep_alive && !stopping_);
-  if (!sendAll(fd, head.bytes)) return false;
-  if (head.body && r.stream) {
-    SocketSink sink(fd, head.framing, stopping_);
+void HttpServer::startFeed(const ConnectionPtr& c, const ResponseHead& head, std::shared_ptr<Feed> feed) {
+  if (c->state == Connection::State::kClosed) return;
+  c->state = Connection::State::kFeed;
+  c->feed = std::move(feed);
+  c->framing = head.framing;
+  c->keep_alive = head.keep_alive;
+  c->turn_running = c->news = c->feed_ended = false;
+  ++c->epoch;  // the stream's: its ticks and its watch on the client
+  c->feed->onWake([this, weak = std::weak_ptr<Connection>(c)] {
+    net::post(io_, [this, weak] {
+      if (const ConnectionPtr woken = weak.lock()) feedTurn(woken);
+    });
+  });
+  write(c, head.bytes, [this, c](bool sent) {
+    if (!sent) return close(c);
+    feedTurn(c);
+  });
+  watchFeedClient(c);
+  feedTick(c);
+}
+
+void HttpServer::feedTurn(const ConnectionPtr& c) {
+  if (c->state != Connection::State::kFeed || c->feed_ended) return;
+  if (c->turn_running || c->writing) {
+    c->news = true;
+    return;
+  }
+  c->turn_running = true;
+  c->news = false;
+  handlers_.post([this, c, feed = c->feed] {
+    bool ended = false;
+    std::string out;
     try {
-      r.stream(sink);
-    } catch (const std::exception&) {
-      return false;  // the client went away mid-stream, or the stream failed: cut it off
+      out = feed->next(stopping_.load(), ended);
+    } catch (const std::exception& e) {
+      logInternal(std::string("event stream error: ") + e.what());
+      ended = true;
     }
-    if (!sink.finish()) return false;
-  } else if (head.body && !sendAll(fd, r.body)) {
-    return false;
+    net::post(io_, [this, c, out = std::move(out), ended]() mutable { feedOutput(c, std::move(out), ended); });
+  });
+}
+
+void HttpServer::feedOutput(const ConnectionPtr& c, std::string out, bool ended) {
+  c->turn_running = false;
+  if (c->state != Connection::State::kFeed) return;
+  std::string bytes = c->framing == Framing::kChunked ? chunk(out) : std::move(out);
+  if (ended) {
+    c->feed_ended = true;
+    if (c->framing == Framing::kChunked) bytes += kLastChunk;
   }
-  api_.metrics().observe(r.route, std::chrono::duration<double>(Clock::now() - handling).count());
-  return head.keep_alive;
+  if (bytes.empty()) {
+    if (c->news) feedTurn(c);
+    return;
+  }
+  write(c, std::move(bytes), [this, c, ended](bool sent) {
+    if (!sent) return close(c);
+    if (ended) return endFeed(c);
+    if (c->news) feedTurn(c);
+  });
+}
+
+void HttpServer::feedTick(const ConnectionPtr& c) {
+  const unsigned e = c->epoch;
+  c->timer.expires_after(kFeedTick);
+  c->timer.async_wait([this, c, e](error_code ec) {
+    if (ec || c->epoch != e || c->state != Connection::State::kFeed) return;
+    // a client that stopped reading is dropped
+    if (c->writing && Clock::now() - c->write_since > std::chrono::milliseconds(kWriteTimeoutMs)) return close(c);
+    feedTurn(c);
+    feedTick(c);
+  });
+}
+
+void HttpServer::watchFeedClient(const ConnectionPtr& c) {
+  // a client that closes is noticed at once; what it sends meanwhile (a pipelined
+  // request) waits in its reader, up to the reader's bound
+  const unsigned e = c->epoch;
+  c->socket.async_wait(tcp::socket::wait_read, [this, c, e](error_code ec) {
+    if (c->epoch != e || c->state != Connection::State::kFeed) return;
+    if (ec) return close(c);
+    const std::size_t room = std::min(read_buffer_.size(), c->reader.room());
+    if (room == 0) return;  // full: the stream's writes notice a client that has gone
+    const std::size_t n = c->socket.read_some(net::buffer(read_buffer_.data(), room), ec);
+    if (ec == net::error::would_block || ec == net::error::try_again || ec == net::error::interrupted) return watchFeedClient(c);
+    if (ec || n == 0) return close(c);
+    c->reader.append(std::string_view(read_buffer_.data(), n));
+    watchFeedClient(c);
+  });
+}
+
+void HttpServer::endFeed(const ConnectionPtr& c) {
+  c->feed.reset();
+  ++c->epoch;
+  c->timer.cancel();
+  error_code ec;
+  c->socket.cancel(ec);  // the watch on the client
+  answered(c, c->keep_alive);
+}
+
+void HttpServer::beginStop() {
+  error_code ec;
+  acceptor_.close(ec);
+  const std::list<ConnectionPtr> all = connections_;
+  for (const ConnectionPtr& c : all) {
+    if (c->state == Connection::State::kReading) close(c);  // waiting for a request: closed at once
+    else if (c->state == Connection::State::kFeed) feedTurn(c);  // sends `end`
+  }
+}
+
+void HttpServer::cutOff() {
+  // every read and write on what still runs fails from now on, and every handler gives
+  // up within its own bound (trial requests at once, a busy database's wait at most)
+  const std::list<ConnectionPtr> all = connections_;
+  for (const ConnectionPtr& c : all) {
+    if (c->state == Connection::State::kHandling) ::shutdown(c->socket.native_handle(), SHUT_RDWR);
+    else close(c);
+  }
 }
 
 void HttpServer::stop() {
   if (stopping_.exchange(true)) return;
-  if (stop_pipe_[1] >= 0) {
-    [[maybe_unused]] const ssize_t n = ::write(stop_pipe_[1], "x", 1);
+  if (!io_thread_.joinable()) {
+    handlers_.join();
+    return;
   }
-  if (acceptor_thread_.joinable()) acceptor_thread_.join();
-  if (listen_fd_ >= 0) ::close(listen_fd_);
-  listen_fd_ = -1;
+  net::post(io_, [this] { beginStop(); });
   {
-    std::unique_lock<std::mutex> lock(mutex_);
-    // idle connections have left; answers and streams end themselves within the grace
-    connection_ended_.wait_for(lock, std::chrono::milliseconds(options_.stop_grace_ms), [this] { return allDoneLocked(); });
-    // what still runs is cut off: every read and write on it fails from now on, and every
-    // handler gives up within its own bound (trial requests at once, a busy database's
-    // wait at most), so this wait ends
-    for (const auto& c : connections_)
-      if (c->fd >= 0) ::shutdown(c->fd, SHUT_RDWR);
-    connection_ended_.wait(lock, [this] { return allDoneLocked(); });
+    std::unique_lock<std::mutex> lock(open_mutex_);
+    all_closed_.wait_for(lock, std::chrono::milliseconds(options_.stop_grace_ms), [this] { return open_ == 0; });
   }
-  reapFinished();
+  // what still runs is cut off; its handlers hand their connections back, and they close
+  for (;;) {
+    net::post(io_, [this] { cutOff(); });
+    std::unique_lock<std::mutex> lock(open_mutex_);
+    if (all_closed_.wait_for(lock, std::chrono::seconds(1), [this] { return open_ == 0; })) break;
+  }
+  handlers_.join();
+  work_.reset();
+  io_thread_.join();
 }
 
 }  // namespace herdlab::server

@@ -6,6 +6,7 @@
 #include <functional>
 #include <memory>
 #include <map>
+#include <mutex>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -38,6 +39,34 @@ class Sink {
   virtual bool stopping() const = 0;  // the server is shutting down: end the stream now
 };
 
+// An answer without end that waits for news instead of a thread (an event stream). The
+// transport sends what next() returns: at once, whenever wake() is called (from any
+// thread), and once a second; next() runs on a thread that may wait briefly (it may read
+// the database), never two at once for one feed.
+class Feed {
+ public:
+  virtual ~Feed() = default;
+  // What to send now ("" for nothing); `ended` set once the stream is over. `stopping`:
+  // the server stops, so end now.
+  virtual std::string next(bool stopping, bool& ended) = 0;
+  // The transport's: how wake() reaches it.
+  void onWake(std::function<void()> wake) {
+    std::lock_guard<std::mutex> lock(wake_mutex_);
+    wake_ = std::move(wake);
+  }
+
+ protected:
+  // There is news: next() has something to send.
+  void wake() {
+    std::lock_guard<std::mutex> lock(wake_mutex_);
+    if (wake_) wake_();
+  }
+
+ private:
+  std::mutex wake_mutex_;
+  std::function<void()> wake_;
+};
+
 struct Response {
   int status = 200;
   std::string content_type = "application/json";
@@ -46,6 +75,9 @@ struct Response {
   // set for streamed bodies: called once the headers are sent (chunked for HTTP/1.1,
   // up to the closed connection for HTTP/1.0)
   std::function<void(Sink&)> stream;
+  // or an event stream (chunked in the same way)
+  std::shared_ptr<Feed> feed;
+  bool streamed() const { return stream || feed; }
   std::string route;  // the matched route pattern, for metrics ("/experiments/{id}")
   // what the answer keeps until it has been sent (a trial request's slot)
   std::shared_ptr<void> hold;

@@ -348,9 +348,9 @@ void World::refreshCandidates(double fastest) {
   }
   if (c.contacts == ContactSolver::kEnki) {
     // Enki's order of the pairs: by the first body made, then the second
-    candidates_in_order_.clear();
-    for (auto [i, j] : candidates_) candidates_in_order_.emplace_back(std::min(i, j), std::max(i, j));
-    std::sort(candidates_in_order_.begin(), candidates_in_order_.end());
+    for (auto& [i, j] : candidates_)
+      if (j < i) std::swap(i, j);
+    std::sort(candidates_.begin(), candidates_.end());
     std::sort(goal_candidates_.begin(), goal_candidates_.end());
   }
   candidate_speed_bound_ = bound;
@@ -403,7 +403,7 @@ void World::release(int body) {
   --engaged_count_;
 }
 
-void World::updateCandidates() {
+double World::updateCandidates() {
   const double fastest = fastestSpeed();
   // a new control period, a jump, or a body faster than the candidates were found for
   if (candidates_jumped_ || steps_since_candidates_ < 0 || steps_since_candidates_ >= config_.stepsPerControl() ||
@@ -412,11 +412,11 @@ void World::updateCandidates() {
     refreshCandidates(fastest);
   }
   ++steps_since_candidates_;
+  return fastest;
 }
 
-void World::updateEngagement() {
+void World::updateEngagement(double fastest) {
   const WorldConfig& c = config_;
-  const double fastest = fastestSpeed();
   const double gap = engageGap(fastest, c.physics_dt_s);
   const double touch = 2.0 * c.body.radius_cm;
   const double in_pair = touch + gap, out_pair = in_pair + kReleaseCm;
@@ -459,9 +459,9 @@ void World::updateEngagement() {
 void World::physicsStep() {
   const WorldConfig& c = config_;
   const double dt = c.physics_dt_s;
-  updateCandidates();
+  const double fastest = updateCandidates();
   const bool box2d = c.contacts == ContactSolver::kBox2d;
-  if (box2d) updateEngagement();
+  if (box2d) updateEngagement(fastest);
   const int n = bodyCount();
   body_steps_ += n;
   engaged_body_steps_ += engaged_count_;
@@ -622,7 +622,7 @@ void World::resolveContactsAsEnki() {
       a.vy -= goal_bounce * vn * ny;
     }
   }
-  for (const auto& [i, j] : candidates_in_order_) {
+  for (const auto& [i, j] : candidates_) {  // in Enki's order (refreshCandidates)
     BodyState& a = state_[i];
     BodyState& b = state_[j];
     if (!moveApart(a, b, touch, nx, ny)) continue;

@@ -52,7 +52,7 @@ void send(const herdlab::server::Response& r, int version, bool head, bool keep_
   using herdlab::server::Framing;
   const herdlab::server::ResponseHead h = herdlab::server::responseHead(r, version, head, keep_alive);
   std::string body;
-  if (h.body && r.stream && r.content_type != "text/event-stream") {  // (an event stream waits for events: not here)
+  if (h.body && r.stream) {  // (an event stream, r.feed, waits for events: not here)
     StringSink sink;
     try {
       r.stream(sink);
@@ -60,7 +60,7 @@ void send(const herdlab::server::Response& r, int version, bool head, bool keep_
       // the sink's client "left": the session cuts the stream off, as here
     }
     body = h.framing == Framing::kChunked ? herdlab::server::chunk(sink.out) + std::string(herdlab::server::kLastChunk) : sink.out;
-  } else if (h.body && !r.stream) {
+  } else if (h.body && !r.streamed()) {
     body = r.body;
   } else if (h.body && h.framing == Framing::kChunked) {
     body = std::string(herdlab::server::kLastChunk);
@@ -81,7 +81,7 @@ void send(const herdlab::server::Response& r, int version, bool head, bool keep_
   if (!parser.is_done() && parser.is_header_done() && parser.need_eof()) parser.put_eof(ec);
   check(!ec && parser.is_done() && used == bytes.size());
   check(parser.get().result_int() == static_cast<unsigned>(r.status));
-  if (h.body && !r.stream && r.content_type == "application/json") check(nlohmann::json::accept(r.body));
+  if (h.body && !r.streamed() && r.content_type == "application/json") check(nlohmann::json::accept(r.body));
 }
 
 }  // namespace

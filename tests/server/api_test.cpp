@@ -51,7 +51,7 @@ TEST(Routes, EveryRowOfTheTableAnswersThroughItsHandler) {
     const Response r = w.call(rt.method, path, rt.method == "POST" ? "{}" : "");
     EXPECT_EQ(r.route, rt.pattern) << rt.method << " " << path;
     EXPECT_NE(r.status, 405) << rt.method << " " << path;
-    EXPECT_TRUE(r.status == 204 || !r.body.empty() || r.stream) << rt.method << " " << path << ": an empty " << r.status;
+    EXPECT_TRUE(r.status == 204 || !r.body.empty() || r.streamed()) << rt.method << " " << path << ": an empty " << r.status;
     if (r.status == 404) {
       EXPECT_EQ(r.body.find("no route"), std::string::npos) << rt.method << " " << path << ": " << r.body;
     }

@@ -2,10 +2,13 @@
 // connections, and while the server stops. Raw sockets throughout: an HTTP library would
 // hide exactly these bytes.
 #include <signal.h>
+#include <sys/resource.h>
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <fstream>
+#include <iostream>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -259,6 +262,77 @@ TEST(Http, AtTheConnectionLimitFreshConnectionsAreKeptAndANewcomerGets503) {
     const std::optional<ParsedReply> answer = parseReply(c->readUntil([](const std::string& s) { return parseReply(s).has_value(); }));
     ASSERT_TRUE(answer) << c->received();
     EXPECT_EQ(answer->reply.status, 200);
+  }
+}
+
+// A field of /proc/PID/status ("Threads", "VmRSS" in kB), -1 if it is not there.
+long procStatus(pid_t pid, const std::string& field) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind(field + ":", 0) == 0) return std::stol(line.substr(field.size() + 1));
+  return -1;
+}
+
+// Each connection had a thread of its own, so 5,000 idle connections or 1,000 event
+// streams were as many threads (and the limit was 256). One thread now waits on all of
+// them: 2,300 open connections add no thread beyond the --max-handlers that answer
+// requests, and little memory; every stream hears its experiment end, and a request among
+// them is answered.
+TEST(Http, ThousandsOfIdleConnectionsAndEventStreamsHoldNoThreadEach) {
+  rlimit files{};
+  ::getrlimit(RLIMIT_NOFILE, &files);
+  files.rlim_cur = files.rlim_max;
+  ::setrlimit(RLIMIT_NOFILE, &files);
+  if (files.rlim_cur < 5000) GTEST_SKIP() << "the open-file limit is " << files.rlim_cur;
+  Fixture f;
+  ServerProcess server(f.db, f.web, {"--max-handlers", "8"});
+  const unsigned short port = server.port();
+  const long id = submit(port, longSpec());
+  const std::string health = "GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n";
+  std::vector<std::unique_ptr<RawConnection>> idle;
+  for (int i = 0; i < 100; ++i) idle.push_back(std::make_unique<RawConnection>(port));
+  for (auto& c : idle) c->send(health);
+  for (auto& c : idle) ASSERT_TRUE(parseReply(c->readUntil([](const std::string& s) { return parseReply(s).has_value(); })));
+  const long threads_before = procStatus(server.pid(), "Threads");
+  const long rss_before = procStatus(server.pid(), "VmRSS");
+
+  // idle after an answer, fresh (nothing sent yet), and event streams
+  for (int i = 0; i < 1400; ++i) {
+    idle.push_back(std::make_unique<RawConnection>(port));
+    idle.back()->send(health);
+  }
+  for (auto& c : idle) ASSERT_TRUE(parseReply(c->readUntil([](const std::string& s) { return parseReply(s).has_value(); }))) << c->received();
+  std::vector<std::unique_ptr<RawConnection>> fresh;
+  for (int i = 0; i < 500; ++i) fresh.push_back(std::make_unique<RawConnection>(port));
+  std::vector<std::unique_ptr<RawConnection>> streams;
+  const std::string events = "GET /experiments/" + std::to_string(id) + "/events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n";
+  for (int i = 0; i < 400; ++i) {
+    streams.push_back(std::make_unique<RawConnection>(port));
+    streams.back()->send(events);
+  }
+  for (auto& s : streams)
+    ASSERT_NE(s->readUntil([](const std::string& got) { return got.find("event: status") != std::string::npos; }).find("event: status"),
+              std::string::npos) << s->received();
+
+  const long threads_after = procStatus(server.pid(), "Threads");
+  const long rss_after = procStatus(server.pid(), "VmRSS");
+  std::cout << "2,300 connections: threads " << threads_before << " -> " << threads_after << ", resident memory " << rss_before
+            << " -> " << rss_after << " kB\n";
+  EXPECT_LE(threads_after - threads_before, 8);
+#ifndef HERDLAB_SANITIZED  // (a sanitizer's shadow memory grows with what is allocated)
+  EXPECT_LT(rss_after - rss_before, 30 * 1024) << "more than 13 kB per connection";
+#endif
+
+  // a request among them is answered, and so is one on a fresh connection
+  EXPECT_EQ(httpGet(port, "/health").status, 200);
+  fresh.front()->send(health);
+  EXPECT_TRUE(parseReply(fresh.front()->readUntil([](const std::string& s) { return parseReply(s).has_value(); })));
+  // every stream hears the end, with its last chunk
+  ASSERT_EQ(httpPostJson(port, "/experiments/" + std::to_string(id) + "/cancel", "").status, 202);
+  for (auto& s : streams) {
+    const std::string& got = s->readUntil([](const std::string& all) { return all.size() >= 5 && all.compare(all.size() - 5, 5, "0\r\n\r\n") == 0; });
+    EXPECT_NE(got.find("event: end"), std::string::npos) << got;
+    EXPECT_EQ(got.substr(got.size() - 5), "0\r\n\r\n");
   }
 }
 

@@ -348,9 +348,7 @@ std::optional<ExperimentRow> Storage::experiment(long id) {
   Statement s(lease.db(), (std::string("SELECT ") + kExperimentColumns + " FROM experiments WHERE id = ?1").c_str());
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
-  ExperimentRow row = readExperiment(s);
-  showHeld(row);
-  return row;
+  return experimentAt(s);
 }
 
 const std::vector<std::string>& experimentSortFields() {
@@ -375,8 +373,7 @@ std::vector<ExperimentRow> Storage::experiments(const ExperimentFilter& f) {
   s.bind(4, f.limit).bind(5, f.offset);
   std::vector<ExperimentRow> out;
   while (s.step()) {
-    out.push_back(readExperiment(s, false));
-    showHeld(out.back());
+    out.push_back(experimentAt(s, false));
   }
   return out;
 }
@@ -397,13 +394,15 @@ std::string Storage::filterSql(const ExperimentFilter& f) {
   return herdlab::jobs::filterSql(f, "((status = ?2 AND id NOT IN (" + held + ")) OR id IN (" + held_here + "))");
 }
 
-void Storage::showHeld(ExperimentRow& row) {
+ExperimentRow Storage::experimentAt(Statement& s, bool with_spec) {
+  ExperimentRow row = readExperiment(s, with_spec);
   std::lock_guard<std::mutex> lock(held_mutex_);
   const auto it = held_.find(row.id);
-  if (it == held_.end()) return;
+  if (it == held_.end()) return row;
   row.status = it->second.status;
   row.error = it->second.error;
   row.status_stored = false;
+  return row;
 }
 
 void Storage::holdStatus(long id, Status status, const std::string& error, ExperimentClaim claim) {
@@ -457,8 +456,7 @@ std::vector<ExperimentRow> Storage::experimentsNamed(const std::string& kind, co
   s.bind(1, kind).bind(2, name);
   std::vector<ExperimentRow> out;
   while (s.step()) {
-    out.push_back(readExperiment(s));
-    showHeld(out.back());
+    out.push_back(experimentAt(s));
   }
   return out;
 }

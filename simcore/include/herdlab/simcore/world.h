@@ -99,11 +99,11 @@ class World {
   void setWheels(int body, double wl, double wr);
   b2Body* createBody();
   // The pairs that can touch within the control period (found at its first step, and
-  // again when a body outruns the speed they were found for).
-  void updateCandidates();
-  // Which bodies Box2D must hold for the next step (ContactSolver::kBox2d); moves bodies
-  // in and out of Box2D.
-  void updateEngagement();
+  // again when a body outruns the speed they were found for). Returns the fastest body's speed.
+  double updateCandidates();
+  // Which bodies Box2D must hold for the next step (ContactSolver::kBox2d), given the
+  // fastest body's speed; moves bodies in and out of Box2D.
+  void updateEngagement(double fastest);
   // the pieces of physicsStep, in order (Box2D steps after moveBodies)
   void setRobotVelocities();
   void applyPassiveFriction(double dt);
@@ -133,9 +133,8 @@ class World {
   Rng init_rng_, motor_rng_, element_rng_, sensor_rng_;
   // pairs of bodies that may come within reach of each other in this control period,
   // and bodies that may reach the goal; rebuilt every control period
-  std::vector<std::pair<int, int>> candidates_;
+  std::vector<std::pair<int, int>> candidates_;  // kEnki: in Enki's order, the first body made first
   std::vector<int> goal_candidates_;
-  std::vector<std::pair<int, int>> candidates_in_order_;  // candidates_ in Enki's order (kEnki)
   int steps_since_candidates_ = -1;  // -1: rebuild before the next step
   bool candidates_jumped_ = true;    // a pose or speed was set: rebuild, and do not
                                      // count pairs that jumped into reach as missed

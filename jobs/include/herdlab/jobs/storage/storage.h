@@ -314,7 +314,8 @@ class Storage {
   };
   std::mutex held_mutex_;  // guards held_ (taken alone, never around a write)
   std::map<long, HeldStatus> held_;
-  void showHeld(ExperimentRow& row);  // a held status in place of the stored one
+  // the experiment at the statement's row, a held status in place of the stored one
+  ExperimentRow experimentAt(Statement& s, bool with_spec = true);
   std::string filterSql(const ExperimentFilter& f);  // WHERE ..., with held statuses in place
 
   void migrate();
