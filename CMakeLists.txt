@@ -32,7 +32,7 @@ elseif(NOT HERDLAB_SANITIZE STREQUAL "")
   message(FATAL_ERROR "HERDLAB_SANITIZE must be thread, address or empty, not '${HERDLAB_SANITIZE}'")
 endif()
 if(HERDLAB_SANITIZE OR HERDLAB_FUZZ)
-  # the calibration runs one round of shorter trials (jobs/running/cost_model.h:
+  # the calibration runs one round of shorter trials (jobs/estimate/cost_model.h:
   # kCalibrationRounds, kCalibrationShortening)
   add_compile_definitions(HERDLAB_SANITIZED)
 endif()

@@ -1,12 +1,12 @@
-// Measures the cost model's reference tables (jobs/running/cost_model.h) on this machine and
-// writes them as jobs/src/running/cost_reference.inc:
+// Measures the cost model's reference tables (jobs/estimate/cost_model.h) on this machine and
+// writes them as jobs/src/estimate/cost_reference.inc:
 // - kReference: for every point of ReferenceAxes (shepherds x elements x active share),
 //   with A+P, first-generation CMA-ES candidates, A and P, the mean CPU seconds of
 //   ReferenceAxes::trialsPerPoint(m, n) trials after each checkpoint;
 // - kNoiseReference and kSpeedReference, the world factors' tables: the same at m = 3,
 //   n = 10 for A+P, A and P at each active share with each noise condition and level, and
 //   at each active speed.
-//   build/bench/cost_table [THREADS] > jobs/src/running/cost_reference.inc
+//   build/bench/cost_table [THREADS] > jobs/src/estimate/cost_reference.inc
 //   build/bench/cost_table --calibration-only   (the last line alone, tied to the table
 //                                                compiled in: about 3 min)
 // About 50 min of CPU (26 min on two cores); measured on an otherwise idle machine (it times thread CPU, so a
@@ -23,7 +23,7 @@
 #include <thread>
 #include <vector>
 
-#include "herdlab/jobs/running/cost_model.h"
+#include "herdlab/jobs/estimate/cost_model.h"
 
 using herdlab::WorldConfig;
 using herdlab::jobs::CostProfile;

@@ -19,7 +19,7 @@
 # "corrected" is the estimate as a researcher's own database gives it after the specs above
 # it in the table: each spec's first run goes into one database that keeps them all (the
 # others into copies of the calibrated one), so its finished sweeps correct the estimates
-# of the specs after it (the cost model's correction, jobs/running/cost_model.h); "(k)" is
+# of the specs after it (the cost model's correction, jobs/estimate/cost_model.h); "(k)" is
 # how many finished experiments the correction is the median of. The sweeps come first, the
 # evolutions (which correct nothing themselves) last.
 set -euo pipefail

@@ -16,6 +16,7 @@ set(HERDLAB_HAVE_MPI ${HERDLAB_HAVE_MPI} PARENT_SCOPE)
 message(STATUS "herdlab: MPI mode ${HERDLAB_HAVE_MPI}")
 
 add_library(jobs STATIC
+  src/estimate/cost_model.cpp
   src/evolution/cmaes_json.cpp
   src/evolution/evolution.cpp
   src/evolution/evolution_json.cpp
@@ -23,14 +24,11 @@ add_library(jobs STATIC
   src/results/archive.cpp
   src/results/csv.cpp
   src/results/results.cpp
-  src/results/compare_stats.cpp
-  src/results/stats.cpp
   src/running/parallel.cpp
-  src/running/cost_model.cpp
   src/running/pool.cpp
   src/running/simulate.cpp
   src/spec/controllers.cpp
-  src/spec/identity.cpp
+  src/spec/evolution_params.cpp
   src/spec/json_reader.cpp
   src/spec/kinds.cpp
   src/spec/param_reader.cpp
@@ -38,6 +36,9 @@ add_library(jobs STATIC
   src/spec/scenario.cpp
   src/spec/spec.cpp
   src/spec/world_json.cpp
+  src/stats/compare_stats.cpp
+  src/stats/stats.cpp
+  src/storage/identity.cpp
   src/storage/migrations.cpp
   src/storage/sqlite.cpp
   src/storage/storage.cpp

@@ -1,4 +1,4 @@
-// herdlab calibrate: measures this machine's speed for the cost model (jobs/running/cost_model.h)
+// herdlab calibrate: measures this machine's speed for the cost model (jobs/estimate/cost_model.h)
 // and stores it in the database, where estimates of herdlab run, serve and the dashboard
 // find it. They measure it themselves the first time; this measures it again (e.g. after
 // moving the database to another machine of the same name, or on a machine that was busy).
@@ -8,7 +8,7 @@
 #include <memory>
 
 #include "cli_common.h"
-#include "herdlab/jobs/running/cost_model.h"
+#include "herdlab/jobs/estimate/cost_model.h"
 #include "herdlab/jobs/storage/storage.h"
 
 namespace herdlab::cli {

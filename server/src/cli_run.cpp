@@ -11,12 +11,12 @@
 
 #include "cli_common.h"
 #include "herdlab/jobs/results/archive.h"
-#include "herdlab/jobs/spec/identity.h"
+#include "herdlab/jobs/storage/identity.h"
 #include "herdlab/jobs/running/pool.h"
 #include "herdlab/jobs/results/results.h"
 #include "herdlab/jobs/spec/spec.h"
 #include "herdlab/jobs/storage/storage.h"
-#include "herdlab/jobs/running/cost_model.h"
+#include "herdlab/jobs/estimate/cost_model.h"
 #include "progress.h"
 #ifdef HERDLAB_HAVE_MPI
 #include "herdlab/jobs/running/mpi.h"

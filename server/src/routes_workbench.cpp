@@ -16,14 +16,14 @@
 #include <sstream>
 
 #include "api.h"
-#include "herdlab/jobs/results/compare_stats.h"
+#include "herdlab/jobs/stats/compare_stats.h"
 #include "herdlab/jobs/results/csv.h"
 #include "herdlab/jobs/evolution/evolution_json.h"
 #include "herdlab/jobs/results/results.h"
 #include "herdlab/jobs/running/simulate.h"
 #include "herdlab/jobs/spec/spec.h"
 #include "herdlab/jobs/spec/world_json.h"
-#include "herdlab/jobs/results/stats.h"
+#include "herdlab/jobs/stats/stats.h"
 #include "responses.h"
 
 namespace herdlab::server {

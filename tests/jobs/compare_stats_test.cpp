@@ -1,6 +1,6 @@
 // The comparison statistics of GET /compare against values worked out by hand (the
 // arithmetic is in the comments) and against R's wilcox.test on its own example data.
-#include "herdlab/jobs/results/compare_stats.h"
+#include "herdlab/jobs/stats/compare_stats.h"
 
 #include <gtest/gtest.h>
 

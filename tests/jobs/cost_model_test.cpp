@@ -1,6 +1,6 @@
 // The cost model (jobs/cost_model.h): its arithmetic on the reference table, the machine's
 // calibration stored once in the database, and what an experiment took stored beside it.
-#include "herdlab/jobs/running/cost_model.h"
+#include "herdlab/jobs/estimate/cost_model.h"
 
 #include <gtest/gtest.h>
 

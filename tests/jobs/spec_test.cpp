@@ -1,6 +1,6 @@
 #include "herdlab/jobs/spec/spec.h"
 
-#include "herdlab/jobs/running/cost_model.h"
+#include "herdlab/jobs/estimate/cost_model.h"
 #include "herdlab/jobs/spec/json_reader.h"
 
 #include <gtest/gtest.h>

@@ -4,8 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "herdlab/jobs/results/compare_stats.h"
-#include "herdlab/jobs/spec/world_json.h"
+#include "herdlab/jobs/stats/compare_stats.h"
 #include "herdlab/simcore/rng.h"
 #include "herdlab/simcore/trial.h"
 
@@ -25,24 +24,6 @@ TrialSetup trialFor(const EvolutionConfig& c, const Controller& ctrl, double dur
 }
 
 }  // namespace
-
-const char* selectionName(Selection s) {
-  switch (s) {
-    case Selection::kBestEver: return "best-ever";
-    case Selection::kMean: return "mean";
-    case Selection::kReevaluate: return "reevaluate";
-  }
-  return "best-ever";
-}
-
-bool selectionFromName(const std::string& name, Selection& out) {
-  for (Selection s : {Selection::kBestEver, Selection::kMean, Selection::kReevaluate})
-    if (name == selectionName(s)) {
-      out = s;
-      return true;
-    }
-  return false;
-}
 
 PostEvaluation postEvaluation(const std::vector<double>& success, const std::vector<std::optional<double>>& completion,
                               const std::vector<double>& fitness) {
@@ -75,38 +56,6 @@ Genotype genotypeOf(const Eigen::VectorXd& x) {
   for (int i = 0; i < 8; ++i) z[i] = x[i];
   return z;
 }
-
-Problems EvolutionConfig::validate() const {
-  Problems p;
-  auto atLeast = [&](const char* field, long v, long lo, long hi) {
-    if (v < lo || v > hi)
-      p.push_back({std::string("/params/") + field,
-                   "must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(v)});
-  };
-  atLeast("generations", generations, 1, 100000);
-  atLeast("population", population, 2, 10000);
-  atLeast("trials", trials, 1, 100000);
-  atLeast("runs", runs, 1, 10000);
-  atLeast("post_evaluations", post_evaluations, 0, 1000000);
-  atLeast("reevaluate_top", reevaluate_top, 1, 10000);
-  atLeast("reevaluate_trials", reevaluate_trials, 1, 100000);
-  atLeast("evaluate_every", evaluate_every, 0, 100000);
-  atLeast("evaluate_trials", evaluate_trials, 1, 100000);
-  if (!(sigma0 > 0 && sigma0 <= 100)) p.push_back({"/params/sigma0", "must be a number in (0, 100]"});
-  validateWorld(world, "/world", p);
-  TrialSetup s = trialFor(*this, Controller{}, duration_s, 0);
-  for (const FieldError& e : s.validate(world)) p.push_back({"/params/" + e.field, e.problem});
-  return p;
-}
-
-long EvolutionConfig::trialsPerRun() const {
-  return static_cast<long>(generations) * population * trials + meanEvaluationTrials(generations) +
-         reevaluationTrials() + post_evaluations;
-}
-
-long EvolutionConfig::totalTrials() const { return static_cast<long>(runs) * trialsPerRun(); }
-
-double EvolutionConfig::simulatedSeconds() const { return static_cast<double>(totalTrials()) * duration_s; }
 
 EvolutionStudy::EvolutionStudy(EvolutionConfig config) : cfg_(std::move(config)) {
   if (Problems p = cfg_.validate(); !p.empty()) throw ValidationError(std::move(p));

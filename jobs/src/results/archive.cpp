@@ -8,7 +8,7 @@
 #include "herdlab/jobs/evolution/evolution.h"
 #include "herdlab/jobs/evolution/evolution_json.h"
 #include "herdlab/jobs/results/results.h"
-#include "herdlab/jobs/results/stats.h"
+#include "herdlab/jobs/stats/stats.h"
 #include "herdlab/jobs/spec/controllers.h"
 #include "herdlab/jobs/spec/json_reader.h"
 #include "herdlab/jobs/spec/spec.h"

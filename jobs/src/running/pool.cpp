@@ -1,6 +1,6 @@
 #include "herdlab/jobs/running/pool.h"
 
-#include "herdlab/jobs/running/cost_model.h"
+#include "herdlab/jobs/estimate/cost_model.h"
 
 #include <malloc.h>
 #include <sys/resource.h>
@@ -15,6 +15,7 @@
 
 #include "herdlab/jobs/evolution/cmaes_json.h"
 #include "herdlab/jobs/evolution/evolution.h"
+#include "herdlab/jobs/evolution/evolution_json.h"
 #include "herdlab/jobs/results/results.h"
 #include "herdlab/simcore/rng.h"
 #include "herdlab/simcore/trial.h"

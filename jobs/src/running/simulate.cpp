@@ -4,7 +4,7 @@
 
 #include "herdlab/jobs/spec/json_reader.h"
 #include "herdlab/jobs/running/parallel.h"
-#include "herdlab/jobs/results/stats.h"
+#include "herdlab/jobs/stats/stats.h"
 #include "herdlab/jobs/spec/world_json.h"
 #include "herdlab/simcore/rng.h"
 

@@ -1,5 +1,5 @@
 // Each experiment kind's params (docs/model.md §7): the evolution reads its own
-// (evolution_json.h); every other kind expands its lists into cells, which are then
+// (evolution_params.h); every other kind expands its lists into cells, which are then
 // checked as trials. The table at the bottom names them all.
 #include "kinds.h"
 
@@ -10,7 +10,7 @@
 #include <utility>
 #include <vector>
 
-#include "herdlab/jobs/evolution/evolution_json.h"
+#include "herdlab/jobs/spec/evolution_params.h"
 #include "herdlab/jobs/spec/json_reader.h"
 #include "herdlab/jobs/spec/scenario.h"
 #include "herdlab/jobs/spec/world_json.h"

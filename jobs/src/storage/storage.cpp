@@ -991,4 +991,24 @@ std::string Storage::integrityCheck() {
   return out;
 }
 
+json Calibration::toJson() const {
+  return {{"machine", machine}, {"binary", binary}, {"measured_at", measured_at}, {"bodies", bodies},
+          {"factors", factors}, {"two_worker_efficiency", two_worker_efficiency}};
+}
+
+Calibration Calibration::fromJson(const json& j) {
+  Calibration c;
+  c.machine = j.at("machine").get<std::string>();
+  c.binary = j.at("binary").get<std::string>();
+  c.measured_at = j.at("measured_at").get<std::string>();
+  c.bodies = j.at("bodies").get<std::vector<int>>();
+  c.factors = j.at("factors").get<std::vector<double>>();
+  c.two_worker_efficiency = j.at("two_worker_efficiency").get<double>();
+  if (c.bodies.size() != c.factors.size() || !std::is_sorted(c.bodies.begin(), c.bodies.end()))
+    throw std::invalid_argument("a calibration's bodies and factors do not match");
+  for (double f : c.factors)
+    if (!(f > 0) || !std::isfinite(f)) throw std::invalid_argument("a calibration factor is not positive");
+  return c;
+}
+
 }  // namespace herdlab::jobs

@@ -1,4 +1,5 @@
-// The evolution study's parameters and results as JSON and CSV (docs/model.md §7 names).
+// The evolution study's results as JSON (docs/model.md §7 names); its parameters are
+// spec/evolution_params.h.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -9,19 +10,6 @@
 
 namespace herdlab::jobs {
 
-// `params` of an evolution spec: scenario (active | passive | combined) or active +
-// passive, shepherds, generations, population, sigma0, trials, duration, runs,
-// post_evaluations, selection (best-ever | mean | reevaluate), reevaluate_top,
-// reevaluate_trials, evaluate_every, evaluate_trials, controller_name. `world` may be null. Throws ValidationError with
-// every problem (pointers under /params and /world).
-struct EvolutionSpec {
-  EvolutionConfig config;
-  std::string scenario;         // "active", "passive", "combined", or "" for explicit counts
-  std::string controller_name;  // where to save the final controller ("" = generated)
-};
-EvolutionSpec parseEvolutionParams(const nlohmann::json& params, const nlohmann::json* world, std::uint64_t seed);
-
-nlohmann::json evolutionSetupToJson(const EvolutionSpec& spec);
 nlohmann::json runOutcomeToJson(const RunOutcome& r);
 nlohmann::json postEvaluationToJson(const PostEvaluation& p);
 // The controller a stored run outcome chose (its best, for runs from before selection).

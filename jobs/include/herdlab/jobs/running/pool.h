@@ -18,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include "herdlab/jobs/estimate/cost_model.h"
 #include "herdlab/jobs/spec/spec.h"
 #include "herdlab/jobs/storage/storage.h"
 #include "herdlab/simcore/trial.h"

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "herdlab/jobs/evolution/evolution_json.h"
+#include "herdlab/jobs/spec/evolution_params.h"
 #include "herdlab/jobs/spec/controllers.h"
 #include "herdlab/jobs/spec/problems.h"
 #include "herdlab/simcore/config.h"

@@ -10,7 +10,7 @@
 //   each published controller (A+P, A, P: how much they herd differs by scenario) and
 //   with candidates of a first CMA-ES generation (they mostly do not herd), measured on
 //   the development machine by bench/cost_table and shipped in
-//   jobs/src/running/cost_reference.inc;
+//   jobs/src/estimate/cost_reference.inc;
 // - world factors from the same table: how sensor noise (each noise condition and level)
 //   and the active elements' speed change a trial's cost, per controller and active
 //   share, measured at m = 3, n = 10 (the size of the noise and speed analyses) and
@@ -31,6 +31,7 @@
 #include <string>
 #include <vector>
 
+#include "herdlab/jobs/storage/rows.h"
 #include "herdlab/simcore/config.h"
 #include "herdlab/simcore/controller.h"
 #include "herdlab/simcore/trial.h"
@@ -61,19 +62,6 @@ struct TrialShape {
 // observes what it took.
 TrialShape sweepTrialShape(int shepherds, int active, int passive, double duration_s, const Controller& controller,
                            const WorldConfig& world);
-
-// This machine's speed relative to the reference, at a few body counts.
-struct Calibration {
-  std::string machine;      // host name, CPU model and cores
-  std::string binary;       // hash of the running executable
-  std::string measured_at;  // ISO 8601 UTC
-  std::vector<int> bodies;        // the calibration sizes, ascending
-  std::vector<double> factors;    // measured CPU time / the reference's, one per size
-  double two_worker_efficiency = 0.95;  // trials per second on 2 workers / (2 x on 1)
-
-  nlohmann::json toJson() const;
-  static Calibration fromJson(const nlohmann::json& j);  // throws on a malformed one
-};
 
 // How this machine's finished experiments ran against the calibrated model: the median,
 // over the last kCorrectionExperiments experiments finished here since the calibration on

@@ -1,11 +1,11 @@
-#include "herdlab/jobs/results/compare_stats.h"
+#include "herdlab/jobs/stats/compare_stats.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
 
-#include "herdlab/jobs/results/stats.h"
+#include "herdlab/jobs/stats/stats.h"
 
 namespace herdlab::jobs {
 

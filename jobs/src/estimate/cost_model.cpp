@@ -1,4 +1,4 @@
-#include "herdlab/jobs/running/cost_model.h"
+#include "herdlab/jobs/estimate/cost_model.h"
 
 #include <time.h>
 #include <unistd.h>
@@ -13,8 +13,8 @@
 #include <stdexcept>
 #include <thread>
 
-#include "herdlab/jobs/evolution/evolution.h"
-#include "herdlab/jobs/results/stats.h"
+#include "herdlab/jobs/spec/evolution_params.h"
+#include "herdlab/jobs/stats/stats.h"
 #include "herdlab/jobs/spec/spec.h"
 #include "herdlab/jobs/storage/storage.h"
 #include "herdlab/simcore/controller.h"
@@ -286,25 +286,6 @@ CostCorrection correctionFrom(const std::vector<double>& ratios) {
   return k;
 }
 
-json Calibration::toJson() const {
-  return {{"machine", machine}, {"binary", binary}, {"measured_at", measured_at}, {"bodies", bodies},
-          {"factors", factors}, {"two_worker_efficiency", two_worker_efficiency}};
-}
-
-Calibration Calibration::fromJson(const json& j) {
-  Calibration c;
-  c.machine = j.at("machine").get<std::string>();
-  c.binary = j.at("binary").get<std::string>();
-  c.measured_at = j.at("measured_at").get<std::string>();
-  c.bodies = j.at("bodies").get<std::vector<int>>();
-  c.factors = j.at("factors").get<std::vector<double>>();
-  c.two_worker_efficiency = j.at("two_worker_efficiency").get<double>();
-  if (c.bodies.size() != c.factors.size() || !std::is_sorted(c.bodies.begin(), c.bodies.end()))
-    throw std::invalid_argument("a calibration's bodies and factors do not match");
-  for (double f : c.factors)
-    if (!(f > 0) || !std::isfinite(f)) throw std::invalid_argument("a calibration factor is not positive");
-  return c;
-}
 
 std::string machineId() {
   static const std::string id = [] {

@@ -1,4 +1,4 @@
-#include "herdlab/jobs/results/stats.h"
+#include "herdlab/jobs/stats/stats.h"
 
 #include <algorithm>
 #include <cmath>

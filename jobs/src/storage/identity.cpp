@@ -1,4 +1,4 @@
-#include "herdlab/jobs/spec/identity.h"
+#include "herdlab/jobs/storage/identity.h"
 
 namespace herdlab::jobs {
 namespace {
