@@ -24,9 +24,12 @@ add_library(jobs STATIC
   src/results/archive.cpp
   src/results/csv.cpp
   src/results/results.cpp
+  src/running/evolution_job.cpp
+  src/running/job.cpp
   src/running/parallel.cpp
   src/running/pool.cpp
   src/running/simulate.cpp
+  src/running/sweep_job.cpp
   src/spec/controllers.cpp
   src/spec/evolution_params.cpp
   src/spec/json_reader.cpp

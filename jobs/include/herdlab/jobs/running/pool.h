@@ -133,6 +133,12 @@ class Pool {
   struct ListenerSlot;
 
   void workerLoop(int worker);
+  // the worker loop's three steps, under mutex_ (each lets it go while it works): whether
+  // it found something to do
+  bool startNextLocked(std::unique_lock<std::mutex>& lock);
+  bool runRequestedTrialLocked(std::unique_lock<std::mutex>& lock, int worker);
+  bool runExperimentTrialLocked(std::unique_lock<std::mutex>& lock, int worker);
+  TrialResult runOne(int worker, const WorldConfig& world, const TrialSetup& setup, const StopPredicate& stop);
   void emit(const Event& e);
   // Commits what a job finished and records its final status (without mutex_; the job
   // is in finishing_ meanwhile).
