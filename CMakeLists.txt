@@ -83,4 +83,7 @@ install(DIRECTORY web/css web/js DESTINATION share/herdlab/web)
 install(DIRECTORY web/vendor DESTINATION share/herdlab/web OPTIONAL)  # from npm ci (.ci/setup.sh)
 install(DIRECTORY presets/ DESTINATION share/herdlab/presets FILES_MATCHING PATTERN "*.json")
 install(PROGRAMS docs/herdlab.sbatch DESTINATION share/herdlab)
-install(FILES docs/model.md README.md DESTINATION share/doc/herdlab)
+# the README, and the docs it links, beside it as in the repository (docs/model.md also
+# where earlier installs had it)
+install(FILES README.md CHANGELOG.md CONTRIBUTING.md LICENSE docs/model.md DESTINATION share/doc/herdlab)
+install(DIRECTORY docs/ DESTINATION share/doc/herdlab/docs FILES_MATCHING PATTERN "*.md" PATTERN "*.png")

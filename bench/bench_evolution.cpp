@@ -1,4 +1,4 @@
-// Evolution cost (issue 3): the wall time of one default generation (lambda = 20,
+// Evolution cost: the wall time of one default generation (lambda = 20,
 // 20 trials x 600 s, combined scenario) on two threads, and the optimiser's own time per
 // generation (one ask + tell), whose ratio is the optimiser's share.
 //   build/bench/bench_evolution

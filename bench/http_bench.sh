@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# HTTP benchmark (issue 5): wrk on loopback against a real `herdlab serve` whose two
+# HTTP benchmark: wrk on loopback against a real `herdlab serve` whose two
 # workers run trials. Reports requests/s and p99 latency of GET /experiments/{id} and
 # GET /experiments at 64 connections, and the workers' trial throughput with and without
 # that load, measured in the same run.

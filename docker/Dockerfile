@@ -1,4 +1,4 @@
-# herdlab in a container: `docker compose -f docker/compose.yaml up` (see the README).
+# herdlab in a container: `docker compose -f docker/compose.yaml up` (see docs/install.md).
 # Build stage: the README's own set-up script (Debian packages, CMake build), without
 # what the service does not use: MPI (a cluster's herdlab, not a server's), tests, benchmarks.
 FROM debian:bookworm AS build

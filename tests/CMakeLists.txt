@@ -36,9 +36,10 @@ else()
   herdlab_test(jobs_tests
     SOURCES jobs/stats_test.cpp jobs/compare_stats_test.cpp jobs/simulate_test.cpp jobs/world_json_test.cpp jobs/evolution_test.cpp
             jobs/spec_test.cpp jobs/storage_test.cpp jobs/pool_test.cpp jobs/cost_model_test.cpp jobs/csv_test.cpp
+            jobs/specs_doc_test.cpp
     LIBS jobs)
 endif()
-target_compile_definitions(jobs_tests PRIVATE HERDLAB_PRESETS_DIR="${PROJECT_SOURCE_DIR}/presets")
+target_compile_definitions(jobs_tests PRIVATE HERDLAB_PRESETS_DIR="${PROJECT_SOURCE_DIR}/presets" HERDLAB_DOCS_DIR="${PROJECT_SOURCE_DIR}/docs")
 
 herdlab_test(cli_tests
   SOURCES cli/simulate_cli_test.cpp cli/evolve_cli_test.cpp cli/run_cli_test.cpp cli/stored_world_test.cpp

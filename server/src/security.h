@@ -1,4 +1,4 @@
-// Who may talk to the API, and who may change things (the README's Security section):
+// Who may talk to the API, and who may change things (docs/security.md):
 //  - Host: every request must name this server: localhost, a loopback address, the
 //    address it listens on, or a name given with --allow-host, else 421. A DNS-rebinding
 //    page reaches 127.0.0.1 under its own name, and is refused here. Bound to a wildcard

@@ -17,7 +17,7 @@ cmake --install "$build" --prefix "$work/installed" >/dev/null
 mv "$work/installed" "$work/moved"
 P="$work/moved"
 for f in bin/herdlab share/herdlab/web/index.html share/herdlab/web/js/app.js share/herdlab/presets/quick/ratio.json \
-         share/herdlab/herdlab.sbatch share/doc/herdlab/model.md; do
+         share/herdlab/herdlab.sbatch share/doc/herdlab/model.md share/doc/herdlab/docs/specs.md share/doc/herdlab/LICENSE; do
   [ -e "$P/$f" ] || { echo "not installed: $f" >&2; exit 1; }
 done
 [ ! -e "$P/share/herdlab/web/package.json" ] || { echo "installed web/package.json, which the page does not need" >&2; exit 1; }

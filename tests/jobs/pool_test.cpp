@@ -229,7 +229,7 @@ TEST(Pool, EventsReportProgressStatusAndGenerations) {
   EXPECT_EQ(last, 2 * 4 + 2);
 }
 
-// Issue 12: a job's lock was held across its commits and listener calls while the
+// A job's lock was held across its commits and listener calls while the
 // scheduler, under the pool's lock, waited for it in next(); one slow commit or listener
 // held up every worker. Here a listener blocks on an evolution's first generation: the
 // other worker must still finish a second experiment meanwhile.
@@ -270,7 +270,7 @@ TEST(Pool, ASlowListenerHoldsUpNoOtherExperiment) {
   EXPECT_EQ(s.generations(evo).size(), 4u);  // the queued commits all went in, in order
 }
 
-// Issue 12, hole 5: a database another process held locked for longer than SQLite's
+// A database another process held locked for longer than SQLite's
 // busy timeout failed the running experiment for good. Now it waits: the experiment ends
 // done, with the same bytes as one that was never held up.
 TEST(Pool, ABusyDatabaseDelaysAnExperimentButNeverFailsIt) {

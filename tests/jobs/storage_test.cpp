@@ -259,7 +259,7 @@ TEST(Storage, ControllerNamesAreUnique) {
   EXPECT_FALSE(s.controller("A")->experiment_id.has_value());
 }
 
-// Issue 12, hole 4: deleting the newest experiment handed its id to the next one.
+// Deleting the newest experiment handed its id to the next one.
 TEST(Storage, IdsAreNeverReusedAfterADelete) {
   const std::string path = tempDb();
   long newest = 0;
@@ -324,7 +324,7 @@ TEST(Storage, ProvenanceIsRecordedForNewExperimentsAndUnknownForOldOnes) {
   EXPECT_FALSE(thisBuild().compiler.empty());
 }
 
-// Issue 12, hole 5: another process holding the database (`BEGIN EXCLUSIVE` in the
+// Another process holding the database (`BEGIN EXCLUSIVE` in the
 // sqlite3 shell) made writes fail at once with SQL text. A write now waits for it.
 TEST(Storage, AWriteWaitsForABusyDatabaseThenSaysItIsBusy) {
   const std::string path = tempDb();

@@ -1,4 +1,4 @@
-// Issue 12, holes 7, 8 and 9, and stopping: HTTP as RFC 9112 frames it, at the limit of
+// HTTP as RFC 9112 frames it, at the limit of
 // connections, and while the server stops. Raw sockets throughout: an HTTP library would
 // hide exactly these bytes.
 #include <signal.h>
@@ -28,7 +28,7 @@ long finishedExperiment(unsigned short port) {
   return id;
 }
 
-// Hole 8: HEAD on a streamed answer sent "0\r\n\r\n" as a body, which a keep-alive client
+// HEAD on a streamed answer sent "0\r\n\r\n" as a body, which a keep-alive client
 // then read as the start of the next answer.
 TEST(Http, HeadOfAStreamedAnswerHasNoBody) {
   Fixture f;
@@ -48,7 +48,7 @@ TEST(Http, HeadOfAStreamedAnswerHasNoBody) {
   EXPECT_NE(health->reply.body.find("\"status\":\"ok\""), std::string::npos);
 }
 
-// Hole 8: HTTP/1.0 clients got Transfer-Encoding: chunked, which HTTP/1.0 does not have.
+// HTTP/1.0 clients got Transfer-Encoding: chunked, which HTTP/1.0 does not have.
 TEST(Http, Http10ClientsGetStreamsWithoutChunks) {
   Fixture f;
   ServerProcess server(f.db, f.web);
@@ -70,7 +70,7 @@ TEST(Http, Http10ClientsGetStreamsWithoutChunks) {
   EXPECT_EQ(rawExchange(server.port(), "GET /health HTTP/1.0\r\n\r\n").substr(0, 12), "HTTP/1.0 200");
 }
 
-// Hole 8: "Transfer-Encoding: xchunked" was taken for no body, so the body was parsed as
+// "Transfer-Encoding: xchunked" was taken for no body, so the body was parsed as
 // a second request; "gzip, chunked" was accepted. Both are 501, and the connection ends.
 TEST(Http, TransferCodingsOtherThanChunkedAre501) {
   Fixture f;
@@ -100,7 +100,7 @@ TEST(Http, TransferCodingsOtherThanChunkedAre501) {
   EXPECT_EQ(all.substr(first->size, 12), "HTTP/1.1 200");
 }
 
-// Hole 8: HTTP/1.1 without Host was served; absolute-form targets were refused; the
+// HTTP/1.1 without Host was served; absolute-form targets were refused; the
 // Bearer scheme was case-sensitive; a 100 KB URL got 431 instead of 414.
 // Expect: 100-continue is answered before the body is sent; a CRLF after a body is no
 // request; a version other than 1.0 and 1.1 is 505, an expectation not understood 417.
@@ -185,7 +185,7 @@ TEST(Http, HostTargetsSchemesAndLongUrlsAsTheRfcsSay) {
   EXPECT_EQ(rawExchange(port, "GET /health HTTP/2.0\r\nHost: 127.0.0.1\r\n\r\n").substr(0, 12), "HTTP/1.1 505");
 }
 
-// Hole 7: with every connection open and idle, each request (/health too) waited up to
+// With every connection open and idle, each request (/health too) waited up to
 // 10 s, and the 503 declared 75 bytes but sent 72, then reset. Now the connection idle
 // longest makes room; only when all are busy is a new one refused, with a whole 503.
 TEST(Http, AtTheConnectionLimitTheOldestIdleConnectionMakesRoom) {
@@ -336,7 +336,7 @@ TEST(Http, ThousandsOfIdleConnectionsAndEventStreamsHoldNoThreadEach) {
   }
 }
 
-// Hole 9: SIGTERM cut open event streams without an `end` event or the last chunk
+// SIGTERM cut open event streams without an `end` event or the last chunk
 // (curl: "transfer closed with outstanding read data").
 TEST(Http, SigtermEndsEventStreamsWithEndAndTheLastChunk) {
   Fixture f;

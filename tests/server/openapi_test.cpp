@@ -55,7 +55,7 @@ TEST(OpenApi, DocumentsEachRoutesQueryParameters) {
   }
 }
 
-// Issue 12, hole 11: 405, 408, 413, 414, 421, 431 and 503 were missing.
+// 405, 408, 413, 414, 421, 431 and 503 were missing.
 TEST(OpenApi, EveryOperationListsTheCodesAnyRequestCanGet) {
   const json doc = document();
   for (auto& [path, item] : doc["paths"].items())

@@ -1,4 +1,4 @@
-// Issue 12, holes 4 and 5: ids that are never given twice, a busy database that delays
+// Ids that are never given twice, a busy database that delays
 // but never fails, POST /experiments/{id}/resume, and taking over what a killed
 // `herdlab run` left. Every resumed experiment ends with the bytes of an uninterrupted one.
 #include <sqlite3.h>
@@ -41,7 +41,7 @@ const json kSweep = {{"kind", "sweep"}, {"seed", 3},
 const json kEvolution = {{"kind", "evolution"}, {"seed", 3},
                          {"params", {{"generations", 6}, {"population", 4}, {"trials", 2}, {"duration", 100}, {"runs", 2}, {"post_evaluations", 4}}}};
 
-// Hole 4: deleting the newest experiment gave its id to the next one.
+// Deleting the newest experiment gave its id to the next one.
 // A resume and a delete of the same stopped experiment at the same instant: one wins,
 // the other is refused, and no job runs on an experiment that is gone.
 TEST(Recovery, AResumeAndADeleteAtOnceOneWins) {
@@ -86,7 +86,7 @@ TEST(Recovery, IdsAreNeverGivenTwice) {
   EXPECT_EQ(httpGet(server.port(), "/experiments/" + std::to_string(b)).status, 404);  // an old link names nothing else
 }
 
-// Hole 5: another process holding a write lock for more than 5 s (BEGIN EXCLUSIVE in the
+// Another process holding a write lock for more than 5 s (BEGIN EXCLUSIVE in the
 // sqlite3 shell) failed a running experiment for good, and a POST got 500 with SQL text.
 TEST(Recovery, ABusyDatabaseDelaysButFailsNothing) {
   const Csvs expected = reference(kSweep);

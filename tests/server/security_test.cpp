@@ -1,4 +1,4 @@
-// Issue 12, holes 1, 2, 6 and 10: what a web page in the researcher's browser, or a local
+// What a web page in the researcher's browser, or a local
 // user, could do to a running `herdlab serve`. Raw sockets where curl would tidy the
 // request up (--path-as-is, bad bytes).
 #include <gtest/gtest.h>
@@ -28,7 +28,7 @@ std::string percentEncoded(const std::string& s) {
   return out;
 }
 
-// Hole 1: an absolute path replaced the web root, the check after it was a string prefix
+// An absolute path replaced the web root, the check after it was a string prefix
 // (web2 passed for web), links were followed, and every file of the folder was served.
 TEST(Security, OnlyTheDashboardsOwnFilesAreServed) {
   Fixture f;
@@ -73,7 +73,7 @@ TEST(Security, OnlyTheDashboardsOwnFilesAreServed) {
   }
 }
 
-// Hole 2: an HTML form on any site could cancel experiments, and a DNS-rebinding page
+// An HTML form on any site could cancel experiments, and a DNS-rebinding page
 // (its own name, resolving to 127.0.0.1) could read everything and POST JSON.
 TEST(Security, ChangesComeOnlyAsJsonFromThisServersOwnPages) {
   Fixture f;
@@ -81,6 +81,7 @@ TEST(Security, ChangesComeOnlyAsJsonFromThisServersOwnPages) {
   const unsigned short port = server.port();
   const std::string self = "127.0.0.1:" + std::to_string(port);
   const long id = submit(port, longSpec());
+  ASSERT_TRUE(waitFor([&] { return body(httpGet(port, "/experiments/" + std::to_string(id)))["status"] == "running"; }));
   const std::string cancel = "/experiments/" + std::to_string(id) + "/cancel";
   auto post = [&](const std::string& target, const std::string& headers, const std::string& body) {
     return rawExchange(port, "POST " + target + " HTTP/1.1\r\nHost: " + self + "\r\n" + headers + "Content-Length: " +
@@ -127,7 +128,7 @@ TEST(Security, ChangesComeOnlyAsJsonFromThisServersOwnPages) {
   EXPECT_EQ(get(named.port(), "/health", "evil.example").substr(0, 12), "HTTP/1.1 421");
 }
 
-// Hole 6: GET /%ff gave a 500 carrying a JSON library's exception text.
+// GET /%ff gave a 500 carrying a JSON library's exception text.
 TEST(Security, BadBytesInTheTargetGetA400WithAPlainMessage) {
   Fixture f;
   ServerProcess server(f.db, f.web);
@@ -147,7 +148,7 @@ TEST(Security, BadBytesInTheTargetGetA400WithAPlainMessage) {
   EXPECT_EQ(httpGet(server.port(), "/health").status, 200);  // and it goes on
 }
 
-// Hole 10: only ?dry_run=true and =1 counted; TRUE, a bare ?dry_run or a typo queued a
+// Only ?dry_run=true and =1 counted; TRUE, a bare ?dry_run or a typo queued a
 // real experiment. Now every boolean spelling counts, and any name a route does not take
 // is a 400 that names it.
 TEST(Security, QueryParametersAreCheckedOnEveryRoute) {

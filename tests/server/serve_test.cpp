@@ -1,4 +1,4 @@
-// Issue 12, hole 11: the small ones. /metrics counting 400s under their routes, plain
+// Small behaviours of the server: /metrics counting 400s under their routes, plain
 // English in messages and the log, --host ::1 and localhost, --web that is not there,
 // and download names that keep their letters.
 #include <gtest/gtest.h>

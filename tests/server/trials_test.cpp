@@ -1,4 +1,4 @@
-// Issue 12, hole 3: POST /trials simulated on the connection's thread, as many at once as
+// POST /trials simulated on the connection's thread, as many at once as
 // there were connections, with no bound on compute (one request within the documented
 // limits ran 229 s), and went on after its client had gone.
 #include <gtest/gtest.h>

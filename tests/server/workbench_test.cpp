@@ -1,4 +1,4 @@
-// Issue 13: what the dashboard's workbench reads from the real `herdlab serve`: the list
+// What the dashboard's workbench reads from the real `herdlab serve`: the list
 // sorted on the server, a stored trial replayed exactly, /compare, the cells of a
 // cancelled experiment, and static files with gzip and ETags.
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// Issue 13, the dashboard as a workbench, in Debian's chromium at 1400×900 and 390×844
+// The dashboard as a workbench, in Debian's chromium at 1400×900 and 390×844
 // against a real `herdlab serve` (free port, temporary database). Every page fails its
 // test on a console error. Tests run in order: the first sees an empty database.
 import { test, before, after } from 'node:test';
