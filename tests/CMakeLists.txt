@@ -75,10 +75,16 @@ target_compile_definitions(api_tests PRIVATE HERDLAB_OPENAPI="${PROJECT_SOURCE_D
 # the dashboard in Debian's chromium through playwright-core (web/node_modules, from npm ci)
 find_program(NODE node)
 if(NODE AND EXISTS /usr/bin/chromium AND EXISTS ${PROJECT_SOURCE_DIR}/web/node_modules/playwright-core)
-  add_test(NAME web_dashboard COMMAND ${NODE} --test ${PROJECT_SOURCE_DIR}/tests/web/)
-  set_tests_properties(web_dashboard PROPERTIES
-    ENVIRONMENT "HERDLAB_BIN=$<TARGET_FILE:herdlab>;HERDLAB_WEB=${PROJECT_SOURCE_DIR}/web;HERDLAB_SCREENSHOTS=${CMAKE_BINARY_DIR}/screenshots"
-    TIMEOUT 600)
+  # one test per file (each starts its own server and browser), so that they run beside
+  # each other and the C++ tests
+  file(GLOB herdlab_web_tests CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/web/*.test.mjs)
+  foreach(file ${herdlab_web_tests})
+    get_filename_component(name ${file} NAME_WE)
+    add_test(NAME web_${name} COMMAND ${NODE} --test ${file})
+    set_tests_properties(web_${name} PROPERTIES
+      ENVIRONMENT "HERDLAB_BIN=$<TARGET_FILE:herdlab>;HERDLAB_WEB=${PROJECT_SOURCE_DIR}/web;HERDLAB_SCREENSHOTS=${CMAKE_BINARY_DIR}/screenshots"
+      TIMEOUT 600)
+  endforeach()
 else()
   message(WARNING "the browser tests need node, /usr/bin/chromium and web/node_modules: run bash .ci/setup.sh test")
 endif()

@@ -1,0 +1,184 @@
+// The dashboard as a workbench, in Debian's chromium: the list (sort, pages, bulk delete, phone
+// cards) and the new-experiment form.
+// (workbench_common.mjs: the server, the browser and the helpers these tests share).
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { join } from 'node:path';
+import { shots, DESKTOP, PHONE, BIG_SEED, server, base, pages, open, api, post, submit, toEnd, noSidewaysScroll } from './workbench_common.mjs';
+
+test('an empty list says what to do, and Plotly is not loaded for it', async () => {
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open('/#/experiments', viewport);
+    await page.waitForSelector('#empty');
+    assert.match(await page.textContent('#empty'), /No experiment yet: submit one or pick a preset/);
+    assert.equal(await page.$$eval('#empty a', (as) => as.length), 2);
+    assert.equal(await page.evaluate(() => performance.getEntriesByType('resource').filter((r) => r.name.includes('plotly')).length), 0);
+    assert.equal(await page.title(), 'Experiments · herdlab');
+    assert.equal(await page.getAttribute('nav a[href="#/experiments"]', 'aria-current'), 'page');
+    await page.done();
+  }
+});
+
+test('the list is sorted on the server, across pages, with aria-sort on the header', async () => {
+  // 22 experiments: by name, "eval A+P" (submitted last) comes right before "eval P" (first)
+  const ids = [await submit({ kind: 'evaluation', name: 'eval P', params: { trials: 1, duration: 1 } })];
+  for (let i = 0; i < 20; i++) ids.push(await submit({ kind: 'evaluation', name: `zz ${String(i).padStart(2, '0')}`, params: { trials: 1, duration: 1 } }));
+  ids.push(await submit({ kind: 'evaluation', name: 'eval A+P', params: { trials: 1, duration: 1 } }));
+  for (const id of ids) await toEnd(id);
+  const page = await open('/#/experiments');
+  await page.waitForSelector('table.experiments');
+  assert.equal(await page.getAttribute('th[data-sort=created]', 'aria-sort'), 'descending');
+  await page.click('th[data-sort=name] button');
+  await page.waitForFunction(() => document.querySelector('th[data-sort=name]')?.getAttribute('aria-sort') === 'ascending');
+  const q = new URLSearchParams(page.url().split('?')[1]);
+  assert.deepEqual([q.get('sort'), q.get('order')], ['name', 'asc']);
+  const names = await page.$$eval('table.experiments tbody td.name a', (as) => as.map((a) => a.textContent));
+  assert.deepEqual(names.slice(0, 2), ['eval A+P', 'eval P']);
+  assert.equal(names.length, 20);
+  assert.equal(await page.getAttribute('th[data-sort=created]', 'aria-sort'), 'none');
+  // again: descending
+  await page.click('th[data-sort=name] button');
+  await page.waitForFunction(() => document.querySelector('th[data-sort=name]')?.getAttribute('aria-sort') === 'descending');
+  assert.equal(await page.textContent('table.experiments tbody tr:first-child td.name a'), 'zz 19');
+  // the summary columns: key parameters, success, completed, median completion, best F
+  const heads = await page.$$eval('table.experiments thead th', (ths) => ths.map((t) => t.textContent.replace(/ [▲▼]$/, '')));
+  for (const h of ['Key parameters', 'Success', 'Completed', 'Median completion', 'Best F']) assert.ok(heads.includes(h), `${h} in ${heads}`);
+  assert.equal(await page.textContent(`tr[data-id="${ids[20]}"] td.key-params`), '1 × 1 s · A+P · m 3 · n_a 5 · n_p 5');
+  assert.equal(await page.textContent(`tr[data-id="${ids[20]}"] td.best-f`), '—');
+  // the whole list (not only this page) as CSV from the server, in this order
+  assert.equal(await page.getAttribute('#list-csv', 'href'), '/experiments.csv?sort=name&order=desc');
+  const csv = await page.evaluate(async () => (await fetch(document.querySelector('#list-csv').href)).text());
+  assert.equal(csv.split('\n')[0], 'id,name,kind,status,created_at,started_at,finished_at,duration_s,estimate_s,eta_s,trials_done,trials_total,'
+    + 'trials_stored,mean_success,completed_share,median_completion_time,best_fitness,trials,duration,key_params');
+  const { total } = (await api('/experiments?limit=1')).json;
+  assert.equal(csv.trim().split('\n').length, total + 1);
+  assert.match(csv.split('\n')[1], /^\d+,zz 19,evaluation,done,/);
+  assert.equal(await page.getAttribute('#list-csv', 'download'), 'experiments.csv');
+  await page.done();
+});
+
+test('bulk delete removes the experiments ticked', async () => {
+  const a = await submit({ kind: 'evaluation', name: 'to delete 1', params: { trials: 1, duration: 1 } });
+  const b = await submit({ kind: 'evaluation', name: 'to delete 2', params: { trials: 1, duration: 1 } });
+  await toEnd(a); await toEnd(b);
+  const page = await open('/#/experiments?name=to%20delete');
+  await page.waitForSelector(`tr[data-id="${a}"]`);
+  await page.check(`tr[data-id="${a}"] input.pick`);
+  await page.check(`tr[data-id="${b}"] input.pick`);
+  await page.click('#bulk-delete');
+  await page.waitForSelector('#empty');
+  assert.equal((await api(`/experiments/${a}`)).status, 404);
+  assert.equal((await api(`/experiments/${b}`)).status, 404);
+  await page.done();
+});
+
+test('on a phone the list is one card per experiment with its actions in view', async () => {
+  const page = await open('/#/experiments', PHONE);
+  await page.waitForSelector('table.experiments');
+  await noSidewaysScroll(page, 'list');
+  await page.screenshot({ path: join(shots, 'phone-experiments.png') });
+  const rects = await page.$$eval('table.experiments tbody tr', (trs) => trs.slice(0, 3).map((tr) => {
+    const buttons = [...tr.querySelectorAll('td.actions a, td.actions button')].map((b) => b.getBoundingClientRect());
+    return { row: tr.getBoundingClientRect().width, actions: buttons.map((r) => [r.left, r.right, r.width]) };
+  }));
+  for (const r of rects) {
+    assert.ok(r.row <= 390, `a card ${r.row} px wide`);
+    assert.ok(r.actions.length >= 2);
+    for (const [left, right, width] of r.actions) assert.ok(left >= 0 && right <= 390 && width > 0, `an action at ${left}–${right}`);
+  }
+  // the sort buttons are a line above the cards, seen where the keyboard reaches them
+  const sorts = await page.$$eval('th[data-sort] button', (bs) => bs.map((b) => { const r = b.getBoundingClientRect(); return [r.width, r.height, r.right]; }));
+  assert.ok(sorts.length >= 10);
+  for (const [width, height, right] of sorts) assert.ok(width > 10 && height > 10 && right <= 390, `a sort button ${width}×${height} ending at ${right}`);
+  await page.done();
+});
+
+test('on a desktop the list\'s actions are in view even when the table is wider than the window', async () => {
+  const page = await open('/#/experiments', { width: 1024, height: 768 });
+  await page.waitForSelector('table.experiments td.actions button');
+  const [right, width] = await page.evaluate(() => [
+    Math.max(...[...document.querySelectorAll('table.experiments tbody tr:first-child td.actions a, table.experiments tbody tr:first-child td.actions button')].map((b) => b.getBoundingClientRect().right)),
+    window.innerWidth]);
+  assert.ok(right <= width, `the last action ends at ${right} px in a ${width} px window`);
+  await page.done();
+});
+
+test('the preset picker fills the form, shows that preset\'s estimate and stays selected', async () => {
+  const { presets } = (await api('/presets')).json;
+  const noise = presets.find((p) => p.name === 'noise' && p.quick);
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open('/#/new', viewport);
+    await page.waitForSelector('#f-preset option[value="noise:quick"]', { state: 'attached' });
+    await page.selectOption('#f-preset', 'noise:quick');
+    await page.waitForSelector('#f-levels');
+    const want = `${noise.estimate.trials.toLocaleString('en')} trials`;
+    await page.waitForFunction((w) => document.querySelector('#estimate')?.textContent.startsWith(w), want);
+    assert.equal(await page.$eval('#f-preset', (s) => s.value), 'noise:quick');
+    assert.equal(await page.isChecked('#f-quick'), true);
+    assert.equal(await page.inputValue('#f-levels'), noise.spec.params.levels.join(', '));
+    assert.equal(await page.inputValue('#f-name'), noise.spec.name);
+    assert.equal(await page.$eval('#f-kind', (s) => s.value), 'noise');
+    // it says what scale it is and how long it takes here
+    assert.ok(noise.description.length > 0);
+    assert.equal(await page.textContent('#preset-about'), noise.description);
+    await noSidewaysScroll(page, 'new');
+    await page.done();
+  }
+});
+
+test('the form: errors next to their fields with aria-invalid, focus on the first, and a confirmation above 10 minutes', async () => {
+  const page = await open('/#/new?kind=ratio', DESKTOP, /^Failed to load resource: the server responded with a status of 400/);
+  await page.waitForSelector('#f-trials');
+  assert.equal(await page.title(), 'New experiment · herdlab');
+  await page.fill('#f-name', '');
+  await page.fill('#f-trials', '0');
+  await page.click('#f-submit');
+  await page.waitForFunction(() => document.querySelector('#f-trials')?.getAttribute('aria-invalid') === 'true');
+  assert.match(await page.textContent('#p-trials'), /must be an integer in \[1, 1000000\]/);
+  assert.match(await page.getAttribute('#f-trials', 'aria-describedby'), /p-trials/);
+  assert.match(await page.textContent('#p-name'), /\S/);
+  assert.equal(await page.getAttribute('#f-name', 'aria-invalid'), 'true');
+  assert.equal(await page.evaluate(() => document.activeElement.id), 'f-name');
+  // the published scale of a generalization (hours): asked first
+  await page.goto(`${base}/#/new?kind=generalization`);
+  await page.waitForSelector('#f-elements');
+  await page.waitForFunction(() => /trials/.test(document.querySelector('#estimate')?.textContent));
+  await page.click('#f-submit');
+  await page.waitForSelector('#confirm:not([hidden]) #f-confirm');
+  assert.match(page.url(), /#\/new/);
+  assert.match(await page.textContent('#confirm'), /Queue it anyway/);
+  await page.click('#f-confirm');
+  await page.waitForURL(/#\/experiment\?id=\d+/);
+  const id = Number(new URL(page.url().replace('#/', '')).searchParams.get('id'));
+  await post(`/experiments/${id}/cancel`, {});
+  // a kind switch keeps what was typed
+  await page.goto(`${base}/#/new?kind=speed`);
+  await page.waitForSelector('#f-trials');
+  await page.fill('#f-trials', '7');
+  await page.click('#f-quick');
+  await page.waitForFunction(() => document.querySelector('#f-quick')?.checked);
+  assert.equal(await page.inputValue('#f-trials'), '7');
+  await page.done();
+});
+
+test('a seed above 2^53 is kept exact from the form to the run page', async () => {
+  const page = await open('/#/new?kind=evaluation&quick=1');
+  await page.waitForSelector('#f-seed');
+  await page.fill('#f-seed', BIG_SEED);
+  await page.fill('#f-trials', '1');
+  await page.fill('#f-duration', '2');
+  await page.click('#f-submit');
+  await page.waitForURL(/#\/experiment\?id=\d+/);
+  const id = new URL(page.url().replace('#/', '')).searchParams.get('id');
+  assert.match((await api(`/experiments/${id}`)).text, new RegExp(`"seed":${BIG_SEED}[,}]`));
+  await page.waitForSelector('table.spec');
+  assert.ok((await page.$$eval('table.spec tr', (trs) => trs.map((t) => t.textContent))).includes(`seed${BIG_SEED}`));
+  // and in a replay: the request carries the seed digit for digit
+  const sent = [];
+  page.on('request', (r) => { if (r.url().endsWith('/trials')) sent.push(r.postData()); });
+  await page.goto(`${base}/#/replay?controller=A%2BP&seed=${BIG_SEED}&duration=5`);
+  await page.waitForFunction(() => document.querySelector('#r-play')?.disabled === false);
+  assert.equal(await page.inputValue('#r-seed'), BIG_SEED);
+  assert.match(sent[0], new RegExp(`"seed":${BIG_SEED}[,}]`));
+  await page.done();
+});

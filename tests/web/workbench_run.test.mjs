@@ -1,0 +1,186 @@
+// The dashboard as a workbench, in Debian's chromium: the run page, replays, plots and
+// evolutions.
+// (workbench_common.mjs: the server, the browser and the helpers these tests share).
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { join } from 'node:path';
+import { shots, DESKTOP, PHONE, base, open, api, post, submit, toEnd, until, noSidewaysScroll } from './workbench_common.mjs';
+
+test('the replay fits every frame, has a scale bar and draws sensor cones', async () => {
+  for (const viewport of [DESKTOP, PHONE]) {
+    // the case of the issue: 300 s of A+P, seed 3 (284 of 3001 frames had a body off the canvas)
+    const page = await open('/#/replay?controller=A%2BP&shepherds=3&active=5&passive=5&seed=3&duration=300', viewport);
+    await page.waitForFunction(() => document.querySelector('#r-play')?.disabled === false, null, { timeout: 30000 });
+    assert.equal(await page.$eval('canvas', (c) => c.dataset.offCanvas), '0');
+    const cm = Number(await page.$eval('canvas', (c) => c.dataset.scaleCm));
+    assert.ok([1, 2, 5].includes(cm / 10 ** Math.floor(Math.log10(cm))), `scale bar of ${cm} cm`);
+    // cones: translucent pixels in a reading's colour (a ray would leave none)
+    const translucent = await page.$eval('canvas', (c) => {
+      const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+      let n = 0;
+      for (let i = 0; i < d.length; i += 4) if (d[i + 3] > 0 && d[i + 3] < 255) n++;
+      return n;
+    });
+    assert.ok(translucent > 100, `${translucent} translucent pixels`);
+    if (viewport === DESKTOP) await page.screenshot({ path: join(shots, 'replay-fitted.png'), fullPage: true });
+    await noSidewaysScroll(page, 'replay');
+    await page.done();
+  }
+});
+
+test('a run page: every trial links to its exact replay, the world diff, clone into the form, partial cells', async () => {
+  const id = await submit({ kind: 'ratio', name: 'wide sensor', seed: 5, world: { sensor_half_angle: 5 },
+    params: { controllers: ['A'], active_counts: [0, 10], trials: 3, duration: 20 } });
+  await toEnd(id);
+  const page = await open(`/#/experiment?id=${id}&cell=1`);
+  await page.waitForSelector('table.trials');
+  assert.equal(await page.title(), `wide sensor · experiment ${id} · herdlab`);
+  const hrefs = await page.$$eval('table.trials a.replay', (as) => as.map((a) => a.getAttribute('href')));
+  assert.deepEqual(hrefs, [0, 1, 2].map((i) => `#/replay?experiment=${id}&cell=1&trial=${i}`));
+  assert.deepEqual(await page.$$eval('tr[data-path=sensor_half_angle] td', (tds) => tds.map((t) => t.textContent)), ['2.5', '5']);
+  assert.equal(await page.$$eval('table.world-diff tbody tr', (t) => t.length), 1);
+  await page.screenshot({ path: join(shots, 'run-page.png'), fullPage: true });
+  // every cell row links to its trials
+  assert.deepEqual(await page.$$eval('table.cells tbody a', (as) => as.map((a) => a.getAttribute('href'))),
+    [0, 1].map((c) => `#/experiment?id=${id}&cell=${c}`));
+  // box plots from the trials: every completed trial is a point of its box, the never-completed counted on it
+  const { trials } = (await api(`/experiments/${id}/trials`)).json;
+  await page.waitForSelector('[data-plot=completion] .main-svg');
+  const drawn = await page.$eval('[data-plot=completion]', (d) => ({ y: d.data.flatMap((t) => t.y), notes: d.layout.annotations.map((a) => a.text), q1: d.data.some((t) => t.q1) }));
+  assert.equal(drawn.y.length, trials.filter((t) => t.completion_time != null).length);
+  assert.equal(drawn.q1, false, 'boxes come from the trials, not from quartiles');
+  assert.deepEqual(drawn.notes, [0, 1].map((c) => `never ${trials.filter((t) => t.cell === c && t.completion_time == null).length}`));
+  assert.deepEqual(await page.$$eval('[data-plot=completion] .xtitle, [data-plot=completion] .ytitle', (x) => x.map((t) => t.textContent)),
+    ['active elements n_a', 'completion time (s)']);
+  // the exact replay of trial 2 (any index, not only 0)
+  await page.click('table.trials tr[data-trial="2"] a.replay');
+  await page.waitForSelector('#r-check');
+  assert.match(await page.textContent('#r-check'), /reproduces the stored outcome exactly/);
+  assert.equal(await page.inputValue('#r-seed'), trials.find((t) => t.cell === 1 && t.trial === 2).seed);
+  assert.equal(await page.inputValue('#r-active'), '10');
+  // running the form after it says that this is a new trial in today's default world
+  await page.click('main form button[type=submit]');
+  await page.waitForSelector('#r-new-trial');
+  assert.match(await page.textContent('#r-new-trial'), new RegExp(`not experiment ${id}'s stored world`));
+  assert.equal(await page.$('#r-check'), null);
+  // clone into the form
+  await page.goto(`${base}/#/experiment?id=${id}`);
+  await page.click('#x-clone');
+  await page.waitForSelector('#f-world');
+  assert.equal(await page.inputValue('#f-name'), 'wide sensor (clone)');
+  assert.equal(await page.inputValue('#f-trials'), '3');
+  assert.equal(await page.inputValue('#f-seed'), '5');
+  assert.deepEqual(JSON.parse(await page.inputValue('#f-world')), { sensor_half_angle: 5 });
+  await page.done();
+});
+
+test('a cancelled experiment shows the cells it has trials of; the duration in the list is live', async () => {
+  const id = await submit({ kind: 'ratio', name: 'cancel me', params: { controllers: ['A'], active_counts: [0, 10], trials: 20000, duration: 1500 } });
+  // 40,000 trials of 1500 s: hours of work, so it is still running when the cancel comes on any machine
+  await until(async () => (await api(`/experiments/${id}`)).json.status === 'running', 'running');
+  const list = await open('/#/experiments');
+  const cell = `tr[data-id="${id}"] td.duration`;
+  await list.waitForSelector(cell);
+  const first = await list.textContent(cell);
+  await list.waitForFunction(([sel, was]) => document.querySelector(sel)?.textContent !== was, [cell, first], { timeout: 10000 });
+  await list.done();
+  await until(async () => (await api(`/experiments/${id}`)).json.progress.done >= 5, '5 trials');
+  const cancel = await post(`/experiments/${id}/cancel`, {});
+  assert.equal(cancel.status, 202, cancel.text);
+  // a running trial stops within a simulated second; the serve workers run niced, so allow for load
+  await until(async () => (await api(`/experiments/${id}`)).json.status === 'cancelled', 'cancelled', 90000);
+  const rows = (await api(`/experiments/${id}/trials.csv`)).text.trim().split('\n').length - 1;
+  const page = await open(`/#/experiment?id=${id}`);
+  await page.waitForSelector('table.cells');
+  const shown = await page.$$eval('table.cells tbody tr', (trs) => trs.map((t) => t.textContent));
+  assert.ok(shown.length >= 1);
+  assert.ok(shown.some((t) => /of 20000 \(partial\)/.test(t)), shown.join(' | '));
+  const counted = await page.$$eval('table.cells tbody tr td:nth-child(7)', (tds) => tds.reduce((s, t) => s + parseInt(t.textContent, 10), 0));
+  assert.equal(counted, rows);
+  assert.match(await page.textContent('#x-status'), /^cancelled/);
+  assert.ok(await page.$('#x-resume'));
+  await page.done();
+});
+
+test('plots: no cloud upload, no logo, titles clear of the toolbar, toolbars out of the tab order', async () => {
+  const id = await submit({ kind: 'noise', name: 'noise panels', params: { controllers: ['A'], scenarios: ['passive'], levels: [0, 1], trials: 1, duration: 5 } });
+  await toEnd(id);
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open(`/#/experiment?id=${id}`, viewport);
+    await page.waitForSelector('.plot .main-svg');
+    await page.hover('.plot');
+    assert.equal(await page.$$eval('.modebar-btn', (b) => b.filter((x) => /share|cloud|chart studio/i.test(x.getAttribute('data-title') || '')).length), 0);
+    assert.equal(await page.$$eval('.modebar-btn--logo', (b) => b.length), 0);
+    assert.ok(await page.$$eval('.modebar-btn', (b) => b.length) > 0);
+    assert.equal(await page.$$eval('.modebar-btn', (b) => b.filter((x) => x.getAttribute('tabindex') !== '-1').length), 0);
+    const overlaps = await page.$$eval('.plot', (plots) => plots.filter((p) => {
+      const t = p.querySelector('.gtitle')?.getBoundingClientRect(), m = p.querySelector('.modebar')?.getBoundingClientRect();
+      return t && m && m.width > 0 && t.left < m.right && m.left < t.right && t.top < m.bottom && m.top < t.bottom;
+    }).length);
+    assert.equal(overlaps, 0, 'a toolbar covers a title');
+    assert.equal(await page.getAttribute('.plot', 'role'), 'img');
+    assert.match(await page.getAttribute('.plot', 'aria-label'), /success/);
+    // on a phone no table loses columns: every header and cell of the cells table is shown
+    const hidden = await page.$$eval('table.cells th, table.cells td', (cs) => cs.filter((c) => getComputedStyle(c).display === 'none').length);
+    assert.equal(hidden, 0);
+    assert.ok(await page.$$eval('table.cells thead th', (t) => t.map((x) => x.textContent)).then((h) => h.includes('noise_goal') && h.includes('noise_element')));
+    await noSidewaysScroll(page, 'noise results');
+    await page.done();
+  }
+});
+
+test('"Replay it" from an evolution uses its scenario and the exact controller; its table keeps I=3 on a phone', async () => {
+  const id = await submit({ kind: 'evolution', name: 'evo active', params: { scenario: 'active', generations: 1, population: 4, trials: 1, duration: 5, runs: 2, post_evaluations: 2 } });
+  await toEnd(id);
+  const results = (await api(`/experiments/${id}/results`)).json;
+  const values = results.final_controller.values;
+  const page = await open(`/#/experiment?id=${id}`, PHONE);
+  await page.waitForSelector('table.controller');
+  assert.ok(await page.$eval('table.controller', (t) => [...t.querySelectorAll('th')].some((th) => th.textContent === 'I=3' && getComputedStyle(th).display !== 'none')));
+  assert.equal(await page.$$eval('table.runs tr.chosen', (t) => t.length), 1);
+  const fresh = new URLSearchParams((await page.getAttribute('#x-replay-fresh', 'href')).split('?')[1]);
+  assert.deepEqual(fresh.get('controller').split(',').map(Number), values);  // every digit, not 4 decimals
+  assert.equal(fresh.get('active'), '10');
+  assert.equal(fresh.get('passive'), '0');
+  await page.click('#x-replay-post');
+  await page.waitForSelector('#r-check');
+  assert.match(await page.textContent('#r-check'), /exactly/);
+  assert.equal(await page.inputValue('#r-active'), '10');
+  assert.equal(await page.inputValue('#r-passive'), '0');
+  assert.deepEqual((await page.inputValue('#r-controller')).split(',').map(Number), values);
+  await page.done();
+});
+
+test('the list shows an evolution\'s best F and key parameters, at both sizes', async () => {
+  const [evo] = (await api('/experiments?kind=evolution&limit=1')).json.experiments;
+  assert.ok(evo.best_fitness > 0);
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open('/#/experiments?kind=evolution', viewport);
+    await page.waitForSelector(`tr[data-id="${evo.id}"]`);
+    assert.equal(await page.textContent(`tr[data-id="${evo.id}"] td.best-f`), evo.best_fitness.toPrecision(4));
+    assert.match(await page.textContent(`tr[data-id="${evo.id}"] td.key-params`), /^1 × 5 s · active · m 3 · generations 1 · λ 4 · runs 2$/);
+    assert.match(await page.textContent(`tr[data-id="${evo.id}"] td.median`), evo.median_completion_time == null ? /^never$/ : /\d s$/);
+    if (viewport === PHONE) await noSidewaysScroll(page, 'list of evolutions');
+    await page.done();
+  }
+});
+
+test('an evolution rated every generation draws its learning curve and says what each run chose, with intervals', async () => {
+  const id = await submit({ kind: 'evolution', name: 'evo curve', params: { generations: 2, population: 4, trials: 1, duration: 5, runs: 1, post_evaluations: 3,
+    selection: 'mean', evaluate_every: 1, evaluate_trials: 2 } });
+  await toEnd(id);
+  const results = (await api(`/experiments/${id}/results`)).json;
+  assert.equal(results.runs[0].learning_curve.length, 2);
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open(`/#/experiment?id=${id}`, viewport);
+    await page.waitForSelector('[data-plot=fitness] .main-svg');
+    // best and mean of the generations, and the curve of the mean on fresh trials
+    assert.equal(await page.$$eval('[data-plot=fitness] .scatterlayer .trace', (x) => x.length), 3);
+    assert.ok((await page.$$eval('[data-plot=fitness] .legendtext', (x) => x.map((t) => t.textContent))).includes('run 0 mean, fresh trials'));
+    const row = await page.$$eval('table.runs tbody tr td', (t) => t.map((x) => x.textContent));
+    assert.ok(row.includes('mean (final distribution)'), row.join(' | '));
+    const pe = results.runs[0].post_evaluation;
+    assert.ok(row.some((c) => c.startsWith(pe.mean_success.toFixed(3)) && c.includes(`[${pe.success_ci95[0].toFixed(3)}, ${pe.success_ci95[1].toFixed(3)}]`)), row.join(' | '));
+    await page.done();
+  }
+});
