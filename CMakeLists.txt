@@ -31,11 +31,6 @@ elseif(HERDLAB_SANITIZE STREQUAL "address")
 elseif(NOT HERDLAB_SANITIZE STREQUAL "")
   message(FATAL_ERROR "HERDLAB_SANITIZE must be thread, address or empty, not '${HERDLAB_SANITIZE}'")
 endif()
-if(HERDLAB_SANITIZE OR HERDLAB_FUZZ)
-  # the calibration runs one round of shorter trials (jobs/estimate/cost_model.h:
-  # kCalibrationRounds, kCalibrationShortening)
-  add_compile_definitions(HERDLAB_SANITIZED)
-endif()
 
 if(HERDLAB_FUZZ)
   # coverage and sanitizers for every library the fuzz targets reach

@@ -16,11 +16,18 @@ elseif(HERDLAB_SANITIZE STREQUAL "address")
   set(herdlab_test_env "ASAN_OPTIONS=detect_leaks=1 abort_on_error=0;UBSAN_OPTIONS=print_stacktrace=1 halt_on_error=1")
 endif()
 
+# The server and command-line tests, and every `herdlab` they start, take this machine for
+# the reference machine instead of calibrating it (jobs/estimate/cost_model.h,
+# CalibrationMode): they need estimates, not this machine's speed. The cost model's own
+# tests (jobs_tests) calibrate.
+set(herdlab_reference_env "HERDLAB_CALIBRATION=reference")
+# herdlab_test(NAME SOURCES ... LIBS ... [ENV VAR=VALUE...])
 function(herdlab_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;ENV" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main herdlab_warnings)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${herdlab_test_env}")
+  set(env ${herdlab_test_env} ${T_ENV})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${env}")
 endfunction()
 
 herdlab_test(simcore_tests
@@ -44,7 +51,8 @@ target_compile_definitions(jobs_tests PRIVATE HERDLAB_PRESETS_DIR="${PROJECT_SOU
 herdlab_test(cli_tests
   SOURCES cli/simulate_cli_test.cpp cli/evolve_cli_test.cpp cli/run_cli_test.cpp cli/stored_world_test.cpp
           cli/run_process.cpp
-  LIBS nlohmann_json::nlohmann_json SQLite::SQLite3)
+  LIBS nlohmann_json::nlohmann_json SQLite::SQLite3
+  ENV ${herdlab_reference_env})
 target_compile_definitions(cli_tests PRIVATE HERDLAB_BIN="$<TARGET_FILE:herdlab>"
                                              HERDLAB_FIXTURES="${PROJECT_SOURCE_DIR}/tests/fixtures")
 add_dependencies(cli_tests herdlab)
@@ -58,7 +66,8 @@ endif()
 herdlab_test(server_tests
   SOURCES server/server_test.cpp server/security_test.cpp server/http_test.cpp server/trials_test.cpp
           server/recovery_test.cpp server/durability_test.cpp server/serve_test.cpp server/workbench_test.cpp server/test_server.cpp cli/run_process.cpp
-  LIBS nlohmann_json::nlohmann_json Boost::headers Threads::Threads SQLite::SQLite3 ZLIB::ZLIB)
+  LIBS nlohmann_json::nlohmann_json Boost::headers Threads::Threads SQLite::SQLite3 ZLIB::ZLIB
+  ENV ${herdlab_reference_env})
 target_compile_definitions(server_tests PRIVATE HERDLAB_BIN="$<TARGET_FILE:herdlab>")
 add_dependencies(server_tests herdlab)
 # a database that turns read-only under a running server (LD_PRELOAD; see the file)
@@ -82,7 +91,7 @@ if(NODE AND EXISTS /usr/bin/chromium AND EXISTS ${PROJECT_SOURCE_DIR}/web/node_m
     get_filename_component(name ${file} NAME_WE)
     add_test(NAME web_${name} COMMAND ${NODE} --test ${file})
     set_tests_properties(web_${name} PROPERTIES
-      ENVIRONMENT "HERDLAB_BIN=$<TARGET_FILE:herdlab>;HERDLAB_WEB=${PROJECT_SOURCE_DIR}/web;HERDLAB_SCREENSHOTS=${CMAKE_BINARY_DIR}/screenshots"
+      ENVIRONMENT "HERDLAB_BIN=$<TARGET_FILE:herdlab>;HERDLAB_WEB=${PROJECT_SOURCE_DIR}/web;HERDLAB_SCREENSHOTS=${CMAKE_BINARY_DIR}/screenshots;${herdlab_reference_env}"
       TIMEOUT 600)
   endforeach()
 else()

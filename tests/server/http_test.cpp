@@ -319,7 +319,7 @@ TEST(Http, ThousandsOfIdleConnectionsAndEventStreamsHoldNoThreadEach) {
   std::cout << "2,300 connections: threads " << threads_before << " -> " << threads_after << ", resident memory " << rss_before
             << " -> " << rss_after << " kB\n";
   EXPECT_LE(threads_after - threads_before, 8);
-#ifndef HERDLAB_SANITIZED  // (a sanitizer's shadow memory grows with what is allocated)
+#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)  // (a sanitizer's shadow memory grows with what is allocated)
   EXPECT_LT(rss_after - rss_before, 30 * 1024) << "more than 13 kB per connection";
 #endif
 

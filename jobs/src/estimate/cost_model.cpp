@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <iterator>
@@ -298,7 +299,8 @@ std::string machineId() {
         cpu = line.substr(line.find(':') + 2);
         break;
       }
-    return std::string(host) + ", " + cpu + ", " + std::to_string(std::thread::hardware_concurrency()) + " cores";
+    return std::string(host) + ", " + cpu + ", " + std::to_string(std::thread::hardware_concurrency()) + " cores" +
+           (calibrationMode() == CalibrationMode::kReference ? " (reference)" : "");
   }();
   return id;
 }
@@ -340,32 +342,47 @@ std::vector<double> calibrationSeconds() {
   // whichever thread lands where), so one trial on one thread measured one core of the two.
   // Round after round, the median of the rounds is kept (with two, their mean).
   std::vector<double> seconds;
+  const int shortening = calibrationShortening();
   for (const CalibrationPoint& p : points) {
     const TrialSetup setup = referenceSetup(p.shepherds, p.elements, 0.5, CostProfile::kAP, 0);
-    const int to = std::max(1, p.checkpoint / kCalibrationShortening);
+    const int to = std::max(1, p.checkpoint / shortening);
     std::vector<double> rounds;
-    for (int r = 0; r < kCalibrationRounds; ++r) {
+    for (int r = 0; r < calibrationRounds(); ++r) {
       // one copy per thread, whenever each thread starts
       double both[2] = {0, 0};
       std::thread other([&] { both[1] = trialCostProfile(WorldConfig{}, setup, {to}).back(); });
       both[0] = trialCostProfile(WorldConfig{}, setup, {to}).back();
       other.join();
-      rounds.push_back((both[0] + both[1]) / 2 * kCalibrationShortening);
+      rounds.push_back((both[0] + both[1]) / 2 * shortening);
     }
     seconds.push_back(median(rounds));
   }
   return seconds;
 }
 
+CalibrationMode calibrationMode() {
+  const char* v = std::getenv("HERDLAB_CALIBRATION");
+  const std::string mode = v ? v : "";
+  if (mode.empty() || mode == "full") return CalibrationMode::kFull;
+  if (mode == "quick") return CalibrationMode::kQuick;
+  if (mode == "reference") return CalibrationMode::kReference;
+  throw std::runtime_error("HERDLAB_CALIBRATION must be full, quick or reference, not '" + mode + "'");
+}
+
+int calibrationRounds() { return calibrationMode() == CalibrationMode::kQuick ? 1 : 2; }
+int calibrationShortening() { return calibrationMode() == CalibrationMode::kQuick ? 5 : 1; }
+
 Calibration calibrate() {
   Calibration c;
+  const bool reference = calibrationMode() == CalibrationMode::kReference;
   c.machine = machineId();
   c.binary = binaryId();
   c.measured_at = Storage::now();
   const std::vector<CalibrationPoint>& points = calibrationPoints();
   if (points.size() != std::size(kCalibrationReference))
     throw std::logic_error("the calibration's reference is for other points: run build/bench/cost_table --calibration-only");
-  const std::vector<double> seconds = calibrationSeconds();
+  const std::vector<double> seconds =
+      reference ? std::vector<double>(std::begin(kCalibrationReference), std::end(kCalibrationReference)) : calibrationSeconds();
   for (std::size_t i = 0; i < points.size(); ++i) {
     c.bodies.push_back(points[i].shepherds + points[i].elements);
     c.factors.push_back(seconds[i] > 0 ? seconds[i] / kCalibrationReference[i] : 1.0);

@@ -105,7 +105,8 @@ class CostModel {
   CostCorrection correction_;
 };
 
-// Identifies this machine and this executable (a calibration holds for both).
+// Identifies this machine and this executable (a calibration holds for both); in the
+// reference mode (HERDLAB_CALIBRATION, below) the machine's name ends in " (reference)".
 std::string machineId();
 std::string binaryId();
 
@@ -115,25 +116,30 @@ struct CalibrationPoint {
   int shepherds, elements, checkpoint;
 };
 const std::vector<CalibrationPoint>& calibrationPoints();
-// How many rounds calibrate() runs each calibration trial in, on two threads at once (it
-// keeps the median of the rounds' means: with two rounds, the mean of all four runs), and
-// what share of its checkpoint each trial runs to (its time then counts as the whole
-// trial's). Sanitizer and fuzz builds (HERDLAB_SANITIZED), whose estimates time the
-// instrumentation and whose tests check memory and thread safety, calibrate in one round
-// of trials a fifth as long: it is the same code, and no test waits ten sanitized seconds
-// for a first estimate.
-#ifdef HERDLAB_SANITIZED
-constexpr int kCalibrationRounds = 1;
-constexpr int kCalibrationShortening = 5;
-#else
-constexpr int kCalibrationRounds = 2;
-constexpr int kCalibrationShortening = 1;
-#endif
+// How this process calibrates, from the environment variable HERDLAB_CALIBRATION:
+//  - "full" (or unset): calibrate() runs each calibration trial in two rounds, on two
+//    threads at once, and keeps the median of the rounds' means (with two rounds, the mean
+//    of all four runs);
+//  - "quick": one round of trials a fifth as long (each trial's time to a fifth of its
+//    checkpoint counts as the whole trial's): for sanitizer and fuzz builds, whose
+//    estimates time the instrumentation and whose tests check memory and thread safety
+//    (.ci/sanitize.sh sets it); the same code, in a fifth of the time;
+//  - "reference": nothing is measured, the machine is taken to be the reference machine
+//    (every factor 1), and machineId() ends in " (reference)", so that what it stores is
+//    never taken for this machine's by a process that measures: for tests, which need
+//    estimates but not this machine's speed (tests/CMakeLists.txt sets it for the server
+//    and command-line tests).
+// Anything else is refused (std::runtime_error naming the variable).
+enum class CalibrationMode { kFull, kQuick, kReference };
+CalibrationMode calibrationMode();
+int calibrationRounds();      // 2 full, 1 quick
+int calibrationShortening();  // 1 full, 5 quick
 // CPU seconds here of each calibration trial, measured as calibrate() does;
 // bench/cost_table measures the reference this way.
 std::vector<double> calibrationSeconds();
 
-// Runs the calibration trials here (about 4 s of CPU, 2 s on two threads).
+// Runs the calibration trials here (about 1 s of CPU, half of it on each of two threads;
+// none in the reference mode).
 Calibration calibrate();
 
 // The calibrated model for this machine and binary (no correction): from the database, or
