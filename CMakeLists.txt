@@ -2,6 +2,7 @@ cmake_minimum_required(VERSION 3.20)
 project(herdlab VERSION 0.1.0 LANGUAGES CXX)
 
 include(cmake/cxx_defaults.cmake)
+include(GNUInstallDirs)  # bin/, share/, share/doc/herdlab/ under the prefix (CMAKE_INSTALL_*DIR)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(HERDLAB_BUILD_TESTS "Build the tests" ON)
@@ -72,13 +73,13 @@ endif()
 # cmake --install build --prefix P: P/bin/herdlab, its data files in P/share/herdlab (the
 # executable finds the dashboard relative to itself: server/src/install_layout.h) and the
 # model document in P/share/doc/herdlab
-install(TARGETS herdlab RUNTIME DESTINATION bin)
-install(FILES web/index.html DESTINATION share/herdlab/web)
-install(DIRECTORY web/css web/js DESTINATION share/herdlab/web)
-install(DIRECTORY web/vendor DESTINATION share/herdlab/web OPTIONAL)  # from npm ci (.ci/setup.sh)
-install(DIRECTORY presets/ DESTINATION share/herdlab/presets FILES_MATCHING PATTERN "*.json")
-install(PROGRAMS docs/herdlab.sbatch DESTINATION share/herdlab)
+install(TARGETS herdlab RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES web/index.html DESTINATION ${CMAKE_INSTALL_DATADIR}/herdlab/web)
+install(DIRECTORY web/css web/js DESTINATION ${CMAKE_INSTALL_DATADIR}/herdlab/web)
+install(DIRECTORY web/vendor DESTINATION ${CMAKE_INSTALL_DATADIR}/herdlab/web OPTIONAL)  # from npm ci (.ci/setup.sh)
+install(DIRECTORY presets/ DESTINATION ${CMAKE_INSTALL_DATADIR}/herdlab/presets FILES_MATCHING PATTERN "*.json")
+install(PROGRAMS docs/herdlab.sbatch DESTINATION ${CMAKE_INSTALL_DATADIR}/herdlab)
 # the README, and the docs it links, beside it as in the repository (docs/model.md also
 # where earlier installs had it)
-install(FILES README.md CHANGELOG.md CONTRIBUTING.md LICENSE docs/model.md DESTINATION share/doc/herdlab)
-install(DIRECTORY docs/ DESTINATION share/doc/herdlab/docs FILES_MATCHING PATTERN "*.md" PATTERN "*.png")
+install(FILES README.md CHANGELOG.md CONTRIBUTING.md LICENSE docs/model.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs FILES_MATCHING PATTERN "*.md" PATTERN "*.png")

@@ -10,14 +10,13 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 kind="${1:?thread or address}"
-dir="build-$kind"
-cmake -S . -B "$dir" -DHERDLAB_SANITIZE="$kind" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g1" -DCMAKE_UNITY_BUILD=ON \
-      -DHERDLAB_MPI=OFF -DHERDLAB_BENCHMARKS=OFF >/dev/null
-cmake --build "$dir" -j2 --target herdlab jobs_tests server_tests
+case "$kind" in thread|address) ;; *) echo "sanitize.sh: thread or address, not '$kind'" >&2; exit 2 ;; esac
 # The cost model's tests calibrate in the quick mode (one round of shorter trials: the
 # instrumented simulation is slower; jobs/estimate/cost_model.h); the server tests take the
-# reference machine's speed as every test build does (tests/CMakeLists.txt).
+# reference machine's speed as every test build does (tests/CMakeLists.txt). The presets'
+# test is left out: its wall-time estimates time this build's own, slower, simulation.
+# (CMakePresets.json: the folder build-$kind, the flags, the targets and the tests.)
 export HERDLAB_CALIBRATION=quick
-# (not the presets' test: their wall-time estimates time this build's own, slower, simulation)
-ctest --test-dir "$dir" --output-on-failure -j2 -R '^(Storage|Pool|CostModel|Server|Security|Http|Trials|Recovery|Serve)\.' \
-      -E '^Server\.PresetsOfThePublishedStudy$'
+cmake --preset "$kind" >/dev/null
+cmake --build --preset "$kind"
+ctest --preset "$kind"

@@ -36,5 +36,5 @@ fi
 
 # HERDLAB_CMAKE_ARGS: more -D options (the container's build leaves out MPI and the tests)
 # shellcheck disable=SC2086
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release ${HERDLAB_CMAKE_ARGS:-} >/dev/null
+cmake --preset release ${HERDLAB_CMAKE_ARGS:-} >/dev/null  # build/, Release (CMakePresets.json)
 cmake --build build -j2

@@ -4,7 +4,8 @@
 FROM debian:bookworm AS build
 WORKDIR /src
 COPY . .
-RUN HERDLAB_CMAKE_ARGS="-DHERDLAB_MPI=OFF -DHERDLAB_BUILD_TESTS=OFF -DHERDLAB_BENCHMARKS=OFF" bash .ci/setup.sh
+RUN HERDLAB_CMAKE_ARGS="-DHERDLAB_MPI=OFF -DHERDLAB_BUILD_TESTS=OFF -DHERDLAB_BENCHMARKS=OFF" bash .ci/setup.sh \
+ && cmake --install build --prefix /install
 
 # Runtime stage: the binary, the dashboard's files and the shared libraries it links
 # (Box2D, SQLite) and zlib; curl for the HEALTHCHECK.
@@ -14,12 +15,9 @@ RUN apt-get update \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --home-dir /var/lib/herdlab --create-home herdlab \
  && mkdir -p /var/lib/herdlab/data && chown herdlab:herdlab /var/lib/herdlab/data
-COPY --from=build /src/build/herdlab /usr/local/bin/herdlab
-# the dashboard as served: no node_modules, no scripts
-COPY --from=build /src/web/index.html /usr/local/share/herdlab/web/index.html
-COPY --from=build /src/web/css /usr/local/share/herdlab/web/css
-COPY --from=build /src/web/js /usr/local/share/herdlab/web/js
-COPY --from=build /src/web/vendor /usr/local/share/herdlab/web/vendor
+# what `cmake --install` lays out: bin/herdlab, share/herdlab/ (the dashboard as served,
+# the presets, the Slurm job), share/doc/herdlab/
+COPY --from=build /install/ /usr/local/
 USER herdlab
 WORKDIR /var/lib/herdlab
 # the database lives on a volume

@@ -27,15 +27,16 @@ cleanup() {
 }
 trap cleanup EXIT
 
-# FROM debian:bookworm AS build; COPY . .; RUN bash .ci/setup.sh
+# FROM debian:bookworm AS build; COPY . .; RUN bash .ci/setup.sh && cmake --install build --prefix /install
 build="$work/build"
 [ -x "$build/bin/bash" ] || debootstrap --variant=minbase bookworm "$build" "$mirror" >/dev/null
 rm -rf "$build/src"
 git ls-files -z | rsync -a --from0 --files-from=- ./ "$build/src/"
-grep -q 'bash .ci/setup.sh$' docker/Dockerfile || { echo "the Dockerfile's build stage no longer runs .ci/setup.sh"; exit 1; }
+grep -q 'bash .ci/setup.sh \\$' docker/Dockerfile || { echo "the Dockerfile's build stage no longer runs .ci/setup.sh"; exit 1; }
+grep -q 'cmake --install build --prefix /install$' docker/Dockerfile || { echo "the Dockerfile's build stage no longer installs into /install"; exit 1; }
 # the RUN line's own environment (e.g. HERDLAB_CMAKE_ARGS="...")
-run_env=$(sed -n 's/^RUN \(.*\) bash \.ci\/setup\.sh$/\1/p' docker/Dockerfile)
-time in_root "$build" env NODE_EXTRA_CA_CERTS=/etc/host-ca-certificates.crt bash -c "cd /src && $run_env bash .ci/setup.sh" \
+run_env=$(sed -n 's/^RUN \(.*\) bash \.ci\/setup\.sh \\$/\1/p' docker/Dockerfile)
+time in_root "$build" env NODE_EXTRA_CA_CERTS=/etc/host-ca-certificates.crt bash -c "cd /src && $run_env bash .ci/setup.sh && rm -rf /install && cmake --install build --prefix /install" \
   >"$work/build.log" 2>&1 || { tail -30 "$work/build.log"; exit 1; }
 echo "build stage: ok ($work/build.log)"
 
@@ -46,9 +47,9 @@ packages=$(sed -n 's/.*apt-get install -y --no-install-recommends \(.*\) \\$/\1/
 in_root "$runtime" bash -c "apt-get update -qq && apt-get install -y -qq --no-install-recommends $packages >/dev/null"
 in_root "$runtime" bash -c 'id herdlab >/dev/null 2>&1 || useradd --system --home-dir /var/lib/herdlab --create-home herdlab;
   mkdir -p /var/lib/herdlab/data && chown herdlab:herdlab /var/lib/herdlab/data'
-install -D "$build/src/build/herdlab" "$runtime/usr/local/bin/herdlab"
-rm -rf "$runtime/usr/local/share/herdlab/web" && mkdir -p "$runtime/usr/local/share/herdlab/web"
-for f in index.html css js vendor; do cp -r "$build/src/web/$f" "$runtime/usr/local/share/herdlab/web/"; done
+# COPY --from=build /install/ /usr/local/
+rm -rf "$runtime/usr/local/bin/herdlab" "$runtime/usr/local/share/herdlab" "$runtime/usr/local/share/doc/herdlab"
+cp -a "$build/install/." "$runtime/usr/local/"
 
 # ENTRYPOINT as the herdlab user, with the token; then the HEALTHCHECK's command
 entry=$(sed -n 's/^ENTRYPOINT \[\(.*\)\]$/\1/p' docker/Dockerfile | tr -d '",')

@@ -45,8 +45,10 @@ add_executable(herdlab
 )
 # run from the build tree (and only from there), the executable serves the source tree's web/;
 # installed, it serves PREFIX/share/herdlab/web (install_layout.h)
+# (the installed dashboard relative to the installed executable, as GNUInstallDirs lays them out)
+file(RELATIVE_PATH herdlab_bin_to_web ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_DATADIR}/herdlab/web)
 set_source_files_properties(src/install_layout.cpp PROPERTIES COMPILE_DEFINITIONS
-  "HERDLAB_BUILD_TREE_BIN_DIR=\"${CMAKE_BINARY_DIR}\";HERDLAB_SOURCE_WEB_DIR=\"${PROJECT_SOURCE_DIR}/web\"")
+  "HERDLAB_BUILD_TREE_BIN_DIR=\"${CMAKE_BINARY_DIR}\";HERDLAB_SOURCE_WEB_DIR=\"${PROJECT_SOURCE_DIR}/web\";HERDLAB_INSTALLED_WEB_DIR=\"${herdlab_bin_to_web}\"")
 target_link_libraries(herdlab PRIVATE herdlab_server jobs CLI11::CLI11 Threads::Threads herdlab_warnings)
 set_target_properties(herdlab PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 if(HERDLAB_HAVE_MPI)

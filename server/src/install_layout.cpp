@@ -11,6 +11,10 @@
 #ifndef HERDLAB_SOURCE_WEB_DIR
 #define HERDLAB_SOURCE_WEB_DIR ""
 #endif
+// the installed dashboard, relative to the installed executable (GNUInstallDirs)
+#ifndef HERDLAB_INSTALLED_WEB_DIR
+#define HERDLAB_INSTALLED_WEB_DIR "../share/herdlab/web"
+#endif
 
 namespace herdlab::cli {
 
@@ -26,7 +30,7 @@ std::string defaultWebDir() {
   const std::string exe_dir = executableDir();
   if (exe_dir.empty()) return "";
   std::error_code ec;
-  const fs::path installed = fs::path(exe_dir) / ".." / "share" / "herdlab" / "web";
+  const fs::path installed = fs::path(exe_dir) / HERDLAB_INSTALLED_WEB_DIR;
   if (fs::is_regular_file(installed / "index.html", ec)) return fs::weakly_canonical(installed, ec).string();
   const std::string build_bin = HERDLAB_BUILD_TREE_BIN_DIR;
   if (!build_bin.empty() && fs::equivalent(fs::path(build_bin), fs::path(exe_dir), ec) && !ec)
