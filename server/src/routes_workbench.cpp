@@ -19,6 +19,7 @@
 #include "herdlab/jobs/stats/compare_stats.h"
 #include "herdlab/jobs/results/csv.h"
 #include "herdlab/jobs/evolution/evolution_json.h"
+#include "herdlab/jobs/json_values.h"
 #include "herdlab/jobs/results/results.h"
 #include "herdlab/jobs/running/simulate.h"
 #include "herdlab/jobs/spec/spec.h"
@@ -33,7 +34,6 @@ using nlohmann::ordered_json;
 
 namespace {
 
-json orNull(const std::optional<double>& x) { return x ? json(*x) : json(nullptr); }
 
 std::vector<std::string> splitList(const std::string& s) {
   std::vector<std::string> out;
@@ -57,21 +57,11 @@ std::optional<jobs::ExperimentSpec> storedSpec(const jobs::ExperimentRow& row, c
 
 json trialJson(const jobs::TrialRow& t) {
   json j = {{"cell", t.cell}, {"trial", t.trial}, {"seed", std::to_string(t.seed)}, {"success", t.success},
-            {"completion_time", orNull(t.completion_time)}, {"fitness", t.fitness}};
+            {"completion_time", jobs::orNull(t.completion_time)}, {"fitness", t.fitness}};
   if (!t.warning.empty()) j["warning"] = t.warning;
   return j;
 }
 
-jobs::CellStats statsOf(const std::vector<jobs::TrialRow>& trials) {
-  std::vector<double> success, fitness;
-  std::vector<std::optional<double>> completion;
-  for (const jobs::TrialRow& t : trials) {
-    success.push_back(t.success);
-    completion.push_back(t.completion_time);
-    fitness.push_back(t.fitness);
-  }
-  return jobs::cellStats(success, completion, fitness);
-}
 
 // One side of a comparison: an experiment, or one controller's cells of it.
 struct Side {
@@ -127,7 +117,7 @@ std::vector<std::string> matchVariables(std::vector<Side>& sides, json& notes) {
 }
 
 json sampleJson(const std::vector<jobs::TrialRow>& trials) {
-  const jobs::CellStats s = statsOf(trials);
+  const jobs::CellStats s = jobs::statsOf(trials);
   const jobs::Interval success = jobs::wilsonInterval(s.mean_success, s.trials);
   const jobs::Interval completed = jobs::wilsonInterval(s.trials ? double(s.completed) / s.trials : 0, s.trials);
   std::vector<std::optional<double>> times;
@@ -139,11 +129,10 @@ json sampleJson(const std::vector<jobs::TrialRow>& trials) {
           {"completed", s.completed},
           {"completed_share", s.trials ? double(s.completed) / s.trials : 0.0},
           {"completed_ci95", {completed.low, completed.high}},
-          {"completion_median", orNull(m.median)},
-          {"completion_median_ci95", {orNull(m.low), orNull(m.high)}}};
+          {"completion_median", jobs::orNull(m.median)},
+          {"completion_median_ci95", {jobs::orNull(m.low), jobs::orNull(m.high)}}};
 }
 
-std::string csvNumber(const json& v) { return v.is_null() ? std::string() : v.dump(); }
 
 
 }  // namespace
@@ -273,7 +262,7 @@ Response Api::replayTrial(const Call& c) {
               {"setup", {{"controller", jobs::controllerToJson(controller)}, {"shepherds", setup.shepherds}, {"active", setup.active},
                          {"passive", setup.passive}, {"duration", setup.duration_s}, {"seed", std::to_string(setup.seed)}}},
               {"stored", trialJson(*stored)},
-              {"outcome", {{"success", r.metrics.success}, {"completion_time", orNull(r.metrics.completion_time)}, {"fitness", r.metrics.fitness}}}};
+              {"outcome", {{"success", r.metrics.success}, {"completion_time", jobs::orNull(r.metrics.completion_time)}, {"fitness", r.metrics.fitness}}}};
   if (r.trajectory) out["trajectory"] = jobs::trajectoryToJson(*r.trajectory, world);
   Response answer = jsonResponse(200, out);
   answer.hold = std::move(slot);
@@ -291,12 +280,12 @@ json Api::partialCells(const jobs::ExperimentRow& row) {
   for (const jobs::TrialRow& t : storage_.trialsOfUnfinishedCells(row.id)) by_cell[t.cell].push_back(t);
   for (const auto& [cell, trials] : by_cell) {
     if (cell < 0 || cell >= static_cast<int>(spec->cells.size())) continue;
-    const jobs::CellStats s = statsOf(trials);
-    out.push_back({{"cell", cell}, {"vars", jobs::cellVars(spec->cells[static_cast<std::size_t>(cell)])}, {"trials", s.trials},
-                   {"of", spec->trials}, {"partial", true}, {"mean_success", s.mean_success}, {"std_success", s.std_success},
-                   {"completed", s.completed}, {"completion_q1", orNull(s.completion_q1)},
-                   {"completion_median", orNull(s.completion_median)}, {"completion_q3", orNull(s.completion_q3)},
-                   {"mean_fitness", s.mean_fitness}});
+    const jobs::CellStats s = jobs::statsOf(trials);
+    json partial = {{"cell", cell}, {"vars", jobs::cellVars(spec->cells[static_cast<std::size_t>(cell)])}};
+    partial.update(jobs::cellStatsToJson(s));
+    partial["of"] = spec->trials;
+    partial["partial"] = true;
+    out.push_back(std::move(partial));
   }
   return out;
 }
@@ -425,7 +414,7 @@ Response Api::compare(const Call& c) {
     for (const auto& t : *it->second) b.push_back(t.completion_time);
     const jobs::MannWhitney mw = jobs::mannWhitney(a, b);
     cells.push_back({{"vars", key}, {"a", sampleJson(trials)}, {"b", sampleJson(*it->second)},
-                     {"mann_whitney_u", orNull(mw.u)}, {"mann_whitney_p", orNull(mw.p)}, {"mann_whitney_method", mw.method}});
+                     {"mann_whitney_u", jobs::orNull(mw.u)}, {"mann_whitney_p", jobs::orNull(mw.p)}, {"mann_whitney_method", mw.method}});
   }
   if (comparable && cells.empty()) notes.push_back("no cell of the one matches a cell of the other with trials on both sides");
 
@@ -440,16 +429,16 @@ Response Api::compare(const Call& c) {
     for (const json& cell : cells) {
       for (const std::string& k : on) {
         const json& v = cell["vars"][k];
-        text += (v.is_string() ? jobs::csvText(v.get<std::string>()) : csvNumber(v)) + ",";
+        text += jobs::csvValue(v) + ",";
       }
       for (const char* s : {"a", "b"}) {
         const json& x = cell[s];
         for (const json& v : {x["trials"], x["mean_success"], x["success_ci95"][0], x["success_ci95"][1], x["completed"],
                               x["completed_ci95"][0], x["completed_ci95"][1], x["completion_median"],
                               x["completion_median_ci95"][0], x["completion_median_ci95"][1]})
-          text += csvNumber(v) + ",";
+          text += jobs::csvValue(v) + ",";
       }
-      text += csvNumber(cell["mann_whitney_u"]) + "," + csvNumber(cell["mann_whitney_p"]) + "," + cell["mann_whitney_method"].get<std::string>() + "\n";
+      text += jobs::csvValue(cell["mann_whitney_u"]) + "," + jobs::csvValue(cell["mann_whitney_p"]) + "," + cell["mann_whitney_method"].get<std::string>() + "\n";
     }
     Response r;
     r.content_type = "text/csv; charset=utf-8";

@@ -1,5 +1,7 @@
 #include "herdlab/jobs/evolution/evolution_json.h"
 
+#include "herdlab/jobs/json_values.h"
+
 #include <cmath>
 
 #include "herdlab/jobs/spec/controllers.h"
@@ -13,7 +15,6 @@ using nlohmann::json;
 
 json postEvaluationToJson(const PostEvaluation& p) {
   const CellStats& s = p.stats;
-  auto opt = [](const std::optional<double>& x) { return x ? json(*x) : json(nullptr); };
   return {
       {"trials", p.trials},
       {"mean_fitness", s.mean_fitness},
@@ -22,7 +23,7 @@ json postEvaluationToJson(const PostEvaluation& p) {
       {"success_ci95", {p.success_low, p.success_high}},
       {"std_success", s.std_success},
       {"completed", s.completed},
-      {"median_completion_time", opt(s.completion_median)},
+      {"median_completion_time", orNull(s.completion_median)},
   };
 }
 

@@ -6,6 +6,7 @@
 #include <set>
 
 #include "herdlab/jobs/evolution/evolution.h"
+#include "herdlab/jobs/json_values.h"
 #include "herdlab/jobs/evolution/evolution_json.h"
 #include "herdlab/jobs/results/results.h"
 #include "herdlab/jobs/stats/stats.h"
@@ -20,7 +21,6 @@ using nlohmann::json;
 
 namespace {
 
-json optional(const std::optional<double>& x) { return x ? json(*x) : json(nullptr); }
 json textOrNull(const std::string& s) { return s.empty() ? json(nullptr) : json(s); }
 
 // Rows are arrays, in these column orders.
@@ -68,14 +68,14 @@ std::vector<Row> readRows(ObjectReader& r, const char* key, const char* shape,
 json archiveToJson(Storage& storage, const ExperimentRow& e) {
   json trials = json::array();
   storage.forEachTrial(e.id, [&](const TrialRow& t) {
-    trials.push_back({t.cell, t.trial, std::to_string(t.seed), t.success, optional(t.completion_time), t.fitness,
+    trials.push_back({t.cell, t.trial, std::to_string(t.seed), t.success, orNull(t.completion_time), t.fitness,
                       textOrNull(t.warning)});
   });
   json cells = json::array();
   for (const CellRow& c : storage.cells(e.id)) {
     const CellStats& s = c.stats;
-    cells.push_back({c.cell, s.trials, s.mean_success, s.std_success, s.completed, optional(s.completion_q1),
-                     optional(s.completion_median), optional(s.completion_q3), s.mean_fitness});
+    cells.push_back({c.cell, s.trials, s.mean_success, s.std_success, s.completed, orNull(s.completion_q1),
+                     orNull(s.completion_median), orNull(s.completion_q3), s.mean_fitness});
   }
   json generations = json::array();
   for (const GenerationRow& g : storage.generations(e.id, true)) {
@@ -297,14 +297,7 @@ void checkTrialValues(const ExperimentArchive& a, const ExperimentSpec& spec, co
 // so bit for bit.
 CellStats statsInTrialOrder(std::vector<const TrialRow*> rows) {
   std::sort(rows.begin(), rows.end(), [](const TrialRow* x, const TrialRow* y) { return x->trial < y->trial; });
-  std::vector<double> success, fitness;
-  std::vector<std::optional<double>> completion;
-  for (const TrialRow* t : rows) {
-    success.push_back(t->success);
-    completion.push_back(t->completion_time);
-    fitness.push_back(t->fitness);
-  }
-  return cellStats(success, completion, fitness);
+  return statsOf(rows);
 }
 
 // Each cell's statistics are those of its trials, computed as a run computes them (in

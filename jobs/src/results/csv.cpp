@@ -20,4 +20,16 @@ std::string csvText(const std::string& s) {
   return out + "\"";
 }
 
+namespace {
+template <class Json>
+std::string valueText(const Json& v) {
+  if (v.is_null()) return "";
+  if (v.is_string()) return csvText(v.template get<std::string>());
+  return v.dump();
+}
+}  // namespace
+
+std::string csvValue(const nlohmann::json& v) { return valueText(v); }
+std::string csvValue(const nlohmann::ordered_json& v) { return valueText(v); }
+
 }  // namespace herdlab::jobs

@@ -7,6 +7,7 @@
 #include <map>
 #include <sstream>
 
+#include "herdlab/jobs/json_values.h"
 #include "herdlab/jobs/results/csv.h"
 
 namespace herdlab::jobs {
@@ -15,12 +16,6 @@ using nlohmann::json;
 using ojson = nlohmann::ordered_json;
 
 namespace {
-
-std::string csvCell(const ojson& v) {
-  if (v.is_null()) return "";
-  if (v.is_string()) return csvText(v.get<std::string>());
-  return v.dump();
-}
 
 std::string opt(const std::optional<double>& x) { return x ? csvNumber(*x) : ""; }
 
@@ -32,8 +27,8 @@ void writeVarsHeader(std::ostream& out, const ExperimentSpec& spec) {
 }
 
 void writeVars(std::ostream& out, const ojson& vars, const ExperimentSpec& spec) {
-  for (const auto& c : kBaseColumns) out << ',' << csvCell(vars.value(c, ojson()));
-  for (const auto& c : spec.var_columns) out << ',' << csvCell(vars.value(c, ojson()));
+  for (const auto& c : kBaseColumns) out << ',' << csvValue(vars.value(c, ojson()));
+  for (const auto& c : spec.var_columns) out << ',' << csvValue(vars.value(c, ojson()));
 }
 
 }  // namespace
@@ -181,7 +176,6 @@ std::optional<double> estimateError(const ExperimentRow& e) {
 }
 
 json experimentToJson(const ExperimentRow& e) {
-  auto orNull = [](const std::string& s) { return s.empty() ? json(nullptr) : json(s); };
   const std::optional<double> eta = etaSeconds(e);
   json j = {
       {"id", e.id},
@@ -189,23 +183,22 @@ json experimentToJson(const ExperimentRow& e) {
       {"kind", e.kind},
       {"status", statusName(e.status)},
       {"status_stored", e.status_stored},
-      {"progress", {{"done", e.trials_done}, {"total", e.trials_total}, {"eta_seconds", eta ? json(*eta) : json(nullptr)}}},
+      {"progress", {{"done", e.trials_done}, {"total", e.trials_total}, {"eta_seconds", orNull(eta)}}},
       {"created_at", e.created_at},
       {"started_at", orNull(e.started_at)},
       {"finished_at", orNull(e.finished_at)},
       {"error", orNull(e.error)},
       {"estimate", e.estimate},
-      {"wall_seconds", e.wall_seconds ? json(*e.wall_seconds) : json(nullptr)},
-      {"estimate_error", estimateError(e) ? json(*estimateError(e)) : json(nullptr)},
+      {"wall_seconds", orNull(e.wall_seconds)},
+      {"estimate_error", orNull(estimateError(e))},
       {"summary", e.summary},
       {"provenance", provenanceToJson(e.provenance)},
   };
-  auto optional = [](const std::optional<double>& x) { return x ? json(*x) : json(nullptr); };
   j["trials_stored"] = e.stored_trials;
-  j["mean_success"] = optional(e.mean_success);
-  j["completed_share"] = optional(e.completed_share);
-  j["median_completion_time"] = optional(e.median_completion_time);
-  j["best_fitness"] = optional(e.best_fitness);
+  j["mean_success"] = orNull(e.mean_success);
+  j["completed_share"] = orNull(e.completed_share);
+  j["median_completion_time"] = orNull(e.median_completion_time);
+  j["best_fitness"] = orNull(e.best_fitness);
   const ojson key = keyParams(e.kind, e.resolved);  // in the order people read them
   j["key_params"] = key;
   j["key_params_text"] = keyParamsText(key);
@@ -343,19 +336,18 @@ void writeExperimentsCsv(const std::vector<ExperimentRow>& rows, std::ostream& o
       return o.is_object() && o.contains(key) && o[key].is_number() ? csvNumber(o[key].get<double>()) : std::string();
     };
     const json& k = j["key_params"];
-    out << e.id << ',' << csvCell(e.name) << ',' << e.kind << ',' << statusName(e.status) << ',' << e.created_at << ','
+    out << e.id << ',' << csvText(e.name) << ',' << e.kind << ',' << statusName(e.status) << ',' << e.created_at << ','
         << e.started_at << ',' << e.finished_at << ',' << ran << ',' << number(e.estimate, "wall_seconds") << ','
         << opt(etaSeconds(e, now)) << ',' << e.trials_done << ',' << e.trials_total << ',' << e.stored_trials << ','
         << opt(e.mean_success) << ',' << opt(e.completed_share) << ',' << opt(e.median_completion_time) << ','
-        << opt(e.best_fitness) << ',' << csvCell(k.value("trials", json())) << ','
-        << number(k, "duration") << ',' << csvCell(j["key_params_text"].get<std::string>()) << '\n';
+        << opt(e.best_fitness) << ',' << csvValue(k.value("trials", json())) << ','
+        << number(k, "duration") << ',' << csvText(j["key_params_text"].get<std::string>()) << '\n';
   }
 }
 
 json resultsToJson(Storage& storage, const ExperimentRow& e, int since) {
   json out = {{"id", e.id}, {"kind", e.kind}, {"status", statusName(e.status)}, {"spec", e.resolved},
               {"provenance", provenanceToJson(e.provenance)}};
-  auto opt_json = [](const std::optional<double>& x) { return x ? json(*x) : json(nullptr); };
   if (e.kind == "evolution") {
     json gens = json::array();
     const std::vector<GenerationRow> rows = storage.generations(e.id);
@@ -383,14 +375,57 @@ json resultsToJson(Storage& storage, const ExperimentRow& e, int since) {
   }
   json cells = json::array();
   for (const CellRow& c : storage.cells(e.id, since)) {
-    const CellStats& s = c.stats;
-    cells.push_back({{"cell", c.cell}, {"vars", c.vars}, {"trials", s.trials}, {"mean_success", s.mean_success},
-                     {"std_success", s.std_success}, {"completed", s.completed},
-                     {"completion_q1", opt_json(s.completion_q1)}, {"completion_median", opt_json(s.completion_median)},
-                     {"completion_q3", opt_json(s.completion_q3)}, {"mean_fitness", s.mean_fitness}});
+    const CellStats& s = c.stats;  // (its fields after cell and vars)
+    json cell = {{"cell", c.cell}, {"vars", c.vars}};
+    cell.update(cellStatsToJson(s));
+    cells.push_back(std::move(cell));
   }
   out["cells"] = std::move(cells);
   return out;
+}
+
+namespace {
+template <class Rows, class Get>
+TrialColumns columnsOfRows(const Rows& rows, Get get) {
+  TrialColumns c;
+  c.success.reserve(rows.size()), c.fitness.reserve(rows.size()), c.completion.reserve(rows.size());
+  for (const auto& r : rows) {
+    const TrialRow& t = get(r);
+    c.success.push_back(t.success);
+    c.completion.push_back(t.completion_time);
+    c.fitness.push_back(t.fitness);
+  }
+  return c;
+}
+}  // namespace
+
+TrialColumns columnsOf(const std::vector<TrialRow>& trials) {
+  return columnsOfRows(trials, [](const TrialRow& t) -> const TrialRow& { return t; });
+}
+
+TrialColumns columnsOf(const std::vector<const TrialRow*>& trials) {
+  return columnsOfRows(trials, [](const TrialRow* t) -> const TrialRow& { return *t; });
+}
+
+CellStats statsOf(const std::vector<TrialRow>& trials) {
+  const TrialColumns c = columnsOf(trials);
+  return cellStats(c.success, c.completion, c.fitness);
+}
+
+CellStats statsOf(const std::vector<const TrialRow*>& trials) {
+  const TrialColumns c = columnsOf(trials);
+  return cellStats(c.success, c.completion, c.fitness);
+}
+
+json cellStatsToJson(const CellStats& s) {
+  return {{"trials", s.trials},
+          {"mean_success", s.mean_success},
+          {"std_success", s.std_success},
+          {"completed", s.completed},
+          {"completion_q1", orNull(s.completion_q1)},
+          {"completion_median", orNull(s.completion_median)},
+          {"completion_q3", orNull(s.completion_q3)},
+          {"mean_fitness", s.mean_fitness}};
 }
 
 }  // namespace herdlab::jobs

@@ -1,6 +1,6 @@
 #include "job.h"
 
-#include "herdlab/jobs/stats/stats.h"
+#include "herdlab/jobs/results/results.h"
 
 namespace herdlab::jobs {
 
@@ -14,30 +14,6 @@ TrialRow rowOf(const Task& t, const TrialResult& r) {
   row.fitness = r.metrics.fitness;
   row.warning = r.warning;
   return row;
-}
-
-namespace {
-
-struct TrialColumns {
-  std::vector<double> success, fitness;
-  std::vector<std::optional<double>> completion;
-};
-
-TrialColumns columnsOf(const std::vector<TrialRow>& trials) {
-  TrialColumns c;
-  for (const TrialRow& t : trials) {
-    c.success.push_back(t.success);
-    c.fitness.push_back(t.fitness);
-    c.completion.push_back(t.completion_time);
-  }
-  return c;
-}
-
-}  // namespace
-
-CellStats statsOf(const std::vector<TrialRow>& trials) {
-  const TrialColumns c = columnsOf(trials);
-  return cellStats(c.success, c.completion, c.fitness);
 }
 
 PostEvaluation postOf(const std::vector<TrialRow>& trials) {

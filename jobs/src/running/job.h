@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "herdlab/jobs/evolution/evolution.h"
+#include "herdlab/jobs/results/results.h"
 #include "herdlab/jobs/running/pool.h"
 #include "herdlab/jobs/spec/spec.h"
 #include "herdlab/jobs/storage/storage.h"
@@ -196,8 +197,7 @@ class Job {
 
 // A finished trial as the store keeps it.
 TrialRow rowOf(const Task& t, const TrialResult& r);
-// The statistics of trials (a cell's aggregates; a run's post-evaluation).
-CellStats statsOf(const std::vector<TrialRow>& trials);
+// A run's post-evaluation of its trials (a cell's statistics: statsOf, results.h).
 PostEvaluation postOf(const std::vector<TrialRow>& trials);
 
 // Batches finished trials and commits them (one transaction per batch).

@@ -1,3 +1,4 @@
+#include "herdlab/jobs/json_values.h"
 #include "herdlab/jobs/running/mpi.h"
 
 #include <mpi.h>
@@ -52,7 +53,7 @@ Bytes encodeResult(std::uint64_t id, const TrialResult& r, const std::string& er
   json j = {{"id", id},
             {"seed", r.seed},
             {"success", r.metrics.success},
-            {"completion", r.metrics.completion_time ? json(*r.metrics.completion_time) : json(nullptr)},
+            {"completion", orNull(r.metrics.completion_time)},
             {"fitness", r.metrics.fitness},
             {"warning", r.warning},
             {"cancelled", r.cancelled}};

@@ -1,3 +1,4 @@
+#include "herdlab/jobs/json_values.h"
 #include "herdlab/jobs/running/simulate.h"
 
 #include <cmath>
@@ -80,7 +81,7 @@ SimulateResult summarize(const SimulateRequest& req, std::vector<TrialResult> re
   for (int i = 0; i < req.trials; ++i) {
     const TrialResult& t = results[i];
     json row = {{"index", i}, {"seed", t.seed}, {"success", t.metrics.success}, {"fitness", t.metrics.fitness}};
-    row["completion_time"] = t.metrics.completion_time ? json(*t.metrics.completion_time) : json(nullptr);
+    row["completion_time"] = orNull(t.metrics.completion_time);
     if (!t.warning.empty()) row["warning"] = t.warning;
     trials.push_back(std::move(row));
     success.push_back(t.metrics.success);
@@ -92,7 +93,7 @@ SimulateResult summarize(const SimulateRequest& req, std::vector<TrialResult> re
   s["mean_success"] = st.mean_success;
   s["std_success"] = st.std_success;
   s["completed"] = st.completed;
-  s["median_completion_time"] = st.completion_median ? json(*st.completion_median) : json(nullptr);
+  s["median_completion_time"] = orNull(st.completion_median);
   s["mean_fitness"] = st.mean_fitness;
   if (!results.empty() && results[0].trajectory) out.trajectory = std::move(results[0].trajectory);
   return out;

@@ -1,6 +1,7 @@
 // CSV fields as every download writes them (RFC 4180), safe to open in a spreadsheet.
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <string>
 
 namespace herdlab::jobs {
@@ -15,5 +16,9 @@ std::string csvNumber(double x);
 // '.', 'e', ';' and spaces, such as the controller label "-0.5;1;...") cannot call
 // anything and is left as it is.
 std::string csvText(const std::string& s);
+// A JSON value as a field: null as nothing, a text as csvText, a number or a flag as JSON
+// writes it.
+std::string csvValue(const nlohmann::json& v);
+std::string csvValue(const nlohmann::ordered_json& v);
 
 }  // namespace herdlab::jobs

@@ -63,6 +63,21 @@ std::optional<double> estimateError(const ExperimentRow& e);
 void writeExperimentsCsv(const std::vector<ExperimentRow>& rows, std::ostream& out);
 // Its results: the resolved spec, cells (only those with index > since_cell), and for an
 // evolution generations (after since_generation rows), runs and the final controller.
+// Trials' outcomes as the statistics take them, in the order given.
+struct TrialColumns {
+  std::vector<double> success, fitness;
+  std::vector<std::optional<double>> completion;
+};
+TrialColumns columnsOf(const std::vector<TrialRow>& trials);
+TrialColumns columnsOf(const std::vector<const TrialRow*>& trials);
+// A cell's statistics of its trials, in the order given (the order a run computes them in
+// gives them bit for bit).
+CellStats statsOf(const std::vector<TrialRow>& trials);
+CellStats statsOf(const std::vector<const TrialRow*>& trials);
+// Its fields as GET /experiments/{id}/results gives them (trials, mean_success,
+// std_success, completed, completion_q1, completion_median, completion_q3, mean_fitness).
+nlohmann::json cellStatsToJson(const CellStats& s);
+
 nlohmann::json resultsToJson(Storage& storage, const ExperimentRow& e, int since = -1);
 
 }  // namespace herdlab::jobs
