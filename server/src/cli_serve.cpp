@@ -38,6 +38,7 @@ struct ServeFlags {
   double max_spec_body_seconds = jobs::SpecLimits{}.body_seconds;
   int max_connections = server::ServerOptions{}.max_connections;
   int max_handlers = server::ServerOptions{}.max_handlers;
+  int max_downloads = server::ServerOptions{}.max_downloads;
   double request_timeout_s = 10;
   int http_nice = 0;
   int worker_nice = 0;
@@ -53,8 +54,8 @@ bool flagsInRange(const ServeFlags& f) {
     std::cerr << "herdlab serve: --max-connections: must be >= 1\n";
     return false;
   }
-  if (f.max_handlers < 1 || f.max_handlers > 4096) {
-    std::cerr << "herdlab serve: --max-handlers: must be in [1, 4096]\n";
+  if (f.max_handlers < 1 || f.max_handlers > 4096 || f.max_downloads < 1 || f.max_downloads > 4096) {
+    std::cerr << "herdlab serve: --max-handlers and --max-downloads: must be in [1, 4096]\n";
     return false;
   }
   if (f.workers < 1 || f.workers > 256) {
@@ -210,6 +211,7 @@ int serve(const ServeFlags& f, const std::string& token, const boost::asio::ip::
   so.port = static_cast<unsigned short>(f.port);
   so.max_connections = f.max_connections;
   so.max_handlers = f.max_handlers;
+  so.max_downloads = f.max_downloads;
   so.request_timeout_ms = static_cast<int>(f.request_timeout_s * 1000);
   so.connection_nice = f.http_nice;
   server::HttpServer http(api, so);
@@ -289,6 +291,8 @@ std::function<int()> addServeCommand(CLI::App& app) {
   cmd->add_option("--max-connections", f->max_connections, "Open connections at most (idle ones and event streams hold no thread)")
       ->capture_default_str();
   cmd->add_option("--max-handlers", f->max_handlers, "Requests answered at once, a thread each (more wait their turn)")
+      ->capture_default_str();
+  cmd->add_option("--max-downloads", f->max_downloads, "CSV downloads sent at once, a thread each apart from --max-handlers (more wait)")
       ->capture_default_str();
   cmd->add_option("--request-timeout", f->request_timeout_s, "Seconds a request may take to arrive (slow clients are dropped)")
       ->check(CLI::Range(0.1, 3600.0))

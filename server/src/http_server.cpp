@@ -130,7 +130,10 @@ void setNice(int nice) {
   if (nice != 0) ::setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), nice);
 }
 
-constexpr int kDescriptorsKept = 128;  // for the database, the dashboard's files, logs
+constexpr int kFeedThreads = 4;
+// Descriptors kept from connections: the database (its read connections, about one per
+// thread that reads, each with its log and shared-memory files), the dashboard's files, logs.
+int descriptorsKept(const ServerOptions& o) { return 256 + 3 * (o.max_handlers + o.max_downloads + kFeedThreads); }
 constexpr int kMaxRefused = 64;        // refused connections lingering at once (more: closed at once)
 constexpr auto kLinger = std::chrono::seconds(2);
 constexpr auto kFeedTick = std::chrono::seconds(1);
@@ -169,14 +172,16 @@ HttpServer::HttpServer(Api& api, ServerOptions options)
     : api_(api),
       options_(std::move(options)),
       max_connections_(options_.max_connections),
-      handlers_(options_.max_handlers, 2, [nice = options_.connection_nice] { setNice(nice); }) {}
+      handlers_(options_.max_handlers, 2, [nice = options_.connection_nice] { setNice(nice); }),
+      downloads_(options_.max_downloads, 0, [nice = options_.connection_nice] { setNice(nice); }),
+      feed_turns_(kFeedThreads, 1, [nice = options_.connection_nice] { setNice(nice); }) {}
 
 HttpServer::~HttpServer() { stop(); }
 
 void HttpServer::start() {
   const long files = raiseOpenFileLimit();
-  if (files - kDescriptorsKept < max_connections_) {
-    max_connections_ = static_cast<int>(std::max<long>(1, files - kDescriptorsKept));
+  if (files - descriptorsKept(options_) < max_connections_) {
+    max_connections_ = static_cast<int>(std::max<long>(1, files - descriptorsKept(options_)));
     std::cerr << "herdlab: at most " << max_connections_ << " open connections (the open-file limit is " << files << ")\n";
   }
   const net::ip::address address = resolveHost(options_.host);
@@ -293,7 +298,12 @@ void HttpServer::parse(const ConnectionPtr& c) {
   ++c->epoch;
   c->timer.cancel();
   auto request = std::make_shared<Request>(std::move(in.request));
-  handlers_.post([this, c, request, keep_alive = in.keep_alive] { handle(c, *request, keep_alive); });
+  if (!handlers_.post([this, c, request, keep_alive = in.keep_alive] { handle(c, *request, keep_alive); })) {
+    // no thread can answer it now (the system refuses one): a 503, not a crash
+    c->state = Connection::State::kReading;
+    const Response r = unavailable("the server cannot take on another request now; try again shortly", 1);
+    lingerClose(c, responseHead(r, 11, false, false).bytes + r.body);
+  }
 }
 
 void HttpServer::waitForBytes(const ConnectionPtr& c) {
@@ -416,19 +426,10 @@ void HttpServer::handle(const ConnectionPtr& c, Request& request, bool keep_aliv
       return;
     }
     if (head.body && r.stream) {
-      // a download: written from this thread at the client's pace (a write that stalls ends it)
-      bool ok = sendAll(fd, head.bytes);
-      if (ok) {
-        SocketSink sink(fd, head.framing, stopping_);
-        try {
-          r.stream(sink);
-        } catch (const std::exception&) {
-          ok = false;  // the client went away mid-stream, or the stream failed: cut it off
-        }
-        ok = ok && sink.finish();
-      }
-      if (ok) api_.metrics().observe(r.route, std::chrono::duration<double>(Clock::now() - handling).count());
-      net::post(io_, [this, c, keep_alive = ok && head.keep_alive] { answered(c, keep_alive); });
+      // a download: on a thread of its own, so that a slow reader holds up no other request
+      auto response = std::make_shared<Response>(std::move(r));
+      if (!downloads_.post([this, c, response, head, handling] { sendStream(c, *response, head, handling); }))
+        net::post(io_, [this, c] { close(c); });
       return;
     }
     std::string bytes = head.bytes;
@@ -447,6 +448,24 @@ void HttpServer::handle(const ConnectionPtr& c, Request& request, bool keep_aliv
     logInternal(std::string("connection error: ") + e.what());
     net::post(io_, [this, c] { close(c); });
   }
+}
+
+void HttpServer::sendStream(const ConnectionPtr& c, Response& r, const ResponseHead& head, Clock::time_point handling) {
+  // written at the client's pace (a write that stalls ends it); the transport thread leaves
+  // the socket alone until this hands it back
+  const int fd = c->socket.native_handle();
+  bool ok = sendAll(fd, head.bytes);
+  if (ok) {
+    SocketSink sink(fd, head.framing, stopping_);
+    try {
+      r.stream(sink);
+    } catch (const std::exception&) {
+      ok = false;  // the client went away mid-stream, or the stream failed: cut it off
+    }
+    ok = ok && sink.finish();
+  }
+  if (ok) api_.metrics().observe(r.route, std::chrono::duration<double>(Clock::now() - handling).count());
+  net::post(io_, [this, c, keep_alive = ok && head.keep_alive] { answered(c, keep_alive); });
 }
 
 void HttpServer::startFeed(const ConnectionPtr& c, const ResponseHead& head, std::shared_ptr<Feed> feed) {
@@ -478,7 +497,7 @@ void HttpServer::feedTurn(const ConnectionPtr& c) {
   }
   c->turn_running = true;
   c->news = false;
-  handlers_.post([this, c, feed = c->feed] {
+  const bool queued = feed_turns_.post([this, c, feed = c->feed] {
     bool ended = false;
     std::string out;
     try {
@@ -489,6 +508,7 @@ void HttpServer::feedTurn(const ConnectionPtr& c) {
     }
     net::post(io_, [this, c, out = std::move(out), ended]() mutable { feedOutput(c, std::move(out), ended); });
   });
+  if (!queued) close(c);  // no thread for it: the stream cannot go on
 }
 
 void HttpServer::feedOutput(const ConnectionPtr& c, std::string out, bool ended) {
@@ -533,7 +553,10 @@ void HttpServer::watchFeedClient(const ConnectionPtr& c) {
     if (room == 0) return;  // full: the stream's writes notice a client that has gone
     const std::size_t n = c->socket.read_some(net::buffer(read_buffer_.data(), room), ec);
     if (ec == net::error::would_block || ec == net::error::try_again || ec == net::error::interrupted) return watchFeedClient(c);
-    if (ec || n == 0) return close(c);
+    // the client has sent all it will (a half-close) but may still read: the stream goes
+    // on, and its writes notice a client that has gone
+    if (ec == net::error::eof || (!ec && n == 0)) return;
+    if (ec) return close(c);
     c->reader.append(std::string_view(read_buffer_.data(), n));
     watchFeedClient(c);
   });
@@ -572,6 +595,8 @@ void HttpServer::stop() {
   if (stopping_.exchange(true)) return;
   if (!io_thread_.joinable()) {
     handlers_.join();
+    downloads_.join();
+    feed_turns_.join();
     return;
   }
   net::post(io_, [this] { beginStop(); });
@@ -586,6 +611,8 @@ void HttpServer::stop() {
     if (all_closed_.wait_for(lock, std::chrono::seconds(1), [this] { return open_ == 0; })) break;
   }
   handlers_.join();
+  downloads_.join();
+  feed_turns_.join();
   work_.reset();
   io_thread_.join();
 }

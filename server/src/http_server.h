@@ -36,6 +36,9 @@ struct ServerOptions {
   // Requests answered at once (a thread each, made as needed); more wait for a thread.
   // Event streams hold none while they wait for news.
   int max_handlers = 64;
+  // Streamed downloads (the CSV files) sent at once, on threads of their own, so that slow
+  // readers of large files never hold up other requests; more wait their turn.
+  int max_downloads = 16;
   int request_timeout_ms = 10000;  // a request must arrive within this from its first byte
   int idle_timeout_ms = 30000;     // a keep-alive connection idle this long is closed
   int stop_grace_ms = 5000;        // at stop(), how long answers in progress may take to finish
@@ -101,6 +104,8 @@ class HttpServer {
   void cutOff();
   // a handler thread (handlers_)
   void handle(const ConnectionPtr& c, Request& request, bool keep_alive);
+  // a download thread (downloads_): a streamed body, at the client's pace
+  void sendStream(const ConnectionPtr& c, Response& r, const ResponseHead& head, std::chrono::steady_clock::time_point handling);
 
   Api& api_;
   const ServerOptions options_;
@@ -111,7 +116,9 @@ class HttpServer {
   std::optional<boost::asio::executor_work_guard<boost::asio::io_context::executor_type>> work_;
   boost::asio::ip::tcp::acceptor acceptor_{io_};
   std::thread io_thread_;
-  TaskThreads handlers_;
+  TaskThreads handlers_;     // Api::handle
+  TaskThreads downloads_;    // streamed bodies
+  TaskThreads feed_turns_;   // event streams' Feed::next (short: a database read at most)
   std::array<char, 65536> read_buffer_{};  // the transport thread's (every read goes through it)
 
   std::list<ConnectionPtr> connections_;  // the transport thread's

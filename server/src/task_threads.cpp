@@ -1,6 +1,7 @@
 #include "task_threads.h"
 
 #include <algorithm>
+#include <system_error>
 
 namespace herdlab::server {
 
@@ -9,16 +10,24 @@ TaskThreads::TaskThreads(int max_threads, int keep, std::function<void()> start)
 
 TaskThreads::~TaskThreads() { join(); }
 
-void TaskThreads::post(std::function<void()> task) {
+bool TaskThreads::post(std::function<void()> task) {
   std::lock_guard<std::mutex> lock(mutex_);
-  if (stopping_) return;
+  if (stopping_) return false;
   tasks_.push_back(std::move(task));
   reapLocked();
   if (idle_ >= static_cast<int>(tasks_.size()) || static_cast<int>(threads_.size()) >= max_threads_) {
     ready_.notify_one();
-    return;
+    return true;
   }
-  threads_.emplace_back([this] { run(); });
+  try {
+    threads_.emplace_back([this] { run(); });
+  } catch (const std::system_error&) {
+    // no thread now (a process or memory limit): the running ones take it in turn
+    if (static_cast<int>(threads_.size() - ended_.size()) > 0) return true;
+    tasks_.pop_back();
+    return false;
+  }
+  return true;
 }
 
 void TaskThreads::run() {

@@ -20,7 +20,10 @@ class TaskThreads {
   TaskThreads(const TaskThreads&) = delete;
   TaskThreads& operator=(const TaskThreads&) = delete;
 
-  void post(std::function<void()> task);
+  // Queues the task; false if it will not run: after join(), or when no thread runs and
+  // none can be made (the system refuses one). While one thread runs, a thread the system
+  // refuses only means the task waits its turn.
+  bool post(std::function<void()> task);
   // Runs what was posted, then ends every thread; post() does nothing afterwards.
   void join();
   int threads() const;  // for tests and /metrics

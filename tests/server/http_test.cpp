@@ -336,6 +336,58 @@ TEST(Http, ThousandsOfIdleConnectionsAndEventStreamsHoldNoThreadEach) {
   }
 }
 
+// A download whose client does not read held its thread, and with every thread so held no
+// request was answered for as long as those clients liked (64 readers of trials.csv at
+// 8 KiB/s stopped /health, cancels and event streams). Downloads have threads of their
+// own: with the one download thread and the one handler thread both needed here, a
+// stalled download leaves the API answering, and a second download waits its turn.
+TEST(Http, AStalledDownloadHoldsUpNoOtherRequest) {
+  Fixture f;
+  ServerProcess server(f.db, f.web, {"--max-handlers", "1", "--max-downloads", "1"});
+  const unsigned short port = server.port();
+  const long id = submit(port, {{"kind", "evaluation"},
+                                {"params", {{"trials", 50000}, {"duration", 1}, {"shepherds", 1}, {"active", 1}, {"passive", 0}}}});
+  waitForEnd(port, id);
+  const std::string csv = "GET /experiments/" + std::to_string(id) + "/trials.csv HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n";
+  RawConnection stalled(port, "127.0.0.1", 4096);
+  stalled.send(csv);
+  ASSERT_NE(stalled.readUntil([](const std::string& s) { return s.find("\r\n\r\n") != std::string::npos; }).find("200 OK"),
+            std::string::npos);
+  // (it reads no more: the download of about 3 MB cannot finish)
+  RawConnection waiting(port);
+  waiting.send(csv);
+  // answered while the stalled download would hold a thread for its 30 s write deadline
+  for (const std::string& target : std::vector<std::string>{"/health", "/experiments/" + std::to_string(id), "/health"}) {
+    RawConnection c(port);
+    c.send("GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+    const std::optional<ParsedReply> r = parseReply(c.readUntil([](const std::string& got) { return parseReply(got).has_value(); }, std::chrono::seconds(10)));
+    ASSERT_TRUE(r) << target << ": no answer within 10 s";
+    EXPECT_EQ(r->reply.status, 200) << target;
+  }
+  EXPECT_EQ(waiting.readUntil({}, std::chrono::milliseconds(200)).size(), 0u) << "the second download did not wait";
+  stalled.close();  // the first one's client goes: the second one is sent whole
+  const std::string& all = waiting.readUntil([](const std::string& got) { return parseReply(got).has_value(); }, std::chrono::seconds(30));
+  const std::optional<ParsedReply> reply = parseReply(all);
+  ASSERT_TRUE(reply) << all.substr(0, 300);
+  EXPECT_EQ(countLines(reply->reply.body), 50001u);
+}
+
+// A client that half-closes after its request (it sends no more, and still reads) got an
+// event stream's head and then the end of the connection: no status, no `end`.
+TEST(Http, AnEventStreamToAClientThatHalfClosesIsWhole) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const long id = finishedExperiment(server.port());
+  RawConnection c(server.port());
+  c.send("GET /experiments/" + std::to_string(id) + "/events HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+  c.shutdownWrite();
+  const std::string all = c.readToClose();
+  const std::optional<ParsedReply> parsed = parseReply(all);
+  ASSERT_TRUE(parsed) << all;
+  EXPECT_NE(parsed->reply.body.find("event: status"), std::string::npos) << parsed->reply.body;
+  EXPECT_NE(parsed->reply.body.find("event: end"), std::string::npos) << parsed->reply.body;
+}
+
 // SIGTERM cut open event streams without an `end` event or the last chunk
 // (curl: "transfer closed with outstanding read data").
 TEST(Http, SigtermEndsEventStreamsWithEndAndTheLastChunk) {

@@ -80,12 +80,18 @@ HttpReply httpChange(unsigned short port, const std::string& method, const std::
   return httpRequest(port, method, target, json, h);
 }
 
-RawConnection::RawConnection(unsigned short port, const std::string& address) {
+RawConnection::RawConnection(unsigned short port, const std::string& address, int receive_buffer) {
   net::io_context io;
   tcp::socket socket(io);
   const auto a = net::ip::make_address(address);
+  socket.open(a.is_v6() ? tcp::v6() : tcp::v4());
+  if (receive_buffer > 0) socket.set_option(net::socket_base::receive_buffer_size(receive_buffer));
   socket.connect(tcp::endpoint(a, port));
   fd_ = socket.release();
+}
+
+void RawConnection::shutdownWrite() {
+  if (fd_ >= 0) ::shutdown(fd_, SHUT_WR);
 }
 
 RawConnection::~RawConnection() { close(); }

@@ -39,7 +39,9 @@ std::string rawExchange(unsigned short port, const std::string& bytes);
 // exact bytes, a connection reset, half a request.
 class RawConnection {
  public:
-  explicit RawConnection(unsigned short port, const std::string& address = "127.0.0.1");
+  // receive_buffer > 0: the socket's receive buffer (SO_RCVBUF) before it connects, so that
+  // a client that does not read holds up the server's writes soon
+  explicit RawConnection(unsigned short port, const std::string& address = "127.0.0.1", int receive_buffer = 0);
   ~RawConnection();
   RawConnection(const RawConnection&) = delete;
   RawConnection& operator=(const RawConnection&) = delete;
@@ -52,6 +54,7 @@ class RawConnection {
   bool closed() const { return closed_; }  // the server closed (FIN or reset)
   bool reset() const { return reset_; }    // ... with a reset (ECONNRESET)
   void close();
+  void shutdownWrite();  // a half-close: it sends no more, and still reads
 
  private:
   int fd_ = -1;
