@@ -25,6 +25,7 @@ const std::vector<Route>& Api::routes() {
       {"GET", "/metrics", &Api::metricsText, {}},
       {"GET", "/openapi.json", &Api::openapi, {}},
       {"GET", "/presets", &Api::presets, {}},
+      {"GET", "/kinds", &Api::kinds, {}},
       {"GET", "/experiments", &Api::listExperiments, {"kind", "status", "name", "limit", "offset", "sort", "order"}},
       {"POST", "/experiments", &Api::createExperiment, {"dry_run"}},
       {"GET", "/experiments.csv", &Api::listExperimentsCsv, {"kind", "status", "name", "limit", "offset", "sort", "order"}},

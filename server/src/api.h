@@ -76,6 +76,7 @@ class Api {
   Response metricsText(const Call& c);
   Response openapi(const Call& c);
   Response presets(const Call& c);
+  Response kinds(const Call& c);
   // routes_experiments.cpp
   Response listExperiments(const Call& c);
   // GET /experiments.csv: the list (same filters and sort) as CSV, every row by default

@@ -80,6 +80,18 @@ Response Api::openapi(const Call&) {
   return r;
 }
 
+Response Api::kinds(const Call&) {
+  // each kind's parameters with their defaults, as the spec of the kind alone resolves
+  // (docs/specs.md has their meanings and ranges; a test reads it against the same)
+  json items = json::array();
+  for (const std::string& kind : jobs::kindNames()) {
+    const json resolved = jobs::parseSpec({{"kind", kind}}).resolved;
+    items.push_back({{"name", kind}, {"params", resolved.at("params")}});
+  }
+  const json world = jobs::parseSpec({{"kind", "evaluation"}}).resolved.at("world");
+  return jsonResponse(200, {{"kinds", items}, {"world", world}, {"seed", jobs::parseSpec({{"kind", "evaluation"}}).resolved.at("seed")}});
+}
+
 Response Api::presets(const Call&) {
   // titles.json: a title per analysis; scale.json: what scale each preset is and how long
   // it took (or is estimated to take) on the development machine, {full, quick} per name

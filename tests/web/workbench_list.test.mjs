@@ -182,3 +182,18 @@ test('a seed above 2^53 is kept exact from the form to the run page', async () =
   assert.match(sent[0], new RegExp(`"seed":${BIG_SEED}[,}]`));
   await page.done();
 });
+
+test('the form starts from the server\'s defaults of each kind (GET /kinds), not a copy of its own', async () => {
+  const kinds = (await api('/kinds')).json;
+  const params = Object.fromEntries(kinds.kinds.map((k) => [k.name, k.params]));
+  for (const [kind, key, want] of [['generalization', 'shepherds', params.generalization.shepherds.join(', ')],
+                                   ['evaluation', 'trials', String(params.evaluation.trials)],
+                                   ['evolution', 'population', String(params.evolution.population)],
+                                   ['speed', 'active_speeds', params.speed.active_speeds.join(', ')],
+                                   ['ratio', 'controllers', params.ratio.controllers.map((c) => c.name).join(', ')]]) {
+    const page = await open(`/#/new?kind=${kind}`);
+    await page.waitForSelector(`#f-${key}`);
+    assert.equal(await page.inputValue(`#f-${key}`), want, `${kind} ${key}`);
+    await page.done();
+  }
+});

@@ -149,11 +149,20 @@ function textOf(f, v) {
   return Array.isArray(v) ? v.join(', ') : String(v);
 }
 
+// GET /kinds, once per page: {kind: params with their defaults}
+let kindsOnce;
+function kindDefaults() {
+  kindsOnce ||= getJson('/kinds').then((d) => Object.fromEntries(d.kinds.map((k) => [k.name, k.params]))).catch((e) => { kindsOnce = undefined; throw e; });
+  return kindsOnce;
+}
+
 async function newView() {
   const setView = viewSetter('New experiment');
   const p = params();
   // a preset (#/new?preset=noise:quick) or a stored experiment (#/new?clone=3) fills the form
   const presets = await getJson('/presets').then((d) => d.presets).catch(() => []);
+  // every kind's defaults, as the server resolves them (GET /kinds)
+  const kinds = await kindDefaults();
   const presetKey = (pr) => `${pr.name}${pr.quick ? ':quick' : ''}`;
   const preset = presets.find((pr) => presetKey(pr) === p.preset);
   let source = preset?.spec;
@@ -164,15 +173,18 @@ async function newView() {
   const kind = KINDS[source?.kind] ? source.kind : KINDS[p.kind] ? p.kind : 'evaluation';
   const quick = preset ? preset.quick : p.quick === '1';
   const fields = KINDS[kind];
+  // a field's default: the server's for this kind ('' for one it leaves out: world
+  // overrides, a name to save under)
+  const fieldDefault = (f) => textOf(f, kinds[kind]?.[f.key]);
   const mine = (typed[kind] ||= {});
   if (source) for (const k of Object.keys(mine)) delete mine[k];
   const start = (f) => {
     if (mine[f.key] !== undefined) return mine[f.key];
     if (source) {
       const v = f.key === 'world' ? source.world : source.params?.[f.key];
-      return v === undefined ? String(f.value) : textOf(f, v);
+      return v === undefined ? fieldDefault(f) : textOf(f, v);
     }
-    return String(quick ? f.quick : f.value);
+    return quick ? String(f.quick) : fieldDefault(f);
   };
   const inputs = {}, problems = {};
   const general = el('div', { class: 'problem', role: 'alert', id: 'p-general' });

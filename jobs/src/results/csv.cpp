@@ -22,14 +22,14 @@ std::string csvText(const std::string& s) {
 
 namespace {
 template <class Json>
-std::string valueText(const Json& v) {
+std::string jsonFieldText(const Json& v) {
   if (v.is_null()) return "";
   if (v.is_string()) return csvText(v.template get<std::string>());
   return v.dump();
 }
 }  // namespace
 
-std::string csvValue(const nlohmann::json& v) { return valueText(v); }
-std::string csvValue(const nlohmann::ordered_json& v) { return valueText(v); }
+std::string csvValue(const nlohmann::json& v) { return jsonFieldText(v); }
+std::string csvValue(const nlohmann::ordered_json& v) { return jsonFieldText(v); }
 
 }  // namespace herdlab::jobs
