@@ -19,6 +19,52 @@ Api::Api(jobs::Storage& storage, jobs::Pool& pool, ApiOptions options)
       static_files_(options_.web_dir),
       started_(std::chrono::steady_clock::now()) {}
 
+namespace {
+const std::vector<std::string>& statusNames() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> v;
+    for (jobs::Status st : {jobs::Status::kQueued, jobs::Status::kRunning, jobs::Status::kDone, jobs::Status::kFailed, jobs::Status::kCancelled})
+      v.push_back(jobs::statusName(st));
+    return v;
+  }();
+  return names;
+}
+
+// GET /experiments and /experiments.csv: the filters and the page (`limit` up to max_limit)
+std::vector<QueryParam> listQuery(long max_limit) {
+  return {choiceParam("kind", jobs::kindNames()), choiceParam("status", statusNames()), textParam("name"),
+          integerParam("limit", 1, max_limit, "experiments per page"), integerParam("offset", 0, 1000000000, "experiments to skip"),
+          choiceParam("sort", jobs::experimentSortFields()), choiceParam("order", {"asc", "desc"})};
+}
+}  // namespace
+
+QueryParam textParam(std::string name) { return {std::move(name), QueryParam::Type::kText, 0, 0, {}, ""}; }
+QueryParam integerParam(std::string name, long min, long max, std::string what) {
+  return {std::move(name), QueryParam::Type::kInteger, min, max, {}, std::move(what)};
+}
+QueryParam flagParam(std::string name) { return {std::move(name), QueryParam::Type::kFlag, 0, 0, {}, ""}; }
+QueryParam choiceParam(std::string name, std::vector<std::string> choices) {
+  return {std::move(name), QueryParam::Type::kChoice, 0, 0, std::move(choices), ""};
+}
+
+std::optional<std::string> Call::text(const std::string& name) const {
+  const auto it = query.find(name);
+  return it == query.end() ? std::nullopt : std::optional<std::string>(it->second);
+}
+std::optional<long> Call::integer(const std::string& name) const {
+  const auto it = query.find(name);
+  return it == query.end() ? std::nullopt : parseQueryInt(it->second, 0, 999999999);
+}
+std::optional<Response> Call::badQuery() const {
+  if (query_problems.empty()) return std::nullopt;
+  return errorResponse(400, "invalid query", query_problems);
+}
+
+std::optional<bool> Call::flag(const std::string& name) const {
+  const auto it = query.find(name);
+  return it == query.end() ? std::nullopt : parseFlag(it->second);
+}
+
 const std::vector<Route>& Api::routes() {
   static const std::vector<Route> r = {
       {"GET", "/health", &Api::health, {}},
@@ -26,14 +72,20 @@ const std::vector<Route>& Api::routes() {
       {"GET", "/openapi.json", &Api::openapi, {}},
       {"GET", "/presets", &Api::presets, {}},
       {"GET", "/kinds", &Api::kinds, {}},
-      {"GET", "/experiments", &Api::listExperiments, {"kind", "status", "name", "limit", "offset", "sort", "order"}},
-      {"POST", "/experiments", &Api::createExperiment, {"dry_run"}},
-      {"GET", "/experiments.csv", &Api::listExperimentsCsv, {"kind", "status", "name", "limit", "offset", "sort", "order"}},
+      {"GET", "/experiments", &Api::listExperiments, listQuery(kListPageMax)},
+      {"POST", "/experiments", &Api::createExperiment, {flagParam("dry_run")}},
+      {"GET", "/experiments.csv", &Api::listExperimentsCsv, listQuery(kListCsvMax)},
       {"GET", "/experiments/{id}", &Api::getExperiment, {}},
       {"DELETE", "/experiments/{id}", &Api::deleteExperiment, {}},
-      {"GET", "/experiments/{id}/results", &Api::results, {"since"}},
-      {"GET", "/experiments/{id}/trials", &Api::experimentTrials, {"cell", "limit", "cursor"}},
-      {"GET", "/experiments/{id}/replay", &Api::replayTrial, {"cell", "trial", "every"}},
+      {"GET", "/experiments/{id}/results", &Api::results,
+       {integerParam("since", 0, 1000000000, "the last cell or generation index seen")}},
+      {"GET", "/experiments/{id}/trials", &Api::experimentTrials,
+       {integerParam("cell", 0, 100000000, "a cell index, or for an evolution a run"),
+        integerParam("limit", 1, kTrialsPageMax, "trials per page"), textParam("cursor")}},
+      {"GET", "/experiments/{id}/replay", &Api::replayTrial,
+       {integerParam("cell", 0, 100000000, "a cell index, or for an evolution a run"),
+        integerParam("trial", 0, 100000000, "the trial's index in its cell"),
+        integerParam("every", 1, 1000000, "control steps between frames")}},
       {"GET", "/experiments/{id}/trials.csv", &Api::trialsCsv, {}},
       {"GET", "/experiments/{id}/cells.csv", &Api::cellsCsv, {}},
       {"GET", "/experiments/{id}/generations.csv", &Api::generationsCsv, {}},
@@ -44,7 +96,7 @@ const std::vector<Route>& Api::routes() {
       {"POST", "/controllers", &Api::createController, {}},
       {"GET", "/controllers/{name}", &Api::getController, {}},
       {"POST", "/trials", &Api::runTrials, {}},
-      {"GET", "/compare", &Api::compare, {"ids", "controllers", "format"}},
+      {"GET", "/compare", &Api::compare, {textParam("ids"), textParam("controllers"), choiceParam("format", {"json", "csv"})}},
   };
   return r;
 }
@@ -76,6 +128,24 @@ std::string joined(const std::vector<std::string>& items) {
   std::string out;
   for (const auto& s : items) out += (out.empty() ? "" : ", ") + s;
   return out;
+}
+
+// What is wrong with a query parameter's value ("" if nothing).
+std::string queryProblem(const QueryParam& q, const std::string& value) {
+  const std::string what = q.what.empty() ? "" : " (" + q.what + ")";
+  switch (q.type) {
+    case QueryParam::Type::kText: return "";
+    case QueryParam::Type::kInteger:
+      if (parseQueryInt(value, q.min, q.max)) return "";
+      return q.max >= 1000000000 ? "must be an integer >= " + std::to_string(q.min) + what
+                                 : "must be an integer in [" + std::to_string(q.min) + ", " + std::to_string(q.max) + "]" + what;
+    case QueryParam::Type::kFlag:
+      return parseFlag(value) ? "" : "must be true or false (or 1/0, yes/no, on/off; bare ?" + q.name + " is true)";
+    case QueryParam::Type::kChoice:
+      if (std::find(q.choices.begin(), q.choices.end(), value) != q.choices.end()) return "";
+      return q.choices.size() == 2 ? "must be " + q.choices[0] + " or " + q.choices[1] : "must be one of " + joined(q.choices);
+  }
+  return "";
 }
 }  // namespace
 
@@ -145,16 +215,26 @@ Response Api::dispatch(const Request& req, std::string& route) {
     if (auto refused = guard_.checkChange(req, target->authority)) return *refused;
 
   // each query parameter the route takes, once; anything else is named in a 400
-  Call call{req, std::move(params), {}, 0};
+  Call call{req, std::move(params), {}, 0, {}};
   jobs::Problems problems;
   for (const auto& [name, value] : target->query) {
-    if (std::find(match->query.begin(), match->query.end(), name) == match->query.end())
+    const auto param = std::find_if(match->query.begin(), match->query.end(), [&](const QueryParam& q) { return q.name == name; });
+    if (param == match->query.end()) {
+      std::vector<std::string> names;
+      for (const QueryParam& q : match->query) names.push_back(q.name);
       problems.push_back({name, "unknown query parameter; " + req.method + " " + match->pattern + " takes " +
-                                    (match->query.empty() ? std::string("none") : joined(match->query))});
-    else if (!call.query.emplace(name, value).second)
+                                    (names.empty() ? std::string("none") : joined(names))});
+    } else if (!call.query.emplace(name, value).second) {
       problems.push_back({name, "given more than once"});
+    } else if (std::string wrong = queryProblem(*param, value); !wrong.empty()) {
+      call.query_problems.push_back({name, wrong});
+    }
   }
   if (!problems.empty()) return errorResponse(400, "invalid query", problems);
+  // a value that is wrong: a 400 now, or on a route of one experiment once it is found
+  // (no such experiment is a 404 whatever the query: Call::badQuery)
+  if (!call.query_problems.empty() && match->pattern.find("{id}") == std::string::npos)
+    return errorResponse(400, "invalid query", call.query_problems);
 
   if (auto it = call.params.find("id"); it != call.params.end()) {
     const std::optional<long> id = parseId(it->second);

@@ -33,11 +33,34 @@ struct ApiOptions {
 
 // What a handler gets: the request, its path parameters and its query (each name once,
 // only names the route takes).
+// A query parameter a route takes, and what its value must be; dispatch checks each one
+// given (a 400 naming it and what it must be) before the handler runs.
+struct QueryParam {
+  enum class Type { kText, kInteger, kFlag, kChoice };
+  std::string name;
+  Type type = Type::kText;
+  long min = 0, max = 0;             // kInteger: [min, max]
+  std::vector<std::string> choices;  // kChoice
+  std::string what;                  // what it stands for, in its 400 ("a cell index")
+};
+QueryParam textParam(std::string name);
+QueryParam integerParam(std::string name, long min, long max, std::string what = "");
+QueryParam flagParam(std::string name);
+QueryParam choiceParam(std::string name, std::vector<std::string> choices);
+
 struct Call {
   const Request& request;
   std::map<std::string, std::string> params;  // {id}, {name}
-  std::map<std::string, std::string> query;   // a bare "?name" has the value ""
+  std::map<std::string, std::string> query;   // as given, each checked by its QueryParam; a bare "?name" has the value ""
   long id = 0;                                // {id}, checked to be a positive integer
+  // what is wrong with the values given (dispatch has answered 400 for them, except on the
+  // routes of one experiment: their handlers answer badQuery() once it is found)
+  jobs::Problems query_problems;
+  std::optional<Response> badQuery() const;
+  // a query parameter's value, if given (dispatch has checked it is one)
+  std::optional<std::string> text(const std::string& name) const;
+  std::optional<long> integer(const std::string& name) const;
+  std::optional<bool> flag(const std::string& name) const;
 };
 
 class Api;
@@ -46,13 +69,16 @@ struct Route {
   std::string method;
   std::string pattern;  // OpenAPI style: /experiments/{id}
   Response (Api::*handler)(const Call&);
-  std::vector<std::string> query;  // the query parameters it takes; any other is a 400
+  std::vector<QueryParam> query;  // the query parameters it takes; any other is a 400
 };
 
 // A synchronous trial request's bound: trials x simulated seconds x bodies.
 inline constexpr double kMaxTrialBodySeconds = 300000;
 // GET /experiments/{id}/trials: trials per page by default and at most.
 inline constexpr long kTrialsPageDefault = 1000;
+// GET /experiments: experiments per page at most; GET /experiments.csv: rows at most.
+inline constexpr long kListPageMax = 1000;
+inline constexpr long kListCsvMax = 100000;
 inline constexpr long kTrialsPageMax = 10000;
 // A trajectory in an answer: bodies x frames at most (about 30 bytes of JSON each).
 inline constexpr long kMaxTrajectoryPoints = 1000000;
@@ -81,9 +107,8 @@ class Api {
   Response listExperiments(const Call& c);
   // GET /experiments.csv: the list (same filters and sort) as CSV, every row by default
   Response listExperimentsCsv(const Call& c);
-  static constexpr int kMaxCsvRows = 100000;
   // the filters, sort and page of a listing; a 400 naming each bad parameter
-  std::optional<Response> listFilter(const Call& c, jobs::ExperimentFilter& f, int max_limit);
+  static void listFilter(const Call& c, jobs::ExperimentFilter& f);
   Response createExperiment(const Call& c);
   Response getExperiment(const Call& c);
   Response deleteExperiment(const Call& c);

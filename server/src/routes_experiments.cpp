@@ -15,11 +15,6 @@ namespace herdlab::server {
 using nlohmann::json;
 
 namespace {
-std::optional<int> parseInt(const std::string& s, int lo, int hi) {
-  const std::optional<long> v = parseQueryInt(s, lo, hi);
-  return v ? std::optional<int>(static_cast<int>(*v)) : std::nullopt;
-}
-
 // cancel, resume and delete take no body; an empty one, or any JSON (such as {}), is fine
 std::optional<Response> refuseBody(const Call& c) {
   if (!c.request.body.empty() && jobs::parseJsonDocument(c.request.body).is_discarded())  // or a key twice: 400 too
@@ -39,47 +34,24 @@ json linksOf(long id, const std::string& kind) {
 }
 }  // namespace
 
-std::optional<Response> Api::listFilter(const Call& c, jobs::ExperimentFilter& f, int max_limit) {
-  jobs::Problems problems;
-  if (auto it = c.query.find("kind"); it != c.query.end()) {
-    if (!jobs::kindFromName(it->second)) problems.push_back({"kind", "must be one of evolution, generalization, ratio, speed, noise, evaluation, sweep"});
-    f.kind = it->second;
-  }
-  if (auto it = c.query.find("status"); it != c.query.end()) {
-    if (!jobs::statusFromName(it->second)) problems.push_back({"status", "must be one of queued, running, done, failed, cancelled"});
-    f.status = it->second;
-  }
-  if (auto it = c.query.find("name"); it != c.query.end()) f.name_contains = it->second;
-  if (auto it = c.query.find("limit"); it != c.query.end()) {
-    if (auto v = parseInt(it->second, 1, max_limit)) f.limit = *v;
-    else problems.push_back({"limit", "must be an integer in [1, " + std::to_string(max_limit) + "]"});
-  }
-  if (auto it = c.query.find("offset"); it != c.query.end()) {
-    if (auto v = parseInt(it->second, 0, 1000000000)) f.offset = *v;
-    else problems.push_back({"offset", "must be an integer >= 0"});
-  }
-  if (auto it = c.query.find("sort"); it != c.query.end()) {
-    const auto& fields = jobs::experimentSortFields();
-    if (std::find(fields.begin(), fields.end(), it->second) == fields.end()) {
-      std::string list;
-      for (const auto& n : fields) list += (list.empty() ? "" : ", ") + n;
-      problems.push_back({"sort", "must be one of " + list});
-    }
-    f.sort = it->second;
+void Api::listFilter(const Call& c, jobs::ExperimentFilter& f) {
+  // (each value checked by dispatch against the route's QueryParam)
+  f.kind = c.text("kind");
+  f.status = c.text("status");
+  f.name_contains = c.text("name");
+  if (auto v = c.integer("limit")) f.limit = static_cast<int>(*v);
+  if (auto v = c.integer("offset")) f.offset = static_cast<int>(*v);
+  if (auto v = c.text("sort")) {
+    f.sort = *v;
     // names read A to Z, numbers and times largest (newest) first, unless `order` says
     f.ascending = f.sort == "name" || f.sort == "kind" || f.sort == "status";
   }
-  if (auto it = c.query.find("order"); it != c.query.end()) {
-    if (it->second != "asc" && it->second != "desc") problems.push_back({"order", "must be asc or desc"});
-    f.ascending = it->second == "asc";
-  }
-  if (!problems.empty()) return errorResponse(400, "invalid query", problems);
-  return std::nullopt;
+  if (auto v = c.text("order")) f.ascending = *v == "asc";
 }
 
 Response Api::listExperiments(const Call& c) {
   jobs::ExperimentFilter f;
-  if (auto bad = listFilter(c, f, 1000)) return *bad;
+  listFilter(c, f);
   json items = json::array();
   for (const jobs::ExperimentRow& e : storage_.experiments(f)) items.push_back(jobs::experimentToJson(e));
   return jsonResponse(200, {{"experiments", items}, {"total", storage_.countExperiments(f)}, {"limit", f.limit}, {"offset", f.offset}});
@@ -87,8 +59,8 @@ Response Api::listExperiments(const Call& c) {
 
 Response Api::listExperimentsCsv(const Call& c) {
   jobs::ExperimentFilter f;
-  f.limit = kMaxCsvRows;  // the whole list unless `limit` says
-  if (auto bad = listFilter(c, f, kMaxCsvRows)) return *bad;
+  f.limit = static_cast<int>(kListCsvMax);  // the whole list unless `limit` says
+  listFilter(c, f);
   std::ostringstream out;
   jobs::writeExperimentsCsv(storage_.experiments(f), out);
   Response r;
@@ -101,12 +73,7 @@ Response Api::listExperimentsCsv(const Call& c) {
 Response Api::createExperiment(const Call& c) {
   const json spec = jobs::parseJsonDocument(c.request.body);
   if (spec.is_discarded()) return errorResponse(400, "the body is not valid JSON");
-  bool dry = false;
-  if (auto it = c.query.find("dry_run"); it != c.query.end()) {
-    const std::optional<bool> flag = parseFlag(it->second);
-    if (!flag) return errorResponse(400, "invalid query", {{"dry_run", "must be true or false (or 1/0, yes/no, on/off; bare ?dry_run is true)"}});
-    dry = *flag;
-  }
+  const bool dry = c.flag("dry_run").value_or(false);
   // its size is checked before anything is stored or queued
   const jobs::ExperimentSpec parsed = jobs::parseSpec(spec, pool_.controllerLookup());
   if (jobs::Problems too_big = jobs::sizeProblems(parsed, options_.spec_limits); !too_big.empty())
@@ -182,12 +149,8 @@ Response Api::resumeExperiment(const Call& c) {
 Response Api::results(const Call& c) {
   const auto row = storage_.experiment(c.id);
   if (!row) return errorResponse(404, "no " + name(c.id));
-  int since = -1;
-  if (auto it = c.query.find("since"); it != c.query.end()) {
-    auto v = parseInt(it->second, 0, 1000000000);
-    if (!v) return errorResponse(400, "invalid query", {{"since", "must be an integer >= 0 (the last cell or generation index seen)"}});
-    since = *v;
-  }
+  if (auto bad = c.badQuery()) return *bad;
+  const int since = static_cast<int>(c.integer("since").value_or(-1));
   json j = jobs::resultsToJson(storage_, *row, since);
   j["experiment"] = jobs::experimentToJson(*row);
   // cells with trials but no aggregate yet (running, cancelled or failed), marked partial

@@ -140,23 +140,15 @@ json sampleJson(const std::vector<jobs::TrialRow>& trials) {
 Response Api::experimentTrials(const Call& c) {
   const auto row = storage_.experiment(c.id);
   if (!row) return errorResponse(404, "no experiment " + std::to_string(c.id));
+  if (auto bad = c.badQuery()) return *bad;
   jobs::Problems problems;
   std::optional<int> cell;
-  if (auto it = c.query.find("cell"); it != c.query.end()) {
-    auto v = parseQueryInt(it->second, 0, 100000000);
-    if (!v) problems.push_back({"cell", "must be an integer >= 0 (a cell index, or for an evolution a run)"});
-    cell = static_cast<int>(v.value_or(0));
-  }
-  long limit = kTrialsPageDefault;
-  if (auto it = c.query.find("limit"); it != c.query.end()) {
-    auto v = parseQueryInt(it->second, 1, kTrialsPageMax);
-    if (!v) problems.push_back({"limit", "must be an integer in [1, " + std::to_string(kTrialsPageMax) + "] (trials per page)"});
-    limit = v.value_or(limit);
-  }
+  if (auto v = c.integer("cell")) cell = static_cast<int>(*v);
+  const long limit = c.integer("limit").value_or(kTrialsPageDefault);
   // the cursor is the position "CELL.TRIAL" of the last trial of the page before
   std::optional<std::pair<int, int>> after;
-  if (auto it = c.query.find("cursor"); it != c.query.end()) {
-    const std::string& v = it->second;
+  if (auto cursor = c.text("cursor")) {
+    const std::string& v = *cursor;
     const std::size_t dot = v.find('.');
     const auto cell_at = dot == std::string::npos ? std::nullopt : parseQueryInt(v.substr(0, dot), 0, 100000000);
     const auto trial_at = dot == std::string::npos ? std::nullopt : parseQueryInt(v.substr(dot + 1), 0, 100000000);
@@ -178,22 +170,15 @@ Response Api::experimentTrials(const Call& c) {
 Response Api::replayTrial(const Call& c) {
   const auto row = storage_.experiment(c.id);
   if (!row) return errorResponse(404, "no experiment " + std::to_string(c.id));
+  if (auto bad = c.badQuery()) return *bad;
   jobs::Problems problems;
-  auto number = [&](const char* name, long lo, long hi, std::optional<long> fallback, const std::string& what) -> long {
-    auto it = c.query.find(name);
-    if (it == c.query.end()) {
-      if (!fallback) problems.push_back({name, "is required: " + what});
-      return fallback.value_or(0);
-    }
-    auto v = parseQueryInt(it->second, lo, hi);
-    if (!v) problems.push_back({name, "must be " + what});
-    return v.value_or(0);
-  };
-  const int cell = static_cast<int>(number("cell", 0, 100000000, std::nullopt, "an integer >= 0 (a cell index, or for an evolution a run)"));
-  const int index = static_cast<int>(number("trial", 0, 100000000, std::nullopt, "an integer >= 0 (the trial's index in its cell)"));
-  const bool every_given = c.query.count("every") > 0;
-  int every = static_cast<int>(number("every", 1, 1000000, 1, "an integer in [1, 1000000] (control steps between frames)"));
+  const std::optional<long> given_cell = c.integer("cell"), given_trial = c.integer("trial");
+  if (!given_cell) problems.push_back({"cell", "is required: an integer >= 0 (a cell index, or for an evolution a run)"});
+  if (!given_trial) problems.push_back({"trial", "is required: an integer >= 0 (the trial's index in its cell)"});
   if (!problems.empty()) return errorResponse(400, "invalid query", problems);
+  const int cell = static_cast<int>(*given_cell), index = static_cast<int>(*given_trial);
+  const bool every_given = c.integer("every").has_value();
+  int every = static_cast<int>(c.integer("every").value_or(1));
 
   const std::optional<jobs::TrialRow> stored = storage_.trial(c.id, cell, index);
   if (!stored)
@@ -293,10 +278,10 @@ json Api::partialCells(const jobs::ExperimentRow& row) {
 Response Api::compare(const Call& c) {
   jobs::Problems problems;
   std::vector<long> ids;
-  if (auto it = c.query.find("ids"); it == c.query.end()) {
+  if (const auto given = c.text("ids"); !given) {
     problems.push_back({"ids", "is required: two experiment ids separated by a comma (e.g. ids=1,2), or one with controllers=X,Y"});
   } else {
-    for (const std::string& s : splitList(it->second)) {
+    for (const std::string& s : splitList(*given)) {
       auto v = parseQueryInt(s, 1, 999999999);
       if (!v) {
         problems.push_back({"ids", "'" + s + "' is not an experiment id (a positive integer)"});
@@ -306,12 +291,8 @@ Response Api::compare(const Call& c) {
     }
   }
   std::vector<std::string> controllers;
-  if (auto it = c.query.find("controllers"); it != c.query.end()) controllers = splitList(it->second);
-  bool csv = false;
-  if (auto it = c.query.find("format"); it != c.query.end()) {
-    if (it->second != "json" && it->second != "csv") problems.push_back({"format", "must be json or csv"});
-    csv = it->second == "csv";
-  }
+  if (const auto given = c.text("controllers")) controllers = splitList(*given);
+  const bool csv = c.text("format") == "csv";
   if (problems.empty()) {
     if (controllers.empty() && ids.size() != 2)
       problems.push_back({"ids", "must name exactly two experiments (got " + std::to_string(ids.size()) + "); or one with controllers=X,Y"});

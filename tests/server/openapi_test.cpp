@@ -5,6 +5,7 @@
 #include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -41,17 +42,45 @@ TEST(OpenApi, DocumentsEveryRouteAndNoOther) {
   EXPECT_EQ(documented, served);
 }
 
-// the query parameters of each route are those its row takes (anything else is a 400)
+// the query parameters of each route are those its row takes (anything else is a 400),
+// each of the type and range the row checks it against
 TEST(OpenApi, DocumentsEachRoutesQueryParameters) {
   const json doc = document();
+  auto resolve = [&](const json& schema) {
+    if (!schema.contains("$ref")) return schema;
+    const std::string ref = schema["$ref"];  // #/components/schemas/NAME
+    return doc["components"]["schemas"][ref.substr(ref.rfind('/') + 1)];
+  };
   for (const Route& r : Api::routes()) {
     std::string method = r.method;
     for (auto& c : method) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     const json& op = doc["paths"][r.pattern][method];
-    std::set<std::string> documented;
+    std::map<std::string, json> documented;
     for (const json& p : op.value("parameters", json::array()))
-      if (p["in"] == "query") documented.insert(p["name"].get<std::string>());
-    EXPECT_EQ(documented, std::set<std::string>(r.query.begin(), r.query.end())) << r.method << " " << r.pattern;
+      if (p["in"] == "query") documented[p["name"].get<std::string>()] = resolve(p["schema"]);
+    std::set<std::string> taken, listed;
+    for (const QueryParam& q : r.query) taken.insert(q.name);
+    for (const auto& [name, schema] : documented) listed.insert(name);
+    EXPECT_EQ(listed, taken) << r.method << " " << r.pattern;
+    for (const QueryParam& q : r.query) {
+      if (!documented.count(q.name)) continue;
+      const json& schema = documented[q.name];
+      const std::string at = r.method + " " + r.pattern + " ?" + q.name;
+      switch (q.type) {
+        case QueryParam::Type::kInteger:
+          EXPECT_EQ(schema.value("type", ""), "integer") << at;
+          EXPECT_EQ(schema.value("minimum", -1L), q.min) << at;
+          if (q.max < 1000000000) {
+            EXPECT_EQ(schema.value("maximum", -1L), q.max) << at;
+          }
+          break;
+        case QueryParam::Type::kFlag: EXPECT_EQ(schema.value("type", ""), "boolean") << at; break;
+        case QueryParam::Type::kChoice:
+          EXPECT_EQ(schema.value("enum", json::array()), json(q.choices)) << at;
+          break;
+        case QueryParam::Type::kText: EXPECT_EQ(schema.value("type", ""), "string") << at; break;
+      }
+    }
   }
 }
 
