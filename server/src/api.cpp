@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <optional>
+#include <sstream>
 
 #include "herdlab/jobs/spec/problems.h"
 #include "herdlab/jobs/storage/sqlite.h"
@@ -90,6 +91,7 @@ const std::vector<Route>& Api::routes() {
       {"GET", "/experiments/{id}/cells.csv", &Api::cellsCsv, {}},
       {"GET", "/experiments/{id}/generations.csv", &Api::generationsCsv, {}},
       {"GET", "/experiments/{id}/events", &Api::events, {}},
+      {"GET", "/events", &Api::allEvents, {textParam("ids")}},
       {"POST", "/experiments/{id}/cancel", &Api::cancelExperiment, {}},
       {"POST", "/experiments/{id}/resume", &Api::resumeExperiment, {}},
       {"GET", "/controllers", &Api::listControllers, {}},
@@ -107,6 +109,17 @@ std::optional<bool> parseFlag(const std::string& value) {
   if (v.empty() || v == "1" || v == "true" || v == "yes" || v == "on") return true;
   if (v == "0" || v == "false" || v == "no" || v == "off") return false;
   return std::nullopt;
+}
+
+std::vector<std::string> splitList(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  for (std::string item; std::getline(in, item, ',');) {
+    item.erase(0, item.find_first_not_of(' '));
+    item.erase(item.find_last_not_of(' ') + 1);
+    out.push_back(item);
+  }
+  return out;
 }
 
 std::optional<long> parseQueryInt(const std::string& s, long lo, long hi) {

@@ -79,6 +79,8 @@ inline constexpr long kTrialsPageDefault = 1000;
 // GET /experiments: experiments per page at most; GET /experiments.csv: rows at most.
 inline constexpr long kListPageMax = 1000;
 inline constexpr long kListCsvMax = 100000;
+// GET /events?ids=: experiments one stream follows at most.
+inline constexpr std::size_t kMaxEventIds = 200;
 inline constexpr long kTrialsPageMax = 10000;
 // A trajectory in an answer: bodies x frames at most (about 30 bytes of JSON each).
 inline constexpr long kMaxTrajectoryPoints = 1000000;
@@ -122,6 +124,7 @@ class Api {
   Response csv(const Call& c, const std::string& which);
   // events.cpp
   Response events(const Call& c);
+  Response allEvents(const Call& c);
   // routes_controllers.cpp
   Response listControllers(const Call& c);
   Response getController(const Call& c);
@@ -163,6 +166,8 @@ class Api {
 
 // A query flag: "", 1/0, true/false, yes/no, on/off in any case; nullopt for anything else.
 std::optional<bool> parseFlag(const std::string& value);
+// A comma-separated list, each item without its surrounding spaces.
+std::vector<std::string> splitList(const std::string& s);
 // A query integer of at most 9 digits in [lo, hi]; nullopt for anything else.
 std::optional<long> parseQueryInt(const std::string& s, long lo, long hi);
 

@@ -3,6 +3,8 @@
 // mid-stream).
 #include <algorithm>
 #include <deque>
+#include <map>
+#include <vector>
 #include <mutex>
 #include <optional>
 
@@ -27,13 +29,16 @@ json progressJson(long id, long done, long total, const jobs::ExperimentRow* row
 }
 
 
-// One experiment's event stream. Subscribed from the start, so that nothing falls between
-// reading the state and the first event.
-class ExperimentFeed : public Feed {
+// The event stream of one experiment (`single`), of a set of them (GET /events?ids=...),
+// or of every experiment (GET /events). Subscribed from the start, so that nothing falls
+// between reading the state and the first event.
+class ExperimentsFeed : public Feed {
  public:
-  ExperimentFeed(jobs::Storage& storage, jobs::Pool& pool, long id) : storage_(storage), pool_(pool), id_(id) {
+  ExperimentsFeed(jobs::Storage& storage, jobs::Pool& pool, std::vector<long> ids, bool single)
+      : storage_(storage), pool_(pool), single_(single), all_(ids.empty()) {
+    for (long id : ids) tracked_[id];
     token_ = pool_.subscribe([this](const jobs::Event& e) {
-      if (e.experiment != id_) return;
+      if (!all_ && !tracked_.count(e.experiment)) return;  // (tracked_'s keys never change)
       {
         std::lock_guard<std::mutex> lock(mutex_);
         queue_.push_back(e);
@@ -41,7 +46,7 @@ class ExperimentFeed : public Feed {
       wake();
     });
   }
-  ~ExperimentFeed() override { pool_.unsubscribe(token_); }  // waits for a call in progress
+  ~ExperimentsFeed() override { pool_.unsubscribe(token_); }  // waits for a call in progress
 
   std::string next(bool stopping, bool& ended) override {
     // the first call: the state as it is (and what happened since subscribing, below)
@@ -53,86 +58,114 @@ class ExperimentFeed : public Feed {
       batch.swap(queue_);
     }
     if (stopping) {
-      // the server stops (the experiment resumes at its next start): say so, and end
+      // the server stops (the experiments resume at its next start): say so, and end
       ended = true;
-      return out + sseEvent("end", {{"id", id_}, {"reason", "the server is stopping"}});
+      json end = {{"reason", "the server is stopping"}};
+      if (single_) end["id"] = tracked_.begin()->first;
+      return out + sseEvent("end", end);
     }
     if (!batch.empty()) return out + news(batch, ended);
     return out.empty() ? tick(ended) : out;
   }
 
  private:
+  struct Tracked {
+    long last_done = 0;
+    bool final = false;
+  };
+
   std::string statusEvent(const jobs::ExperimentRow& e) const {
     json j = jobs::experimentToJson(e);
-    return sseEvent("status", {{"id", id_}, {"status", j["status"]}, {"progress", j["progress"]}, {"error", j["error"]}});
+    return sseEvent("status", {{"id", e.id}, {"status", j["status"]}, {"progress", j["progress"]}, {"error", j["error"]}});
   }
 
-  std::string start(bool& ended) {
+  // one experiment has ended: its `end`, and the stream's end once every one has
+  std::string ended(long id, Tracked& t, bool& stream_ended, const json& extra = json::object()) {
+    t.final = true;
+    json end = {{"id", id}};
+    end.update(extra);
+    stream_ended = !all_ && std::all_of(tracked_.begin(), tracked_.end(), [](const auto& kv) { return kv.second.final; });
+    return sseEvent("end", end);
+  }
+
+  std::string start(bool& stream_ended) {
     started_ = true;
-    const auto row = storage_.experiment(id_);
-    if (!row) {  // deleted since the request was answered
-      ended = true;
-      return "";
-    }
-    last_done_ = row->trials_done;
-    std::string out = "retry: 2000\n\n" + statusEvent(*row);
-    if (jobs::isFinal(row->status)) {
-      out += sseEvent("end", {{"id", id_}, {"status", jobs::statusName(row->status)}});
-      ended = true;
+    std::string out = "retry: 2000\n\n";
+    for (auto& [id, t] : tracked_) {
+      const auto row = storage_.experiment(id);
+      if (!row) {  // deleted since the request was answered (or never there: GET /events?ids=)
+        if (single_) {
+          stream_ended = true;
+          return "";
+        }
+        out += ended(id, t, stream_ended, {{"status", "deleted"}});
+        continue;
+      }
+      t.last_done = row->trials_done;
+      out += statusEvent(*row);
+      if (jobs::isFinal(row->status)) out += ended(id, t, stream_ended, {{"status", jobs::statusName(row->status)}});
     }
     return out;
   }
 
-  // A second without news: another process may be running it (herdlab run, MPI rank 0,
+  // A second without news: another process may be running them (herdlab run, MPI rank 0,
   // on this database), its commits are the events then; and a comment now and then keeps
   // proxies open.
-  std::string tick(bool& ended) {
+  std::string tick(bool& stream_ended) {
     ++quiet_seconds_;
-    if (auto now = storage_.experiment(id_); now && (now->trials_done != last_done_ || jobs::isFinal(now->status))) {
-      last_done_ = now->trials_done;
-      std::string out = sseEvent("progress", progressJson(id_, now->trials_done, now->trials_total, &*now));
-      if (jobs::isFinal(now->status)) {
-        out += statusEvent(*now) + sseEvent("end", {{"id", id_}});
-        ended = true;
-      }
-      return out;
+    std::string out;
+    for (auto& [id, t] : tracked_) {
+      if (t.final) continue;
+      const auto now = storage_.experiment(id);
+      if (!now || (now->trials_done == t.last_done && !jobs::isFinal(now->status))) continue;
+      t.last_done = now->trials_done;
+      out += sseEvent("progress", progressJson(id, now->trials_done, now->trials_total, &*now));
+      if (jobs::isFinal(now->status)) out += statusEvent(*now) + ended(id, t, stream_ended);
     }
+    if (!out.empty()) return out;
     return quiet_seconds_ % 15 == 0 ? ": keep-alive\n\n" : "";
   }
 
-  std::string news(const std::deque<jobs::Event>& batch, bool& ended) {
+  std::string news(const std::deque<jobs::Event>& batch, bool& stream_ended) {
     quiet_seconds_ = 0;
     std::string out;
-    // the batch's last progress carries the ETA (one read of the experiment per batch)
-    const auto last_progress = std::find_if(batch.rbegin(), batch.rend(), [](const jobs::Event& e) { return e.type == jobs::Event::Type::kProgress; });
+    // each experiment's last progress of the batch carries its ETA (one read of it per batch)
+    std::map<long, const jobs::Event*> last_progress;
+    for (const jobs::Event& e : batch)
+      if (e.type == jobs::Event::Type::kProgress) last_progress[e.experiment] = &e;
+    std::vector<long> ending;
     for (const jobs::Event& e : batch) {
+      Tracked& t = tracked_[e.experiment];  // (watching every experiment: one more)
       if (e.type == jobs::Event::Type::kProgress) {
         std::optional<jobs::ExperimentRow> latest;
-        if (&e == &*last_progress) latest = storage_.experiment(id_);
-        out += sseEvent("progress", progressJson(id_, e.done, e.total, latest ? &*latest : nullptr));
-        last_done_ = e.done;
+        if (last_progress[e.experiment] == &e) latest = storage_.experiment(e.experiment);
+        out += sseEvent("progress", progressJson(e.experiment, e.done, e.total, latest ? &*latest : nullptr));
+        t.last_done = e.done;
       } else if (e.type == jobs::Event::Type::kGeneration) {
         out += sseEvent("generation", e.data);
       } else if (e.type == jobs::Event::Type::kStatus) {
-        if (auto now = storage_.experiment(id_)) {
+        if (auto now = storage_.experiment(e.experiment)) {
           out += statusEvent(*now);
-          ended = ended || jobs::isFinal(now->status);
+          if (jobs::isFinal(now->status) && !t.final && std::find(ending.begin(), ending.end(), e.experiment) == ending.end())
+            ending.push_back(e.experiment);
         }
       }
     }
-    if (ended) out += sseEvent("end", {{"id", id_}});
+    for (long id : ending) out += ended(id, tracked_[id], stream_ended);
+    if (all_) tracked_.clear();  // every experiment: nothing to remember between batches
     return out;
   }
 
   jobs::Storage& storage_;
   jobs::Pool& pool_;
-  const long id_;
+  const bool single_;  // GET /experiments/{id}/events: ends with its experiment
+  const bool all_;     // GET /events without ids: every experiment's, until the server stops
   int token_ = 0;
   std::mutex mutex_;
   std::deque<jobs::Event> queue_;  // guarded by mutex_
-  // next()'s own (never two calls at once)
+  // next()'s own (never two calls at once); its keys are fixed unless all_
+  std::map<long, Tracked> tracked_;
   bool started_ = false;
-  long last_done_ = 0;
   int quiet_seconds_ = 0;
 };
 
@@ -143,7 +176,26 @@ Response Api::events(const Call& c) {
   Response r;
   r.content_type = "text/event-stream";
   r.headers.emplace_back("Cache-Control", "no-cache");
-  r.feed = std::make_shared<ExperimentFeed>(storage_, pool_, c.id);
+  r.feed = std::make_shared<ExperimentsFeed>(storage_, pool_, std::vector<long>{c.id}, true);
+  return r;
+}
+
+Response Api::allEvents(const Call& c) {
+  std::vector<long> ids;
+  if (const auto given = c.text("ids")) {
+    for (const std::string& s : splitList(*given)) {
+      const auto v = parseQueryInt(s, 1, 999999999);
+      if (!v) return errorResponse(400, "invalid query", {{"ids", "'" + s + "' is not an experiment id (a positive integer)"}});
+      if (std::find(ids.begin(), ids.end(), *v) == ids.end()) ids.push_back(*v);
+    }
+    if (ids.empty()) return errorResponse(400, "invalid query", {{"ids", "must name at least one experiment (or leave ids out: every experiment)"}});
+    if (ids.size() > kMaxEventIds)
+      return errorResponse(400, "invalid query", {{"ids", "names " + std::to_string(ids.size()) + " experiments; at most " + std::to_string(kMaxEventIds)}});
+  }
+  Response r;
+  r.content_type = "text/event-stream";
+  r.headers.emplace_back("Cache-Control", "no-cache");
+  r.feed = std::make_shared<ExperimentsFeed>(storage_, pool_, std::move(ids), false);
   return r;
 }
 

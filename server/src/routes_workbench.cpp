@@ -35,16 +35,6 @@ using nlohmann::ordered_json;
 namespace {
 
 
-std::vector<std::string> splitList(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream in(s);
-  for (std::string item; std::getline(in, item, ',');) {
-    item.erase(0, item.find_first_not_of(' '));
-    item.erase(item.find_last_not_of(' ') + 1);
-    out.push_back(item);
-  }
-  return out;
-}
 
 // The resolved spec as stored (its own world, whatever today's defaults are).
 std::optional<jobs::ExperimentSpec> storedSpec(const jobs::ExperimentRow& row, const jobs::ControllerLookup& lookup) {

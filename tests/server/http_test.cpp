@@ -388,6 +388,43 @@ TEST(Http, AnEventStreamToAClientThatHalfClosesIsWhole) {
   EXPECT_NE(parsed->reply.body.find("event: end"), std::string::npos) << parsed->reply.body;
 }
 
+// The dashboard's list opened a stream per live experiment, and a browser holds six
+// connections per server: with six live experiments nothing else was answered. One stream
+// (GET /events?ids=) carries them all: each one's status and progress with its id, an
+// `end` per experiment as it ends (a deleted one's at once), and the last chunk once every
+// one has ended.
+TEST(Http, OneEventStreamFollowsSeveralExperimentsToTheirEnds) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  const long a = submit(port, longSpec()), b = submit(port, longSpec());
+  RawConnection c(port);
+  c.send("GET /events?ids=" + std::to_string(a) + "," + std::to_string(b) + ",999 HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+  auto has = [](const std::string& what) { return [what](const std::string& got) { return got.find(what) != std::string::npos; }; };
+  const std::string id_a = "\"id\":" + std::to_string(a), id_b = "\"id\":" + std::to_string(b);
+  const std::string& first = c.readUntil(has("\"status\":\"deleted\""));
+  EXPECT_NE(first.find("event: status"), std::string::npos) << first;
+  EXPECT_NE(first.find(id_a), std::string::npos) << first;
+  EXPECT_NE(first.find(id_b), std::string::npos) << first;
+  ASSERT_EQ(httpPostJson(port, "/experiments/" + std::to_string(a) + "/cancel", "").status, 202);
+  const std::string& after_a = c.readUntil(has("event: end\ndata: {" + id_a + "}"));
+  ASSERT_NE(after_a.find("event: end\ndata: {" + id_a + "}"), std::string::npos) << after_a;
+  EXPECT_NE(after_a.substr(after_a.size() - 5), "0\r\n\r\n") << "the stream ended with one experiment still running";
+  ASSERT_EQ(httpPostJson(port, "/experiments/" + std::to_string(b) + "/cancel", "").status, 202);
+  const std::string& all = c.readUntil([](const std::string& got) { return got.size() >= 5 && got.compare(got.size() - 5, 5, "0\r\n\r\n") == 0; });
+  const std::optional<ParsedReply> parsed = parseReply(all);
+  ASSERT_TRUE(parsed) << all;
+  EXPECT_NE(parsed->reply.body.find("event: end\ndata: {" + id_b + "}"), std::string::npos) << parsed->reply.body;
+  // ids that are not ids, or too many
+  EXPECT_EQ(httpGet(port, "/events?ids=1,x").status, 400);
+  std::string many;
+  for (int i = 1; i <= 201; ++i) {
+    if (i > 1) many += ',';
+    many += std::to_string(i);
+  }
+  EXPECT_EQ(httpGet(port, "/events?ids=" + many).status, 400);
+}
+
 // SIGTERM cut open event streams without an `end` event or the last chunk
 // (curl: "transfer closed with outstanding read data").
 TEST(Http, SigtermEndsEventStreamsWithEndAndTheLastChunk) {

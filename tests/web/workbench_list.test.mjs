@@ -4,7 +4,7 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { join } from 'node:path';
-import { shots, DESKTOP, PHONE, BIG_SEED, server, base, pages, open, api, post, submit, toEnd, noSidewaysScroll } from './workbench_common.mjs';
+import { shots, DESKTOP, PHONE, BIG_SEED, server, base, pages, open, api, post, submit, toEnd, noSidewaysScroll, until } from './workbench_common.mjs';
 
 test('an empty list says what to do, and Plotly is not loaded for it', async () => {
   for (const viewport of [DESKTOP, PHONE]) {
@@ -196,4 +196,22 @@ test('the form starts from the server\'s defaults of each kind (GET /kinds), not
     assert.equal(await page.inputValue(`#f-${key}`), want, `${kind} ${key}`);
     await page.done();
   }
+});
+
+test('with eight experiments running the list holds one event stream, and opening one is not held up', async () => {
+  const ids = [];
+  for (let i = 0; i < 8; ++i) ids.push(await submit({ kind: 'ratio', name: `long ${i}`, params: { trials: 100, duration: 1500 } }));
+  const page = await open('/#/experiments');
+  const streams = [];
+  page.on('request', (r) => { if (/\/events/.test(r.url())) streams.push(r.url()); });
+  await page.reload();
+  await page.waitForSelector(`tr[data-id="${ids[7]}"]`);
+  await until(() => streams.length > 0, 'the list\'s event stream');
+  assert.equal(streams.length, 1, streams.join(' '));
+  assert.match(streams[0], new RegExp(`/events\\?ids=.*${ids[0]}`));
+  // a stream per row held every connection the browser allows a server: this waited forever
+  await page.click(`tr[data-id="${ids[3]}"] td.name a`);
+  await page.waitForSelector('h1:has-text("long 3")', { timeout: 10000 });
+  await page.done();
+  for (const id of ids) await post(`/experiments/${id}/cancel`, {});
 });

@@ -38,7 +38,10 @@ async function experimentsView() {
       order: key === sort ? (order === 'asc' ? 'desc' : 'asc') : (ASCENDING_FIRST.has(key) ? 'asc' : 'desc') }) },
     label, key === sort ? (order === 'asc' ? ' ▲' : ' ▼') : '')));
   const body = el('tbody');
-  const live = [];  // event sources to open once the view is in place
+  // the live rows' handlers by experiment id: one event stream for them all (GET /events),
+  // opened once the view is in place (a stream per row held a connection each, and a
+  // browser has six per server: with six live experiments every other request waited)
+  const live = new Map();
   const running = [];  // [experiment, duration cell] ticking every second
   for (const e of data.experiments) {
     const bar = el('progress', { max: e.progress.total, value: e.progress.done, 'aria-label': `progress of ${e.name}` });
@@ -55,15 +58,12 @@ async function experimentsView() {
       const cancel = el('button', { type: 'button', onclick: () => postJson(`/experiments/${e.id}/cancel`, {}).then(route, reportProblem) }, 'Cancel');
       actions.append(cancel);
       if (e.started_at) running.push([e, duration]);
-      live.push(() => {
-        const source = new EventSource(`/experiments/${e.id}/events`);
-        source.addEventListener('progress', (m) => {
-          const d = JSON.parse(m.data);
+      live.set(e.id, {
+        progress(d) {
           bar.max = d.total; bar.value = d.done; count.textContent = ` ${d.done}/${d.total}`;
           eta.textContent = d.eta_seconds ? ` ${fmtDuration(d.eta_seconds)} left` : '';
-        });
-        source.addEventListener('status', (m) => {
-          const d = JSON.parse(m.data);
+        },
+        status(d) {
           status.textContent = d.status;
           status.className = `status-${d.status}`;
           if (d.status === 'running' && !e.started_at) { e.started_at = new Date().toISOString(); running.push([e, duration]); }
@@ -75,9 +75,7 @@ async function experimentsView() {
             // it has ended: what it offers now is Delete, as the list drawn anew would
             if (cancel.isConnected) cancel.replaceWith(deleteButton());
           }
-        });
-        source.addEventListener('end', () => source.close());
-        onLeave(() => source.close());
+        },
       });
     } else {
       actions.append(deleteButton());
@@ -129,7 +127,19 @@ async function experimentsView() {
     el('span', {}, `${data.total ? offset + 1 : 0}–${Math.min(offset + PAGE, data.total)} of ${data.total}`),
     el('button', { type: 'button', disabled: offset + PAGE >= data.total, onclick: () => go('experiments', { ...p, offset: offset + PAGE }) }, 'next →'));
   if (setView(el('h1', {}, 'Experiments'), toolbar, empty || el('div', { class: 'table-wrap' }, table), pager)) {
-    live.forEach((start) => start());
+    if (live.size) {
+      const source = new EventSource(`/events?ids=${[...live.keys()].join(',')}`);
+      const ended = new Set();
+      const on = (type) => (m) => { const d = JSON.parse(m.data); live.get(d.id)?.[type](d); };
+      source.addEventListener('progress', on('progress'));
+      source.addEventListener('status', on('status'));
+      source.addEventListener('end', (m) => {
+        const d = JSON.parse(m.data);
+        if (d.id != null) ended.add(d.id);
+        if (d.id == null || ended.size === live.size) source.close();  // (the server stops, or every one has ended)
+      });
+      onLeave(() => source.close());
+    }
     onLeave(() => clearInterval(tick));
   } else {
     clearInterval(tick);
