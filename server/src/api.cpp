@@ -122,6 +122,19 @@ std::vector<std::string> splitList(const std::string& s) {
   return out;
 }
 
+std::vector<long> experimentIds(const std::string& list, jobs::Problems& problems) {
+  std::vector<long> ids;
+  for (const std::string& s : splitList(list)) {
+    const std::optional<long> v = parseQueryInt(s, 1, 999999999);
+    if (!v) {
+      problems.push_back({"ids", "'" + s + "' is not an experiment id (a positive integer)"});
+      break;
+    }
+    ids.push_back(*v);
+  }
+  return ids;
+}
+
 std::optional<long> parseQueryInt(const std::string& s, long lo, long hi) {
   if (s.empty() || s.size() > 9 || !std::all_of(s.begin(), s.end(), ::isdigit)) return std::nullopt;
   const long v = std::stol(s);

@@ -109,7 +109,7 @@ class Api {
   Response listExperiments(const Call& c);
   // GET /experiments.csv: the list (same filters and sort) as CSV, every row by default
   Response listExperimentsCsv(const Call& c);
-  // the filters, sort and page of a listing; a 400 naming each bad parameter
+  // the filters, sort and page of a listing (their values checked by dispatch)
   static void listFilter(const Call& c, jobs::ExperimentFilter& f);
   Response createExperiment(const Call& c);
   Response getExperiment(const Call& c);
@@ -168,6 +168,9 @@ class Api {
 std::optional<bool> parseFlag(const std::string& value);
 // A comma-separated list, each item without its surrounding spaces.
 std::vector<std::string> splitList(const std::string& s);
+// `ids=1,2,...`: the experiment ids of a comma-separated list, in order (the first item that
+// is not one is a problem of `ids`, and the list ends there).
+std::vector<long> experimentIds(const std::string& list, jobs::Problems& problems);
 // A query integer of at most 9 digits in [lo, hi]; nullopt for anything else.
 std::optional<long> parseQueryInt(const std::string& s, long lo, long hi);
 

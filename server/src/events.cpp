@@ -183,11 +183,10 @@ Response Api::events(const Call& c) {
 Response Api::allEvents(const Call& c) {
   std::vector<long> ids;
   if (const auto given = c.text("ids")) {
-    for (const std::string& s : splitList(*given)) {
-      const auto v = parseQueryInt(s, 1, 999999999);
-      if (!v) return errorResponse(400, "invalid query", {{"ids", "'" + s + "' is not an experiment id (a positive integer)"}});
-      if (std::find(ids.begin(), ids.end(), *v) == ids.end()) ids.push_back(*v);
-    }
+    jobs::Problems problems;
+    for (long id : experimentIds(*given, problems))
+      if (std::find(ids.begin(), ids.end(), id) == ids.end()) ids.push_back(id);
+    if (!problems.empty()) return errorResponse(400, "invalid query", problems);
     if (ids.empty()) return errorResponse(400, "invalid query", {{"ids", "must name at least one experiment (or leave ids out: every experiment)"}});
     if (ids.size() > kMaxEventIds)
       return errorResponse(400, "invalid query", {{"ids", "names " + std::to_string(ids.size()) + " experiments; at most " + std::to_string(kMaxEventIds)}});

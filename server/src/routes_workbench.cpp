@@ -271,14 +271,7 @@ Response Api::compare(const Call& c) {
   if (const auto given = c.text("ids"); !given) {
     problems.push_back({"ids", "is required: two experiment ids separated by a comma (e.g. ids=1,2), or one with controllers=X,Y"});
   } else {
-    for (const std::string& s : splitList(*given)) {
-      auto v = parseQueryInt(s, 1, 999999999);
-      if (!v) {
-        problems.push_back({"ids", "'" + s + "' is not an experiment id (a positive integer)"});
-        break;
-      }
-      ids.push_back(*v);
-    }
+    ids = experimentIds(*given, problems);
   }
   std::vector<std::string> controllers;
   if (const auto given = c.text("controllers")) controllers = splitList(*given);

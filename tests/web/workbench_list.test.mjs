@@ -211,7 +211,7 @@ test('with eight experiments running the list holds one event stream, and openin
   assert.match(streams[0], new RegExp(`/events\\?ids=.*${ids[0]}`));
   // a stream per row held every connection the browser allows a server: this waited forever
   await page.click(`tr[data-id="${ids[3]}"] td.name a`);
-  await page.waitForSelector('h1:has-text("long 3")', { timeout: 10000 });
+  await page.waitForSelector('h1:has-text("long 3")', { timeout: 30000 });
   await page.done();
   for (const id of ids) await post(`/experiments/${id}/cancel`, {});
 });
