@@ -10,6 +10,14 @@ export function toJson(data) {
   return JSON.stringify(data).replace(/"seed":"(\d+)"/g, '"seed":$1');
 }
 
+// An experiment's statuses (jobs' Status): a live one may still change, a final one never
+// will (it can be deleted, and a failed or cancelled one resumed).
+export const LIVE_STATUSES = ['queued', 'running'];
+export const FINAL_STATUSES = ['done', 'failed', 'cancelled'];
+export const STATUSES = [...LIVE_STATUSES, ...FINAL_STATUSES];
+export const isLive = (status) => LIVE_STATUSES.includes(status);
+export const isFinal = (status) => FINAL_STATUSES.includes(status);
+
 async function answer(r) {
   const text = await r.text();
   let body = {};

@@ -3,7 +3,7 @@
 // resolved spec with the world's overrides as a diff from the defaults, the plots, the
 // cells (or an evolution's runs, the chosen one marked), and the trials of a cell, each
 // with a link to its exact replay (#/replay?experiment=N&cell=C&trial=I).
-import { del, el, fmt, fmtCorrection, fmtDuration, fmtWorkers, getJson, getTrials, plotly, postJson, problemText } from './api.js';
+import { del, el, fmt, fmtCorrection, fmtDuration, fmtWorkers, getJson, getTrials, isFinal, isLive, plotly, postJson, problemText } from './api.js';
 import { cellTable, controllerTable, draw } from './plots.js';
 import { go, hashOf, onLeave, params, viewSetter } from './view.js';
 
@@ -116,9 +116,9 @@ export async function experimentView(route) {
   } }, label);
   function drawActions(now) {
     actions.replaceChildren();
-    if (now.status === 'queued' || now.status === 'running') actions.append(act('Cancel', async () => { await postJson(`/experiments/${id}/cancel`, {}); }, { id: 'x-cancel' }));
+    if (isLive(now.status)) actions.append(act('Cancel', async () => { await postJson(`/experiments/${id}/cancel`, {}); }, { id: 'x-cancel' }));
     if (now.status === 'failed' || now.status === 'cancelled') actions.append(act('Resume', async () => { await postJson(`/experiments/${id}/resume`, {}); route(); }, { id: 'x-resume' }));
-    if (['done', 'failed', 'cancelled'].includes(now.status))
+    if (isFinal(now.status))
       actions.append(act('Delete', async () => { if (confirm(`Delete experiment ${id}?`)) { await del(`/experiments/${id}`); go('experiments'); } }, { id: 'x-delete' }));
     actions.append(el('a', { href: hashOf('new', { clone: id }), id: 'x-clone', class: 'button' }, 'Clone into the form'));
   }
@@ -131,7 +131,7 @@ export async function experimentView(route) {
       boxKinds ? getTrials(id) : Promise.resolve({ trials: [], more: false })]);
     boxNote.textContent = more ? `The completion-time boxes are drawn from the first ${trials.length.toLocaleString('en')} trials (in cell order); the tables count every trial.` : '';
     head.textContent = `${now.status}: ${now.progress.done} of ${now.progress.total} trials` +
-      (now.progress.eta_seconds && !['done', 'failed', 'cancelled'].includes(now.status) ? `, about ${fmtDuration(now.progress.eta_seconds)} left` : '') + (now.error ? ` (${now.error})` : '');
+      (now.progress.eta_seconds && !isFinal(now.status) ? `, about ${fmtDuration(now.progress.eta_seconds)} left` : '') + (now.error ? ` (${now.error})` : '');
     head.className = `status status-${now.status}`;
     bar.max = now.progress.total; bar.value = now.progress.done;
     const t = (label, at) => (at ? `${label} ${new Date(at).toLocaleString()}` : null);
@@ -174,7 +174,7 @@ export async function experimentView(route) {
     return now;
   };
   const first = await refresh();
-  if (first.status === 'queued' || first.status === 'running') {
+  if (isLive(first.status)) {
     // redraw at most once a second while it runs
     let pending = null;
     const source = new EventSource(`/experiments/${id}/events`);
