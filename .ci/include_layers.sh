@@ -5,7 +5,7 @@
 #   bash .ci/include_layers.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-layers=(. stats spec storage estimate evolution results running)
+layers=(. stats spec storage estimate evolution results running service)
 rank() {
   local i
   for i in "${!layers[@]}"; do [ "${layers[$i]}" = "$1" ] && { echo "$i"; return; }; done

@@ -23,7 +23,10 @@
 #include <thread>
 #include <vector>
 
-#include "herdlab/jobs/estimate/cost_model.h"
+#include "herdlab/jobs/estimate/calibration.h"
+#include "herdlab/jobs/estimate/correction.h"
+#include "herdlab/jobs/estimate/estimate.h"
+#include "herdlab/jobs/estimate/reference.h"
 
 using herdlab::WorldConfig;
 using herdlab::jobs::CostProfile;

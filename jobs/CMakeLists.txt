@@ -16,20 +16,27 @@ set(HERDLAB_HAVE_MPI ${HERDLAB_HAVE_MPI} PARENT_SCOPE)
 message(STATUS "herdlab: MPI mode ${HERDLAB_HAVE_MPI}")
 
 add_library(jobs STATIC
+  src/estimate/calibration.cpp
+  src/estimate/correction.cpp
   src/estimate/cost_model.cpp
+  src/estimate/estimate.cpp
+  src/estimate/reference.cpp
   src/evolution/cmaes_json.cpp
   src/evolution/evolution.cpp
   src/evolution/evolution_json.cpp
   src/provenance.cpp
   src/results/archive.cpp
+  src/results/compare.cpp
   src/results/csv.cpp
   src/results/results.cpp
+  src/results/stored.cpp
   src/running/evolution_job.cpp
   src/running/job.cpp
   src/running/parallel.cpp
   src/running/pool.cpp
   src/running/simulate.cpp
   src/running/sweep_job.cpp
+  src/service/experiments.cpp
   src/spec/controllers.cpp
   src/spec/evolution_params.cpp
   src/spec/json_reader.cpp

@@ -38,12 +38,12 @@ herdlab_test(simcore_tests
 
 if(HERDLAB_SANITIZE)
   # a sanitizer build runs only the storage, pool, cost model and server tests (.ci/sanitize.sh)
-  herdlab_test(jobs_tests SOURCES jobs/storage_test.cpp jobs/pool_test.cpp jobs/cost_model_test.cpp LIBS jobs)
+  herdlab_test(jobs_tests SOURCES jobs/storage_test.cpp jobs/pool_test.cpp jobs/cost_model_test.cpp jobs/service_test.cpp LIBS jobs)
 else()
   herdlab_test(jobs_tests
     SOURCES jobs/stats_test.cpp jobs/compare_stats_test.cpp jobs/simulate_test.cpp jobs/world_json_test.cpp jobs/evolution_test.cpp
             jobs/spec_test.cpp jobs/storage_test.cpp jobs/pool_test.cpp jobs/cost_model_test.cpp jobs/csv_test.cpp
-            jobs/specs_doc_test.cpp
+            jobs/specs_doc_test.cpp jobs/service_test.cpp
     LIBS jobs)
 endif()
 target_compile_definitions(jobs_tests PRIVATE HERDLAB_PRESETS_DIR="${PROJECT_SOURCE_DIR}/presets" HERDLAB_DOCS_DIR="${PROJECT_SOURCE_DIR}/docs")

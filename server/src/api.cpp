@@ -18,7 +18,8 @@ Api::Api(jobs::Storage& storage, jobs::Pool& pool, ApiOptions options)
       options_(std::move(options)),
       guard_(options_.access),
       static_files_(options_.web_dir),
-      started_(std::chrono::steady_clock::now()) {}
+      started_(std::chrono::steady_clock::now()),
+      experiments_(storage, pool) {}
 
 namespace {
 const std::vector<std::string>& statusNames() {

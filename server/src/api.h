@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "herdlab/jobs/running/pool.h"
+#include "herdlab/jobs/service/experiments.h"
 #include "herdlab/jobs/storage/storage.h"
 #include "message.h"
 #include "metrics.h"
@@ -157,10 +158,8 @@ class Api {
   const std::chrono::steady_clock::time_point started_;
   // POST /trials: how many run now, and how each ended (for /metrics)
   std::atomic<int> trial_requests_running_{0};
-  // cancel, resume and delete of experiments, one at a time: each checks the state and acts
-  // on it as one step (a resume and a delete at the same instant: one wins, the other is
-  // told why not)
-  std::mutex lifecycle_mutex_;
+  // cancel, resume and delete of experiments (shared rules with herdlab run)
+  jobs::Experiments experiments_;
   std::atomic<long> trial_requests_done_{0}, trial_requests_refused_{0}, trial_requests_abandoned_{0};
 };
 

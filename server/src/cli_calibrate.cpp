@@ -8,7 +8,7 @@
 #include <memory>
 
 #include "cli_common.h"
-#include "herdlab/jobs/estimate/cost_model.h"
+#include "herdlab/jobs/estimate/calibration.h"
 #include "herdlab/jobs/storage/storage.h"
 
 namespace herdlab::cli {

@@ -13,10 +13,12 @@
 #include "herdlab/jobs/results/archive.h"
 #include "herdlab/jobs/storage/identity.h"
 #include "herdlab/jobs/running/pool.h"
+#include "herdlab/jobs/service/experiments.h"
 #include "herdlab/jobs/results/results.h"
 #include "herdlab/jobs/spec/spec.h"
 #include "herdlab/jobs/storage/storage.h"
-#include "herdlab/jobs/estimate/cost_model.h"
+#include "herdlab/jobs/estimate/correction.h"
+#include "herdlab/jobs/estimate/estimate.h"
 #include "progress.h"
 #ifdef HERDLAB_HAVE_MPI
 #include "herdlab/jobs/running/mpi.h"
@@ -91,10 +93,9 @@ bool resumeUnlessDone(const RunFlags& f, jobs::Pool& pool, jobs::Storage& storag
   }
   std::cerr << f.me() << "resuming experiment " << id << ": " << row.trials_done << " of " << row.trials_total
             << " trials committed\n";
-  try {
-    pool.resume(id);
-  } catch (const jobs::RunElsewhere& e) {
-    std::cerr << f.me() << e.what() << " (herdlab run or serve); not running it twice\n";
+  jobs::Experiments experiments(storage, pool);
+  if (const auto resumed = experiments.resume(id); !resumed) {
+    std::cerr << f.me() << resumed.refusal().message << " (" << f.db << "); not running it twice\n";
     return false;
   }
   return true;

@@ -28,6 +28,20 @@ Response unavailable(const std::string& message, int retry_after_s) {
   return r;
 }
 
+Response refusalResponse(const jobs::Refusal& refusal) {
+  switch (refusal.kind) {
+    case jobs::Refusal::Kind::kNotFound:
+      return errorResponse(404, refusal.message);
+    case jobs::Refusal::Kind::kInvalid:
+      return errorResponse(400, "invalid query", {{refusal.field, refusal.message}});
+    case jobs::Refusal::Kind::kStopped:
+      return unavailable(refusal.message + ": the server is stopping", 1);
+    case jobs::Refusal::Kind::kConflict:
+      break;
+  }
+  return errorResponse(409, refusal.message);
+}
+
 void logInternal(const std::string& what) {
   std::ostringstream line;  // one write, so that lines of two threads do not mix
   line << "herdlab: " << what << "\n";

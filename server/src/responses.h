@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "herdlab/jobs/refusal.h"
 #include "herdlab/jobs/spec/problems.h"
 #include "message.h"
 
@@ -17,6 +18,9 @@ Response jsonResponse(int status, const nlohmann::json& body);
 Response errorResponse(int status, const std::string& message, const jobs::Problems& details = {});
 // 503 with Retry-After (seconds)
 Response unavailable(const std::string& message, int retry_after_s);
+// A request the experiments service or a results reader refused: 404 (not found), 409 (its
+// state does not allow it), 400 naming the parameter (invalid), 503 (stopped).
+Response refusalResponse(const jobs::Refusal& refusal);
 // Writes `what` to stderr, one line, for the operator: the client gets only a plain message.
 void logInternal(const std::string& what);
 

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "api.h"
+#include "herdlab/jobs/estimate/estimate.h"
 #include "herdlab/jobs/results/results.h"
 #include "herdlab/jobs/spec/json_reader.h"
 #include "herdlab/jobs/spec/spec.h"
@@ -101,12 +102,7 @@ Response Api::getExperiment(const Call& c) {
 
 Response Api::deleteExperiment(const Call& c) {
   if (auto bad = refuseBody(c)) return *bad;
-  std::lock_guard<std::mutex> one_at_a_time(lifecycle_mutex_);
-  const auto row = storage_.experiment(c.id);
-  if (!row) return errorResponse(404, "no " + name(c.id));
-  if (!jobs::isFinal(row->status) || pool_.isActive(c.id))
-    return errorResponse(409, name(c.id) + " is " + jobs::statusName(row->status) + "; cancel it first");
-  storage_.deleteExperiment(c.id);
+  if (const auto removed = experiments_.remove(c.id); !removed) return refusalResponse(removed.refusal());
   Response r;
   r.status = 204;
   r.content_type.clear();
@@ -115,35 +111,20 @@ Response Api::deleteExperiment(const Call& c) {
 
 Response Api::cancelExperiment(const Call& c) {
   if (auto bad = refuseBody(c)) return *bad;
-  std::lock_guard<std::mutex> one_at_a_time(lifecycle_mutex_);
-  const auto row = storage_.experiment(c.id);
-  if (!row) return errorResponse(404, "no " + name(c.id));
-  if (jobs::isFinal(row->status)) return errorResponse(409, name(c.id) + " is " + jobs::statusName(row->status) + " already");
-  if (pool_.cancel(c.id)) return jsonResponse(202, {{"id", c.id}, {"status", "cancelling"}});
-  // not this server's: another process may run it (herdlab run, MPI rank 0)
-  if (!storage_.claim(c.id))
-    return errorResponse(409, name(c.id) + " is being run by another process on this database (a herdlab run, or another herdlab serve); stop that process to stop it");
-  storage_.setStatus(c.id, jobs::Status::kCancelled);  // nobody runs it
+  const auto cancelled = experiments_.cancel(c.id);
+  if (!cancelled) return refusalResponse(cancelled.refusal());
+  if (cancelled->stopping) return jsonResponse(202, {{"id", c.id}, {"status", "cancelling"}});
   return jsonResponse(200, {{"id", c.id}, {"status", "cancelled"}});
 }
 
 Response Api::resumeExperiment(const Call& c) {
   if (auto bad = refuseBody(c)) return *bad;
-  std::lock_guard<std::mutex> one_at_a_time(lifecycle_mutex_);
-  const auto row = storage_.experiment(c.id);
-  if (!row) return errorResponse(404, "no " + name(c.id));
-  if (row->status == jobs::Status::kDone) return errorResponse(409, name(c.id) + " is done; there is nothing to resume");
-  if (pool_.isActive(c.id)) return errorResponse(409, name(c.id) + " is " + jobs::statusName(row->status) + " on this server already");
-  try {
-    // failed, cancelled, or left running by a process that died: on from what was committed
-    pool_.resume(c.id);
-  } catch (const jobs::RunElsewhere&) {
-    return errorResponse(409, name(c.id) + " is being run by another process on this database (a herdlab run, or another herdlab serve)");
-  }
-  const auto now = storage_.experiment(c.id);
-  return jsonResponse(202, {{"id", c.id}, {"status", jobs::statusName(now ? now->status : jobs::Status::kQueued)},
-                            {"progress", {{"done", row->trials_done}, {"total", row->trials_total}}},
-                            {"links", linksOf(c.id, row->kind)}});
+  const auto resumed = experiments_.resume(c.id);
+  if (!resumed) return refusalResponse(resumed.refusal());
+  const jobs::ExperimentRow& row = resumed->before;
+  return jsonResponse(202, {{"id", c.id}, {"status", jobs::statusName(resumed->status)},
+                            {"progress", {{"done", row.trials_done}, {"total", row.trials_total}}},
+                            {"links", linksOf(c.id, row.kind)}});
 }
 
 Response Api::results(const Call& c) {

@@ -3,6 +3,7 @@
 #include <sstream>
 
 #include "api.h"
+#include "herdlab/jobs/estimate/estimate.h"
 #include "herdlab/jobs/embedded.h"
 #include "herdlab/jobs/provenance.h"
 #include "herdlab/jobs/spec/spec.h"

@@ -110,5 +110,21 @@ TEST(CompareStats, BootstrapMedianOfConstantAndOfNever) {
   EXPECT_FALSE(e.median.has_value());
 }
 
+TEST(HolmAdjust, MultipliesInOrderKeepsTheOrderAndCapsAtOne) {
+  const std::optional<double> none;
+  const auto q = holmAdjust({0.01, 0.04, none, 0.03, 0.005});
+  ASSERT_EQ(q.size(), 5u);
+  // four tests: 0.005 x 4, 0.01 x 3, 0.03 x 2, 0.04 x 1 raised to the one before
+  EXPECT_DOUBLE_EQ(*q[4], 0.02);
+  EXPECT_DOUBLE_EQ(*q[0], 0.03);
+  EXPECT_DOUBLE_EQ(*q[3], 0.06);
+  EXPECT_DOUBLE_EQ(*q[1], 0.06);
+  EXPECT_FALSE(q[2]);
+  const auto capped = holmAdjust({0.6, 0.7});
+  EXPECT_DOUBLE_EQ(*capped[0], 1.0);
+  EXPECT_DOUBLE_EQ(*capped[1], 1.0);
+  EXPECT_DOUBLE_EQ(*holmAdjust({0.2})[0], 0.2);  // one test: as it is
+}
+
 }  // namespace
 }  // namespace herdlab::jobs

@@ -1,6 +1,9 @@
 // The cost model (jobs/cost_model.h): its arithmetic on the reference table, the machine's
 // calibration stored once in the database, and what an experiment took stored beside it.
-#include "herdlab/jobs/estimate/cost_model.h"
+#include "herdlab/jobs/estimate/calibration.h"
+#include "herdlab/jobs/estimate/correction.h"
+#include "herdlab/jobs/estimate/estimate.h"
+#include "herdlab/jobs/estimate/reference.h"
 
 #include <gtest/gtest.h>
 
@@ -221,6 +224,31 @@ TEST(CostModel, MeasuredOncePerMachineAndBinaryThenReadFromTheDatabase) {
   // herdlab calibrate measures again and replaces it
   const Calibration again = costModelFor(s, true).calibration();
   EXPECT_EQ(s.calibration(machineId(), binaryId())->toJson(), again.toJson());
+}
+
+TEST(CostModel, APoolCalibratesWithTheCalibratorItIsGiven) {
+  Storage s(costDb());
+  int asked = 0;
+  PoolOptions o;
+  o.calibrator = [&] {
+    ++asked;
+    Calibration c = flat(3.0);
+    c.machine = machineId();
+    c.binary = binaryId();
+    return c;
+  };
+  Pool pool(s, o);
+  const CostModel model = pool.costModel();
+  EXPECT_EQ(asked, 1);
+  ASSERT_FALSE(model.calibration().factors.empty());
+  for (double f : model.calibration().factors) EXPECT_DOUBLE_EQ(f, 3.0);
+  // stored for this machine and binary, and read back rather than measured again
+  EXPECT_EQ(s.calibration(machineId(), binaryId())->toJson(), model.calibration().toJson());
+  pool.costModel();
+  EXPECT_EQ(asked, 1);
+  // the estimate follows it: three times the reference machine's
+  const ExperimentSpec spec = parseSpec({{"kind", "evaluation"}, {"params", {{"trials", 10}, {"duration", 100}}}});
+  EXPECT_NEAR(estimate(spec, 1, model).wall_s, 3 * estimate(spec, 1, CostModel(flat(1.0))).wall_s, 1e-12);
 }
 
 TEST(CostModel, AnExperimentStoresTheWallTimeItRanBesideItsEstimate) {

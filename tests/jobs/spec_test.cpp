@@ -1,6 +1,9 @@
 #include "herdlab/jobs/spec/spec.h"
 
-#include "herdlab/jobs/estimate/cost_model.h"
+#include "herdlab/jobs/estimate/calibration.h"
+#include "herdlab/jobs/estimate/correction.h"
+#include "herdlab/jobs/estimate/estimate.h"
+#include "herdlab/jobs/estimate/reference.h"
 #include "herdlab/jobs/spec/json_reader.h"
 
 #include <gtest/gtest.h>

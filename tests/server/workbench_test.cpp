@@ -338,12 +338,24 @@ TEST(Workbench, CompareGivesStatisticsPerCellAsJsonAndCsv) {
     EXPECT_TRUE(c["vars"].contains("active_speed"));
     EXPECT_FALSE(c["vars"].contains("controller"));  // one each: matched without it
   }
+  // the p-values Holm-adjusted over the cells compared: each at least its own, at most 1,
+  // and in the order of the raw ones
+  EXPECT_EQ(j["tests"], 2);
+  EXPECT_EQ(j["p_adjustment"], "holm");
+  const json& c0 = j["cells"][0];
+  const json& c1 = j["cells"][1];
+  const bool first_smaller = c0["mann_whitney_p"].get<double>() <= c1["mann_whitney_p"].get<double>();
+  const json& lo = first_smaller ? c0 : c1;
+  const json& hi = first_smaller ? c1 : c0;
+  EXPECT_DOUBLE_EQ(lo["mann_whitney_p_holm"].get<double>(), std::min(1.0, 2 * lo["mann_whitney_p"].get<double>()));
+  EXPECT_DOUBLE_EQ(hi["mann_whitney_p_holm"].get<double>(),
+                   std::max(lo["mann_whitney_p_holm"].get<double>(), std::min(1.0, hi["mann_whitney_p"].get<double>())));
   const HttpReply csv = httpGet(port, "/compare?ids=" + ids + "&format=csv");
   ASSERT_EQ(csv.status, 200);
   EXPECT_EQ(csv.header("content-type").rfind("text/csv", 0), 0u);
   EXPECT_EQ(countLines(csv.body), 3u);
   EXPECT_EQ(csv.body.rfind("scenario,m,n_a,n_p,active_speed,a_trials,a_mean_success,a_success_ci95_low,", 0), 0u) << csv.body.substr(0, 200);
-  EXPECT_NE(csv.body.find(",mann_whitney_u,mann_whitney_p,mann_whitney_method\n"), std::string::npos);
+  EXPECT_NE(csv.body.find(",mann_whitney_u,mann_whitney_p,mann_whitney_method,mann_whitney_p_holm\n"), std::string::npos);
   // two controllers of one experiment
   const HttpReply ctl = httpGet(port, "/compare?ids=" + std::to_string(two) + "&controllers=A,P");
   ASSERT_EQ(ctl.status, 200) << ctl.body;

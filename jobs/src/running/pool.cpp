@@ -14,7 +14,9 @@
 #include <set>
 #include <type_traits>
 
-#include "herdlab/jobs/estimate/cost_model.h"
+#include "herdlab/jobs/estimate/correction.h"
+#include "herdlab/jobs/estimate/estimate.h"
+#include "herdlab/jobs/estimate/reference.h"
 #include "herdlab/jobs/results/results.h"
 #include "herdlab/simcore/trial.h"
 #include "job.h"
@@ -70,7 +72,7 @@ CostModel Pool::costModel() {
   }
   if (!current || (stored && stored->measured_at != current->calibration().measured_at)) {
     // the stored one, or measured now and stored (one calibration at a time: costModelFor)
-    current = std::make_shared<const CostModel>(costModelFor(storage_).calibration());
+    current = std::make_shared<const CostModel>(costModelFor(storage_, false, options_.calibrator).calibration());
     std::lock_guard<std::mutex> lock(cost_model_mutex_);
     calibrated_ = current;
   }

@@ -143,4 +143,19 @@ MannWhitney mannWhitney(const std::vector<std::optional<double>>& x, const std::
   return out;
 }
 
+std::vector<std::optional<double>> holmAdjust(const std::vector<std::optional<double>>& p) {
+  std::vector<std::size_t> order;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (p[i]) order.push_back(i);
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return *p[a] < *p[b]; });
+  std::vector<std::optional<double>> out(p.size());
+  const double m = static_cast<double>(order.size());
+  double running = 0;
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    running = std::max(running, std::min(1.0, (m - static_cast<double>(k)) * *p[order[k]]));
+    out[order[k]] = running;
+  }
+  return out;
+}
+
 }  // namespace herdlab::jobs

@@ -24,23 +24,21 @@
 //   (table cost_observations), the median of the last few, so that a machine whose speed
 //   has moved since its calibration, or that the calibration's seconds caught at a quick
 //   moment, is followed by the next estimates.
+//
+// The parts, one file each: reference.h (the shipped table), calibration.h (this
+// machine's factors, and who measures them: a Calibrator the pool is given), correction.h
+// (from finished experiments), estimate.h (an experiment's wall time). This header is the
+// model they make together.
 #pragma once
 
-#include <nlohmann/json.hpp>
-#include <optional>
 #include <string>
 #include <vector>
 
 #include "herdlab/jobs/storage/rows.h"
 #include "herdlab/simcore/config.h"
 #include "herdlab/simcore/controller.h"
-#include "herdlab/simcore/trial.h"
 
 namespace herdlab::jobs {
-
-struct ExperimentSpec;
-struct Estimate;
-class Storage;
 
 // The reference profiles: the three published controllers, and candidates of a first
 // CMA-ES generation.
@@ -80,9 +78,6 @@ struct CostCorrection {
 constexpr int kCorrectionExperiments = 5;
 constexpr double kCorrectionMin = 0.5, kCorrectionMax = 2.0;
 constexpr double kCorrectionMinSeconds = 2.0;
-// The correction from observed ratios (CPU time / model time, newest first); ratios that
-// are not positive and finite are left out.
-CostCorrection correctionFrom(const std::vector<double>& ratios);
 
 class CostModel {
  public:
@@ -99,110 +94,9 @@ class CostModel {
 
  private:
   double factor(int bodies) const;
-  // one of the table's profiles, in the default world
-  static double profileSeconds(const TrialShape& shape, CostProfile profile);
   Calibration calibration_;
   CostCorrection correction_;
 };
 
-// Identifies this machine and this executable (a calibration holds for both); in the
-// reference mode (HERDLAB_CALIBRATION, below) the machine's name ends in " (reference)".
-std::string machineId();
-std::string binaryId();
-
-// The calibration's trials: reference trial 0 of a table point (active share 0.5, A+P)
-// up to a checkpoint. bench/cost_table times them for the reference too.
-struct CalibrationPoint {
-  int shepherds, elements, checkpoint;
-};
-const std::vector<CalibrationPoint>& calibrationPoints();
-// How this process calibrates, from the environment variable HERDLAB_CALIBRATION:
-//  - "full" (or unset): calibrate() runs each calibration trial in two rounds, on two
-//    threads at once, and keeps the median of the rounds' means (with two rounds, the mean
-//    of all four runs);
-//  - "quick": one round of trials a fifth as long (each trial's time to a fifth of its
-//    checkpoint counts as the whole trial's): for sanitizer and fuzz builds, whose
-//    estimates time the instrumentation and whose tests check memory and thread safety
-//    (.ci/sanitize.sh sets it); the same code, in a fifth of the time;
-//  - "reference": nothing is measured, the machine is taken to be the reference machine
-//    (every factor 1), and machineId() ends in " (reference)", so that what it stores is
-//    never taken for this machine's by a process that measures: for tests, which need
-//    estimates but not this machine's speed (tests/CMakeLists.txt sets it for the server
-//    and command-line tests).
-// Anything else is refused (std::runtime_error naming the variable).
-enum class CalibrationMode { kFull, kQuick, kReference };
-CalibrationMode calibrationMode();
-int calibrationRounds();      // 2 full, 1 quick
-int calibrationShortening();  // 1 full, 5 quick
-// CPU seconds here of each calibration trial, measured as calibrate() does;
-// bench/cost_table measures the reference this way.
-std::vector<double> calibrationSeconds();
-
-// Runs the calibration trials here (about 1 s of CPU, half of it on each of two threads;
-// none in the reference mode).
-Calibration calibrate();
-
-// The calibrated model for this machine and binary (no correction): from the database, or
-// calibrated now and stored (once per process and database; `recalibrate` measures again
-// whatever is stored).
-CostModel costModelFor(Storage& storage, bool recalibrate = false);
-// The correction the database's observations give for this calibration (of its machine and
-// binary) on `workers` workers; none if the database cannot be read now.
-CostCorrection correctionFor(Storage& storage, const Calibration& calibration, int workers);
-// costModelFor's model with that correction: what estimates for `workers` workers use.
-CostModel correctedModelFor(Storage& storage, int workers);
-// Without a database (e.g. `herdlab run --estimate` before one exists): calibrated once
-// per process.
-CostModel costModelHere();
-
-// An evolution's candidates herd more as CMA-ES learns, and the learning is counted in
-// generations, faster the more trials rate each candidate: with 20 trials per rating the
-// candidates cost as much as A+P's trials by generation 17 (a 40-generation run with the
-// published settings, docs/reproduction.md); with 3 trials per rating, 24 runs (20 or 40
-// generations, λ 10 and 20, three scenarios) cost on average 0.29 of the way from
-// first-generation candidates to A+P over their generations 1-20 with both kinds of
-// elements, 0.21 with passive ones only and 0.15 with active ones only. So generation g's trials are costed as a share min(1, (g - 1/2) / G)
-// of A+P's and the rest as a first generation's, with G = 17 (20 / trials)^0.4
-// generations (36 for 3 trials; fitted at 3 and 20 only), times a scenario factor linear
-// in the active share: 1.4 with passive elements only, 1 at half, 2 with active ones only.
-// Between runs of one spec the share varies a lot (its standard deviation over 20
-// generations is about 0.15, so one quick run's time can differ from the estimate by about
-// a fifth either way): this is the mean over runs.
-double herdingGenerations(int trials_per_rating, double active_share);
-
-// Expected wall time of the experiment on `workers` workers of this machine.
-Estimate estimate(const ExperimentSpec& spec, int workers, const CostModel& model);
-
-// CPU seconds this thread has run.
-double threadCpuSeconds();
-
-// CPU seconds of this thread at each checkpoint (simulated seconds, ascending) of one
-// trial run to the last checkpoint. What the reference table and calibration measure.
-std::vector<double> trialCostProfile(const WorldConfig& world, TrialSetup setup, const std::vector<int>& checkpoints_s);
-
-// The reference table's axes (bench/cost_table measures each combination).
-struct ReferenceAxes {
-  static const std::vector<int>& shepherds();
-  static const std::vector<int>& elements();
-  static const std::vector<double>& activeShares();
-  static const std::vector<int>& checkpoints();
-  // trials measured per table point: more where they are cheap (small worlds, which most
-  // analyses run and whose trials vary most), at least 2
-  static int trialsPerPoint(int shepherds, int elements);
-  // The world factors' tables, at m = kWorldShepherds, n = kWorldElements: controllers
-  // A+P, A, P; noise levels (each of the 8 noise conditions: goal none/fp/fn x element
-  // none/fp/fn but not none/none) and active speeds.
-  static constexpr int kWorldShepherds = 3, kWorldElements = 10, kWorldTrialsPerPoint = 5;
-  static const std::vector<CostProfile>& worldControllers();
-  static const std::vector<double>& noiseLevels();  // ascending, from 0 (no noise)
-  static const std::vector<double>& speeds();       // ascending; the default 0.5 among them
-  static const std::vector<double>& speedShares();  // active shares > 0
-  static constexpr int kNoiseConditions = 8;
-  // condition c's sensor noise at level p (goal mode c / 3 + ..., see cost_model.cpp)
-  static SensorNoiseConfig noiseCondition(int c, double p);
-};
-// The setup of reference trial `trial` of a table point: a published controller, or a
-// candidate sampled from a first CMA-ES generation (z ~ N(0, 0.72^2), one per trial).
-TrialSetup referenceSetup(int shepherds, int elements, double active_share, CostProfile profile, int trial);
 
 }  // namespace herdlab::jobs

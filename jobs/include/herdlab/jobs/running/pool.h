@@ -18,7 +18,7 @@
 #include <thread>
 #include <vector>
 
-#include "herdlab/jobs/estimate/cost_model.h"
+#include "herdlab/jobs/estimate/calibration.h"
 #include "herdlab/jobs/spec/spec.h"
 #include "herdlab/jobs/storage/storage.h"
 #include "herdlab/simcore/trial.h"
@@ -45,6 +45,9 @@ struct PoolOptions {
   // thread. Under MPI some workers stand for other ranks' threads (jobs/running/mpi.h). Whatever
   // runs the trial must return runTrial's metrics, seed and warning exactly.
   std::function<TrialResult(int worker, const WorldConfig&, const TrialSetup&, const StopPredicate&)> run_trial;
+  // Measures this machine's calibration when the database has none for it (estimates):
+  // empty, calibrate() as HERDLAB_CALIBRATION says (jobs/estimate/calibration.h).
+  Calibrator calibrator;
 };
 
 class Job;

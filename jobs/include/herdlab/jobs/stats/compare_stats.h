@@ -46,4 +46,10 @@ struct MannWhitney {
 };
 MannWhitney mannWhitney(const std::vector<std::optional<double>>& x, const std::vector<std::optional<double>>& y);
 
+// Holm's step-down adjustment of p-values for the family of tests given (nullopt: no test,
+// left out of the family and of the answer): the k-th smallest of m is multiplied by
+// m - k + 1, then made non-decreasing in that order and capped at 1. Controls the
+// family-wise error rate at any alpha without assuming independence.
+std::vector<std::optional<double>> holmAdjust(const std::vector<std::optional<double>>& p);
+
 }  // namespace herdlab::jobs

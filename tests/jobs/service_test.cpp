@@ -1,0 +1,158 @@
+// The experiments service: cancel, resume and delete as the routes and herdlab run share
+// them, against a real pool and database; and a comparison read from storage.
+#include "herdlab/jobs/service/experiments.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "herdlab/jobs/estimate/calibration.h"
+
+#include "herdlab/jobs/results/compare.h"
+#include "herdlab/jobs/results/stored.h"
+
+namespace herdlab::jobs {
+namespace {
+
+std::string freshDb() {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("herdlab-service-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return (dir / "h.db").string();
+}
+
+// a pool that takes this machine for the reference one rather than measuring it (the
+// estimates are not what these tests are about)
+PoolOptions options() {
+  PoolOptions o;
+  o.calibrator = [] {
+    Calibration c;
+    c.machine = machineId();
+    c.binary = binaryId();
+    c.measured_at = Storage::now();
+    c.bodies = {13, 125};
+    c.factors = {1.0, 1.0};
+    return c;
+  };
+  return o;
+}
+
+const nlohmann::json kLong = {{"kind", "ratio"}, {"params", {{"trials", 200}, {"duration", 200}}}};
+const nlohmann::json kShort = {{"kind", "evaluation"}, {"params", {{"trials", 4}, {"duration", 5}}}};
+
+TEST(Experiments, CancelResumeAndDeleteFollowTheStatus) {
+  Storage s(freshDb());
+  Pool pool(s, options());
+  Experiments experiments(s, pool);
+  const long id = pool.submit(kLong);
+
+  // running here: delete refused, resume refused, cancel stops it
+  const auto removed = experiments.remove(id);
+  ASSERT_FALSE(removed);
+  EXPECT_EQ(removed.refusal().kind, Refusal::Kind::kConflict);
+  EXPECT_NE(removed.refusal().message.find("cancel it first"), std::string::npos) << removed.refusal().message;
+  const auto again = experiments.resume(id);
+  ASSERT_FALSE(again);
+  EXPECT_NE(again.refusal().message.find("in this process already"), std::string::npos) << again.refusal().message;
+  const auto cancelled = experiments.cancel(id);
+  ASSERT_TRUE(cancelled);
+  EXPECT_TRUE(cancelled->stopping);
+  EXPECT_EQ(pool.wait(id), Status::kCancelled);
+
+  // cancelled: cancel refused, resume goes on from what was committed
+  const auto twice = experiments.cancel(id);
+  ASSERT_FALSE(twice);
+  EXPECT_NE(twice.refusal().message.find("cancelled already"), std::string::npos);
+  const long committed = s.experiment(id)->trials_done;
+  const auto resumed = experiments.resume(id);
+  ASSERT_TRUE(resumed);
+  EXPECT_EQ(resumed->before.trials_done, committed);
+  EXPECT_TRUE(resumed->status == Status::kQueued || resumed->status == Status::kRunning);
+  ASSERT_TRUE(experiments.cancel(id));
+  EXPECT_EQ(pool.wait(id), Status::kCancelled);
+
+  // final: deleted, then not found for all three
+  ASSERT_TRUE(experiments.remove(id));
+  EXPECT_FALSE(s.experiment(id));
+  for (const Refusal& r : {experiments.cancel(id).refusal(), experiments.resume(id).refusal(), experiments.remove(id).refusal()}) {
+    EXPECT_EQ(r.kind, Refusal::Kind::kNotFound);
+    EXPECT_EQ(r.message, "no experiment " + std::to_string(id));
+  }
+}
+
+TEST(Experiments, ADoneExperimentHasNothingToResumeAndOneNobodyRunsIsCancelledAtOnce) {
+  const std::string db = freshDb();
+  long done = 0, queued = 0;
+  {
+    Storage s(db);
+    Pool pool(s, options());
+    done = pool.submit(kShort);
+    ASSERT_EQ(pool.wait(done), Status::kDone);
+  }
+  {
+    // an experiment stored as queued that no pool holds (its process went away)
+    Storage s(db);
+    PoolOptions o = options();
+    o.max_running = 1;
+    Pool pool(s, o);
+    queued = pool.submit(kShort);
+    pool.wait(queued);
+  }
+  Storage s(db);
+  s.setStatus(queued, Status::kQueued);
+  Pool pool(s, options());
+  Experiments experiments(s, pool);
+  const auto resumed = experiments.resume(done);
+  ASSERT_FALSE(resumed);
+  EXPECT_NE(resumed.refusal().message.find("is done; there is nothing to resume"), std::string::npos);
+  const auto cancelled = experiments.cancel(queued);
+  ASSERT_TRUE(cancelled) << cancelled.refusal().message;
+  EXPECT_FALSE(cancelled->stopping);  // nobody ran it: cancelled now
+  EXPECT_EQ(s.experiment(queued)->status, Status::kCancelled);
+}
+
+TEST(StoredTrial, GivesTheTrialsOwnSetupOrSaysWhatIsMissing) {
+  Storage s(freshDb());
+  Pool pool(s, options());
+  const long id = pool.submit(kShort);
+  ASSERT_EQ(pool.wait(id), Status::kDone);
+  const ExperimentRow row = *s.experiment(id);
+  const auto t = storedTrial(s, row, 0, 2, pool.controllerLookup());
+  ASSERT_TRUE(t) << t.refusal().message;
+  EXPECT_EQ(t->setup.seed, t->stored.seed);
+  EXPECT_EQ(t->setup.duration_s, 5);
+  EXPECT_EQ(t->stored.trial, 2);
+  EXPECT_EQ(t->controller.name, "A+P");
+  const auto no_trial = storedTrial(s, row, 0, 4, pool.controllerLookup());
+  ASSERT_FALSE(no_trial);
+  EXPECT_EQ(no_trial.refusal().kind, Refusal::Kind::kNotFound);
+  EXPECT_NE(no_trial.refusal().message.find("no stored trial 4 in cell 0"), std::string::npos) << no_trial.refusal().message;
+}
+
+TEST(CompareExperiments, RefusesWhatItCannotCompareAndStopsWhenAbandoned) {
+  Storage s(freshDb());
+  Pool pool(s, options());
+  const long a = pool.submit(kShort), b = pool.submit(kShort);
+  ASSERT_EQ(pool.wait(a), Status::kDone);
+  ASSERT_EQ(pool.wait(b), Status::kDone);
+  const auto same = compareExperiments(s, pool.controllerLookup(), {{a, b}, {}}, {});
+  ASSERT_TRUE(same) << same.refusal().message;
+  ASSERT_EQ(same->cells.size(), 1u);
+  EXPECT_EQ(same->cells[0]["a"]["trials"], 4);
+  EXPECT_EQ(same->first, a);
+  EXPECT_EQ(comparisonToJson(*same)["tests"], 1);
+  const auto missing = compareExperiments(s, pool.controllerLookup(), {{a, 999}, {}}, {});
+  ASSERT_FALSE(missing);
+  EXPECT_EQ(missing.refusal().kind, Refusal::Kind::kNotFound);
+  const auto no_cell = compareExperiments(s, pool.controllerLookup(), {{a}, {"A", "P"}}, {});
+  ASSERT_FALSE(no_cell);
+  EXPECT_EQ(no_cell.refusal().kind, Refusal::Kind::kInvalid);
+  EXPECT_EQ(no_cell.refusal().field, "controllers");
+  const auto gone = compareExperiments(s, pool.controllerLookup(), {{a, b}, {}}, [] { return true; });
+  ASSERT_FALSE(gone);
+  EXPECT_EQ(gone.refusal().kind, Refusal::Kind::kStopped);
+}
+
+}  // namespace
+}  // namespace herdlab::jobs
