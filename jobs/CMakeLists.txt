@@ -45,6 +45,7 @@ add_library(jobs STATIC
   src/spec/problems.cpp
   src/spec/scenario.cpp
   src/spec/spec.cpp
+  src/spec/specs_doc.cpp
   src/spec/world_json.cpp
   src/stats/compare_stats.cpp
   src/stats/stats.cpp

@@ -29,6 +29,8 @@ target_link_libraries(herdlab_server PUBLIC jobs Boost::headers Threads::Threads
 herdlab_embed(herdlab_server embeddedOpenApi herdlab::server ${PROJECT_SOURCE_DIR}/schema ${PROJECT_SOURCE_DIR}/schema/openapi.json)
 file(GLOB herdlab_presets CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/presets/*.json ${PROJECT_SOURCE_DIR}/presets/quick/*.json)
 herdlab_embed(herdlab_server embeddedPresets herdlab::server ${PROJECT_SOURCE_DIR}/presets ${herdlab_presets})
+# docs/specs.md: each field's help in GET /kinds
+herdlab_embed(herdlab_server embeddedSpecsDoc herdlab::server ${PROJECT_SOURCE_DIR}/docs ${PROJECT_SOURCE_DIR}/docs/specs.md)
 
 add_executable(herdlab
   src/main.cpp

@@ -16,6 +16,13 @@ Response jsonResponse(int status, const json& body) {
   return r;
 }
 
+Response orderedJsonResponse(int status, const nlohmann::ordered_json& body) {
+  Response r;
+  r.status = status;
+  r.body = body.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
+  return r;
+}
+
 Response errorResponse(int status, const std::string& message, const jobs::Problems& details) {
   json d = json::array();
   for (const auto& p : details) d.push_back({{"pointer", p.pointer}, {"problem", p.problem}});

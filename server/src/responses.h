@@ -15,6 +15,8 @@ namespace herdlab::server {
 // JSON text that never throws: bytes that are not UTF-8 (echoed from a request) become U+FFFD.
 std::string dumpJson(const nlohmann::json& j);
 Response jsonResponse(int status, const nlohmann::json& body);
+// the same, its keys in the order they were added
+Response orderedJsonResponse(int status, const nlohmann::ordered_json& body);
 Response errorResponse(int status, const std::string& message, const jobs::Problems& details = {});
 // 503 with Retry-After (seconds)
 Response unavailable(const std::string& message, int retry_after_s);

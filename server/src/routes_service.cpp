@@ -1,12 +1,16 @@
 // The service itself: /health, /metrics, /openapi.json, /presets.
 #include <cmath>
+#include <map>
 #include <sstream>
 
 #include "api.h"
 #include "herdlab/jobs/estimate/estimate.h"
 #include "herdlab/jobs/embedded.h"
 #include "herdlab/jobs/provenance.h"
+#include "herdlab/jobs/spec/json_reader.h"
 #include "herdlab/jobs/spec/spec.h"
+#include "herdlab/jobs/spec/specs_doc.h"
+#include "herdlab/jobs/spec/world_json.h"
 #include "responses.h"
 
 namespace herdlab::server {
@@ -15,6 +19,7 @@ using nlohmann::json;
 // compiled in by schema/embed.cmake: schema/openapi.json, and presets/ (with quick/)
 const std::vector<jobs::EmbeddedFile>& embeddedOpenApi();
 const std::vector<jobs::EmbeddedFile>& embeddedPresets();
+const std::vector<jobs::EmbeddedFile>& embeddedSpecsDoc();
 
 Response Api::health(const Call&) {
   const double up = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
@@ -81,16 +86,68 @@ Response Api::openapi(const Call&) {
   return r;
 }
 
+namespace {
+// A field's shape as the readers recorded it (type, range, items), with its help from
+// docs/specs.md (the meaning column, as plain text).
+nlohmann::ordered_json describe(const nlohmann::ordered_json* shape, const jobs::SpecsDocRow* doc) {
+  nlohmann::ordered_json f = shape ? *shape : nlohmann::ordered_json::object();
+  if (doc) f["help"] = jobs::plainText(doc->meaning);
+  return f;
+}
+
+void flattenWorld(const json& j, const std::string& prefix, std::vector<std::string>& out) {
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string path = prefix.empty() ? it.key() : prefix + "." + it.key();
+    if (it.value().is_object()) flattenWorld(it.value(), path, out);
+    else out.push_back(path);
+  }
+}
+}  // namespace
+
 Response Api::kinds(const Call&) {
-  // each kind's parameters with their defaults, as the spec of the kind alone resolves
-  // (docs/specs.md has their meanings and ranges; a test reads it against the same)
-  json items = json::array();
+  // each kind's parameters with their defaults, as the spec of the kind alone resolves,
+  // and per parameter its type and range as the spec's readers take it and its help as
+  // docs/specs.md gives it (embedded; a test reads the page against the same defaults)
+  static const std::map<std::string, std::vector<jobs::SpecsDocRow>> doc =
+      jobs::readSpecsDoc(embeddedSpecsDoc().front().text);
+  using ordered = nlohmann::ordered_json;
+  auto rowsOf = [&](const std::string& section) -> const std::vector<jobs::SpecsDocRow>& {
+    static const std::vector<jobs::SpecsDocRow> none;
+    const auto it = doc.find(section);
+    return it == doc.end() ? none : it->second;
+  };
+  // each field: its shape as recorded at `pointer`, with its help
+  auto fieldOf = [](const jobs::FieldShapes& shapes, const std::string& pointer, const jobs::SpecsDocRow* row) {
+    return describe(shapes.shapes().contains(pointer) ? &shapes.shapes()[pointer] : nullptr, row);
+  };
+  ordered items = ordered::array();
   for (const std::string& kind : jobs::kindNames()) {
+    jobs::FieldShapes shapes;
     const json resolved = jobs::parseSpec({{"kind", kind}}).resolved;
-    items.push_back({{"name", kind}, {"params", resolved.at("params")}});
+    const json& params = resolved.at("params");
+    // in the page's order (a documented one the resolved spec leaves out is given instead
+    // of another), then any the page does not have
+    ordered fields = ordered::object();
+    for (const jobs::SpecsDocRow& row : rowsOf("`" + kind + "`")) fields[row.name] = fieldOf(shapes, "/params/" + row.name, &row);
+    for (auto it = params.begin(); it != params.end(); ++it)
+      if (!fields.contains(it.key())) fields[it.key()] = fieldOf(shapes, "/params/" + it.key(), nullptr);
+    items.push_back({{"name", kind}, {"params", params}, {"fields", fields}});
   }
   const json world = jobs::parseSpec({{"kind", "evaluation"}}).resolved.at("world");
-  return jsonResponse(200, {{"kinds", items}, {"world", world}, {"seed", jobs::parseSpec({{"kind", "evaluation"}}).resolved.at("seed")}});
+  std::vector<std::string> paths;
+  flattenWorld(world, "", paths);
+  std::map<std::string, const jobs::SpecsDocRow*> world_rows;
+  for (const jobs::SpecsDocRow& row : rowsOf("World")) world_rows[row.name] = &row;
+  ordered world_fields = ordered::object();
+  for (const std::string& path : paths) {
+    const std::optional<jobs::WorldField> w = jobs::worldField(path);
+    ordered shape = {{"type", "number"}};
+    if (w && !w->numeric()) shape = {{"type", "string"}, {"enum", w->choices}};
+    const auto row = world_rows.find(path);
+    world_fields[path] = describe(&shape, row == world_rows.end() ? nullptr : row->second);
+  }
+  return orderedJsonResponse(200, ordered{{"kinds", items}, {"world", world}, {"world_fields", world_fields},
+                                          {"seed", jobs::parseSpec({{"kind", "evaluation"}}).resolved.at("seed")}});
 }
 
 Response Api::presets(const Call&) {

@@ -275,7 +275,7 @@ TEST(Pool, ASlowListenerHoldsUpNoOtherExperiment) {
 // done, with the same bytes as one that was never held up.
 TEST(Pool, ABusyDatabaseDelaysAnExperimentButNeverFailsIt) {
   const json sweep = {{"kind", "sweep"}, {"seed", 5},
-                      {"params", {{"controllers", {"A", "P"}}, {"parameters", {{"sensor_half_angle", {0, 2.5}}}}, {"trials", 20}, {"duration", 10}}}};
+                      {"params", {{"controllers", {"A", "P"}}, {"parameters", {{"sensor_half_angle", {0, 2.5}}}}, {"trials", 60}, {"duration", 10}}}};
   const json evo = {{"kind", "evolution"}, {"seed", 5},
                     {"params", {{"generations", 4}, {"population", 4}, {"trials", 1}, {"duration", 10}, {"runs", 2}, {"post_evaluations", 3}}}};
   Storage ref(freshDb("ref"));

@@ -1,6 +1,7 @@
 // docs/specs.md against the code: every kind's parameters and every world field with the
 // default the resolved spec gives, so that the page cannot drift from kinds.cpp. Each
-// table row is "| `name` | `JSON default` | meaning |" (or "required").
+// table row is "| `name` | `JSON default` | meaning |" (or "required"); readSpecsDoc reads
+// them, as GET /kinds does for each field's help.
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -11,48 +12,25 @@
 
 #include "herdlab/jobs/spec/problems.h"
 #include "herdlab/jobs/spec/spec.h"
+#include "herdlab/jobs/spec/specs_doc.h"
 
 namespace herdlab::jobs {
 namespace {
 
 using nlohmann::json;
 
-struct Row {
-  std::string name;
-  std::optional<json> value;  // nullopt: "required"
-  int line = 0;
-};
+using Row = SpecsDocRow;
 
-// Section title ("Top level", "`evaluation`", "World") -> its table's rows.
+// Section title ("Top level", "`evaluation`", "World") -> its table's rows; a row whose
+// format is wrong fails the test.
 std::map<std::string, std::vector<Row>> readTables(const std::string& path) {
   std::ifstream in(path);
   EXPECT_TRUE(in) << path;
-  std::map<std::string, std::vector<Row>> tables;
-  std::string section;
-  int n = 0;
-  for (std::string line; std::getline(in, line);) {
-    ++n;
-    if (line.rfind("## ", 0) == 0) {
-      section = line.substr(3);
-      continue;
-    }
-    if (line.rfind("| `", 0) != 0) continue;
-    // | `name` | `default` | meaning |
-    const std::size_t name_end = line.find("` |", 3);
-    if (name_end == std::string::npos) continue;
-    Row row{line.substr(3, name_end - 3), std::nullopt, n};
-    std::string rest = line.substr(name_end + 3);
-    const std::size_t start = rest.find_first_not_of(' ');
-    rest = rest.substr(start);
-    if (rest.rfind("required", 0) != 0) {
-      EXPECT_EQ(rest.front(), '`') << path << ":" << n << ": a default in backticks";
-      const std::size_t end = rest.find("` |");
-      EXPECT_NE(end, std::string::npos) << path << ":" << n;
-      row.value = json::parse(rest.substr(1, end - 1), nullptr, false);
-      EXPECT_FALSE(row.value->is_discarded()) << path << ":" << n << ": not JSON: " << rest.substr(1, end - 1);
-    }
-    tables[section].push_back(row);
-  }
+  std::ostringstream text;
+  text << in.rdbuf();
+  auto tables = readSpecsDoc(text.str());
+  for (const auto& [section, rows] : tables)
+    for (const Row& row : rows) EXPECT_EQ(row.problem, "") << path << ":" << row.line;
   return tables;
 }
 

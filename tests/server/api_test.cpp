@@ -139,6 +139,49 @@ TEST(Handler, HealthNamesTheBuild) {
   EXPECT_EQ(h["provenance"]["compiler"], jobs::thisBuild().compiler);
 }
 
+// GET /kinds: every parameter of every kind, and every world field, with help from
+// docs/specs.md and, where the readers know it, its type and range as they check it.
+TEST(Handler, KindsGiveEachFieldItsTypeRangeAndHelp) {
+  InProcess w;
+  const Response r = w.call("GET", "/kinds");
+  ASSERT_EQ(r.status, 200) << r.body;
+  const json j = json::parse(r.body);
+  ASSERT_EQ(j["kinds"].size(), 7u);
+  for (const json& kind : j["kinds"]) {
+    SCOPED_TRACE(kind["name"].get<std::string>());
+    for (auto it = kind["params"].begin(); it != kind["params"].end(); ++it) {
+      ASSERT_TRUE(kind["fields"].contains(it.key())) << it.key();
+      const json& f = kind["fields"][it.key()];
+      EXPECT_FALSE(f.value("help", "").empty()) << it.key();
+      EXPECT_EQ(f.value("help", "").find("]("), std::string::npos) << "a Markdown link left in: " << f["help"];
+      EXPECT_TRUE(f.contains("type")) << it.key() << ": " << f.dump();
+      // a value outside the range given is what the spec refuses, and the ends are taken
+      if (f.value("type", "") == "integer" && f.contains("maximum") && f["maximum"].get<double>() < 1e9) {
+        for (const long v : {f["minimum"].get<long>(), f["maximum"].get<long>() + 1}) {
+          json spec = {{"kind", kind["name"]}, {"params", {{it.key(), v}}}};
+          const Response dry = w.call("POST", "/experiments?dry_run=1", spec.dump());
+          const bool refused_here = dry.body.find("\"/params/" + it.key() + "\",\"problem\":\"must be an integer in") != std::string::npos;
+          EXPECT_EQ(refused_here, v > f["maximum"].get<long>()) << spec.dump() << " -> " << dry.body.substr(0, 300);
+        }
+      }
+    }
+  }
+  for (const json& kind : j["kinds"])
+    if (kind["name"] == "evaluation") {
+      EXPECT_EQ(kind["fields"]["trials"]["type"], "integer");
+      EXPECT_EQ(kind["fields"]["trials"]["minimum"], 1);
+      EXPECT_EQ(kind["fields"]["trials"]["maximum"], 1000000);
+      EXPECT_EQ(kind["fields"]["controller"]["type"], "controller");
+    }
+  // every world field, by its dotted path
+  ASSERT_TRUE(j["world_fields"].contains("passive.mu"));
+  EXPECT_EQ(j["world_fields"]["passive.mu"]["type"], "number");
+  EXPECT_FALSE(j["world_fields"]["passive.mu"].value("help", "").empty());
+  ASSERT_TRUE(j["world_fields"].contains("init_region.shape"));
+  EXPECT_EQ(j["world_fields"]["init_region.shape"]["type"], "string");
+  EXPECT_FALSE(j["world_fields"]["init_region.shape"]["enum"].empty());
+}
+
 std::vector<Request> readAll(const std::string& bytes, std::size_t piece, std::vector<int>* errors = nullptr) {
   RequestReader reader;
   std::vector<Request> out;

@@ -116,7 +116,9 @@ TEST(OpenApi, SchemasSayWhatTheyHold) {
   std::vector<std::string> bare;
   std::function<void(const json&, const std::string&)> walk = [&](const json& j, const std::string& at) {
     if (j.is_object()) {
-      if (j.value("type", "") == "object" && !j.contains("properties") && !j.contains("additionalProperties") && !j.contains("anyOf") &&
+      // (a property may be named "type" itself: its value is then a schema, not a type name)
+      const bool object = j.contains("type") && j["type"].is_string() && j["type"] == "object";
+      if (object && !j.contains("properties") && !j.contains("additionalProperties") && !j.contains("anyOf") &&
           !j.contains("oneOf") && !j.contains("allOf"))
         bare.push_back(at);
       for (auto& [k, v] : j.items()) walk(v, at + "/" + k);

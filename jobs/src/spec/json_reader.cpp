@@ -147,7 +147,19 @@ void ObjectReader::problem(const std::string& pointer, std::string what) {
   problems_.push_back({pointer, std::move(what)});
 }
 
+namespace {
+thread_local FieldShapes* shapes_here = nullptr;
+}  // namespace
+
+FieldShapes::FieldShapes() : outer_(shapes_here) { shapes_here = this; }
+FieldShapes::~FieldShapes() { shapes_here = outer_; }
+
+void FieldShapes::note(const std::string& pointer, nlohmann::ordered_json shape) {
+  if (shapes_here && !shapes_here->shapes_.contains(pointer)) shapes_here->shapes_[pointer] = std::move(shape);
+}
+
 bool ObjectReader::number(const char* key, double& out) {
+  FieldShapes::note(pointerOf(key), {{"type", "number"}});
   const json* v = field(key);
   if (!v) return false;
   if (!v->is_number()) {
@@ -159,6 +171,7 @@ bool ObjectReader::number(const char* key, double& out) {
 }
 
 bool ObjectReader::integer(const char* key, int& out, long lo, long hi) {
+  FieldShapes::note(pointerOf(key), {{"type", "integer"}, {"minimum", lo}, {"maximum", hi}});
   const json* v = field(key);
   if (!v) return false;
   double d = 0;
@@ -181,6 +194,7 @@ bool ObjectReader::integer(const char* key, int& out, long lo, long hi) {
 }
 
 bool ObjectReader::uint64(const char* key, std::uint64_t& out) {
+  FieldShapes::note(pointerOf(key), {{"type", "integer"}, {"minimum", 0}, {"maximum", 18446744073709551615ULL}});
   const json* v = field(key);
   if (!v) return false;
   if (v->is_number_unsigned() || (v->is_number_integer() && v->get<long long>() >= 0)) {
@@ -195,6 +209,7 @@ bool ObjectReader::uint64(const char* key, std::uint64_t& out) {
 }
 
 bool ObjectReader::boolean(const char* key, bool& out) {
+  FieldShapes::note(pointerOf(key), {{"type", "boolean"}});
   const json* v = field(key);
   if (!v) return false;
   if (!v->is_boolean()) {
@@ -206,6 +221,7 @@ bool ObjectReader::boolean(const char* key, bool& out) {
 }
 
 bool ObjectReader::string(const char* key, std::string& out) {
+  FieldShapes::note(pointerOf(key), {{"type", "string"}});
   const json* v = field(key);
   if (!v) return false;
   if (!v->is_string()) {

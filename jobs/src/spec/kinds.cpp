@@ -125,6 +125,9 @@ struct NoiseCondition {
 };
 
 std::vector<NoiseCondition> noiseConditions(CellKind& k) {
+  const nlohmann::ordered_json mode = {{"enum", {"fp", "fn", "none"}}};
+  const nlohmann::ordered_json condition = {{"type", "object"}, {"properties", {{"goal", mode}, {"element", mode}}}};
+  FieldShapes::note("/params/conditions", {{"type", "array"}, {"minItems", 1}, {"items", condition}});
   const json* cj = k.r.field("conditions");
   if (!cj) return {{"fp", "fp"}, {"fp", "fn"}, {"fn", "fp"}, {"fn", "fn"}};
   std::vector<NoiseCondition> conditions;
@@ -195,6 +198,8 @@ json expandEvaluation(CellKind& k) {
 using Grid = std::vector<std::pair<std::string, std::vector<json>>>;
 
 Grid sweepGrid(CellKind& k) {
+  FieldShapes::note("/params/parameters", {{"type", "object"}, {"minProperties", 1},
+                                           {"additionalProperties", {{"type", "array"}, {"minItems", 1}}}});
   const json* pj = k.r.field("parameters");
   if (!pj) return {{"init_region.side", {100.0, 200.0, 300.0}}, {"sensor_half_angle", {0.0, 1.0, 2.5, 5.0}}};
   Grid grid;

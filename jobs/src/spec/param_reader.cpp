@@ -9,7 +9,14 @@ namespace herdlab::jobs {
 
 using nlohmann::json;
 
+namespace {
+using ordered = nlohmann::ordered_json;
+ordered listOf(ordered items) { return {{"type", "array"}, {"minItems", 1}, {"items", std::move(items)}}; }
+const ordered kController = {{"type", "controller"}};
+}  // namespace
+
 std::vector<ControllerRef> ParamReader::controllers(const char* key, const std::vector<std::string>& defaults) {
+  FieldShapes::note(r.pointerOf(key), listOf(kController));
   std::vector<ControllerRef> out;
   const json* v = r.field(key);
   if (!v) {
@@ -30,6 +37,7 @@ std::vector<ControllerRef> ParamReader::controllers(const char* key, const std::
 }
 
 ControllerRef ParamReader::controller(const char* key, const std::string& fallback) {
+  FieldShapes::note(r.pointerOf(key), kController);
   const json* v = r.field(key);
   if (!v) return {fallback, *findPreset(fallback)};
   Problems ps;
@@ -39,6 +47,7 @@ ControllerRef ParamReader::controller(const char* key, const std::string& fallba
 }
 
 std::vector<std::string> ParamReader::scenarios(const char* key, const std::vector<std::string>& defaults) {
+  FieldShapes::note(r.pointerOf(key), listOf({{"type", "string"}, {"enum", {"active", "passive", "combined"}}}));
   const json* v = r.field(key);
   if (!v) return defaults;
   std::vector<std::string> out;
@@ -58,6 +67,7 @@ std::vector<std::string> ParamReader::scenarios(const char* key, const std::vect
 }
 
 std::vector<int> ParamReader::ints(const char* key, const std::vector<int>& defaults, int lo, int hi) {
+  FieldShapes::note(r.pointerOf(key), listOf({{"type", "integer"}, {"minimum", lo}, {"maximum", hi}}));
   const json* v = r.field(key);
   if (!v) return defaults;
   std::vector<int> out;
@@ -80,12 +90,14 @@ std::vector<int> ParamReader::ints(const char* key, const std::vector<int>& defa
 }
 
 std::vector<double> ParamReader::numbers(const char* key, const std::vector<double>& defaults, double lo, double hi) {
+  FieldShapes::note(r.pointerOf(key), listOf({{"type", "number"}, {"minimum", lo}, {"maximum", hi}}));
   const json* v = r.field(key);
   if (!v) return defaults;
   return numberList(*v, r.pointerOf(key), lo, hi);
 }
 
 std::vector<double> ParamReader::numberList(const json& v, const std::string& pointer, double lo, double hi) {
+  FieldShapes::note(pointer, listOf({{"type", "number"}, {"minimum", lo}, {"maximum", hi}}));
   std::vector<double> out;
   if (!v.is_array() || v.empty()) {
     r.problem(pointer, "must be a non-empty array of numbers");
@@ -103,6 +115,7 @@ std::vector<double> ParamReader::numberList(const json& v, const std::string& po
 }
 
 std::vector<json> ParamReader::choiceList(const json& v, const std::string& pointer, const std::vector<std::string>& choices) {
+  FieldShapes::note(pointer, listOf({{"type", "string"}, {"enum", choices}}));
   std::vector<json> out;
   std::string allowed;
   for (const auto& c : choices) allowed += (allowed.empty() ? "\"" : ", \"") + c + "\"";

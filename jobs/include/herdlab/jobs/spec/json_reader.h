@@ -32,6 +32,27 @@ std::string textProblem(const std::string& text, std::size_t max_chars, bool mul
 inline constexpr std::size_t kMaxJsonDepth = 100;
 nlohmann::json parseJsonDocument(const std::string& text);
 
+// What the readers learn of each field's type and range as they read a spec, for GET
+// /kinds: while a FieldShapes is alive on a thread, every read on that thread records the
+// field it reads (present or not) at its JSON pointer, as a JSON Schema fragment:
+// {"type": "integer", "minimum": 1, "maximum": 100000}, {"type": "array", "items": ...}.
+class FieldShapes {
+ public:
+  FieldShapes();
+  ~FieldShapes();
+  FieldShapes(const FieldShapes&) = delete;
+  FieldShapes& operator=(const FieldShapes&) = delete;
+  // pointer -> shape, in the order first read
+  const nlohmann::ordered_json& shapes() const { return shapes_; }
+  // Records `shape` for `pointer` if a FieldShapes is alive on this thread (the first
+  // shape recorded for a pointer stays).
+  static void note(const std::string& pointer, nlohmann::ordered_json shape);
+
+ private:
+  nlohmann::ordered_json shapes_ = nlohmann::ordered_json::object();
+  FieldShapes* outer_ = nullptr;
+};
+
 class ObjectReader {
  public:
   // `j` must be an object; if not, one problem is recorded and every read is a no-op.
