@@ -1,8 +1,8 @@
-// The dashboard's duration format (web/js/api.js), without a browser.
+// The dashboard's duration format (web/js/api.js) and the form's own checks (forms.js), without a browser.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { fmtAbout, fmtCorrection, fmtDuration, fmtWorkers } from '../../web/js/api.js';
-import { KINDS, fieldProblem } from '../../web/js/forms.js';
+import { KINDS, SEED, fieldProblem } from '../../web/js/forms.js';
 
 test('durations read as seconds, minutes or hours, and a few milliseconds as under 0.1 s', () => {
   assert.equal(fmtDuration(0.012), 'under 0.1 s');  // not "0.0 s" beside a percentage
@@ -23,8 +23,20 @@ test('durations read as seconds, minutes or hours, and a few milliseconds as und
 
 test('the form says what the browser can tell of a field before the server is asked', () => {
   const field = (key) => KINDS.ratio.find((f) => f.key === key);
-  assert.equal(fieldProblem(field('trials'), '2.5'), '');  // a number: the server says it must be whole
+  assert.equal(fieldProblem(field('trials'), '2.5'), '"2.5" is not a whole number');
   assert.equal(fieldProblem(field('trials'), 'ten'), '"ten" is not a number');
+  // empty is not the server's default: it says so
+  assert.equal(fieldProblem(field('trials'), ' '), 'is empty: give a whole number');
+  assert.equal(fieldProblem(field('duration'), ''), 'is empty: give a number');
+  assert.equal(fieldProblem(field('trials'), '12'), '');
+  for (const text of ['2.5', '.5', '1e3', '-0.25']) assert.equal(fieldProblem(field('duration'), text), '', text);
+  for (const text of ['1e', '0x10', 'Infinity', '1,5']) assert.equal(fieldProblem(field('duration'), text), `"${text}" is not a number`, text);
+  assert.match(fieldProblem(field('active_counts'), '0, 1.5'), /^"1.5" is not a whole number; give whole numbers/);
+  // a seed: 0 … 2^64 − 1, as digits
+  assert.equal(fieldProblem(SEED, '18446744073709551615'), '');
+  assert.match(fieldProblem(SEED, '18446744073709551616'), /is not a seed: give a whole number from 0 to 18446744073709551615/);
+  assert.match(fieldProblem(SEED, ''), /^is empty: give a whole number/);
+  assert.match(fieldProblem(SEED, '-1'), /^"-1" is not a seed/);
   assert.match(fieldProblem(field('active_counts'), '0, 5, x'), /^"x" is not a number/);
   assert.equal(fieldProblem(field('active_counts'), '0, 5, 10'), '');
   assert.match(fieldProblem(field('world'), '{"active": '), /^is not valid JSON/);

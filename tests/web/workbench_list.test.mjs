@@ -215,3 +215,52 @@ test('with eight experiments running the list holds one event stream, and openin
   await page.done();
   for (const id of ids) await post(`/experiments/${id}/cancel`, {});
 });
+
+test('a number field with text or nothing in it is an error beside it, and no estimate or submission is asked for with it', async () => {
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open('/#/new?kind=ratio&quick=1', viewport);
+    await page.waitForSelector('#f-trials');
+    await page.fill('#f-controllers', 'A');
+    await page.fill('#f-active_counts', '0, 5');
+    await page.waitForFunction(() => document.querySelector('#estimate')?.textContent.startsWith('20 trials'));
+    const asked = [];  // every request that carries the form from here on
+    page.on('request', (r) => { if (r.method() === 'POST') asked.push([r.url().slice(base.length), r.postData()]); });
+    const { total } = (await api('/experiments?limit=1')).json;
+    const valid = { trials: '12', duration: '30', seed: '7' };
+    for (const [key, text, why] of [['trials', 'ten', '"ten" is not a number'], ['trials', '', 'is empty: give a whole number'],
+                                    ['trials', '1.5', '"1.5" is not a whole number'], ['duration', 'ten', '"ten" is not a number'],
+                                    ['duration', '', 'is empty: give a number'], ['seed', 'ten', '"ten" is not a seed']]) {
+      const input = `#f-${key}`;
+      await page.fill(input, '');
+      if (text) await page.locator(input).pressSequentially(text);  // key by key, as typed
+      await page.waitForFunction(([k, w]) => document.querySelector(`#p-${k}`)?.textContent.includes(w), [key, why]);
+      assert.equal(await page.inputValue(input), text, 'the browser keeps what was typed');
+      assert.equal(await page.getAttribute(input, 'aria-invalid'), 'true');
+      assert.ok(await page.$eval(input, (i) => i.getAttribute('aria-describedby').split(' ').some((id) => document.getElementById(id)?.textContent.trim() === document.querySelector(`#p-${i.name}`).textContent.trim())),
+        'aria-describedby names the message');
+      assert.equal(await page.textContent('#estimate'), 'invalid: see the messages');
+      // the message is beside its field, under it and in view
+      const [field, message] = await Promise.all([input, `#p-${key}`].map((s) => page.$eval(s, (e) => e.getBoundingClientRect().toJSON())));
+      assert.ok(message.top >= field.bottom && message.top - field.bottom < 80 && message.left >= 0 && message.right <= viewport.width,
+        `${key}: the message at ${JSON.stringify(message)}, the field at ${JSON.stringify(field)}`);
+      // submit is refused: the focus goes to the field, the page stays
+      await page.click('#f-submit');
+      await page.waitForFunction((k) => document.activeElement?.id === `f-${k}`, key);
+      assert.match(page.url(), /#\/new/);
+      // a valid value clears the error
+      await page.fill(input, valid[key]);
+      await page.waitForFunction((k) => !document.querySelector(`#f-${k}`).hasAttribute('aria-invalid') && document.querySelector(`#p-${k}`).textContent === ''
+        && /^\d[\d,]* trials/.test(document.querySelector('#estimate').textContent), key);
+    }
+    assert.match(await page.textContent('#estimate'), /^24 trials/);  // 12 per cell, not the published 100
+    // only estimates were asked for, each of a form whose numbers are numbers
+    assert.ok(asked.length > 0);
+    for (const [url, body] of asked) {
+      assert.equal(url, '/experiments?dry_run=true', body);
+      const spec = JSON.parse(body);
+      assert.ok(Number.isInteger(spec.params.trials) && typeof spec.params.duration === 'number' && Number.isInteger(spec.seed), body);
+    }
+    assert.equal((await api('/experiments?limit=1')).json.total, total);
+    await page.done();
+  }
+});

@@ -66,18 +66,37 @@ for (const fields of Object.values(KINDS)) fields.push(world);
 
 const split = (s) => String(s).split(',').map((x) => x.trim()).filter((x) => x !== '');
 
-// What is wrong with a field's text that the browser can tell: a number or list element
-// that is not a number, or world overrides that are not JSON; '' if nothing.
+// The seed: 64 bits, so text of digits (a JS number is exact only up to 2^53).
+export const SEED = { key: 'seed', label: 'Seed', type: 'seed', help: 'the experiment seed, 0 … 18446744073709551615; every trial seed derives from it' };
+const MAX_SEED = 2n ** 64n - 1n;
+
+// a number as typed: digits with an optional sign, point and exponent (not "0x10", "1e",
+// "Infinity" or "", which Number() would take or make 0); a whole one has digits only
+const NUMBER = /^[-+]?(\d+\.?\d*|\.\d+)(e[-+]?\d+)?$/i;
+const WHOLE = /^[-+]?\d+$/;
+// what is wrong with one number's text, or ''
+function numberProblem(x, whole) {
+  if (!NUMBER.test(x)) return `"${x}" is not a number`;
+  return whole && !WHOLE.test(x) ? `"${x}" is not a whole number` : '';
+}
+
+// What is wrong with a field's text that the browser can tell: a number field empty, or
+// with text that is not a number (or not a whole one where it must be), a list element of
+// that kind, a seed that is not 0 … 2^64 − 1, or world overrides that are not JSON; '' if
+// nothing. A number field is never left to the server's default: it says so instead.
 export function fieldProblem(f, text) {
-  const notNumber = (x) => x.trim() !== '' && !Number.isFinite(Number(x));
+  const t = text.trim();
   switch (f.type) {
-    case 'int': case 'number': return notNumber(text) ? `"${text.trim()}" is not a number` : '';
+    case 'int': case 'number':
+      return t === '' ? `is empty: give a${f.type === 'int' ? ' whole' : ''} number` : numberProblem(t, f.type === 'int');
     case 'ints': case 'numbers': {
-      const bad = split(text).filter(notNumber);
-      return bad.length ? `${bad.map((x) => `"${x}"`).join(', ')} ${bad.length === 1 ? 'is' : 'are'} not a number; give numbers separated by commas` : '';
+      const bad = split(text).map((x) => numberProblem(x, f.type === 'ints')).filter(Boolean);
+      return bad.length ? `${bad.join(', ')}; give ${f.type === 'ints' ? 'whole ' : ''}numbers separated by commas` : '';
     }
+    case 'seed':
+      return /^\d+$/.test(t) && BigInt(t) <= MAX_SEED ? '' : `${t === '' ? 'is empty' : `"${t}" is not a seed`}: give a whole number from 0 to ${MAX_SEED}`;
     case 'json':
-      if (text.trim() === '') return '';
+      if (t === '') return '';
       try { JSON.parse(text); return ''; } catch (e) { return `is not valid JSON (${e.message}); e.g. {"active": {"speed": 1}}`; }
     default: return '';
   }

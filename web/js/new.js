@@ -1,7 +1,7 @@
 // #/new?kind=noise&quick=1, #/new?preset=noise:quick, #/new?clone=3: the new-experiment
 // form (its fields per kind: forms.js), with the cost estimate as it changes.
 import { el, fmtAbout, fmtCorrection, fmtDuration, fmtWorkers, getJson, postJson } from './api.js';
-import { KINDS, fieldProblem, fieldValue } from './forms.js';
+import { KINDS, SEED, fieldProblem, fieldValue } from './forms.js';
 import { go, onLeave, params, viewSetter } from './view.js';
 
 // what was typed, per kind and field, kept across the kind and quick switches
@@ -78,10 +78,12 @@ export async function newView() {
 
   const form = el('form', { novalidate: true, onsubmit: submit },
     el('div', { class: 'toolbar' }, el('label', {}, 'Kind', kindSelect), el('label', { class: 'check' }, quickBox, 'Quick first look'), el('label', {}, 'Published analysis', presetSelect)), presetAbout,
-    field('name', 'Name', name), field('seed', 'Seed', seed, 'the experiment seed, 0 … 18446744073709551615; every trial seed derives from it'));
+    field('name', 'Name', name), field(SEED.key, SEED.label, seed, SEED.help));
   for (const f of fields) {
     const attrs = { id: `f-${f.key}`, name: f.key, value: start(f) };
-    if (f.type === 'int' || f.type === 'number') Object.assign(attrs, { type: 'number', step: f.type === 'int' ? 1 : 'any', inputmode: f.type === 'int' ? 'numeric' : 'decimal' });
+    // a number is text the form checks itself (fieldProblem): an input of type=number
+    // would keep "e" of "ten" and give '' for it, which the server took for its default
+    if (f.type === 'int' || f.type === 'number') Object.assign(attrs, { inputmode: f.type === 'int' ? 'numeric' : 'decimal', autocomplete: 'off' });
     const input = f.type === 'json' ? el('textarea', { ...attrs, rows: 2 }, start(f)) : el('input', attrs);
     form.append(field(f.key, f.label, input, f.help));
   }
@@ -96,9 +98,7 @@ export async function newView() {
       if (f.key === 'world') out.world = v;
       else out.params[f.key] = v;
     }
-    if (/^\d+$/.test(out.seed)) return out;  // sent as a bare number (api.js toJson)
-    out.seed = out.seed === '' ? undefined : out.seed;  // the server says what is wrong
-    return out;
+    return out;  // the seed's digits are sent as a bare number (api.js toJson)
   }
   function showProblems(err) {
     Object.values(problems).forEach((d) => { d.textContent = ''; });
@@ -116,13 +116,15 @@ export async function newView() {
     if (err && !details.length) general.textContent = err.message;
   }
   let timer = null, last = null, confirmed = false;
-  // what the browser can tell before asking the server: text that is not a number, or a
-  // world override that is not JSON (the server could only say "got a string")
+  // what the browser can tell before asking the server: a number field empty or with text
+  // that is not a number (never sent: the server would take its default for it), a seed out
+  // of 64 bits, or a world override that is not JSON (the server could only say "got a
+  // string"); while there is one, neither an estimate nor a submission is asked for
   function localProblems() {
     const details = [];
-    for (const f of fields) {
+    for (const f of [SEED, ...fields]) {
       const why = fieldProblem(f, inputs[f.key].value);
-      if (why) details.push({ pointer: f.key === 'world' ? '/world' : `/params/${f.key}`, problem: why });
+      if (why) details.push({ pointer: f.key === 'world' || f === SEED ? `/${f.key}` : `/params/${f.key}`, problem: why });
     }
     return details.length ? { body: { error: { details } } } : null;
   }
