@@ -264,3 +264,67 @@ test('a number field with text or nothing in it is an error beside it, and no es
     await page.done();
   }
 });
+
+// the contrast of two CSS colours "rgb(r, g, b)" (WCAG 2)
+function contrast(a, b) {
+  const lum = (c) => {
+    const [r, g, bl] = c.match(/[\d.]+/g).slice(0, 3).map((v) => { const x = Number(v) / 255; return x <= 0.03928 ? x / 12.92 : ((x + 0.055) / 1.055) ** 2.4; });
+    return 0.2126 * r + 0.7152 * g + 0.0722 * bl;
+  };
+  const [hi, lo] = [lum(a), lum(b)].sort((x, y) => y - x);
+  return (hi + 0.05) / (lo + 0.05);
+}
+
+test('a sort or a page change leaves the focus on the control pressed; a skip link is the first Tab stop; the focus ring is seen', async () => {
+  const { total } = (await api('/experiments?limit=1')).json;
+  assert.ok(total > 20 && total <= 40, `${total} experiments: two pages`);
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open('/#/experiments', viewport);
+    await page.waitForSelector('table.experiments');
+    await page.keyboard.press('Tab');
+    assert.equal(await page.evaluate(() => document.activeElement.textContent), 'Skip to content');
+    const skip = await page.$eval('#skip', (a) => a.getBoundingClientRect().toJSON());
+    assert.ok(skip.top >= 0 && skip.left >= 0 && skip.width > 0 && skip.bottom <= viewport.height, `the skip link at ${JSON.stringify(skip)} once focused`);
+    await page.keyboard.press('Enter');
+    assert.equal(await page.evaluate(() => document.activeElement.id), 'view');
+    assert.match(page.url(), /#\/experiments$/);
+    await page.keyboard.press('Tab');
+    assert.ok(await page.evaluate(() => document.getElementById('view').contains(document.activeElement)), 'Tab goes on in the view');
+    const focused = () => page.evaluate(() => { const a = document.activeElement; return [a.tagName, a.id, a.closest('th')?.dataset.sort ?? '', a.textContent].join('|'); });
+    const ring = async () => {
+      const [style, width, colour] = await page.evaluate(() => { const s = getComputedStyle(document.activeElement); return [s.outlineStyle, parseFloat(s.outlineWidth), s.outlineColor]; });
+      assert.equal(style, 'solid');
+      assert.ok(width >= 2, `a ring of ${width} px`);
+      assert.ok(contrast(colour, 'rgb(255, 255, 255)') >= 3, `${colour} on white`);
+    };
+    // a sort, by the mouse and then by the keyboard: the header's button keeps the focus
+    await page.click('th[data-sort=name] button');
+    await page.waitForFunction(() => document.querySelector('th[data-sort=name]')?.getAttribute('aria-sort') === 'ascending');
+    assert.equal(await focused(), 'BUTTON||name|Name ▲');
+    await ring();
+    await page.keyboard.press('Enter');
+    await page.waitForFunction(() => document.querySelector('th[data-sort=name]')?.getAttribute('aria-sort') === 'descending');
+    assert.equal(await focused(), 'BUTTON||name|Name ▼');
+    // a page: on to the last one, where "next" is aria-disabled but keeps the focus, and back
+    await page.click('#page-next');
+    await page.waitForFunction(() => /offset=20/.test(location.hash) && !document.querySelector('#page-previous')?.hasAttribute('aria-disabled'));
+    assert.equal(await focused(), 'BUTTON|page-next||next →');
+    assert.equal(await page.getAttribute('#page-next', 'aria-disabled'), 'true');
+    await ring();
+    await page.keyboard.press('Enter');  // the last page: nothing to go to
+    assert.match(page.url(), /offset=20/);
+    assert.equal(await focused(), 'BUTTON|page-next||next →');
+    await page.keyboard.press('Shift+Tab');
+    assert.equal(await focused(), 'BUTTON|page-previous||← previous');
+    await page.keyboard.press('Enter');
+    await page.waitForFunction(() => /offset=0/.test(location.hash) && document.querySelector('#page-previous')?.getAttribute('aria-disabled') === 'true');
+    assert.equal(await focused(), 'BUTTON|page-previous||← previous');
+    // a filter too
+    await page.focus('select[name=status]');
+    await page.$eval('select[name=status]', (s) => { s.dataset.old = '1'; });
+    await page.selectOption('select[name=status]', 'cancelled');
+    await page.waitForFunction(() => /status=cancelled/.test(location.hash) && document.querySelector('select[name=status]:not([data-old])')?.value === 'cancelled');
+    assert.equal(await page.evaluate(() => `${document.activeElement.tagName} ${document.activeElement.name}`), 'SELECT status');
+    await page.done();
+  }
+});

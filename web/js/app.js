@@ -9,7 +9,7 @@ import { experimentView } from './experiment.js';
 import { experimentsView } from './list.js';
 import { newView } from './new.js';
 import { replayView } from './replay_view.js';
-import { newNavigation, viewSetter } from './view.js';
+import { newNavigation, viewRoot, viewSetter } from './view.js';
 
 const ROUTES = { experiments: experimentsView, experiment: experimentView, new: newView, replay: replayView, compare: compareView };
 
@@ -30,5 +30,7 @@ async function route() {
     setView(el('h1', {}, 'Something went wrong'), el('p', { class: 'problem' }, err.message));
   }
 }
+// the skip link moves the focus to the view (its href would be a route: #view)
+document.getElementById('skip').addEventListener('click', (e) => { e.preventDefault(); viewRoot.focus(); });
 window.addEventListener('hashchange', route);
 route();

@@ -3,7 +3,7 @@
 // stream (GET /events?ids=).
 import { STATUSES, del, el, fmt, fmtDuration, getJson, isFinal, isLive, postJson, reportProblem, runSeconds } from './api.js';
 import { KINDS } from './forms.js';
-import { go, onLeave, params, viewSetter } from './view.js';
+import { go, hashOf, onLeave, params, viewRoot, viewSetter } from './view.js';
 
 const PAGE = 20;
 // sortable columns: [query field, label]; names read A to Z first, numbers largest first
@@ -12,9 +12,21 @@ const COLUMNS = [['name', 'Name'], ['kind', 'Kind'], [null, 'Key parameters'], [
   ['median_completion_time', 'Median completion'], ['best_fitness', 'Best F']];
 const ASCENDING_FIRST = new Set(['name', 'kind', 'status']);
 
+// The control that redraws the list (a sort header, a page button, a filter) has the focus
+// again in the list drawn anew, where it would otherwise fall to <body>: the selector of
+// it, for the next drawing.
+let refocus = null;
+function redraw(selector, p) {
+  if (hashOf('experiments', p) === location.hash) return;
+  refocus = selector;
+  go('experiments', p);
+}
+
 export async function experimentsView(route) {
   const setView = viewSetter('Experiments');
   const p = params();
+  const focusBack = refocus;
+  refocus = null;
   const offset = Number(p.offset || 0);
   const sort = p.sort || 'created';
   const order = p.order || (ASCENDING_FIRST.has(sort) ? 'asc' : 'desc');
@@ -22,14 +34,14 @@ export async function experimentsView(route) {
   for (const k of ['kind', 'status', 'name']) if (p[k]) q.set(k, p[k]);
   const data = await getJson(`/experiments?${q}`);
   const select = (name, options) => el('label', {}, name,
-    el('select', { name, onchange: (e) => go('experiments', { ...p, [name]: e.target.value, offset: 0 }) },
+    el('select', { name, onchange: (e) => redraw(`select[name=${name}]`, { ...p, [name]: e.target.value, offset: 0 }) },
       el('option', { value: '' }, 'all'), options.map((o) => el('option', { value: o, selected: p[name] === o }, o))));
   const toolbar = el('div', { class: 'toolbar' },
     select('kind', Object.keys(KINDS)), select('status', STATUSES),
     el('label', {}, 'name', el('input', { name: 'name', value: p.name || '', onchange: (e) => go('experiments', { ...p, name: e.target.value, offset: 0 }) })));
 
   const th = ([key, label]) => (key == null ? el('th', { scope: 'col' }, label) : el('th', { scope: 'col', 'aria-sort': key === sort ? (order === 'asc' ? 'ascending' : 'descending') : 'none', 'data-sort': key },
-    el('button', { type: 'button', onclick: () => go('experiments', { ...p, sort: key, offset: 0,
+    el('button', { type: 'button', onclick: () => redraw(`th[data-sort=${key}] button`, { ...p, sort: key, offset: 0,
       order: key === sort ? (order === 'asc' ? 'desc' : 'asc') : (ASCENDING_FIRST.has(key) ? 'asc' : 'desc') }) },
     label, key === sort ? (order === 'asc' ? ' ▲' : ' ▼') : '')));
   const body = el('tbody');
@@ -117,11 +129,16 @@ export async function experimentsView(route) {
   const csvQuery = new URLSearchParams({ sort, order });
   for (const k of ['kind', 'status', 'name']) if (p[k]) csvQuery.set(k, p[k]);
   const csv = el('a', { id: 'list-csv', href: `/experiments.csv?${csvQuery}`, download: 'experiments.csv' }, 'the list as CSV');
+  // a page button at the end of the list is aria-disabled, not disabled: it keeps the focus
+  // it had when it was pressed to get there
+  const pageButton = (id, label, enabled, to) => el('button', { type: 'button', id, 'aria-disabled': !enabled && 'true',
+    onclick: () => { if (enabled) redraw(`#${id}`, { ...p, offset: to }); } }, label);
   const pager = el('div', { class: 'toolbar' }, compare, bulk, csv,
-    el('button', { type: 'button', disabled: offset === 0, onclick: () => go('experiments', { ...p, offset: Math.max(0, offset - PAGE) }) }, '← previous'),
+    pageButton('page-previous', '← previous', offset > 0, Math.max(0, offset - PAGE)),
     el('span', {}, `${data.total ? offset + 1 : 0}–${Math.min(offset + PAGE, data.total)} of ${data.total}`),
-    el('button', { type: 'button', disabled: offset + PAGE >= data.total, onclick: () => go('experiments', { ...p, offset: offset + PAGE }) }, 'next →'));
+    pageButton('page-next', 'next →', offset + PAGE < data.total, offset + PAGE));
   if (setView(el('h1', {}, 'Experiments'), toolbar, empty || el('div', { class: 'table-wrap' }, table), pager)) {
+    if (focusBack) viewRoot.querySelector(focusBack)?.focus();
     if (live.size) {
       const source = new EventSource(`/events?ids=${[...live.keys()].join(',')}`);
       const ended = new Set();
