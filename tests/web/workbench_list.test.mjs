@@ -328,3 +328,35 @@ test('a sort or a page change leaves the focus on the control pressed; a skip li
     await page.done();
   }
 });
+
+test('at 1400 px no column of the list is under its Actions column; a cancel from another client takes the Cancel button away', async () => {
+  const evolution = await submit({ kind: 'evolution', name: 'evolved for the list', params: { generations: 2, population: 4, trials: 1, duration: 5, runs: 1, post_evaluations: 1 } });
+  await toEnd(evolution);
+  const id = await submit({ kind: 'ratio', name: 'cancelled elsewhere', params: { controllers: ['A', 'P', 'A+P'], active_counts: [0, 5, 10], trials: 20000, duration: 1500 } });
+  await until(async () => (await api(`/experiments/${id}`)).json.status === 'running', 'running', 90000);
+  const page = await open('/#/experiments', DESKTOP);
+  const cancel = `tr[data-id="${id}"] td.actions button:text-is("Cancel")`;
+  await page.waitForSelector(cancel);
+  await page.waitForFunction((i) => document.querySelector(`tr[data-id="${i}"] .eta`)?.textContent !== '', id, { timeout: 30000 });
+  await page.screenshot({ path: join(shots, 'experiments-1400.png') });
+  const boxes = await page.evaluate(() => {
+    const box = (e) => e.getBoundingClientRect().toJSON();
+    const heads = [...document.querySelectorAll('table.experiments thead th')];
+    return { best: box(heads.find((h) => h.dataset.sort === 'best_fitness')), actions: box(heads.at(-1)),
+      rows: [...document.querySelectorAll('table.experiments tbody tr')].map((tr) => [box(tr.querySelector('td.best-f')), box(tr.querySelector('td.actions'))]) };
+  });
+  const overlap = (a, b) => a.left < b.right - 0.5 && b.left < a.right - 0.5 && a.top < b.bottom && b.top < a.bottom;
+  assert.ok(boxes.actions.right <= DESKTOP.width, `the Actions header ends at ${boxes.actions.right}`);
+  assert.ok(!overlap(boxes.best, boxes.actions), `the Best F header ${JSON.stringify(boxes.best)} under the Actions header ${JSON.stringify(boxes.actions)}`);
+  for (const [best, actions] of boxes.rows) assert.ok(!overlap(best, actions), `a Best F cell ${JSON.stringify(best)} under its actions ${JSON.stringify(actions)}`);
+  assert.equal(await page.textContent(`tr[data-id="${evolution}"] td.best-f`), (await api(`/experiments/${evolution}`)).json.best_fitness.toPrecision(4));
+  // cancelled elsewhere: the row hears it on the list's event stream (the view is not drawn anew)
+  await page.$eval(`tr[data-id="${id}"]`, (tr) => { tr.dataset.before = 'the cancel'; });
+  const r = await post(`/experiments/${id}/cancel`, {});
+  assert.equal(r.status, 202, r.text);
+  await page.waitForSelector(cancel, { state: 'detached', timeout: 90000 });
+  assert.equal(await page.getAttribute(`tr[data-id="${id}"]`, 'data-before'), 'the cancel');
+  assert.equal(await page.textContent(`tr[data-id="${id}"] td[data-label=Status]`), 'cancelled');
+  assert.ok(await page.$(`tr[data-id="${id}"] td.actions button:text-is("Delete")`));
+  await page.done();
+});

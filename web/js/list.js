@@ -76,11 +76,12 @@ export async function experimentsView(route) {
           if (d.status === 'running' && !e.started_at) { e.started_at = new Date().toISOString(); running.push([e, duration]); }
           row.dataset.status = d.status;
           pick.dataset.status = d.status;
-          if (isFinal(d.status)) {
+          if (!isLive(d.status)) {
             e.finished_at = e.finished_at || new Date().toISOString();
             eta.textContent = '';
-            // it has ended: what it offers now is Delete, as the list drawn anew would
-            if (cancel.isConnected) cancel.replaceWith(deleteButton());
+            // it has ended (here or in another client): what it offers now is Delete, as the
+            // list drawn anew would; nothing once it is deleted
+            if (cancel.isConnected) cancel.replaceWith(isFinal(d.status) ? deleteButton() : '');
           }
         },
       });
@@ -148,6 +149,8 @@ export async function experimentsView(route) {
       source.addEventListener('end', (m) => {
         const d = JSON.parse(m.data);
         if (d.id != null) ended.add(d.id);
+        // an end at the stream's start says how it ended ("deleted" with no status before it)
+        if (d.status) live.get(d.id)?.status(d);
         if (d.id == null || ended.size === live.size) source.close();  // (the server stops, or every one has ended)
       });
       onLeave(() => source.close());
