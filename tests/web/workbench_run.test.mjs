@@ -184,3 +184,178 @@ test('an evolution rated every generation draws its learning curve and says what
     await page.done();
   }
 });
+
+// the Wilson score 95 % interval of a mean success over n trials (as the server's compare)
+const wilson = (p, n, z = 1.959963984540054) => {
+  const d = 1 + z * z / n, c = (p + z * z / (2 * n)) / d, h = z / d * Math.sqrt(p * (1 - p) / n + z * z / (4 * n * n));
+  return [Math.max(0, c - h), Math.min(1, c + h)];
+};
+const near = (a, b, what) => assert.ok(Math.abs(a - b) < 1e-9, `${what}: ${a} against ${b}`);
+const speeds = [0, 0.5, 2, 0.125, 0.25, 1];  // in the order a user types them
+let speedRun;
+
+test('the run page puts its results first: a summary line at the top, the spec collapsed below', async () => {
+  speedRun = await submit({ kind: 'speed', name: 'speeds in any order', seed: 1, params: { controllers: ['A'], active_speeds: speeds, trials: 6, duration: 300 } });
+  await toEnd(speedRun);
+  const { cells } = (await api(`/experiments/${speedRun}/results`)).json;
+  const { trials } = (await api(`/experiments/${speedRun}/trials?limit=10000`)).json;
+  const n = cells.reduce((s, c) => s + c.trials, 0), mean = cells.reduce((s, c) => s + c.mean_success * c.trials, 0) / n;
+  const ci = wilson(mean, n), done = trials.filter((t) => t.completion_time != null).length;
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open(`/#/experiment?id=${speedRun}`, viewport);
+    await page.waitForSelector('#x-summary [data-part=median]');
+    const part = (p) => page.textContent(`#x-summary [data-part=${p}]`);
+    assert.equal(await part('success'), `success ${mean.toFixed(3)} [${ci[0].toFixed(3)}, ${ci[1].toFixed(3)}] (Wilson 95 %, n = ${n} trials, over all 6 cells)`);
+    assert.equal(await part('completed'), `completed ${done} of ${n} trials`);
+    assert.match(await part('median'), /^median completion (never|\d+\.\d s) (\[(never|[\d.]+), (never|[\d.]+ s)\]|\(too few trials for a 95 % interval\))$/);
+    assert.match(await page.textContent('#x-summary-note'), /Wilson score 95 %.*order statistics/);
+    // first on the page, above the status and the plots; the spec closed, below the cells
+    const top = (sel) => page.$eval(sel, (x) => x.getBoundingClientRect().top);
+    assert.ok(await top('#x-summary') < await top('#x-status'));
+    assert.ok(await top('#x-summary') < viewport.height / 3, 'the summary is at the top');
+    assert.ok(await top('.plots') < await top('details#x-spec'));
+    assert.ok(await top('table.cells') < await top('details#x-spec'));
+    assert.equal(await page.$eval('details#x-spec', (d) => d.open), false);
+    await page.screenshot({ path: join(shots, `run-summary${viewport === PHONE ? '-phone' : ''}.png`) });
+    await noSidewaysScroll(page, 'run page');
+    await page.done();
+  }
+  // an evolution: its best F so far and the controller it chose, with that one's post-evaluation
+  const [evo] = (await api('/experiments?kind=evolution&limit=1')).json.experiments;
+  const r = (await api(`/experiments/${evo.id}/results`)).json;
+  const best = Math.min(...r.runs.map((x) => x.best.fitness));
+  const page = await open(`/#/experiment?id=${evo.id}`, PHONE);
+  await page.waitForSelector('#x-summary [data-part=chosen]');
+  assert.equal(await page.textContent('#x-summary [data-part=best]'), `best F so far ${best.toPrecision(4)}`);
+  assert.match(await page.textContent('#x-summary [data-part=chosen]'), new RegExp(`^chosen controller ${r.final_controller.name}, run ${r.final_controller.run} \\(`));
+  const pe = r.runs.find((x) => x.run === r.final_controller.run).post_evaluation;
+  assert.match(await page.textContent('#x-summary [data-part=success]'), new RegExp(`^its success ${pe.mean_success.toFixed(3)} \\[${pe.success_ci95[0].toFixed(3)}, ${pe.success_ci95[1].toFixed(3)}\\]`));
+  await page.done();
+});
+
+test('every figure shows its uncertainty and n; a partial cell is drawn as partial', async () => {
+  const { cells } = (await api(`/experiments/${speedRun}/results`)).json;
+  const bySpeed = [...cells].sort((a, b) => a.vars.active_speed - b.vars.active_speed);
+  const gen = await submit({ kind: 'generalization', name: 'gen with n', params: { controllers: ['A'], scenarios: ['active'], shepherds: [2, 3], elements: [4], trials: 3, duration: 10 } });
+  const noise = await submit({ kind: 'noise', name: 'noise bands', params: { controllers: ['A'], scenarios: ['passive'], conditions: [{ goal: 'fp', element: 'none' }], levels: [0, 0.5, 1], trials: 3, duration: 5 } });
+  await toEnd(gen); await toEnd(noise);
+  const [cancelled] = (await api('/experiments?status=cancelled&kind=ratio&limit=1')).json.experiments;
+  const partial = (await api(`/experiments/${cancelled.id}/results`)).json.partial_cells;
+  assert.ok(partial.length >= 1);
+  for (const viewport of [DESKTOP, PHONE]) {
+    // success bars: Wilson 95 %, never past 1 nor below 0, speeds in numeric order
+    const page = await open(`/#/experiment?id=${speedRun}`, viewport);
+    await page.waitForSelector('[data-plot=success] .main-svg');
+    const bars = await page.$eval('[data-plot=success]', (d) => d.data.map((t) => ({ x: t.x, y: t.y, up: t.error_y.array, down: t.error_y.arrayminus })));
+    assert.deepEqual(bars[0].x, ['0', '0.125', '0.25', '0.5', '1', '2']);
+    bySpeed.forEach((c, i) => {
+      const [lo, hi] = wilson(c.mean_success, c.trials);
+      near(bars[0].y[i] + bars[0].up[i], hi, `upper end at ${c.vars.active_speed}`);
+      near(bars[0].y[i] - bars[0].down[i], lo, `lower end at ${c.vars.active_speed}`);
+      assert.ok(hi <= 1 && lo >= 0);
+    });
+    assert.deepEqual(await page.$eval('[data-plot=completion]', (d) => d.layout.xaxis.categoryarray), ['0', '0.125', '0.25', '0.5', '1', '2']);
+    await page.done();
+    // a heat map's hover gives n and the interval
+    const map = await open(`/#/experiment?id=${gen}`, viewport);
+    await map.waitForSelector('.plot .heatmaplayer');
+    const h = await map.$eval('.plot[data-plot]', (d) => ({ custom: d.data[0].customdata, hover: d.data[0].hovertemplate, z: d.data[0].z }));
+    assert.match(h.hover, /n = %\{customdata\[0\]\}/);
+    assert.deepEqual(h.custom.map((row) => row[0][0]), [3, 3]);
+    const gc = (await api(`/experiments/${gen}/results`)).json.cells.find((c) => c.vars.m === 2);
+    near(h.custom[0][0][2], wilson(gc.mean_success, 3)[1], 'upper end on hover');
+    await map.done();
+    // noise curves with a band each (a shape behind the curve: the traces stay the curves)
+    const curves = await open(`/#/experiment?id=${noise}`, viewport);
+    await curves.waitForSelector('[data-plot="A · passive"] .main-svg');
+    const n = await curves.$eval('[data-plot="A · passive"]', (d) => ({ traces: d.data.length, shapes: (d.layout.shapes || []).filter((s) => s.type === 'path' && /Z$/.test(s.path)).length }));
+    assert.deepEqual(n, { traces: 1, shapes: 1 });
+    await curves.done();
+    // the cancelled ratio: its partial cells drawn lighter and said to be partial
+    const part = await open(`/#/experiment?id=${cancelled.id}`, viewport);
+    await part.waitForSelector('[data-plot=success] .main-svg');
+    const drawn = await part.$eval('[data-plot=success]', (d) => d.data.flatMap((t) => t.text.map((text, i) => ({ text, opacity: t.marker.opacity[i] }))));
+    for (const c of partial) assert.ok(drawn.some((b) => b.text === `partial, ${c.trials} of ${c.of} trials` && b.opacity < 1), JSON.stringify(drawn));
+    assert.doesNotMatch(await part.textContent('main'), /no cell is complete yet/i);
+    if (viewport === DESKTOP) await part.screenshot({ path: join(shots, 'run-partial.png'), fullPage: true });
+    await part.done();
+  }
+});
+
+test('completion time as survival curves per cell: never-completed trials censored at the duration', async () => {
+  const { trials } = (await api(`/experiments/${speedRun}/trials?limit=10000`)).json;
+  const { cells } = (await api(`/experiments/${speedRun}/results`)).json;
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open(`/#/experiment?id=${speedRun}`, viewport);
+    await page.waitForSelector('#x-survival [data-figure=survival] .main-svg');
+    const curves = await page.$eval('[data-figure=survival]', (d) => d.data.map((t) => ({ name: t.name, x: t.x, y: t.y, shape: t.line.shape })));
+    assert.equal(curves.length, 6);
+    const inOrder = [...cells].sort((a, b) => a.vars.active_speed - b.vars.active_speed);
+    inOrder.forEach((c, i) => {
+      const mine = trials.filter((t) => t.cell === c.cell);
+      const done = mine.filter((t) => t.completion_time != null).map((t) => t.completion_time).sort((a, b) => a - b);
+      const curve = curves[i];
+      assert.equal(curve.name, `active_speed=${c.vars.active_speed} (n ${mine.length})`);
+      assert.equal(curve.shape, 'hv');
+      assert.deepEqual(curve.x, [0, ...done, 300], 'a step at each completion, the end at the duration');
+      assert.equal(curve.y[0], 1);
+      assert.equal(curve.y.at(-1), (mine.length - done.length) / mine.length, 'the never-completed are the share left at the end');
+    });
+    assert.ok(await page.$eval('[data-figure=survival]', (d) => d.layout.showlegend));
+    assert.match(await page.textContent('#x-survival-note'), /censored at the duration/);
+    if (viewport === DESKTOP) await page.screenshot({ path: join(shots, 'run-survival.png'), fullPage: true });
+    await noSidewaysScroll(page, 'survival');
+    await page.done();
+  }
+});
+
+test('an evaluation shows the distribution of its trials, not one bar', async () => {
+  const id = await submit({ kind: 'evaluation', name: 'one cell', seed: 4, params: { controller: 'A', trials: 12, duration: 300 } });
+  await toEnd(id);
+  const { trials } = (await api(`/experiments/${id}/trials`)).json;
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open(`/#/experiment?id=${id}`, viewport);
+    await page.waitForSelector('[data-plot=cells] .main-svg');
+    const d = await page.$eval('[data-plot=cells]', (x) => x.data.map((t) => ({ type: t.type, n: t.x.length, x: t.x })));
+    assert.deepEqual(d.map((t) => t.type), ['histogram', 'histogram']);
+    assert.deepEqual(d[0].x, trials.map((t) => t.success));
+    assert.equal(d[1].n, trials.filter((t) => t.completion_time != null).length);
+    assert.match(await page.$eval('[data-plot=cells]', (x) => x.layout.xaxis2.title.text), new RegExp(`never: ${trials.filter((t) => t.completion_time == null).length}$`));
+    if (viewport === PHONE) await page.screenshot({ path: join(shots, 'run-evaluation-phone.png'), fullPage: true });
+    await page.done();
+  }
+});
+
+test('the evolution plot reads at both sizes: a tick at every decade, a whole title, best so far and the rated mean', async () => {
+  const [evo] = (await api('/experiments?kind=evolution&limit=5')).json.experiments.filter((e) => e.name === 'evo curve');
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open(`/#/experiment?id=${evo.id}`, viewport);
+    await page.waitForSelector('[data-plot=fitness] .main-svg');
+    const lay = await page.$eval('[data-plot=fitness]', (d) => ({ range: d.layout.yaxis.range, dtick: d.layout.yaxis.dtick, names: d.data.map((t) => t.name) }));
+    assert.ok(lay.range.every(Number.isInteger) && lay.range[1] > lay.range[0], `whole decades: ${lay.range}`);
+    assert.equal(lay.dtick, 1);
+    const ticks = await page.$$eval('[data-plot=fitness] .yaxislayer-above .ytick', (t) => t.length);
+    assert.equal(ticks, lay.range[1] - lay.range[0] + 1, 'a tick at every decade');
+    assert.deepEqual(lay.names, ['run 0 best so far', 'run 0 mean', 'run 0 mean, fresh trials']);
+    // the title and its subtitle are whole: inside the figure
+    const fits = await page.$eval('[data-plot=fitness]', (d) => {
+      const box = d.getBoundingClientRect();
+      return [...d.querySelectorAll('.gtitle, .gtitle-subtitle')].map((t) => t.getBoundingClientRect()).every((r) => r.width > 0 && r.left >= box.left - 1 && r.right <= box.right + 1);
+    });
+    assert.ok(fits, 'a title is cut');
+    if (viewport === PHONE) await page.screenshot({ path: join(shots, 'run-evolution-phone.png'), fullPage: true });
+    await page.done();
+  }
+});
+
+test('clicking a cell brings its trials table into view', async () => {
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open(`/#/experiment?id=${speedRun}`, viewport);
+    await page.waitForSelector('table.cells tbody a');
+    await page.click('table.cells tbody tr:nth-child(3) a');
+    await page.waitForSelector('table.trials');
+    await page.waitForFunction(() => { const r = document.querySelector('#x-trials-title').getBoundingClientRect(); return r.top >= 0 && r.bottom <= innerHeight; }, null, { timeout: 5000 });
+    assert.match(await page.textContent('#x-trials-title'), /^Trials of cell 2$/);
+    await page.done();
+  }
+});

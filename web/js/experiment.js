@@ -1,10 +1,14 @@
-// #/experiment?id=N: the one page of an experiment. Its status with a progress bar and
-// ETA that move, timestamps, actions (cancel, resume, delete, clone into the form), the
-// resolved spec with the world's overrides as a diff from the defaults, the plots, the
-// cells (or an evolution's runs, the chosen one marked), and the trials of a cell, each
-// with a link to its exact replay (#/replay?experiment=N&cell=C&trial=I).
+// #/experiment?id=N: the one page of an experiment, its results first: a summary line
+// (success with its interval, trials completed, median completion with its interval; for
+// an evolution the best F so far and the chosen controller), its status with a progress
+// bar and ETA that move, timestamps, actions (cancel, resume, delete, clone into the
+// form), the plots, the survival curves of completion, the cells (or an evolution's runs,
+// the chosen one marked), the trials of a cell, each with a link to its exact replay
+// (#/replay?experiment=N&cell=C&trial=I), and the resolved spec, collapsed, with the
+// world's overrides as a diff from the defaults.
 import { del, el, fmt, fmtCorrection, fmtDuration, fmtWorkers, getJson, getTrials, isFinal, isLive, plotly, postJson, problemText } from './api.js';
-import { cellTable, controllerTable, draw } from './plots.js';
+import { allCells, cellTable, controllerTable, draw, drawCellSurvival, figure, inOrder } from './plots.js';
+import { medianInterval, wilson } from './stats.js';
 import { go, hashOf, onLeave, params, viewSetter } from './view.js';
 
 // {a: {b: 1}} -> {"a.b": 1}
@@ -38,7 +42,7 @@ async function specSection(e) {
       el('thead', {}, el('tr', {}, ['world parameter', 'default', 'this experiment'].map((h) => el('th', { scope: 'col' }, h)))),
       el('tbody', {}, changed.map((k) => el('tr', { 'data-path': k }, el('th', { scope: 'row' }, k), el('td', {}, show(defaults[k])), el('td', {}, show(mine[k]))))))
     : el('p', { class: 'help', id: 'world-same' }, 'The world is the default one (every parameter as today\'s defaults).');
-  return el('details', { class: 'spec', open: true }, el('summary', {}, 'Resolved spec'), el('div', { class: 'table-wrap' }, params),
+  return el('details', { class: 'spec', id: 'x-spec' }, el('summary', {}, 'Resolved spec'), el('div', { class: 'table-wrap' }, params),
     el('h3', {}, 'World: differences from the defaults'), el('div', { class: 'table-wrap' }, diff),
     el('p', {}, el('a', { href: `/experiments/${e.id}`, download: `experiment-${e.id}.json` }, 'the whole spec as JSON')));
 }
@@ -84,6 +88,60 @@ function runsTable(id, results) {
     })));
 }
 
+// The trials the figures are drawn from: every one up to TRIALS_DRAWN, beyond that an
+// even share of it from each cell (or run), so that every cell has its curve
+export const TRIALS_DRAWN = 20000;
+async function readTrials(id, stored, cells) {
+  if (stored <= TRIALS_DRAWN) return getTrials(id, { max: TRIALS_DRAWN });
+  const each = Math.max(1, Math.floor(TRIALS_DRAWN / Math.max(1, cells.length)));
+  const out = { trials: [], more: false };
+  for (const c of cells) {
+    const got = await getTrials(id, { cell: c.cell, max: each });
+    out.trials.push(...got.trials);
+    out.more ||= got.more;
+  }
+  return out;
+}
+
+// "412.0 s [380.2, never]": a median completion with its distribution-free 95 % interval
+function medianText(m) {
+  if (!m) return '—';
+  const t = (v) => (v == null ? 'never' : `${fmt(v, 1)} s`);
+  return `${t(m.median)} ${m.ci ? `[${t(m.ci[0]).replace(' s', '')}, ${t(m.ci[1])}]` : '(too few trials for a 95 % interval)'}`;
+}
+const part = (name, label, text) => el('span', { class: 'part', 'data-part': name }, el('span', { class: 'label' }, label), ' ', text);
+
+// The results in one line: success with its Wilson 95 % interval over the trials stored,
+// how many completed, the median completion with its interval; an evolution's best F so
+// far and the controller it chose, with that controller's post-evaluation.
+function summaryParts(e, now, results, trials, more) {
+  const sample = more ? ` of the ${trials.length.toLocaleString('en')} trials read` : '';
+  const median = (ts) => part('median', 'median completion', `${medianText(medianInterval(ts.map((t) => t.completion_time)))}${sample}`);
+  if (e.kind === 'evolution') {
+    const runs = results.runs || [];
+    const best = Math.min(...runs.map((r) => r.best?.fitness ?? Infinity), ...(results.generations || []).map((g) => g.best_so_far_fitness ?? g.best));
+    const parts = [part('best', 'best F so far', Number.isFinite(best) ? best.toPrecision(4) : '— (no generation yet)')];
+    const fc = results.final_controller;
+    const run = runs.find((r) => r.run === fc?.run);
+    if (!fc || !run) return [...parts, part('chosen', 'chosen controller', 'none yet (chosen when the runs end)')];
+    const pe = run.post_evaluation || {};
+    const ci = pe.success_ci95 || wilson(pe.mean_success, pe.trials);
+    return [...parts, part('chosen', 'chosen controller', `${fc.name || '—'}, run ${fc.run} (${chosenText(run.chosen)})`),
+      part('success', 'its success', `${fmt(pe.mean_success)} [${fmt(ci[0])}, ${fmt(ci[1])}] (Wilson 95 %, n = ${pe.trials} post-evaluation trials)`),
+      part('completed', 'completed', `${pe.completed} of ${pe.trials} trials`), median(trials.filter((t) => t.cell === fc.run))];
+  }
+  const cells = allCells(results);
+  const n = cells.reduce((s, c) => s + c.trials, 0);
+  if (!n) return [part('success', 'success', 'no trial is stored yet')];
+  const mean = cells.reduce((s, c) => s + c.mean_success * c.trials, 0) / n;
+  const ci = wilson(mean, n);
+  const over = cells.length > 1 ? `, over all ${cells.length} cells` : '';
+  const done = cells.reduce((s, c) => s + c.completed, 0);
+  return [part('success', 'success', `${mean.toFixed(3)} [${ci[0].toFixed(3)}, ${ci[1].toFixed(3)}] (Wilson 95 %, n = ${n.toLocaleString('en')} trials${over})`),
+    part('completed', 'completed', `${done.toLocaleString('en')} of ${n.toLocaleString('en')} trials${n < now.progress.total ? ` (${now.progress.total.toLocaleString('en')} planned)` : ''}`),
+    median(trials)];
+}
+
 export async function experimentView(route) {
   const p = params();
   const id = p.id;
@@ -104,11 +162,17 @@ export async function experimentView(route) {
   const boxNote = el('p', { class: 'help', id: 'x-box-note' });
   const extra = el('div', { id: 'x-extra' });
   const trialsBox = el('section', { id: 'x-trials' });
+  const summary = el('p', { class: 'summary', id: 'x-summary', 'aria-live': 'polite' });
+  const summaryNote = el('p', { class: 'help', id: 'x-summary-note' }, 'Success: the mean over trials with its Wilson score 95 % interval (n = trials). ' +
+    'Median completion: a never-completed trial counts as later than any time; its 95 % interval is distribution-free, from the order statistics (binomial ranks).');
+  const survivalFigure = el('div', { class: 'plots' });
+  const survivalNote = el('p', { class: 'help', id: 'x-survival-note' });
+  const survivalBox = el('section', { id: 'x-survival', hidden: true }, el('h2', {}, 'Completion over time'), survivalNote, survivalFigure);
   const csv = ['trials', e.kind === 'evolution' ? 'generations' : 'cells'];
   const links = el('ul', { class: 'links' }, csv.map((w) => el('li', {}, el('a', { href: `/experiments/${id}/${w}.csv`, download: '' }, `${w}.csv`))),
     el('li', {}, el('a', { href: `/experiments/${id}/results` }, 'results.json')));
   const title = el('h1', {}, `${e.name} `, el('small', {}, `(${e.kind}, #${id})`));
-  if (!setView(title, head, bar, times, cost, made, actions, problem, links, await specSection(e), boxNote, plots, extra, trialsBox)) return;
+  if (!setView(title, summary, summaryNote, head, bar, times, cost, actions, problem, boxNote, plots, survivalBox, extra, trialsBox, links, await specSection(e), made)) return;
   document.title = `${e.name} · experiment ${id} · herdlab`;
 
   const act = (label, fn, attrs = {}) => el('button', { type: 'button', ...attrs, onclick: async () => {
@@ -123,13 +187,16 @@ export async function experimentView(route) {
     actions.append(el('a', { href: hashOf('new', { clone: id }), id: 'x-clone', class: 'button' }, 'Clone into the form'));
   }
   await plotly();
-  const boxKinds = e.kind === 'ratio' || e.kind === 'speed';
+  // an evolution's cells, for its trials: its runs' post-evaluations
+  const cellsOf = (results) => (e.kind === 'evolution' ? (results.runs || []).map((r) => ({ cell: r.run, vars: { run: r.run } })) : inOrder(allCells(results)));
+  let scrolled = false;
   const refresh = async () => {
     // the status first: the results read after it are at least as new (a "done" page has its final controller)
     const now = await getJson(`/experiments/${id}`);
-    const [results, { trials, more }] = await Promise.all([getJson(`/experiments/${id}/results`),
-      boxKinds ? getTrials(id) : Promise.resolve({ trials: [], more: false })]);
-    boxNote.textContent = more ? `The completion-time boxes are drawn from the first ${trials.length.toLocaleString('en')} trials (in cell order); the tables count every trial.` : '';
+    const results = await getJson(`/experiments/${id}/results`);
+    const { trials, more } = await readTrials(id, now.progress.done, cellsOf(results));
+    boxNote.textContent = more ? `The figures are drawn from ${trials.length.toLocaleString('en')} of the trials (up to ${Math.floor(TRIALS_DRAWN / Math.max(1, cellsOf(results).length)).toLocaleString('en')} of each cell, in trial order); the tables and the success count every trial.` : '';
+    summary.replaceChildren(...summaryParts(e, now, results, trials, more).flatMap((x, i) => (i ? [' · ', x] : [x])));
     head.textContent = `${now.status}: ${now.progress.done} of ${now.progress.total} trials` +
       (now.progress.eta_seconds && !isFinal(now.status) ? `, about ${fmtDuration(now.progress.eta_seconds)} left` : '') + (now.error ? ` (${now.error})` : '');
     head.className = `status status-${now.status}`;
@@ -145,6 +212,13 @@ export async function experimentView(route) {
       .filter(Boolean).join(' · ');
     drawActions(now);
     draw(e.kind, results, plots, trials);
+    const duration = e.spec.params?.duration;
+    const chosen = results.final_controller?.run;
+    const curveCells = cellsOf(results).map((c) => (e.kind === 'evolution' && c.cell === chosen ? { ...c, vars: { run: `${c.cell} (chosen)` } } : c));
+    survivalBox.hidden = false;  // drawn in view: hidden, a figure would take Plotly's default width
+    survivalBox.hidden = !drawCellSurvival(curveCells, trials, figure(survivalFigure, 'survival'), () => duration,
+      `${e.kind === 'evolution' ? 'post-evaluations' : 'trials'} not yet complete (censored at ${fmt(duration, 0)} s)`);
+    survivalNote.textContent = `Per ${e.kind === 'evolution' ? 'run' : 'cell'}, the share of its trials that have not completed by each time: a step down at each completion; a trial that never completed is censored at the duration (the cross at each curve's end, at the share that never completed).${more ? ' From the trials read (see above).' : ''}`;
     extra.replaceChildren();
     const cellHref = (c) => hashOf('experiment', { id, cell: c });
     if (e.kind === 'evolution') {
@@ -170,6 +244,8 @@ export async function experimentView(route) {
         ...(more ? [el('p', { class: 'help', id: 'x-trials-more' }, `The first ${shown.toLocaleString('en')} trials; all of them are in `,
           el('a', { href: `/experiments/${id}/trials.csv` }, 'trials.csv'), '.')] : []),
         el('div', { class: 'table-wrap' }, trialsTable(id, e.kind, Number(p.cell), list)));
+      // the cell's trials are what was asked for: in view (not below the whole page), once
+      if (!scrolled) { scrolled = true; trialsBox.scrollIntoView({ block: 'start' }); }
     }
     return now;
   };
