@@ -208,3 +208,53 @@ test('with a token the dashboard asks for it once, keeps it in the tab, and says
     guarded.server.kill('SIGTERM');
   }
 });
+
+test('compare: a forest plot per cell in numeric order, Holm-adjusted p beside the raw, survival curves overlaid', async () => {
+  const spec = (name, seed) => ({ kind: 'speed', name, seed, params: { controllers: ['A'], active_speeds: [0, 0.5, 2, 0.125, 0.25, 1], trials: 6, duration: 300 } });
+  const a = await submit(spec('forest one', 1)), b = await submit(spec('forest two', 2));
+  await toEnd(a); await toEnd(b);
+  const stats = (await api(`/compare?ids=${a},${b}`)).json;
+  const cells = [...stats.cells].sort((x, y) => x.vars.active_speed - y.vars.active_speed);
+  // Newcombe's interval of b − a from the two Wilson intervals
+  const newcombe = (c) => {
+    const d = c.b.mean_success - c.a.mean_success;
+    return [d - Math.hypot(c.b.mean_success - c.b.success_ci95[0], c.a.success_ci95[1] - c.a.mean_success),
+      d + Math.hypot(c.b.success_ci95[1] - c.b.mean_success, c.a.mean_success - c.a.success_ci95[0])];
+  };
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open(`/#/compare?ids=${a},${b}`, viewport);
+    await page.waitForSelector('[data-plot=stats-success] .main-svg');
+    const forest = await page.$eval('[data-plot=stats-success]', (d) => ({ y: d.data[0].y, x: d.data[0].x, up: d.data[0].error_x.array, down: d.data[0].error_x.arrayminus,
+      legend: d.layout.showlegend, rows: d.layout.yaxis.title.text }));
+    assert.deepEqual(forest.y, ['0', '0.125', '0.25', '0.5', '1', '2']);
+    assert.equal(forest.rows, 'active_speed');
+    cells.forEach((c, i) => {
+      const [lo, hi] = newcombe(c);
+      assert.ok(Math.abs(forest.x[i] - (c.b.mean_success - c.a.mean_success)) < 1e-12);
+      assert.ok(Math.abs(forest.x[i] + forest.up[i] - Math.min(1, hi)) < 1e-9 && Math.abs(forest.x[i] - forest.down[i] - Math.max(-1, lo)) < 1e-9);
+    });
+    assert.equal(forest.legend, true);
+    assert.ok(await page.$('[data-plot=stats-success] .legend'), 'a legend, even of one trace');
+    // each side's median: one marker per experiment, in one colour (one controller)
+    const medians = await page.$eval('[data-plot=stats-median]', (d) => d.data.map((t) => ({ y: t.y, symbol: t.marker.symbol.map((s) => s.replace('-open', '')), colour: [...new Set(t.marker.color)] })));
+    assert.deepEqual(medians.map((m) => m.y), [forest.y, forest.y]);
+    assert.deepEqual(medians.map((m) => [...new Set(m.symbol)]), [['circle'], ['diamond']]);
+    assert.deepEqual(medians[0].colour, medians[1].colour);
+    // the p-values: raw and Holm-adjusted, and how many tests the page shows
+    assert.deepEqual(await page.$$eval('table.stats td.p-holm', (t) => t.map((x) => x.textContent)), cells.map((c) => c.mann_whitney_p_holm.toPrecision(3)));
+    assert.deepEqual(await page.$$eval('table.stats td.p', (t) => t.map((x) => x.textContent)), cells.map((c) => c.mann_whitney_p.toPrecision(3)));
+    assert.match(await page.textContent('#c-tests'), new RegExp(`^${stats.tests} tests on this page .*Holm-adjusted over these ${stats.tests}`));
+    // the overlays: a colour per controller, a marker (boxes) or a dash (curves) per experiment
+    const boxes = await page.$eval('#c-overlay [data-plot=completion]', (d) => d.data.map((t) => ({ colour: t.marker.color, symbol: t.marker.symbol })));
+    assert.equal(boxes[0].colour, boxes[1].colour);
+    assert.notEqual(boxes[0].symbol, boxes[1].symbol);
+    await page.waitForSelector('#c-survival [data-figure=survival] .main-svg');
+    const curves = await page.$eval('[data-figure=survival]', (d) => d.data.map((t) => ({ name: t.name, dash: t.line.dash, end: t.x.at(-1) })));
+    assert.equal(curves.length, 12);
+    assert.deepEqual(curves.slice(0, 2).map((c) => [c.name, c.dash]), [[`active_speed=0 #${a} (n 6)`, 'solid'], [`active_speed=0 #${b} (n 6)`, 'dash']]);
+    assert.ok(curves.every((c) => c.end === 300));
+    await page.screenshot({ path: join(shots, `compare-forest${viewport === PHONE ? '-phone' : ''}.png`), fullPage: true });
+    await noSidewaysScroll(page, 'compare forest');
+    await page.done();
+  }
+});

@@ -1,11 +1,15 @@
 // #/compare?ids=3,5: experiments side by side. One trace per experiment, cell by cell (or
 // for evolutions the best F over generations), a table of the parameters in which their
-// specs differ, and for two experiments the statistics of GET /compare per cell: success
-// with its Wilson 95 % interval, median completion with its bootstrap 95 % interval, and
-// the Mann-Whitney U test. #/compare?controllers=A,P runs controllers on the same trials.
+// specs differ, survival curves of completion overlaid, and for two experiments the
+// statistics of GET /compare per cell as a table and a forest plot: the difference of
+// success (b − a, Newcombe's interval from the two Wilson 95 % intervals) and each side's
+// median completion with its bootstrap 95 % interval, with the Mann-Whitney U test and
+// its p-value raw and Holm-adjusted over the page's tests. #/compare?controllers=A,P runs
+// controllers on the same trials.
 import { el, fmt, getJson, getTrials, plotly, postJson, problemText } from './api.js';
-import { flatten } from './experiment.js';
-import { AXIS, COLOURS, draw, layout, react } from './plots.js';
+import { flatten, TRIALS_DRAWN } from './experiment.js';
+import { AXIS, COLOURS, SYMBOLS, differingKeys, draw, drawCellSurvival, figure, inOrder, layout, react, shortLabels } from './plots.js';
+import { newcombe } from './stats.js';
 import { go, params, viewSetter } from './view.js';
 
 const label = (vars) => Object.entries(vars).filter(([, v]) => v !== null).map(([k, v]) => `${k}=${v}`).join(' ');
@@ -20,45 +24,63 @@ function specDiff(all) {
     el('tbody', {}, keys.map((k) => el('tr', {}, el('th', { scope: 'row' }, k), flat.map((f) => el('td', {}, show(f[k])))))));
 }
 
-function statsTable(stats) {
+const pText = (p) => (p == null ? '—' : p.toPrecision(3));
+function statsTable(stats, cells) {
   const [a, b] = stats.experiments;
   const ci = (x) => (x ? `[${x.map((v) => (v == null ? 'never' : fmt(v))).join(', ')}]` : '');
   return el('table', { class: 'stats', 'aria-label': 'statistics per cell' },
-    el('thead', {}, el('tr', {}, ['cell', `success ${a.label} [95 % CI]`, `success ${b.label} [95 % CI]`, `median completion ${a.label} (s) [95 % CI]`,
-      `median completion ${b.label} (s) [95 % CI]`, 'Mann–Whitney U', 'p (two-sided)'].map((h) => el('th', { scope: 'col' }, h)))),
-    el('tbody', {}, stats.cells.map((c) => el('tr', {}, el('td', {}, label(c.vars)),
+    el('thead', {}, el('tr', {}, ['cell', `success ${a.label} [95 % CI]`, `success ${b.label} [95 % CI]`, 'difference b − a [95 % CI]', `median completion ${a.label} (s) [95 % CI]`,
+      `median completion ${b.label} (s) [95 % CI]`, 'Mann–Whitney U', 'p (two-sided)', 'p (Holm)'].map((h) => el('th', { scope: 'col' }, h)))),
+    el('tbody', {}, cells.map((c) => el('tr', {}, el('td', {}, label(c.vars)),
       el('td', {}, `${fmt(c.a.mean_success)} ${ci(c.a.success_ci95)}`), el('td', {}, `${fmt(c.b.mean_success)} ${ci(c.b.success_ci95)}`),
+      el('td', { class: 'difference' }, `${fmt(c.difference)} ${ci(c.difference_ci95)}`),
       el('td', {}, `${c.a.completion_median == null ? 'never' : fmt(c.a.completion_median, 1)} ${ci(c.a.completion_median_ci95)}`),
       el('td', {}, `${c.b.completion_median == null ? 'never' : fmt(c.b.completion_median, 1)} ${ci(c.b.completion_median_ci95)}`),
-      el('td', { class: 'u' }, fmt(c.mann_whitney_u, 1)), el('td', { class: 'p' }, c.mann_whitney_p == null ? '—' : c.mann_whitney_p.toPrecision(3))))));
+      el('td', { class: 'u' }, fmt(c.mann_whitney_u, 1)), el('td', { class: 'p' }, pText(c.mann_whitney_p)), el('td', { class: 'p-holm' }, pText(c.mann_whitney_p_holm))))));
 }
 
-// the cells' labels by the variables that differ between them (all of them if none does)
-function shortLabels(cells) {
-  const keys = Object.keys(cells[0]?.vars || {}).filter((k) => new Set(cells.map((c) => JSON.stringify(c.vars[k]))).size > 1);
-  return cells.map((c) => (keys.length ? keys.map((k) => `${k}=${c.vars[k]}`).join(' ') : label(c.vars)) || 'all');
+// /compare's cells in the numeric order of their variables, each with the difference of
+// success b − a and its Newcombe interval
+function withDifferences(stats) {
+  return inOrder(stats.cells).map((c) => ({ ...c, difference: c.b.mean_success - c.a.mean_success,
+    difference_ci95: newcombe(c.a.mean_success, c.a.success_ci95, c.b.mean_success, c.b.success_ci95) }));
 }
 
-function drawStats(stats, container) {
-  const x = shortLabels(stats.cells);
-  const side = (s, i, name) => ({ type: 'bar', name, x, y: stats.cells.map((c) => c[s].mean_success), marker: { color: COLOURS[i] },
-    error_y: { type: 'data', symmetric: false, array: stats.cells.map((c) => c[s].success_ci95[1] - c[s].mean_success),
-      arrayminus: stats.cells.map((c) => c[s].mean_success - c[s].success_ci95[0]), visible: true } });
+// A forest plot: a row per cell (short labels, numeric order), the difference of success
+// b − a with its interval against 0, and beside it each side's median completion with its
+// interval (a colour per controller, a marker per experiment; "never" at the axis' end)
+function drawForest(stats, cells, container) {
+  // one variable differs: its values are the rows (in numeric order), its name the axis'
+  const keys = differingKeys(cells);
+  const y = keys.length === 1 ? cells.map((c) => String(c.vars[keys[0]])) : shortLabels(cells);
   const [a, b] = stats.experiments;
-  const success = el('div', { class: 'plot', 'data-plot': 'stats-success' });
-  const median = el('div', { class: 'plot', 'data-plot': 'stats-median' });
+  const controllerOf = (side, c) => stats.experiments[side === 'a' ? 0 : 1].controller?.name ?? stats.experiments[side === 'a' ? 0 : 1].controller ?? c.vars.controller ?? '';
+  const controllers = [...new Set(cells.flatMap((c) => [controllerOf('a', c), controllerOf('b', c)]))];
+  const colour = (side) => cells.map((c) => COLOURS[controllers.indexOf(controllerOf(side, c)) % COLOURS.length]);
+  const height = 150 + 34 * cells.length;
+  const rows = { type: 'category', categoryarray: y, autorange: 'reversed', automargin: true, title: keys.length === 1 ? keys[0] : 'cell' };
+  const success = el('div', { class: 'plot forest', 'data-plot': 'stats-success', style: `height: ${height}px` });
+  const median = el('div', { class: 'plot forest', 'data-plot': 'stats-median', style: `height: ${height}px` });
   container.append(success, median);
-  react(success, [side('a', 0, a.label), side('b', 1, b.label)], layout('success per cell, 95 % Wilson interval',
-    { barmode: 'group', yaxis: { range: [0, 1], title: AXIS.success }, xaxis: { title: 'cell', automargin: true } }));
-  // the median's interval; an end that is "never" is drawn to the top of the axis
-  const top = Math.max(1, ...stats.cells.flatMap((c) => [c.a, c.b].flatMap((s) => [s.completion_median, ...s.completion_median_ci95]).filter((v) => v != null))) * 1.1;
-  const med = (s, i, name) => ({ type: 'scatter', mode: 'markers', name, x, marker: { color: COLOURS[i], size: 9 },
-    y: stats.cells.map((c) => c[s].completion_median ?? top),
-    error_y: { type: 'data', symmetric: false, visible: true,
-      array: stats.cells.map((c) => (c[s].completion_median_ci95[1] ?? top) - (c[s].completion_median ?? top)),
-      arrayminus: stats.cells.map((c) => (c[s].completion_median ?? top) - (c[s].completion_median_ci95[0] ?? top)) } });
-  react(median, [med('a', 0, a.label), med('b', 1, b.label)], layout('median completion time, 95 % bootstrap interval (top: never)',
-    { yaxis: { title: AXIS.completion, range: [0, top * 1.05] }, xaxis: { title: 'cell', automargin: true }, scattermode: 'group' }));
+  react(success, [{ type: 'scatter', mode: 'markers', orientation: 'h', name: `b − a: ${b.label} − ${a.label}`, y, x: cells.map((c) => c.difference),
+    marker: { color: colour('b'), symbol: 'diamond', size: 10 }, error_x: { type: 'data', symmetric: false, visible: true,
+      array: cells.map((c) => c.difference_ci95[1] - c.difference), arrayminus: cells.map((c) => c.difference - c.difference_ci95[0]) },
+    hovertemplate: '%{y}: %{x:.3f}<extra>b − a, Newcombe 95 %</extra>' }],
+  layout('success b − a, 95 % interval (Newcombe)', { height, showlegend: true, yaxis: rows,
+    xaxis: { title: 'difference of success (b − a)', range: [-1.05, 1.05], zeroline: true, zerolinewidth: 2, zerolinecolor: '#767676' } }));
+  // an end that is "never" is drawn to the axis' end
+  const top = Math.max(1, ...cells.flatMap((c) => [c.a, c.b].flatMap((s) => [s.completion_median, ...s.completion_median_ci95]).filter((v) => v != null))) * 1.1;
+  const med = (s, i, name) => ({ type: 'scatter', mode: 'markers', orientation: 'h', name, y,
+    marker: { color: colour(s), symbol: cells.map((c) => `${SYMBOLS[i]}${c[s].completion_median == null ? '-open' : ''}`), size: 10 },
+    x: cells.map((c) => c[s].completion_median ?? top),
+    text: cells.map((c) => `${c[s].completion_median == null ? 'never' : `${fmt(c[s].completion_median, 1)} s`} [${c[s].completion_median_ci95.map((v) => (v == null ? 'never' : fmt(v, 1))).join(', ')}], n = ${c[s].trials}`),
+    hovertemplate: '%{y}: %{text}<extra>%{fullData.name}</extra>',
+    error_x: { type: 'data', symmetric: false, visible: true,
+      array: cells.map((c) => (c[s].completion_median_ci95[1] ?? top) - (c[s].completion_median ?? top)),
+      arrayminus: cells.map((c) => (c[s].completion_median ?? top) - (c[s].completion_median_ci95[0] ?? top)) } });
+  success.before(el('p', { class: 'help forest-note' }, 'Left: the difference of success, b − a, with its 95 % interval; 0 is no difference. Right: each side\'s median completion with its 95 % interval; an open marker at the right end is "never" (fewer than half completed).'));
+  react(median, [med('a', 0, a.label), med('b', 1, b.label)], layout('median completion, bootstrap 95 %', {
+    height, showlegend: true, scattermode: 'group', yaxis: rows, xaxis: { title: AXIS.completion, range: [0, top * 1.05] } }));
 }
 
 // two generalizations: the difference of their success (second minus first) per m × n
@@ -92,7 +114,8 @@ function overlay(all, trialsOf) {
   let offset = 0;
   all.forEach(({ e, r }, i) => {
     const tag = `#${e.id}`;
-    const move = (c) => ({ ...c, cell: c.cell + offset, source: kind === 'noise' ? tag : undefined,
+    // origin and base: the figures' marker, fill or dash per experiment and colour per controller
+    const move = (c) => ({ ...c, cell: c.cell + offset, source: tag, origin: i, base: c.vars.controller,
       vars: kind === 'noise' ? c.vars : { ...c.vars, controller: `${c.vars.controller} ${tag}` } });
     cells.push(...(r.cells || []).map(move));
     partial.push(...(r.partial_cells || []).map(move));
@@ -149,16 +172,25 @@ export async function compareView() {
   const links = el('ul', { class: 'links', id: 'c-links' }, all.map(({ e }) => el('li', {}, el('a', { href: `#/experiment?id=${e.id}` }, `${e.name} (#${e.id}, ${e.kind})`), ' · ',
     el('a', { href: `/experiments/${e.id}/trials.csv`, download: '' }, 'trials.csv'))));
   const stats = el('section', { id: 'c-stats' });
-  if (!setView(el('h1', {}, 'Compare'), links, note, el('h2', {}, 'Parameters that differ'), el('div', { class: 'table-wrap' }, specDiff(all)), mixed ? '' : plot, stats)) return;
+  const survivalFigure = el('div', { class: 'plots' });
+  const survival = el('section', { id: 'c-survival', hidden: true }, el('h2', {}, 'Completion over time, overlaid'),
+    el('p', { class: 'help', id: 'c-survival-note' }), survivalFigure);
+  if (!setView(el('h1', {}, 'Compare'), links, note, el('h2', {}, 'Parameters that differ'), el('div', { class: 'table-wrap' }, specDiff(all)), mixed ? '' : plot, survival, stats)) return;
   const sameKind = kinds.size === 1 && !evo;
   const overlays = el('div', { class: 'plots', id: 'c-overlay' });
   if (sameKind) {
-    // the kind's own figures, every experiment on the same axes
-    const boxes = ['ratio', 'speed'].includes(all[0].e.kind);
-    const trialsOf = boxes ? await Promise.all(all.map(({ e }) => getTrials(e.id).then((d) => d.trials))) : [];
-    const o = overlay(all, trialsOf);
+    // the kind's own figures, every experiment on the same axes, and their survival curves
+    const read = await Promise.all(all.map(({ e }) => getTrials(e.id, { max: TRIALS_DRAWN })));
+    const o = overlay(all, read.map((d) => d.trials));
     plot.replaceWith(el('h2', {}, `The ${o.kind} figures, overlaid`), overlays);
     draw(o.kind, o.results, overlays, o.trials);
+    const durations = all.map(({ e }) => e.spec.params?.duration);
+    survival.hidden = false;  // drawn in view: hidden, a figure would take Plotly's default width
+    survival.hidden = !drawCellSurvival(inOrder([...o.results.cells, ...o.results.partial_cells]), o.trials, figure(survivalFigure, 'survival'),
+      (c) => durations[c.origin], 'trials not yet complete (censored at the duration)');
+    survival.querySelector('#c-survival-note').textContent = `Per cell of each experiment, the share of its trials not yet complete by each time; one colour per cell, ${
+      all.map(({ e }, i) => `${['solid', 'dashed', 'dotted', 'dash-dotted'][i % 4]} #${e.id}`).join(', ')}; a never-completed trial is censored at its experiment's duration (the cross).${
+      read.some((d) => d.more) ? ` From the first ${TRIALS_DRAWN.toLocaleString('en')} trials of each experiment (in cell order).` : ''}`;
   } else if (!mixed) {
     const traces = all.map(({ e, r }, i) => {
       if (e.kind === 'evolution') {
@@ -178,15 +210,16 @@ export async function compareView() {
   }
   try {
     const s = await getJson(`/compare?ids=${ids.join(',')}`);
+    const cells = withDifferences(s);
+    const tests = s.tests ?? cells.filter((c) => c.mann_whitney_p != null).length;
     stats.append(el('h2', {}, 'Statistics per cell'),
       ...s.notes.map((n) => el('p', { class: 'note' }, n)),
-      ...(s.cells.length ? [el('div', { class: 'table-wrap' }, statsTable(s)), el('p', {}, el('a', { id: 'c-stats-csv', href: `/compare?ids=${ids.join(',')}&format=csv`, download: '' }, 'these statistics as CSV'))] : []),
-      el('p', { class: 'help' }, 'Success: the mean over trials with a Wilson score interval (n = trials); median completion: never-completed trials count as infinitely late, percentile bootstrap of 2,000 resamples; Mann–Whitney U of completion times, two-sided (exact without ties up to 25 trials a side, otherwise normal with tie correction).'));
-    if (s.cells.length) {
-      const plots = el('div', { class: 'plots' });
-      stats.append(plots);
-      drawStats(s, plots);
-    }
+      ...(cells.length ? [el('p', { id: 'c-tests' }, `${tests} ${tests === 1 ? 'test' : 'tests'} on this page (a Mann–Whitney U test per cell); ` +
+        `"p (Holm)" is each p-value ${s.p_adjustment === 'holm' ? 'Holm-adjusted' : 'adjusted'} over these ${tests}, so that reading every cell at 0.05 keeps the chance of any false finding at 0.05; "p (two-sided)" is the raw one.`),
+      el('div', { class: 'plots forests' }), el('div', { class: 'table-wrap' }, statsTable(s, cells)),
+      el('p', {}, el('a', { id: 'c-stats-csv', href: `/compare?ids=${ids.join(',')}&format=csv`, download: '' }, 'these statistics as CSV'))] : []),
+      el('p', { class: 'help' }, 'Success: the mean over trials with a Wilson score interval (n = trials); its difference b − a with Newcombe\'s interval from the two Wilson intervals; median completion: never-completed trials count as infinitely late, percentile bootstrap of 2,000 resamples; Mann–Whitney U of completion times, two-sided (exact without ties up to 25 trials a side, otherwise normal with tie correction), and Holm\'s step-down adjustment over the page\'s tests.'));
+    if (cells.length) drawForest(s, cells, stats.querySelector('.forests'));
   } catch (err) {
     stats.append(el('p', { class: 'problem' }, problemText(err)));
   }
