@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <optional>
+#include <regex>
 #include <sstream>
 
 #include "herdlab/jobs/spec/problems.h"
@@ -32,21 +33,89 @@ const std::vector<std::string>& statusNames() {
   return names;
 }
 
-// GET /experiments and /experiments.csv: the filters and the page (`limit` up to max_limit)
-std::vector<QueryParam> listQuery(long max_limit) {
-  return {choiceParam("kind", jobs::kindNames()), choiceParam("status", statusNames()), textParam("name"),
-          integerParam("limit", 1, max_limit, "experiments per page"), integerParam("offset", 0, 1000000000, "experiments to skip"),
-          choiceParam("sort", jobs::experimentSortFields()), choiceParam("order", {"asc", "desc"})};
+std::string notEmpty(const std::string& v) { return v.empty() ? "must not be empty" : ""; }
+
+// created_after: a date or a time as the server writes them (2026-12-24, 2026-12-24T18:00Z,
+// 2026-12-24T18:00:00.000Z)
+std::string isoTime(const std::string& v) {
+  static const std::regex shape(R"(\d{4}-\d{2}-\d{2}(T\d{2}:\d{2}(:\d{2}(\.\d{1,3})?)?Z?)?)");
+  return v.size() <= 30 && std::regex_match(v, shape) ? "" : "must be a date or a UTC time, as 2026-12-24 or 2026-12-24T18:00:00Z";
 }
 }  // namespace
 
-QueryParam textParam(std::string name) { return {std::move(name), QueryParam::Type::kText, 0, 0, {}, ""}; }
-QueryParam integerParam(std::string name, long min, long max, std::string what) {
-  return {std::move(name), QueryParam::Type::kInteger, min, max, {}, std::move(what)};
+std::vector<std::pair<std::string, std::string>> paramConditions(const std::string& list, std::string* problem) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const std::string& item : splitList(list)) {
+    const std::size_t colon = item.find(':');
+    const std::string path = item.substr(0, colon);
+    const bool path_ok = !path.empty() && std::all_of(path.begin(), path.end(), [](unsigned char ch) {
+      return std::isalnum(ch) || ch == '_' || ch == '.';
+    });
+    if (colon == std::string::npos || !path_ok || colon + 1 == item.size()) {
+      if (problem) *problem = "must be FIELD:VALUE items separated by commas (e.g. shepherds:3,parameters.sensor_half_angle:5), got '" + item + "'";
+      return {};
+    }
+    out.emplace_back(path, item.substr(colon + 1));
+  }
+  if (out.size() > kMaxParamConditions && problem) *problem = "takes at most " + std::to_string(kMaxParamConditions) + " conditions";
+  return out;
 }
-QueryParam flagParam(std::string name) { return {std::move(name), QueryParam::Type::kFlag, 0, 0, {}, ""}; }
+
+namespace {
+// GET /experiments and /experiments.csv: the filters and the page (`limit` up to max_limit)
+std::vector<QueryParam> listQuery(long max_limit) {
+  return {choiceParam("kind", jobs::kindNames()),
+          choiceParam("status", statusNames()),
+          textParam("name"),
+          textParam("tag", notEmpty),
+          textParam("controller", notEmpty),
+          textParam("param",
+                    [](const std::string& v) {
+                      std::string problem;
+                      paramConditions(v, &problem);
+                      return problem;
+                    }),
+          numberParam("min_success", 0, 1, "the least mean success"),
+          textParam("created_after", isoTime),
+          integerParam("limit", 1, max_limit, "experiments per page"),
+          integerParam("offset", 0, 1000000000, "experiments to skip"),
+          choiceParam("sort", jobs::experimentSortFields()),
+          choiceParam("order", {"asc", "desc"})};
+}
+}  // namespace
+
+namespace {
+QueryParam param(std::string name, QueryParam::Type type, std::string what = "") {
+  QueryParam q;
+  q.name = std::move(name);
+  q.type = type;
+  q.what = std::move(what);
+  return q;
+}
+}  // namespace
+
+QueryParam textParam(std::string name, std::function<std::string(const std::string&)> check) {
+  QueryParam q = param(std::move(name), QueryParam::Type::kText);
+  q.check = std::move(check);
+  return q;
+}
+QueryParam numberParam(std::string name, double low, double high, std::string what) {
+  QueryParam q = param(std::move(name), QueryParam::Type::kNumber, std::move(what));
+  q.low = low;
+  q.high = high;
+  return q;
+}
+QueryParam integerParam(std::string name, long min, long max, std::string what) {
+  QueryParam q = param(std::move(name), QueryParam::Type::kInteger, std::move(what));
+  q.min = min;
+  q.max = max;
+  return q;
+}
+QueryParam flagParam(std::string name) { return param(std::move(name), QueryParam::Type::kFlag); }
 QueryParam choiceParam(std::string name, std::vector<std::string> choices) {
-  return {std::move(name), QueryParam::Type::kChoice, 0, 0, std::move(choices), ""};
+  QueryParam q = param(std::move(name), QueryParam::Type::kChoice);
+  q.choices = std::move(choices);
+  return q;
 }
 
 std::optional<std::string> Call::text(const std::string& name) const {
@@ -60,6 +129,11 @@ std::optional<long> Call::integer(const std::string& name) const {
 std::optional<Response> Call::badQuery() const {
   if (query_problems.empty()) return std::nullopt;
   return errorResponse(400, "invalid query", query_problems);
+}
+
+std::optional<double> Call::number(const std::string& name) const {
+  const auto it = query.find(name);
+  return it == query.end() ? std::nullopt : parseQueryNumber(it->second, -1e300, 1e300);
 }
 
 std::optional<bool> Call::flag(const std::string& name) const {
@@ -79,6 +153,7 @@ const std::vector<Route>& Api::routes() {
       {"GET", "/experiments.csv", &Api::listExperimentsCsv, listQuery(kListCsvMax)},
       {"GET", "/experiments/{id}", &Api::getExperiment, {}},
       {"DELETE", "/experiments/{id}", &Api::deleteExperiment, {}},
+      {"PATCH", "/experiments/{id}", &Api::labelExperiment, {}},
       {"GET", "/experiments/{id}/results", &Api::results,
        {integerParam("since", 0, 1000000000, "the last cell or generation index seen")}},
       {"GET", "/experiments/{id}/trials", &Api::experimentTrials,
@@ -136,6 +211,21 @@ std::vector<long> experimentIds(const std::string& list, jobs::Problems& problem
   return ids;
 }
 
+std::optional<double> parseQueryNumber(const std::string& s, double lo, double hi) {
+  // digits with at most one point and a leading minus: what a person types, nothing else
+  if (s.empty() || s.size() > 30) return std::nullopt;
+  std::size_t digits = 0, points = 0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (std::isdigit(static_cast<unsigned char>(s[i]))) ++digits;
+    else if (s[i] == '.') ++points;
+    else if (!(s[i] == '-' && i == 0)) return std::nullopt;
+  }
+  if (digits == 0 || points > 1) return std::nullopt;
+  const double v = std::strtod(s.c_str(), nullptr);
+  if (!(v >= lo && v <= hi)) return std::nullopt;
+  return v;
+}
+
 std::optional<long> parseQueryInt(const std::string& s, long lo, long hi) {
   if (s.empty() || s.size() > 9 || !std::all_of(s.begin(), s.end(), ::isdigit)) return std::nullopt;
   const long v = std::stol(s);
@@ -161,7 +251,10 @@ std::string joined(const std::vector<std::string>& items) {
 std::string queryProblem(const QueryParam& q, const std::string& value) {
   const std::string what = q.what.empty() ? "" : " (" + q.what + ")";
   switch (q.type) {
-    case QueryParam::Type::kText: return "";
+    case QueryParam::Type::kText: return q.check ? q.check(value) : "";
+    case QueryParam::Type::kNumber:
+      if (parseQueryNumber(value, q.low, q.high)) return "";
+      return "must be a number in [" + nlohmann::json(q.low).dump() + ", " + nlohmann::json(q.high).dump() + "]" + what;
     case QueryParam::Type::kInteger:
       if (parseQueryInt(value, q.min, q.max)) return "";
       return q.max >= 1000000000 ? "must be an integer >= " + std::to_string(q.min) + what
@@ -238,7 +331,7 @@ Response Api::dispatch(const Request& req, std::string& route) {
     return errorResponse(404, "not found: " + target->path);
   }
 
-  if (req.method == "POST" || req.method == "DELETE")
+  if (req.method != "GET" && req.method != "HEAD")
     if (auto refused = guard_.checkChange(req, target->authority)) return *refused;
 
   // each query parameter the route takes, once; anything else is named in a 400

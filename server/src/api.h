@@ -9,6 +9,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <string>
@@ -37,14 +38,18 @@ struct ApiOptions {
 // A query parameter a route takes, and what its value must be; dispatch checks each one
 // given (a 400 naming it and what it must be) before the handler runs.
 struct QueryParam {
-  enum class Type { kText, kInteger, kFlag, kChoice };
+  enum class Type { kText, kInteger, kFlag, kChoice, kNumber };
   std::string name;
   Type type = Type::kText;
   long min = 0, max = 0;             // kInteger: [min, max]
   std::vector<std::string> choices;  // kChoice
   std::string what;                  // what it stands for, in its 400 ("a cell index")
+  double low = 0, high = 0;          // kNumber: [low, high]
+  // kText: what is wrong with a value (empty: nothing), if the route cares
+  std::function<std::string(const std::string&)> check;
 };
-QueryParam textParam(std::string name);
+QueryParam textParam(std::string name, std::function<std::string(const std::string&)> check = {});
+QueryParam numberParam(std::string name, double low, double high, std::string what = "");
 QueryParam integerParam(std::string name, long min, long max, std::string what = "");
 QueryParam flagParam(std::string name);
 QueryParam choiceParam(std::string name, std::vector<std::string> choices);
@@ -62,6 +67,7 @@ struct Call {
   std::optional<std::string> text(const std::string& name) const;
   std::optional<long> integer(const std::string& name) const;
   std::optional<bool> flag(const std::string& name) const;
+  std::optional<double> number(const std::string& name) const;
 };
 
 class Api;
@@ -82,6 +88,9 @@ inline constexpr long kListPageMax = 1000;
 inline constexpr long kListCsvMax = 100000;
 // GET /events?ids=: experiments one stream follows at most.
 inline constexpr std::size_t kMaxEventIds = 200;
+// PATCH /experiments/{id}: tags, a tag's characters, a note's characters (a name's:
+// jobs::kMaxTitleChars)
+inline constexpr std::size_t kMaxTags = 20, kMaxTagChars = 50, kMaxNotesChars = 10000;
 inline constexpr long kTrialsPageMax = 10000;
 // A trajectory in an answer: bodies x frames at most (about 30 bytes of JSON each).
 inline constexpr long kMaxTrajectoryPoints = 1000000;
@@ -117,6 +126,8 @@ class Api {
   Response deleteExperiment(const Call& c);
   Response cancelExperiment(const Call& c);
   Response resumeExperiment(const Call& c);
+  // PATCH /experiments/{id}: its name, tags and notes
+  Response labelExperiment(const Call& c);
   Response results(const Call& c);
   // downloads.cpp
   Response trialsCsv(const Call& c);
@@ -170,6 +181,12 @@ std::vector<std::string> splitList(const std::string& s);
 // `ids=1,2,...`: the experiment ids of a comma-separated list, in order (the first item that
 // is not one is a problem of `ids`, and the list ends there).
 std::vector<long> experimentIds(const std::string& list, jobs::Problems& problems);
+// GET /experiments?param=: the FIELD:VALUE items of a comma-separated list, at most
+// kMaxParamConditions; `problem` (if given) says what is wrong, else stays empty.
+inline constexpr std::size_t kMaxParamConditions = 10;
+std::vector<std::pair<std::string, std::string>> paramConditions(const std::string& list, std::string* problem);
+// A query number: a decimal (no exponent, inf or nan) in [lo, hi]; nullopt for anything else.
+std::optional<double> parseQueryNumber(const std::string& s, double lo, double hi);
 // A query integer of at most 9 digits in [lo, hi]; nullopt for anything else.
 std::optional<long> parseQueryInt(const std::string& s, long lo, long hi);
 

@@ -44,10 +44,21 @@ void Api::listFilter(const Call& c, jobs::ExperimentFilter& f) {
   if (auto v = c.integer("offset")) f.offset = static_cast<int>(*v);
   if (auto v = c.text("sort")) {
     f.sort = *v;
-    // names read A to Z, numbers and times largest (newest) first, unless `order` says
-    f.ascending = f.sort == "name" || f.sort == "kind" || f.sort == "status";
+    // names read A to Z, the best F lowest (best) first, other numbers and times largest
+    // (newest) first, unless `order` says
+    f.ascending = f.sort == "name" || f.sort == "kind" || f.sort == "status" || f.sort == "best_fitness";
   }
   if (auto v = c.text("order")) f.ascending = *v == "asc";
+  f.tag = c.text("tag");
+  f.controller = c.text("controller");
+  f.min_success = c.number("min_success");
+  f.created_after = c.text("created_after");
+  if (auto v = c.text("param"))
+    for (const auto& [path, value] : paramConditions(*v, nullptr)) {
+      // a number as a number (shepherds:3 matches 3 and 3.0), true/false as such, else text
+      const json parsed = json::parse(value, nullptr, false);
+      f.params.emplace_back(path, parsed.is_number() || parsed.is_boolean() ? parsed : json(value));
+    }
 }
 
 Response Api::listExperiments(const Call& c) {
@@ -125,6 +136,52 @@ Response Api::resumeExperiment(const Call& c) {
   return jsonResponse(202, {{"id", c.id}, {"status", jobs::statusName(resumed->status)},
                             {"progress", {{"done", row.trials_done}, {"total", row.trials_total}}},
                             {"links", linksOf(c.id, row.kind)}});
+}
+
+Response Api::labelExperiment(const Call& c) {
+  const json body = jobs::parseJsonDocument(c.request.body);
+  if (body.is_discarded()) return errorResponse(400, "the body is not valid JSON");
+  if (!storage_.experiment(c.id)) return errorResponse(404, "no " + name(c.id));
+  jobs::Problems problems;
+  jobs::Storage::Labels labels;
+  jobs::ObjectReader r(body, "", problems);
+  std::string text;
+  if (r.string("name", text)) {
+    if (std::string p = jobs::textProblem(text, jobs::kMaxTitleChars); !p.empty()) problems.push_back({"/name", p});
+    labels.name = text;
+  }
+  if (const json* tags = r.field("tags")) {
+    if (!tags->is_array() || tags->size() > kMaxTags) {
+      problems.push_back({"/tags", "must be an array of at most " + std::to_string(kMaxTags) + " tags"});
+    } else {
+      std::vector<std::string> list;
+      for (std::size_t i = 0; i < tags->size(); ++i) {
+        const json& t = (*tags)[i];
+        const std::string at = "/tags/" + std::to_string(i);
+        if (!t.is_string()) {
+          problems.push_back({at, "must be a string, got " + jobs::jsonTypeName(t)});
+          continue;
+        }
+        std::string p = jobs::textProblem(t.get<std::string>(), kMaxTagChars);
+        if (p.empty() && t.get<std::string>().find(',') != std::string::npos) p = "must not hold a comma (a list of tags is separated by commas)";
+        if (!p.empty()) problems.push_back({at, p});
+        else if (std::find(list.begin(), list.end(), t.get<std::string>()) == list.end()) list.push_back(t.get<std::string>());
+      }
+      labels.tags = std::move(list);
+    }
+  }
+  if (r.string("notes", text)) {
+    // empty notes clear them
+    if (std::string p = text.empty() ? "" : jobs::textProblem(text, kMaxNotesChars, /*multiline=*/true); !p.empty())
+      problems.push_back({"/notes", p});
+    labels.notes = text;
+  }
+  r.finish();
+  if (!labels.name && !labels.tags && !labels.notes && problems.empty())
+    problems.push_back({"", "must give at least one of name, tags, notes"});
+  if (!problems.empty()) return errorResponse(400, "invalid labels", problems);
+  if (!storage_.setLabels(c.id, labels)) return errorResponse(404, "no " + name(c.id));
+  return jsonResponse(200, jobs::experimentToJson(*storage_.experiment(c.id)));
 }
 
 Response Api::results(const Call& c) {

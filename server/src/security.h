@@ -3,7 +3,7 @@
 //    address it listens on, or a name given with --allow-host, else 421. A DNS-rebinding
 //    page reaches 127.0.0.1 under its own name, and is refused here. Bound to a wildcard
 //    address (0.0.0.0, ::), any IP literal names this machine.
-//  - Origin: a change (POST, DELETE) that carries Origin (every browser's does) must come
+//  - Origin: a change (POST, PATCH, DELETE) that carries Origin (every browser's does) must come
 //    from this very server (the origin of the Host it names), else 403: another page the
 //    researcher has open cannot submit, cancel or delete anything.
 //  - Content-Type: a change must be application/json (an empty body is fine for cancel,
@@ -32,7 +32,7 @@ class Guard {
   // The Host (or an absolute target's authority) of a request: nullopt if it names this
   // server, else the refusal (400 for HTTP/1.1 without Host, 421 for another name).
   std::optional<Response> checkHost(const Request& request, const std::optional<std::string>& authority) const;
-  // A POST or DELETE: its Origin, token and Content-Type (403, 401, 415).
+  // A change (any method but GET and HEAD): its Origin, token and Content-Type (403, 401, 415).
   std::optional<Response> checkChange(const Request& request, const std::optional<std::string>& authority) const;
   // "Bearer TOKEN", the scheme in any case (RFC 7235), the token compared in constant time.
   static bool bearerMatches(const std::string& authorization, const std::string& token);

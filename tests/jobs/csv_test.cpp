@@ -37,5 +37,25 @@ TEST(Csv, NumbersStayNumbers) {
   EXPECT_EQ(csvNumber(std::numeric_limits<double>::quiet_NaN()), "");
 }
 
+TEST(Csv, ANumberIsWrittenWithoutTheNoiseOfItsLastBits) {
+  // a mean of fractions: 0.94 in exact arithmetic, one unit in the last place off here
+  double sum = 0;
+  for (double x : {0.9, 1.0, 0.9, 1.0, 0.9}) sum += x;
+  const double mean = sum / 5;
+  ASSERT_NE(mean, 0.94);
+  EXPECT_EQ(nlohmann::json(mean).dump(), "0.9400000000000001");
+  EXPECT_EQ(csvStatistic(mean), "0.94");
+  EXPECT_EQ(csvStatistic(0.1 + 0.2), "0.3");
+  EXPECT_EQ(csvStatisticValue(nlohmann::json(0.1 + 0.2)), "0.3");
+  EXPECT_EQ(csvStatisticValue(nlohmann::json(7)), "7");
+  // a number that needs its 17 digits keeps them: it is not noise
+  EXPECT_EQ(csvStatistic(1.0 / 3.0), "0.3333333333333333");
+  EXPECT_EQ(csvStatistic(2.0), "2.0");
+  EXPECT_EQ(csvStatistic(1e-300), "1e-300");
+  // what a trial measured keeps every bit
+  EXPECT_EQ(csvNumber(mean), "0.9400000000000001");
+  EXPECT_EQ(csvNumber(6108646369.066204), "6108646369.066204");
+}
+
 }  // namespace
 }  // namespace herdlab::jobs

@@ -59,7 +59,7 @@ TEST(Routes, EveryRowOfTheTableAnswersThroughItsHandler) {
   const Response wrong = w.call("PUT", "/experiments/1");
   EXPECT_EQ(wrong.status, 405);
   ASSERT_EQ(wrong.headers.size(), 1u);
-  EXPECT_EQ(wrong.headers[0], std::make_pair(std::string("Allow"), std::string("GET, DELETE")));
+  EXPECT_EQ(wrong.headers[0], std::make_pair(std::string("Allow"), std::string("GET, DELETE, PATCH")));
   EXPECT_EQ(w.call("POST", "/nowhere", "{}").status, 404);
   EXPECT_EQ(w.call("GET", "/nowhere").route, "static");
 }

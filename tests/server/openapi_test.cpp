@@ -79,6 +79,11 @@ TEST(OpenApi, DocumentsEachRoutesQueryParameters) {
           EXPECT_EQ(schema.value("enum", json::array()), json(q.choices)) << at;
           break;
         case QueryParam::Type::kText: EXPECT_EQ(schema.value("type", ""), "string") << at; break;
+        case QueryParam::Type::kNumber:
+          EXPECT_EQ(schema.value("type", ""), "number") << at;
+          EXPECT_EQ(schema.value("minimum", -1.0), q.low) << at;
+          EXPECT_EQ(schema.value("maximum", -1.0), q.high) << at;
+          break;
       }
     }
   }

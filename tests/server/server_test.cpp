@@ -214,7 +214,7 @@ TEST(Server, EveryErrorCodeWithItsJsonBody) {
   expectError(httpRequest(port, "POST", "/no/such/route", "{}"), 404);
   const HttpReply wrong = httpRequest(port, "PUT", "/experiments/1");
   expectError(wrong, 405);
-  EXPECT_EQ(wrong.header("allow"), "GET, DELETE");
+  EXPECT_EQ(wrong.header("allow"), "GET, DELETE, PATCH");
   expectError(httpGet(port, "/experiments?limit=0"), 400);
   expectError(httpGet(port, "/experiments?status=sleeping"), 400);
 

@@ -131,13 +131,14 @@ TEST(Workbench, TheListAsCsvWithTheSameFiltersAndSort) {
   EXPECT_EQ(all.header("content-type"), "text/csv; charset=utf-8");
   EXPECT_EQ(all.header("content-disposition"), "attachment; filename=\"experiments.csv\"");
   EXPECT_EQ(all.body.substr(0, all.body.find('\n')),
-            "id,name,kind,status,created_at,started_at,finished_at,duration_s,estimate_s,eta_s,trials_done,trials_total,"
-            "trials_stored,mean_success,completed_share,median_completion_time,best_fitness,trials,duration,key_params");
+            "id,name,kind,status,created_at,started_at,finished_at,wall_seconds,wall_estimate_seconds,wall_eta_seconds,"
+            "trials_done,trials_total,trials_stored,mean_success,completed_share,median_completion_time,best_fitness,"
+            "trials,trial_duration_simulated_s,key_params,tags,notes");
   EXPECT_EQ(countLines(all.body), 4u);  // every experiment, newest first
   EXPECT_EQ(all.body.substr(all.body.find('\n') + 1, 2), std::to_string(c) + ",");
   EXPECT_NE(all.body.find(",\"b, \"\"quoted\"\"\",evaluation,done,"), std::string::npos) << all.body;
   // trials, duration, then the key parameters
-  EXPECT_NE(all.body.find(",1,2.0,\"1 × 2 s · A · m 3 · n 10 · n_a 0, 10\"\n"), std::string::npos) << all.body;
+  EXPECT_NE(all.body.find(",1,2.0,\"1 × 2 s · A · m 3 · n 10 · n_a 0, 10\",,\n"), std::string::npos) << all.body;
   // the same filters and sort as the list
   const HttpReply evals = httpGet(port, "/experiments.csv?kind=evaluation&sort=name");
   ASSERT_EQ(countLines(evals.body), 3u);
@@ -464,6 +465,82 @@ TEST(Workbench, TheDashboardsOwnFilesAreCompressedOnceAndCached) {
   const HttpReply changed = httpRequest(port, "GET", "/js/big.js", "", gzip);
   EXPECT_NE(changed.header("etag"), packed.header("etag"));
   EXPECT_EQ(gunzip(changed.body), script + script);
+}
+
+// PATCH /experiments/{id}: a name, tags and a note, shown by the list, filtered on and
+// exported; and the list's other filters, answered over every page by the server.
+TEST(Workbench, ExperimentsAreLabelledAndTheListFiltersOnLabelsParametersAndOutcomes) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  const long a = submit(port, {{"kind", "evaluation"}, {"name", "Speed pilot"},
+                               {"params", {{"controller", "A"}, {"shepherds", 2}, {"trials", 3}, {"duration", 5}}}});
+  const long b = submit(port, {{"kind", "evaluation"}, {"params", {{"controller", "P"}, {"shepherds", 3}, {"trials", 3}, {"duration", 5}}}});
+  const long c = submit(port, {{"kind", "sweep"}, {"params", {{"controllers", {"A", "A+P"}}, {"parameters", {{"init_region.side", {100, 200}}}},
+                                                              {"trials", 1}, {"duration", 5}}}});
+  for (long id : {a, b, c}) waitForEnd(port, id);
+  const std::string one = "/experiments/" + std::to_string(a);
+
+  const HttpReply labelled = httpChange(port, "PATCH", one, R"({"name": "Speed, first try", "tags": ["pilot", "m2", "pilot"], "notes": "line one\nline two"})");
+  ASSERT_EQ(labelled.status, 200) << labelled.body;
+  EXPECT_EQ(body(labelled)["name"], "Speed, first try");
+  EXPECT_EQ(body(labelled)["tags"], json({"pilot", "m2"}));  // a repeat kept once
+  EXPECT_EQ(body(httpGet(port, one))["notes"], "line one\nline two");
+  // each field given replaces what it had; one not given stays
+  ASSERT_EQ(httpChange(port, "PATCH", one, R"({"tags": ["pilot"]})").status, 200);
+  EXPECT_EQ(body(httpGet(port, one))["name"], "Speed, first try");
+  EXPECT_EQ(body(httpGet(port, one))["tags"], json({"pilot"}));
+
+  // bad labels: a 400 naming each field, and nothing changed
+  const HttpReply bad = httpChange(port, "PATCH", one, R"({"name": "", "tags": ["a,b", 3], "notes": 5, "colour": "red"})");
+  ASSERT_EQ(bad.status, 400) << bad.body;
+  std::set<std::string> pointers;
+  const json refused = body(bad);
+  for (const json& d : refused["error"]["details"]) pointers.insert(d["pointer"].get<std::string>());
+  EXPECT_EQ(pointers, (std::set<std::string>{"/name", "/tags/0", "/tags/1", "/notes", "/colour"})) << bad.body;
+  EXPECT_EQ(body(httpGet(port, one))["tags"], json({"pilot"}));
+  EXPECT_EQ(httpChange(port, "PATCH", one, "{}").status, 400);
+  EXPECT_EQ(httpChange(port, "PATCH", one, "not json").status, 400);
+  EXPECT_EQ(httpChange(port, "PATCH", "/experiments/999", R"({"notes": "x"})").status, 404);
+  // a change like any other: a browser page of another origin is refused
+  EXPECT_EQ(httpChange(port, "PATCH", one, R"({"notes": "x"})", {{"Origin", "http://evil.example"}}).status, 403);
+  EXPECT_EQ(httpRequest(port, "PATCH", one).status, 415);  // no Content-Type
+
+  auto ids = [&](const std::string& query) {
+    const HttpReply r = httpGet(port, "/experiments?" + query);
+    EXPECT_EQ(r.status, 200) << query << " -> " << r.body;
+    std::vector<long> out;
+    const json list = body(r);
+    for (const json& e : list["experiments"]) out.push_back(e["id"].get<long>());
+    EXPECT_EQ(list["total"], static_cast<long>(out.size())) << query;
+    return out;
+  };
+  EXPECT_EQ(ids("tag=pilot"), std::vector<long>{a});
+  EXPECT_EQ(ids("tag=m2"), std::vector<long>{});
+  EXPECT_EQ(ids("name=SPEED"), std::vector<long>{a});  // in any case
+  EXPECT_EQ(ids("controller=P"), std::vector<long>{b});
+  EXPECT_EQ(ids("controller=A%2BP"), std::vector<long>{c});  // one of a sweep's controllers
+  EXPECT_EQ(ids("controller=A"), (std::vector<long>{c, a}));
+  EXPECT_EQ(ids("param=shepherds:3"), (std::vector<long>{c, b}));  // the sweep's default m too
+  EXPECT_EQ(ids("param=shepherds:3.0,trials:3"), std::vector<long>{b});
+  EXPECT_EQ(ids("param=parameters.init_region.side:200"), std::vector<long>{c});
+  EXPECT_EQ(ids("param=parameters.init_region.side:150"), std::vector<long>{});
+  EXPECT_EQ(ids("min_success=0"), (std::vector<long>{c, b, a}));
+  EXPECT_EQ(ids("min_success=1&kind=sweep").size() <= 1, true);
+  EXPECT_EQ(ids("created_after=2000-01-01&kind=evaluation"), (std::vector<long>{b, a}));
+  EXPECT_EQ(ids("created_after=2999-01-01"), std::vector<long>{});
+  for (const char* wrong : {"min_success=1.5", "min_success=lots", "created_after=yesterday", "param=shepherds", "param=a%20b:1", "tag="}) {
+    const HttpReply r = httpGet(port, std::string("/experiments?") + wrong);
+    EXPECT_EQ(r.status, 400) << wrong;
+    const std::string name = std::string(wrong).substr(0, std::string(wrong).find('='));
+    EXPECT_NE(r.body.find("\"pointer\":\"" + name + "\""), std::string::npos) << wrong << " -> " << r.body;
+  }
+  // the CSV has the labels and takes the same filters
+  const HttpReply csv = httpGet(port, "/experiments.csv?tag=pilot");
+  ASSERT_EQ(csv.status, 200);
+  EXPECT_EQ(countLines(csv.body), 3u) << csv.body;  // the header, and one row whose note holds a line break
+  EXPECT_EQ(csv.body.find("\n" + std::to_string(b) + ","), std::string::npos);
+  EXPECT_NE(csv.body.find(",pilot,\"line one\nline two\"\n"), std::string::npos) << csv.body;
 }
 
 }  // namespace

@@ -48,8 +48,9 @@ test('the list is sorted on the server, across pages, with aria-sort on the head
   // the whole list (not only this page) as CSV from the server, in this order
   assert.equal(await page.getAttribute('#list-csv', 'href'), '/experiments.csv?sort=name&order=desc');
   const csv = await page.evaluate(async () => (await fetch(document.querySelector('#list-csv').href)).text());
-  assert.equal(csv.split('\n')[0], 'id,name,kind,status,created_at,started_at,finished_at,duration_s,estimate_s,eta_s,trials_done,trials_total,'
-    + 'trials_stored,mean_success,completed_share,median_completion_time,best_fitness,trials,duration,key_params');
+  assert.equal(csv.split('\n')[0], 'id,name,kind,status,created_at,started_at,finished_at,wall_seconds,wall_estimate_seconds,wall_eta_seconds,'
+    + 'trials_done,trials_total,trials_stored,mean_success,completed_share,median_completion_time,best_fitness,'
+    + 'trials,trial_duration_simulated_s,key_params,tags,notes');
   const { total } = (await api('/experiments?limit=1')).json;
   assert.equal(csv.trim().split('\n').length, total + 1);
   assert.match(csv.split('\n')[1], /^\d+,zz 19,evaluation,done,/);

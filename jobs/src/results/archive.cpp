@@ -110,7 +110,7 @@ namespace {
 void readExperiment(ObjectReader& x, ExperimentRow& e) {
   std::string status;
   if (x.string("name", e.name))
-    if (const std::string why = textProblem(e.name, 200); !why.empty()) x.problem(x.pointerOf("name"), why);
+    if (const std::string why = textProblem(e.name, kMaxTitleChars); !why.empty()) x.problem(x.pointerOf("name"), why);
   x.string("kind", e.kind);
   x.string("spec_hash", e.spec_hash);
   if (x.string("status", status) && status != "done")

@@ -226,10 +226,10 @@ std::string comparisonCsv(const Comparison& c) {
       for (const json& v : {x["trials"], x["mean_success"], x["success_ci95"][0], x["success_ci95"][1], x["completed"],
                             x["completed_ci95"][0], x["completed_ci95"][1], x["completion_median"],
                             x["completion_median_ci95"][0], x["completion_median_ci95"][1]})
-        text += csvValue(v) + ",";
+        text += csvStatisticValue(v) + ",";
     }
-    text += csvValue(cell["mann_whitney_u"]) + "," + csvValue(cell["mann_whitney_p"]) + "," +
-            cell["mann_whitney_method"].get<std::string>() + "," + csvValue(cell["mann_whitney_p_holm"]) + "\n";
+    text += csvStatisticValue(cell["mann_whitney_u"]) + "," + csvStatisticValue(cell["mann_whitney_p"]) + "," +
+            cell["mann_whitney_method"].get<std::string>() + "," + csvStatisticValue(cell["mann_whitney_p_holm"]) + "\n";
   }
   return text;
 }

@@ -1,6 +1,8 @@
 #include "herdlab/jobs/results/csv.h"
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <nlohmann/json.hpp>
 
 namespace herdlab::jobs {
@@ -8,6 +10,17 @@ namespace herdlab::jobs {
 std::string csvNumber(double x) {
   if (!std::isfinite(x)) return "";
   return nlohmann::json(x).dump();
+}
+
+std::string csvStatistic(double x) {
+  if (!std::isfinite(x)) return "";
+  // a mean or a sum of fractions carries rounding noise in its last bits (0.94 read as
+  // 0.9400000000000001): the 15-digit decimal when it is within 4 units in the last place
+  char text[32];
+  std::snprintf(text, sizeof text, "%.15g", x);
+  const double near = std::strtod(text, nullptr);
+  const double ulp = std::nextafter(std::fabs(x), HUGE_VAL) - std::fabs(x);
+  return nlohmann::json(std::fabs(near - x) <= 4 * ulp ? near : x).dump();
 }
 
 std::string csvText(const std::string& s) {
@@ -31,5 +44,8 @@ std::string jsonFieldText(const Json& v) {
 
 std::string csvValue(const nlohmann::json& v) { return jsonFieldText(v); }
 std::string csvValue(const nlohmann::ordered_json& v) { return jsonFieldText(v); }
+std::string csvStatisticValue(const nlohmann::json& v) {
+  return v.is_number_float() ? csvStatistic(v.get<double>()) : jsonFieldText(v);
+}
 
 }  // namespace herdlab::jobs

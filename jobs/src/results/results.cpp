@@ -18,6 +18,7 @@ using ojson = nlohmann::ordered_json;
 namespace {
 
 std::string opt(const std::optional<double>& x) { return x ? csvNumber(*x) : ""; }
+std::string optStatistic(const std::optional<double>& x) { return x ? csvStatistic(*x) : ""; }
 
 const std::vector<std::string> kBaseColumns = {"controller", "scenario", "m", "n_a", "n_p"};
 
@@ -87,9 +88,9 @@ void writeCellsCsv(Storage& storage, const ExperimentRow& e, const ExperimentSpe
     out << e.id << ',' << e.kind << ',' << c.cell;
     writeVars(out, c.vars, spec);
     const CellStats& s = c.stats;
-    out << ',' << s.trials << ',' << csvNumber(s.mean_success) << ',' << csvNumber(s.std_success) << ',' << s.completed
-        << ',' << opt(s.completion_q1) << ',' << opt(s.completion_median) << ',' << opt(s.completion_q3) << ','
-        << csvNumber(s.mean_fitness) << '\n';
+    out << ',' << s.trials << ',' << csvStatistic(s.mean_success) << ',' << csvStatistic(s.std_success) << ',' << s.completed
+        << ',' << optStatistic(s.completion_q1) << ',' << optStatistic(s.completion_median) << ','
+        << optStatistic(s.completion_q3) << ',' << csvStatistic(s.mean_fitness) << '\n';
   }
 }
 
@@ -202,6 +203,8 @@ json experimentToJson(const ExperimentRow& e) {
   const ojson key = keyParams(e.kind, e.resolved);  // in the order people read them
   j["key_params"] = key;
   j["key_params_text"] = keyParamsText(key);
+  j["tags"] = e.tags;
+  j["notes"] = e.notes;
   return j;
 }
 
@@ -323,8 +326,11 @@ std::string keyParamsText(const ojson& k) {
 }
 
 void writeExperimentsCsv(const std::vector<ExperimentRow>& rows, std::ostream& out) {
-  out << "id,name,kind,status,created_at,started_at,finished_at,duration_s,estimate_s,eta_s,trials_done,trials_total,"
-         "trials_stored,mean_success,completed_share,median_completion_time,best_fitness,trials,duration,key_params\n";
+  // wall_*: time on the clock that the experiment ran (or is estimated to run); trial_*:
+  // simulated seconds of one trial
+  out << "id,name,kind,status,created_at,started_at,finished_at,wall_seconds,wall_estimate_seconds,wall_eta_seconds,"
+         "trials_done,trials_total,trials_stored,mean_success,completed_share,median_completion_time,best_fitness,"
+         "trials,trial_duration_simulated_s,key_params,tags,notes\n";
   const double now = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
   for (const ExperimentRow& e : rows) {
     const json j = experimentToJson(e);
@@ -336,12 +342,18 @@ void writeExperimentsCsv(const std::vector<ExperimentRow>& rows, std::ostream& o
       return o.is_object() && o.contains(key) && o[key].is_number() ? csvNumber(o[key].get<double>()) : std::string();
     };
     const json& k = j["key_params"];
+    std::string tagsText;  // tags;separated;so
+    for (const std::string& t : e.tags) {
+      if (!tagsText.empty()) tagsText += ';';
+      tagsText += t;
+    }
     out << e.id << ',' << csvText(e.name) << ',' << e.kind << ',' << statusName(e.status) << ',' << e.created_at << ','
         << e.started_at << ',' << e.finished_at << ',' << ran << ',' << number(e.estimate, "wall_seconds") << ','
         << opt(etaSeconds(e, now)) << ',' << e.trials_done << ',' << e.trials_total << ',' << e.stored_trials << ','
-        << opt(e.mean_success) << ',' << opt(e.completed_share) << ',' << opt(e.median_completion_time) << ','
+        << optStatistic(e.mean_success) << ',' << optStatistic(e.completed_share) << ',' << opt(e.median_completion_time) << ','
         << opt(e.best_fitness) << ',' << csvValue(k.value("trials", json())) << ','
-        << number(k, "duration") << ',' << csvText(j["key_params_text"].get<std::string>()) << '\n';
+        << number(k, "duration") << ',' << csvText(j["key_params_text"].get<std::string>()) << ','
+        << csvText(tagsText) << ',' << csvText(e.notes) << '\n';
   }
 }
 

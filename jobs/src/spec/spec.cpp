@@ -35,7 +35,7 @@ TopLevel readTopLevel(const json& input, ExperimentSpec& spec, Problems& problem
   spec.name = t.kind_name;
   // a name is a title (lists, CSV cells, file names): one line of text
   if (top.string("name", spec.name))
-    if (const std::string why = textProblem(spec.name, 200); !why.empty()) problems.push_back({"/name", why});
+    if (const std::string why = textProblem(spec.name, kMaxTitleChars); !why.empty()) problems.push_back({"/name", why});
   top.uint64("seed", spec.seed);
   if (const json* w = top.field("world")) applyWorldJson(*w, spec.world, "/world", problems);
   if (const json* p = top.field("params")) t.params = *p;

@@ -39,12 +39,39 @@ Controller controllerFrom(const std::string& text) {
   return c;
 }
 
-// `status_sql`: the condition on the status (?2)
+// The JSON path (SQLite's) of a filter's field of the resolved spec: "world.passive.mu"
+// -> $.world.passive.mu, "shepherds" -> $.params.shepherds, and a sweep's world field
+// "parameters.init_region.side" -> $.params.parameters."init_region.side" (one key).
+// Paths hold only letters, digits, '_' and '.' (Api checks), and are bound, never spliced.
+std::string specPath(const std::string& field) {
+  if (field.rfind("world.", 0) == 0) return "$." + field;
+  if (field.rfind("parameters.", 0) == 0) return "$.params.parameters.\"" + field.substr(11) + "\"";
+  return "$.params." + field;
+}
+
+// `status_sql`: the condition on the status (?2). Parameters: ?1 kind, ?2 status, ?3 name,
+// ?4 and ?5 the page, ?6 tag, ?7 controller, ?8 least mean success, ?9 created after,
+// then a path and its value per params filter from ?10.
 std::string filterSql(const ExperimentFilter& f, const std::string& status_sql = "status = ?2") {
   std::string where = " WHERE 1";
   if (f.kind) where += " AND kind = ?1";
   if (f.status) where += " AND " + status_sql;
-  if (f.name_contains) where += " AND instr(name, ?3) > 0";
+  if (f.name_contains) where += " AND instr(lower(name), lower(?3)) > 0";
+  if (f.tag) where += " AND EXISTS (SELECT 1 FROM json_each(tags) WHERE value = ?6)";
+  if (f.controller)
+    where +=
+        " AND (json_extract(resolved, '$.params.controller.name') = ?7"
+        " OR json_extract(resolved, '$.params.controller_name') = ?7"
+        " OR EXISTS (SELECT 1 FROM json_each(resolved, '$.params.controllers') WHERE json_extract(value, '$.name') = ?7))";
+  if (f.min_success) where += " AND stored_trials > 0 AND success_sum / stored_trials >= ?8";
+  if (f.created_after) where += " AND created_at >= ?9";
+  for (std::size_t i = 0; i < f.params.size(); ++i) {
+    std::string path = "?", value = "?";  // (not "?" + std::to_string(): GCC 12's -Wrestrict false positive)
+    path += std::to_string(10 + 2 * i);
+    value += std::to_string(11 + 2 * i);
+    // a value, or a list holding it (json_each of a value is that value)
+    where += " AND EXISTS (SELECT 1 FROM json_each(resolved, " + path + ") WHERE value = " + value + ")";
+  }
   return where;
 }
 
@@ -52,6 +79,18 @@ void bindFilter(Statement& s, const ExperimentFilter& f) {
   if (f.kind) s.bind(1, *f.kind);
   if (f.status) s.bind(2, *f.status);
   if (f.name_contains) s.bind(3, *f.name_contains);
+  if (f.tag) s.bind(6, *f.tag);
+  if (f.controller) s.bind(7, *f.controller);
+  if (f.min_success) s.bind(8, *f.min_success);
+  if (f.created_after) s.bind(9, *f.created_after);
+  for (std::size_t i = 0; i < f.params.size(); ++i) {
+    const int at = 10 + 2 * static_cast<int>(i);
+    s.bind(at, specPath(f.params[i].first));
+    const nlohmann::json& v = f.params[i].second;
+    if (v.is_number()) s.bind(at + 1, v.get<double>());
+    else if (v.is_boolean()) s.bind(at + 1, v.get<bool>() ? 1 : 0);
+    else s.bind(at + 1, v.is_string() ? v.get<std::string>() : v.dump());
+  }
 }
 
 // each sort field's SQL expression (a fixed list: nothing from the request reaches SQL)
@@ -78,7 +117,7 @@ const std::vector<std::pair<std::string, std::string>>& sortExpressions() {
 constexpr const char* kExperimentColumns =
     "id, name, kind, spec, resolved, spec_hash, status, created_at, started_at, finished_at, trials_total, "
     "trials_done, estimate, error, summary, resumed_at, resumed_done, herdlab_version, git_commit, box2d_version, compiler, "
-    "wall_seconds, stored_trials, success_sum, completed_trials, best_fitness, completion_median, completion_median_of";
+    "wall_seconds, stored_trials, success_sum, completed_trials, best_fitness, completion_median, completion_median_of, tags, notes";
 
 // Listings skip the submitted spec (with the resolved one, the largest columns; the
 // resolved spec gives the list its key parameters).
@@ -113,6 +152,11 @@ ExperimentRow readExperiment(Statement& s, bool with_spec = true) {
   r.best_fitness = s.columnOptionalDouble(25);
   r.median_current = !s.columnIsNull(27) && s.columnInt(27) == r.stored_trials;
   if (r.median_current) r.median_completion_time = s.columnOptionalDouble(26);
+  const nlohmann::json tags = parseOr(s.columnText(28));
+  if (tags.is_array())
+    for (const nlohmann::json& t : tags)
+      if (t.is_string()) r.tags.push_back(t.get<std::string>());
+  r.notes = s.columnText(29);
   return r;
 }
 
@@ -544,6 +588,20 @@ bool Storage::deleteExperiment(long id) {
   std::lock_guard<std::mutex> lock(held_mutex_);
   held_.erase(id);
   return deleted;
+}
+
+bool Storage::setLabels(long id, const Labels& labels) {
+  return write([&] {
+    Statement s(*db_,
+                "UPDATE experiments SET name = coalesce(?2, name), tags = coalesce(?3, tags), notes = coalesce(?4, notes) "
+                "WHERE id = ?1");
+    s.bind(1, id);
+    if (labels.name) s.bind(2, *labels.name);
+    if (labels.tags) s.bind(3, nlohmann::json(*labels.tags).dump());
+    if (labels.notes) s.bind(4, *labels.notes);
+    s.run();
+    return db_->changes() > 0;
+  });
 }
 
 std::map<std::string, long> Storage::countByStatus() {

@@ -7,7 +7,12 @@
 namespace herdlab::jobs {
 
 // A double: the shortest form that reads back exactly; empty for none (NaN, infinities).
+// What a trial measured is written so, every bit of it.
 std::string csvNumber(double x);
+// A statistic (a mean, a share, a quantile, an interval's end): as csvNumber, except that
+// one within 4 units in the last place of a 15-digit decimal is written as that decimal
+// (0.9400000000000001, the rounding noise of a mean of fractions, as 0.94).
+std::string csvStatistic(double x);
 
 // A text field: quoted when it holds a comma, a quote or a line break. A text that a
 // spreadsheet would run as a formula (it begins with =, +, -, @, a tab or a carriage
@@ -17,8 +22,9 @@ std::string csvNumber(double x);
 // anything and is left as it is.
 std::string csvText(const std::string& s);
 // A JSON value as a field: null as nothing, a text as csvText, a number or a flag as JSON
-// writes it.
+// writes it (csvStatisticValue: a real number as csvStatistic).
 std::string csvValue(const nlohmann::json& v);
 std::string csvValue(const nlohmann::ordered_json& v);
+std::string csvStatisticValue(const nlohmann::json& v);
 
 }  // namespace herdlab::jobs

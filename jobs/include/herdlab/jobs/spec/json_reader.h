@@ -27,6 +27,8 @@ std::string jsonTypeName(const nlohmann::json& j);
 // multiline) or the invisible ones that turn or hide text (U+200E-F, U+2028-9,
 // U+202A-E, U+2066-9, U+FEFF). Empty if it is fine; `text` is valid UTF-8 (JSON's).
 std::string textProblem(const std::string& text, std::size_t max_chars, bool multiline = false);
+// An experiment's name (a title): characters at most.
+inline constexpr std::size_t kMaxTitleChars = 200;
 
 // Nesting deeper than kMaxJsonDepth is refused the same way.
 inline constexpr std::size_t kMaxJsonDepth = 100;

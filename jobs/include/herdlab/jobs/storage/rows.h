@@ -48,6 +48,9 @@ struct ExperimentRow {
   std::optional<double> median_completion_time;
   // an evolution's lowest F of any candidate evaluated so far
   std::optional<double> best_fitness;
+  // what a researcher wrote on it (PATCH /experiments/{id}; migration 10)
+  std::vector<std::string> tags;
+  std::string notes;
   // false while `status` (and `error`) is one the database did not take (Storage::holdStatus):
   // the file still says what it said before
   bool status_stored = true;

@@ -48,7 +48,15 @@ class ExperimentClaim {
 };
 
 struct ExperimentFilter {
-  std::optional<std::string> kind, status, name_contains;
+  std::optional<std::string> kind, status;
+  std::optional<std::string> name_contains;  // in any case (ASCII letters)
+  std::optional<std::string> tag;            // one of its tags
+  std::optional<std::string> controller;     // a controller it runs (by name) or evolves
+  // each a resolved spec's field (a path of params, or world.PATH) that equals the value
+  // or, a list, holds it (e.g. {"shepherds", 3}, {"parameters.init_region.side", 100})
+  std::vector<std::pair<std::string, nlohmann::json>> params;
+  std::optional<double> min_success;        // mean success over its stored trials at least
+  std::optional<std::string> created_after;  // created at or after (ISO 8601, as stored, or a date)
   int limit = 50, offset = 0;
   // one of experimentSortFields(); experiments without a value (not started, no trial)
   // come last in either order, ties newest first
@@ -105,6 +113,14 @@ class Storage {
   void setSummary(long id, const nlohmann::json& summary);
   // Removes an experiment and everything it owns. False if there is none.
   bool deleteExperiment(long id);
+  // What a researcher writes on an experiment: each given one replaces what it had. False
+  // if there is no such experiment.
+  struct Labels {
+    std::optional<std::string> name;
+    std::optional<std::vector<std::string>> tags;
+    std::optional<std::string> notes;
+  };
+  bool setLabels(long id, const Labels& labels);
   std::map<std::string, long> countByStatus();
 
   // Commits a batch of trials (one transaction) and the experiment's trials_done.
