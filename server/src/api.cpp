@@ -267,6 +267,25 @@ std::string queryProblem(const QueryParam& q, const std::string& value) {
   }
   return "";
 }
+
+bool acceptsGzip(const Request& req) {
+  std::string accept = req.header("accept-encoding");
+  std::transform(accept.begin(), accept.end(), accept.begin(), [](unsigned char ch) { return std::tolower(ch); });
+  return accept.find("gzip") != std::string::npos && accept.find("gzip;q=0") == std::string::npos &&
+         accept.find("gzip; q=0") == std::string::npos;
+}
+
+// An answer of the API that is not small (a replay, a page of trials, a comparison), gzipped
+// for a client that takes it: Vary says the answer depends on Accept-Encoding either way.
+void gzipIfTaken(const Request& req, Response& r) {
+  if (r.streamed() || r.body.size() < kGzipAtLeast || r.route == "static") return;
+  for (const auto& [name, value] : r.headers)
+    if (name == "Content-Encoding") return;
+  r.headers.emplace_back("Vary", "Accept-Encoding");
+  if (!acceptsGzip(req)) return;
+  r.body = StaticFiles::gzipped(r.body, /*level=*/6);
+  r.headers.emplace_back("Content-Encoding", "gzip");
+}
 }  // namespace
 
 Response Api::handle(const Request& request) {
@@ -292,6 +311,7 @@ Response Api::handle(const Request& request) {
   }
   r.route = route;
   metrics_.count(route, r.status);
+  gzipIfTaken(request, r);
   return r;
 }
 
@@ -324,10 +344,7 @@ Response Api::dispatch(const Request& req, std::string& route) {
     if (req.method != "GET" && req.method != "HEAD") return errorResponse(404, "no route " + req.method + " " + target->path);
     route = "static";
     if (!target->query.empty()) return errorResponse(400, "the dashboard's files take no query parameters");
-    std::string accept = req.header("accept-encoding");
-    std::transform(accept.begin(), accept.end(), accept.begin(), [](unsigned char ch) { return std::tolower(ch); });
-    const bool gzip = accept.find("gzip") != std::string::npos && accept.find("gzip;q=0") == std::string::npos;
-    if (auto file = static_files_.serve(target->path, gzip, req.header("if-none-match"))) return *file;
+    if (auto file = static_files_.serve(target->path, acceptsGzip(req), req.header("if-none-match"))) return *file;
     return errorResponse(404, "not found: " + target->path);
   }
 

@@ -92,6 +92,8 @@ inline constexpr std::size_t kMaxEventIds = 200;
 // jobs::kMaxTitleChars)
 inline constexpr std::size_t kMaxTags = 20, kMaxTagChars = 50, kMaxNotesChars = 10000;
 inline constexpr long kTrialsPageMax = 10000;
+// An API answer of at least this many bytes is gzipped for a client that takes it.
+inline constexpr std::size_t kGzipAtLeast = 1024;
 // A trajectory in an answer: bodies x frames at most (about 30 bytes of JSON each).
 inline constexpr long kMaxTrajectoryPoints = 1000000;
 // The smallest `every` (control steps between frames) that keeps a trajectory of `bodies`

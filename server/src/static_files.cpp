@@ -79,10 +79,10 @@ bool StaticFiles::allowed(const std::string& path) {
   return folders.count(parts[0]) && extension(parts.back()) != ".html" && contentTypes().count(extension(parts.back()));
 }
 
-std::string StaticFiles::gzipped(const std::string& bytes) {
+std::string StaticFiles::gzipped(const std::string& bytes, int level) {
   z_stream z{};
   // windowBits 15 + 16: a gzip header and trailer around the deflate stream
-  if (deflateInit2(&z, Z_BEST_COMPRESSION, Z_DEFLATED, 15 + 16, 9, Z_DEFAULT_STRATEGY) != Z_OK)
+  if (deflateInit2(&z, level, Z_DEFLATED, 15 + 16, 9, Z_DEFAULT_STRATEGY) != Z_OK)
     throw std::runtime_error("zlib: deflateInit2 failed");
   std::string out(deflateBound(&z, static_cast<uLong>(bytes.size())), '\0');
   z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(bytes.data()));

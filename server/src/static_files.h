@@ -29,8 +29,9 @@ class StaticFiles {
   std::optional<Response> serve(const std::string& path, bool gzip = false, const std::string& if_none_match = "") const;
   // Whether `path` is one a page may load (whether or not it exists).
   static bool allowed(const std::string& path);
-  // gzip (RFC 1952) of `bytes` at the best compression
-  static std::string gzipped(const std::string& bytes);
+  // gzip (RFC 1952) of `bytes` at zlib's `level` (9: the best compression; 6: zlib's
+  // default, for answers made per request)
+  static std::string gzipped(const std::string& bytes, int level = 9);
 
  private:
   // the gzip of a file that has no NAME.gz, for the version (size, mtime) it was made of

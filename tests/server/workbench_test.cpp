@@ -178,6 +178,18 @@ TEST(Workbench, AStoredTrialReplaysExactlyWithItsWorldAndSeed) {
   EXPECT_EQ(j["outcome"]["success"].get<double>(), j["stored"]["success"].get<double>());
   EXPECT_EQ(j["outcome"]["completion_time"], j["stored"]["completion_time"]);
   EXPECT_EQ(j["trajectory"]["frames"].size(), 201u);  // every control step of 20 s, and t = 0
+  // asked for, the answer comes gzipped: the same JSON, a fraction of the bytes
+  EXPECT_EQ(r.header("vary"), "Accept-Encoding");
+  EXPECT_EQ(r.header("content-encoding"), "");
+  const HttpReply packed = httpRequest(port, "GET", base + "/replay?cell=1&trial=2", "", {{"Accept-Encoding", "gzip, deflate"}});
+  ASSERT_EQ(packed.status, 200);
+  EXPECT_EQ(packed.header("content-encoding"), "gzip");
+  EXPECT_EQ(packed.header("vary"), "Accept-Encoding");
+  EXPECT_LT(packed.body.size() * 3, r.body.size());
+  EXPECT_EQ(gunzip(packed.body), r.body);
+  const HttpReply refused = httpRequest(port, "GET", base + "/replay?cell=1&trial=2", "", {{"Accept-Encoding", "gzip;q=0"}});
+  EXPECT_EQ(refused.header("content-encoding"), "");
+  EXPECT_EQ(refused.body, r.body);
   // bad and missing values
   const HttpReply missing = httpGet(port, base + "/replay?cell=1");
   EXPECT_EQ(missing.status, 400);

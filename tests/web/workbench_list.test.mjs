@@ -172,7 +172,7 @@ test('a seed above 2^53 is kept exact from the form to the run page', async () =
   await page.waitForURL(/#\/experiment\?id=\d+/);
   const id = new URL(page.url().replace('#/', '')).searchParams.get('id');
   assert.match((await api(`/experiments/${id}`)).text, new RegExp(`"seed":${BIG_SEED}[,}]`));
-  await page.waitForSelector('table.spec');
+  await page.waitForSelector('table.spec', { state: 'attached' });  // in the spec's collapsed <details>
   assert.ok((await page.$$eval('table.spec tr', (trs) => trs.map((t) => t.textContent))).includes(`seed${BIG_SEED}`));
   // and in a replay: the request carries the seed digit for digit
   const sent = [];
