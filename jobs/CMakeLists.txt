@@ -28,6 +28,7 @@ add_library(jobs STATIC
   src/results/archive.cpp
   src/results/compare.cpp
   src/results/csv.cpp
+  src/results/eta.cpp
   src/results/results.cpp
   src/results/stored.cpp
   src/running/evolution_job.cpp

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "herdlab/jobs/results/eta.h"
 #include "herdlab/jobs/running/pool.h"
 #include "herdlab/jobs/service/experiments.h"
 #include "herdlab/jobs/storage/storage.h"
@@ -86,6 +87,10 @@ inline constexpr long kTrialsPageDefault = 1000;
 // GET /experiments: experiments per page at most; GET /experiments.csv: rows at most.
 inline constexpr long kListPageMax = 1000;
 inline constexpr long kListCsvMax = 100000;
+// A queued experiment's ETA counts at most this many queued ahead of it (beyond: none).
+inline constexpr int kPlannedQueueMax = 2000;
+// The pool's pace above this is "slower than calibrated" (estimates are within about 15 %).
+inline constexpr double kSlowerThanCalibrated = 1.25;
 // GET /events?ids=: experiments one stream follows at most.
 inline constexpr std::size_t kMaxEventIds = 200;
 // PATCH /experiments/{id}: tags, a tag's characters, a note's characters (a name's:
@@ -161,6 +166,15 @@ class Api {
   Response replayTrial(const Call& c);
   Response compare(const Call& c);
   nlohmann::json partialCells(const jobs::ExperimentRow& row);
+  // The pool's pace and the ETAs of queued experiments counting the work ahead of each
+  // (jobs/results/eta.h), made at most once a second; and an experiment's JSON with them.
+  struct Plan {
+    jobs::PoolPace pace;
+    std::map<long, double> queued_etas;
+  };
+  Plan plan();
+  nlohmann::json withPlan(nlohmann::json experiment, const Plan& plan) const;
+  static nlohmann::json paceJson(const jobs::PoolPace& pace);
 
   jobs::Storage& storage_;
   jobs::Pool& pool_;
@@ -173,6 +187,9 @@ class Api {
   std::atomic<int> trial_requests_running_{0};
   // cancel, resume and delete of experiments (shared rules with herdlab run)
   jobs::Experiments experiments_;
+  std::mutex plan_mutex_;
+  std::chrono::steady_clock::time_point planned_at_{};
+  Plan plan_;
   std::atomic<long> trial_requests_done_{0}, trial_requests_refused_{0}, trial_requests_abandoned_{0};
 };
 

@@ -6,6 +6,7 @@
 
 #include "api.h"
 #include "herdlab/jobs/estimate/estimate.h"
+#include "herdlab/jobs/json_values.h"
 #include "herdlab/jobs/results/results.h"
 #include "herdlab/jobs/spec/json_reader.h"
 #include "herdlab/jobs/spec/spec.h"
@@ -61,12 +62,59 @@ void Api::listFilter(const Call& c, jobs::ExperimentFilter& f) {
     }
 }
 
+Api::Plan Api::plan() {
+  std::lock_guard<std::mutex> lock(plan_mutex_);
+  const auto now = std::chrono::steady_clock::now();
+  if (now - planned_at_ < std::chrono::seconds(1)) return plan_;
+  jobs::ExperimentFilter running;
+  running.status = "running";
+  running.limit = kPlannedQueueMax;
+  const std::vector<jobs::ExperimentRow> run = storage_.experiments(running);
+  // the queue in the order this pool will start it; queued ones it does not hold (another
+  // process's) after, oldest first
+  jobs::ExperimentFilter queued = running;
+  queued.status = "queued";
+  queued.sort = "created";
+  queued.ascending = true;
+  std::vector<jobs::ExperimentRow> waiting = storage_.experiments(queued);
+  std::map<long, std::size_t> position;
+  for (const long id : pool_.queueOrder()) position.emplace(id, position.size());
+  std::stable_sort(waiting.begin(), waiting.end(), [&](const jobs::ExperimentRow& a, const jobs::ExperimentRow& b) {
+    const auto pa = position.find(a.id), pb = position.find(b.id);
+    return (pa == position.end() ? position.size() : pa->second) < (pb == position.end() ? position.size() : pb->second);
+  });
+  const double epoch = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  plan_.pace = jobs::poolPace(run, epoch);
+  plan_.queued_etas = jobs::queuedEtas(run, waiting, pool_.maxRunning(), plan_.pace.factor.value_or(1.0));
+  planned_at_ = now;
+  return plan_;
+}
+
+json Api::paceJson(const jobs::PoolPace& pace) {
+  return {{"pace", jobs::orNull(pace.factor)},
+          {"pace_from", pace.experiments},
+          {"slower_than_calibrated", pace.factor.value_or(1.0) > kSlowerThanCalibrated}};
+}
+
+json Api::withPlan(json experiment, const Plan& plan) const {
+  if (experiment["status"] != "queued") return experiment;
+  const auto it = plan.queued_etas.find(experiment["id"].get<long>());
+  // counted with what runs and waits ahead of it on the pool, at its pace
+  experiment["progress"]["eta_seconds"] = it == plan.queued_etas.end() ? json(nullptr) : json(it->second);
+  experiment["progress"]["eta_counts_work_ahead"] = true;
+  return experiment;
+}
+
 Response Api::listExperiments(const Call& c) {
   jobs::ExperimentFilter f;
   listFilter(c, f);
   json items = json::array();
-  for (const jobs::ExperimentRow& e : storage_.experiments(f)) items.push_back(jobs::experimentToJson(e));
-  return jsonResponse(200, {{"experiments", items}, {"total", storage_.countExperiments(f)}, {"limit", f.limit}, {"offset", f.offset}});
+  const std::vector<jobs::ExperimentRow> rows = storage_.experiments(f);
+  const bool live = std::any_of(rows.begin(), rows.end(), [](const jobs::ExperimentRow& e) { return !jobs::isFinal(e.status); });
+  const Plan p = live ? plan() : Plan{};
+  for (const jobs::ExperimentRow& e : rows) items.push_back(withPlan(jobs::experimentToJson(e), p));
+  return jsonResponse(200, {{"experiments", items}, {"total", storage_.countExperiments(f)}, {"limit", f.limit}, {"offset", f.offset},
+                            {"pool", paceJson(p.pace)}});
 }
 
 Response Api::listExperimentsCsv(const Call& c) {
@@ -74,7 +122,10 @@ Response Api::listExperimentsCsv(const Call& c) {
   f.limit = static_cast<int>(kListCsvMax);  // the whole list unless `limit` says
   listFilter(c, f);
   std::ostringstream out;
-  jobs::writeExperimentsCsv(storage_.experiments(f), out);
+  const std::vector<jobs::ExperimentRow> rows = storage_.experiments(f);
+  const bool live = std::any_of(rows.begin(), rows.end(), [](const jobs::ExperimentRow& e) { return !jobs::isFinal(e.status); });
+  const Plan p = live ? plan() : Plan{};
+  jobs::writeExperimentsCsv(rows, out, &p.queued_etas);
   Response r;
   r.content_type = "text/csv; charset=utf-8";
   r.headers.emplace_back("Content-Disposition", "attachment; filename=\"experiments.csv\"");
@@ -105,7 +156,9 @@ Response Api::createExperiment(const Call& c) {
 Response Api::getExperiment(const Call& c) {
   const auto row = storage_.experiment(c.id);
   if (!row) return errorResponse(404, "no " + name(c.id));
-  json j = jobs::experimentToJson(*row);
+  const Plan p = jobs::isFinal(row->status) ? Plan{} : plan();
+  json j = withPlan(jobs::experimentToJson(*row), p);
+  j["pool"] = paceJson(p.pace);
   j["spec"] = row->resolved;
   j["submitted"] = row->spec;
   return jsonResponse(200, j);

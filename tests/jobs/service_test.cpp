@@ -9,6 +9,8 @@
 #include "herdlab/jobs/estimate/calibration.h"
 
 #include "herdlab/jobs/results/compare.h"
+#include "herdlab/jobs/results/eta.h"
+#include "herdlab/jobs/results/results.h"
 #include "herdlab/jobs/results/stored.h"
 
 namespace herdlab::jobs {
@@ -152,6 +154,56 @@ TEST(CompareExperiments, RefusesWhatItCannotCompareAndStopsWhenAbandoned) {
   const auto gone = compareExperiments(s, pool.controllerLookup(), {{a, b}, {}}, [] { return true; });
   ASSERT_FALSE(gone);
   EXPECT_EQ(gone.refusal().kind, Refusal::Kind::kStopped);
+}
+
+ExperimentRow live(long id, Status status, long done, long total, double estimate_s) {
+  ExperimentRow e;
+  e.id = id;
+  e.status = status;
+  e.trials_done = done;
+  e.trials_total = total;
+  e.estimate = {{"wall_seconds", estimate_s}};
+  return e;
+}
+
+TEST(QueuedEtas, CountTheWorkRunningAndQueuedAheadAtThePoolsPace) {
+  // A runs with 100 s of the pool left; B (10 s) and C (30 s) wait
+  const std::vector<ExperimentRow> running = {live(1, Status::kRunning, 0, 100, 100)};
+  const std::vector<ExperimentRow> queued = {live(2, Status::kQueued, 0, 10, 10), live(3, Status::kQueued, 0, 30, 30)};
+  // one at a time: each waits for everything ahead
+  auto one = queuedEtas(running, queued, 1, 1.0);
+  EXPECT_DOUBLE_EQ(one.at(2), 110);
+  EXPECT_DOUBLE_EQ(one.at(3), 140);
+  EXPECT_FALSE(one.count(1));  // a running one keeps its own ETA
+  // four at once share the workers: B ends when 3 x 10 s have gone, C when its 30 s have
+  // been had beside A
+  auto four = queuedEtas(running, queued, 4, 1.0);
+  EXPECT_DOUBLE_EQ(four.at(2), 30);
+  EXPECT_DOUBLE_EQ(four.at(3), 30 + 2 * 20);
+  // a pool twice as slow as calibrated: twice the time
+  EXPECT_DOUBLE_EQ(queuedEtas(running, queued, 1, 2.0).at(3), 280);
+  // half done: half the work left
+  EXPECT_DOUBLE_EQ(queuedEtas({live(1, Status::kRunning, 50, 100, 100)}, queued, 1, 1.0).at(2), 60);
+}
+
+TEST(PoolPace, IsTheWallTimePerSecondOfEstimatedWork) {
+  const double now = parseTime("2026-12-24T12:00:20.000Z").value();
+  ExperimentRow a = live(1, Status::kRunning, 50, 100, 10);  // 0.1 s a trial on the whole pool
+  a.started_at = "2026-12-24T12:00:10.000Z";                 // 50 trials in 10 s: 5 s of estimated work
+  PoolPace pace = poolPace({a}, now);
+  ASSERT_TRUE(pace.factor);
+  EXPECT_DOUBLE_EQ(*pace.factor, 2.0);
+  EXPECT_EQ(pace.experiments, 1);
+  // two sharing the pool add up: the pool as calibrated
+  ExperimentRow b = a;
+  b.id = 2;
+  pace = poolPace({a, b}, now);
+  EXPECT_DOUBLE_EQ(*pace.factor, 1.0);
+  // since its last start (a resume), and only what has run long enough to tell
+  a.resumed_at = "2026-12-24T12:00:18.000Z";
+  a.resumed_done = 40;
+  EXPECT_FALSE(poolPace({a}, now).factor);
+  EXPECT_FALSE(poolPace({}, now).factor);
 }
 
 }  // namespace

@@ -555,5 +555,37 @@ TEST(Workbench, ExperimentsAreLabelledAndTheListFiltersOnLabelsParametersAndOutc
   EXPECT_NE(csv.body.find(",pilot,\"line one\nline two\"\n"), std::string::npos) << csv.body;
 }
 
+// A queued experiment's ETA counts the work running and queued ahead of it on the pool,
+// not its own estimate alone ("36 s left" behind four running ones); the list says the
+// pool's pace against its calibration.
+TEST(Workbench, AQueuedExperimentsEtaCountsTheWorkAheadOfIt) {
+  Fixture f;
+  ServerProcess server(f.db, f.web);
+  const unsigned short port = server.port();
+  std::vector<long> ids;
+  for (int i = 0; i < 4; ++i) ids.push_back(submit(port, longSpec()));  // the pool runs four at once
+  const long last = submit(port, {{"kind", "evaluation"}, {"params", {{"trials", 4}, {"duration", 5}}}});
+  const json e = body(httpGet(port, "/experiments/" + std::to_string(last)));
+  if (e["status"] == "queued") {
+    EXPECT_TRUE(e["progress"]["eta_counts_work_ahead"].get<bool>());
+    ASSERT_TRUE(e["progress"]["eta_seconds"].is_number()) << e.dump();
+    // behind four long ones, sharing the workers with them once it starts
+    EXPECT_GT(e["progress"]["eta_seconds"].get<double>(), 4 * e["estimate"]["wall_seconds"].get<double>()) << e["progress"];
+  } else {
+    ADD_FAILURE() << "the fifth experiment was not queued behind four long ones: " << e["status"];
+  }
+  const json list = body(httpGet(port, "/experiments"));
+  ASSERT_TRUE(list.contains("pool"));
+  EXPECT_TRUE(list["pool"].contains("pace"));
+  EXPECT_TRUE(list["pool"]["slower_than_calibrated"].is_boolean());
+  for (const json& item : list["experiments"]) {
+    if (item["id"] != last || item["status"] != "queued") continue;
+    EXPECT_TRUE(item["progress"]["eta_counts_work_ahead"].get<bool>());  // the list's ETA too
+    EXPECT_GT(item["progress"]["eta_seconds"].get<double>(), 4 * item["estimate"]["wall_seconds"].get<double>());
+  }
+  for (long id : ids) httpChange(port, "POST", "/experiments/" + std::to_string(id) + "/cancel");
+  waitForEnd(port, last);
+}
+
 }  // namespace
 }  // namespace herdlab::testing

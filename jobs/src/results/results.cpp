@@ -325,7 +325,7 @@ std::string keyParamsText(const ojson& k) {
   return out;
 }
 
-void writeExperimentsCsv(const std::vector<ExperimentRow>& rows, std::ostream& out) {
+void writeExperimentsCsv(const std::vector<ExperimentRow>& rows, std::ostream& out, const std::map<long, double>* queued_etas) {
   // wall_*: time on the clock that the experiment ran (or is estimated to run); trial_*:
   // simulated seconds of one trial
   out << "id,name,kind,status,created_at,started_at,finished_at,wall_seconds,wall_estimate_seconds,wall_eta_seconds,"
@@ -341,6 +341,13 @@ void writeExperimentsCsv(const std::vector<ExperimentRow>& rows, std::ostream& o
     auto number = [](const json& o, const char* key) {
       return o.is_object() && o.contains(key) && o[key].is_number() ? csvNumber(o[key].get<double>()) : std::string();
     };
+    auto eta = [&](const ExperimentRow& x) -> std::optional<double> {
+      if (x.status == Status::kQueued && queued_etas) {
+        const auto it = queued_etas->find(x.id);
+        return it == queued_etas->end() ? std::nullopt : std::optional<double>(it->second);
+      }
+      return etaSeconds(x, now);
+    };
     const json& k = j["key_params"];
     std::string tagsText;  // tags;separated;so
     for (const std::string& t : e.tags) {
@@ -349,7 +356,7 @@ void writeExperimentsCsv(const std::vector<ExperimentRow>& rows, std::ostream& o
     }
     out << e.id << ',' << csvText(e.name) << ',' << e.kind << ',' << statusName(e.status) << ',' << e.created_at << ','
         << e.started_at << ',' << e.finished_at << ',' << ran << ',' << number(e.estimate, "wall_seconds") << ','
-        << opt(etaSeconds(e, now)) << ',' << e.trials_done << ',' << e.trials_total << ',' << e.stored_trials << ','
+        << opt(eta(e)) << ',' << e.trials_done << ',' << e.trials_total << ',' << e.stored_trials << ','
         << optStatistic(e.mean_success) << ',' << optStatistic(e.completed_share) << ',' << opt(e.median_completion_time) << ','
         << opt(e.best_fitness) << ',' << csvValue(k.value("trials", json())) << ','
         << number(k, "duration") << ',' << csvText(j["key_params_text"].get<std::string>()) << ','

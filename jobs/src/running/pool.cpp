@@ -437,6 +437,13 @@ Pool::Stats Pool::stats() {
   return s;
 }
 
+std::vector<long> Pool::queueOrder() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<long> ids;
+  for (const auto& job : waiting_) ids.push_back(job->id());
+  return ids;
+}
+
 TrialResult Pool::runOne(int worker, const WorldConfig& world, const TrialSetup& setup, const StopPredicate& stop) {
   return options_.run_trial ? options_.run_trial(worker, world, setup, stop) : runTrial(world, setup, stop);
 }

@@ -1,6 +1,7 @@
 // An experiment's results as tidy CSV and JSON, read from storage.
 #pragma once
 
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <ostream>
@@ -56,11 +57,13 @@ std::string keyParamsText(const nlohmann::ordered_json& key_params);
 // Of a finished experiment: estimated wall time / actual - 1 (+0.1: estimated 10 % long).
 std::optional<double> estimateError(const ExperimentRow& e);
 // The experiment list as CSV (GET /experiments.csv), one row per experiment:
-// id, name, kind, status, created_at, started_at, finished_at, duration_s (up to now
-// while it runs), estimate_s, eta_s, trials_done, trials_total, trials_stored,
-// mean_success, completed_share, median_completion_time, best_fitness, trials, duration,
-// key_params (keyParamsText).
-void writeExperimentsCsv(const std::vector<ExperimentRow>& rows, std::ostream& out);
+// id, name, kind, status, created_at, started_at, finished_at, wall_seconds (up to now
+// while it runs), wall_estimate_seconds, wall_eta_seconds, trials_done, trials_total,
+// trials_stored, mean_success, completed_share, median_completion_time, best_fitness,
+// trials, trial_duration_simulated_s, key_params (keyParamsText), tags (joined by ';'),
+// notes. A queued experiment's ETA is `queued_etas`' (eta.h) when given.
+void writeExperimentsCsv(const std::vector<ExperimentRow>& rows, std::ostream& out,
+                         const std::map<long, double>* queued_etas = nullptr);
 // Its results: the resolved spec, cells (only those with index > since_cell), and for an
 // evolution generations (after since_generation rows), runs and the final controller.
 // Trials' outcomes as the statistics take them, in the order given.

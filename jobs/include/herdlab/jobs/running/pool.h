@@ -125,6 +125,10 @@ class Pool {
     int workers = 0;
   };
   Stats stats();
+  // The ids of the experiments waiting for a slot, in the order they will start; and how
+  // many run at once.
+  std::vector<long> queueOrder();
+  int maxRunning() const { return options_.max_running; }
   // Whether this pool runs it or has it queued (or is starting or finishing it). One that
   // is finishing is waited for (up to 2 s) first: its final status is stored before it
   // leaves the pool.
