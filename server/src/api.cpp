@@ -38,7 +38,8 @@ std::string notEmpty(const std::string& v) { return v.empty() ? "must not be emp
 // created_after: a date or a time as the server writes them (2026-12-24, 2026-12-24T18:00Z,
 // 2026-12-24T18:00:00.000Z)
 std::string isoTime(const std::string& v) {
-  static const std::regex shape(R"(\d{4}-\d{2}-\d{2}(T\d{2}:\d{2}(:\d{2}(\.\d{1,3})?)?Z?)?)");
+  static const std::regex shape(
+      R"(\d{4}-(0[1-9]|1[0-2])-(0[1-9]|[12]\d|3[01])(T([01]\d|2[0-3]):[0-5]\d(:[0-5]\d(\.\d{1,3})?)?Z?)?)");
   return v.size() <= 30 && std::regex_match(v, shape) ? "" : "must be a date or a UTC time, as 2026-12-24 or 2026-12-24T18:00:00Z";
 }
 }  // namespace
@@ -48,9 +49,11 @@ std::vector<std::pair<std::string, std::string>> paramConditions(const std::stri
   for (const std::string& item : splitList(list)) {
     const std::size_t colon = item.find(':');
     const std::string path = item.substr(0, colon);
-    const bool path_ok = !path.empty() && std::all_of(path.begin(), path.end(), [](unsigned char ch) {
-      return std::isalnum(ch) || ch == '_' || ch == '.';
-    });
+    // dot-separated names of letters, digits and '_', none empty ("a..b", ".a", "a." are not)
+    const bool path_ok = !path.empty() && path.front() != '.' && path.back() != '.' &&
+                         path.find("..") == std::string::npos && std::all_of(path.begin(), path.end(), [](unsigned char ch) {
+                           return std::isalnum(ch) || ch == '_' || ch == '.';
+                         });
     if (colon == std::string::npos || !path_ok || colon + 1 == item.size()) {
       if (problem) *problem = "must be FIELD:VALUE items separated by commas (e.g. shepherds:3,parameters.sensor_half_angle:5), got '" + item + "'";
       return {};

@@ -541,7 +541,8 @@ TEST(Workbench, ExperimentsAreLabelledAndTheListFiltersOnLabelsParametersAndOutc
   EXPECT_EQ(ids("min_success=1&kind=sweep").size() <= 1, true);
   EXPECT_EQ(ids("created_after=2000-01-01&kind=evaluation"), (std::vector<long>{b, a}));
   EXPECT_EQ(ids("created_after=2999-01-01"), std::vector<long>{});
-  for (const char* wrong : {"min_success=1.5", "min_success=lots", "created_after=yesterday", "param=shepherds", "param=a%20b:1", "tag="}) {
+  for (const char* wrong : {"min_success=1.5", "min_success=lots", "created_after=yesterday", "param=shepherds", "param=a%20b:1", "param=..:1", "param=world.:1", "param=.a:1",
+                            "created_after=2026-13-45", "tag="}) {
     const HttpReply r = httpGet(port, std::string("/experiments?") + wrong);
     EXPECT_EQ(r.status, 400) << wrong;
     const std::string name = std::string(wrong).substr(0, std::string(wrong).find('='));
