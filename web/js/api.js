@@ -91,6 +91,11 @@ export async function postJson(path, data) {
   return answer(await change('POST', path, toJson(data)));
 }
 
+// PATCH /experiments/{id} {name, tags, notes}: labels an experiment, answered with it
+export async function patchJson(path, data) {
+  return answer(await change('PATCH', path, toJson(data)));
+}
+
 export async function del(path) {
   const r = await change('DELETE', path);
   if (!r.ok) await answer(r);
@@ -134,6 +139,32 @@ export function fmtDuration(s) {
   if (s < 60) return `${s.toFixed(s < 10 ? 1 : 0)} s`;
   if (s < 3600) return `${Math.floor(s / 60)} min ${Math.round(s % 60)} s`;
   return `${Math.floor(s / 3600).toLocaleString('en')} h ${Math.round((s % 3600) / 60)} min`;
+}
+
+// A live experiment's time left: "3 min 5 s left"; a queued one's ETA counts the work that
+// runs and waits ahead of it on the pool (eta_counts_work_ahead): "≈ 4 min 10 s, after the
+// 4 ahead" (`ahead`: how many, when known)
+export function fmtEta(progress, ahead = null) {
+  if (!progress?.eta_seconds) return '';
+  if (!progress.eta_counts_work_ahead) return `${fmtDuration(progress.eta_seconds)} left`;
+  return `≈ ${fmtDuration(progress.eta_seconds)}, after ${ahead ? `the ${ahead} ahead` : 'the work ahead'}`;
+}
+
+// How many experiments run or wait ahead of each queued one on the pool: every running one
+// and the queued ones that came before it (the pool starts them in that order); a function
+// of the id, null for one it does not know
+export async function workAhead() {
+  const [running, queued] = await Promise.all([getJson('/experiments?status=running&limit=1'),
+    getJson('/experiments?status=queued&sort=created&order=asc&limit=1000')]);
+  const order = queued.experiments.map((e) => e.id);
+  return (id) => (order.includes(id) ? running.total + order.indexOf(id) : null);
+}
+
+// What the pool's pace says when this machine is slower than its calibration (GET
+// /experiments' pool: wall seconds per estimated second), or ''
+export function fmtPace(pool) {
+  if (!pool?.slower_than_calibrated || !(pool.pace > 0)) return '';
+  return `This machine runs ${pool.pace.toFixed(1)}× slower than calibrated: times follow what it gets now.`;
 }
 
 // "about 3 min 5 s", but "under 0.1 s" as it is

@@ -6,7 +6,7 @@
 // the chosen one marked), the trials of a cell, each with a link to its exact replay
 // (#/replay?experiment=N&cell=C&trial=I), and the resolved spec, collapsed, with the
 // world's overrides as a diff from the defaults.
-import { del, el, fmt, fmtCorrection, fmtDuration, fmtWorkers, getJson, getTrials, isFinal, isLive, plotly, postJson, problemText } from './api.js';
+import { del, el, fmt, fmtCorrection, fmtDuration, fmtEta, fmtPace, fmtWorkers, getJson, getTrials, isFinal, isLive, patchJson, plotly, postJson, problemText, workAhead } from './api.js';
 import { allCells, cellTable, controllerTable, draw, drawCellSurvival, figure, inOrder } from './plots.js';
 import { medianInterval, wilson } from './stats.js';
 import { go, hashOf, onLeave, params, viewSetter } from './view.js';
@@ -45,6 +45,58 @@ async function specSection(e) {
   return el('details', { class: 'spec', id: 'x-spec' }, el('summary', {}, 'Resolved spec'), el('div', { class: 'table-wrap' }, params),
     el('h3', {}, 'World: differences from the defaults'), el('div', { class: 'table-wrap' }, diff),
     el('p', {}, el('a', { href: `/experiments/${e.id}`, download: `experiment-${e.id}.json` }, 'the whole spec as JSON')));
+}
+
+// The experiment's labels, each saved as it is changed (PATCH /experiments/{id}): its name
+// (on Enter or leaving the field), its tags as chips (a tag added with Enter or Add, one
+// taken away with its ×; each links to the list of that tag) and its notes (Save notes).
+// A refusal is said beside its field; what the server answers is what is shown.
+function labelsSection(e, renamed) {
+  const problems = {}, saved = el('span', { class: 'help', id: 'x-labels-saved', 'aria-live': 'polite' });
+  const problem = (key) => (problems[key] = el('div', { class: 'problem', id: `p-x-${key}`, role: 'alert' }));
+  const name = el('input', { id: 'x-name', value: e.name, maxlength: 200, autocomplete: 'off', 'aria-describedby': 'p-x-name',
+    onchange: () => save('name', { name: name.value.trim() }) });
+  const chips = el('ul', { class: 'tags', id: 'x-tags', 'aria-label': 'tags' });
+  const tagInput = el('input', { id: 'x-tag', placeholder: 'a tag', maxlength: 50, autocomplete: 'off', 'aria-describedby': 'p-x-tags',
+    onkeydown: (ev) => { if (ev.key === 'Enter') { ev.preventDefault(); addTag(); } } });
+  const notes = el('textarea', { id: 'x-notes', rows: 3, maxlength: 10000, 'aria-describedby': 'p-x-notes' }, e.notes || '');
+  const inputs = { name, tags: tagInput, notes };
+  let tags = e.tags || [];
+  function drawTags() {
+    chips.replaceChildren(...tags.map((t) => el('li', { class: 'tag', 'data-tag': t }, el('a', { href: hashOf('experiments', { tag: t }) }, t),
+      el('button', { type: 'button', class: 'untag', 'aria-label': `remove tag ${t}`, onclick: () => save('tags', { tags: tags.filter((x) => x !== t) }) }, '×'))));
+    if (!tags.length) chips.append(el('li', { class: 'help' }, 'no tag'));
+  }
+  function addTag() {
+    const t = tagInput.value.trim();
+    if (t) save('tags', { tags: [...tags, t] }).then((ok) => { if (ok) tagInput.value = ''; });
+  }
+  async function save(key, change) {
+    problems[key].textContent = '';
+    inputs[key].removeAttribute('aria-invalid');
+    saved.textContent = 'saving…';
+    try {
+      const now = await patchJson(`/experiments/${e.id}`, change);
+      tags = now.tags || [];
+      drawTags();
+      if (key === 'name') renamed(now.name);
+      saved.textContent = `${key} saved`;
+      return true;
+    } catch (err) {
+      problems[key].textContent = problemText(err);
+      inputs[key].setAttribute('aria-invalid', 'true');
+      saved.textContent = '';
+      return false;
+    }
+  }
+  drawTags();
+  return el('section', { class: 'labels', id: 'x-labels', 'aria-labelledby': 'x-labels-title' },
+    el('h2', { id: 'x-labels-title', class: 'sr' }, 'Labels'),
+    el('div', { class: 'field' }, el('label', { for: 'x-name' }, 'Name'), name, problem('name')),
+    el('div', { class: 'field' }, el('label', { for: 'x-tag' }, 'Tags'), el('div', { class: 'tag-edit' }, chips, tagInput,
+      el('button', { type: 'button', id: 'x-tag-add', onclick: addTag }, 'Add')), problem('tags')),
+    el('div', { class: 'field notes' }, el('label', { for: 'x-notes' }, 'Notes'), notes,
+      el('div', {}, el('button', { type: 'button', id: 'x-notes-save', onclick: () => save('notes', { notes: notes.value }) }, 'Save notes'), ' ', saved), problem('notes')));
 }
 
 function trialsTable(id, kind, cell, trials) {
@@ -151,6 +203,7 @@ export async function experimentView(route) {
   const bar = el('progress', { id: 'x-progress', max: e.progress.total, value: e.progress.done, 'aria-label': 'progress' });
   const times = el('p', { class: 'help', id: 'x-times' });
   const cost = el('p', { class: 'help', id: 'x-cost' });
+  const pace = el('p', { class: 'note', id: 'x-pace' });
   // provenance: what produced it (null for experiments stored before herdlab recorded it)
   const pv = e.provenance;
   const made = el('p', { class: 'help provenance', id: 'x-provenance' }, pv
@@ -171,9 +224,12 @@ export async function experimentView(route) {
   const csv = ['trials', e.kind === 'evolution' ? 'generations' : 'cells'];
   const links = el('ul', { class: 'links' }, csv.map((w) => el('li', {}, el('a', { href: `/experiments/${id}/${w}.csv`, download: '' }, `${w}.csv`))),
     el('li', {}, el('a', { href: `/experiments/${id}/results` }, 'results.json')));
-  const title = el('h1', {}, `${e.name} `, el('small', {}, `(${e.kind}, #${id})`));
-  if (!setView(title, summary, summaryNote, head, bar, times, cost, actions, problem, boxNote, plots, survivalBox, extra, trialsBox, links, await specSection(e), made)) return;
-  document.title = `${e.name} · experiment ${id} · herdlab`;
+  const titleName = el('span', { id: 'x-title-name' }, e.name);
+  const title = el('h1', {}, titleName, ' ', el('small', {}, `(${e.kind}, #${id})`));
+  const renamed = (name) => { titleName.textContent = name; document.title = `${name} · experiment ${id} · herdlab`; };
+  const labels = labelsSection(e, renamed);
+  if (!setView(title, summary, summaryNote, labels, head, pace, bar, times, cost, actions, problem, boxNote, plots, survivalBox, extra, trialsBox, links, await specSection(e), made)) return;
+  renamed(e.name);
 
   const act = (label, fn, attrs = {}) => el('button', { type: 'button', ...attrs, onclick: async () => {
     try { await fn(); } catch (err) { problem.textContent = problemText(err); }
@@ -197,8 +253,12 @@ export async function experimentView(route) {
     const { trials, more } = await readTrials(id, now.progress.done, cellsOf(results));
     boxNote.textContent = more ? `The figures are drawn from ${trials.length.toLocaleString('en')} of the trials (up to ${Math.floor(TRIALS_DRAWN / Math.max(1, cellsOf(results).length)).toLocaleString('en')} of each cell, in trial order); the tables and the success count every trial.` : '';
     summary.replaceChildren(...summaryParts(e, now, results, trials, more).flatMap((x, i) => (i ? [' · ', x] : [x])));
+    // a queued one's ETA counts the work ahead of it on the pool
+    const ahead = now.status === 'queued' && now.progress.eta_counts_work_ahead ? (await workAhead().catch(() => () => null))(now.id) : null;
+    const eta = isFinal(now.status) ? '' : fmtEta(now.progress, ahead);
     head.textContent = `${now.status}: ${now.progress.done} of ${now.progress.total} trials` +
-      (now.progress.eta_seconds && !isFinal(now.status) ? `, about ${fmtDuration(now.progress.eta_seconds)} left` : '') + (now.error ? ` (${now.error})` : '');
+      (eta ? `, ${eta.endsWith(' left') ? `about ${eta}` : eta}` : '') + (now.error ? ` (${now.error})` : '');
+    pace.textContent = isFinal(now.status) ? '' : fmtPace(now.pool);
     head.className = `status status-${now.status}`;
     bar.max = now.progress.total; bar.value = now.progress.done;
     const t = (label, at) => (at ? `${label} ${new Date(at).toLocaleString()}` : null);

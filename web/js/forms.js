@@ -67,6 +67,8 @@ for (const fields of Object.values(KINDS)) fields.push(world);
 const split = (s) => String(s).split(',').map((x) => x.trim()).filter((x) => x !== '');
 
 // The seed: 64 bits, so text of digits (a JS number is exact only up to 2^53).
+// The name: the server refuses an empty one
+export const NAME = { key: 'name', label: 'Name', type: 'name' };
 export const SEED = { key: 'seed', label: 'Seed', type: 'seed', help: 'the experiment seed, 0 … 18446744073709551615; every trial seed derives from it' };
 const MAX_SEED = 2n ** 64n - 1n;
 
@@ -80,21 +82,36 @@ function numberProblem(x, whole) {
   return whole && !WHOLE.test(x) ? `"${x}" is not a whole number` : '';
 }
 
+// what is wrong with a number outside the range a field takes (GET /kinds: its minimum and
+// maximum, in the server's words), or ''
+function rangeProblem(x, range, whole) {
+  const v = Number(x), lo = range?.minimum, hi = range?.maximum;
+  if ((lo == null || v >= lo) && (hi == null || v <= hi)) return '';
+  const what = whole ? 'an integer' : 'a number';
+  if (lo != null && hi != null) return `must be ${what} in [${lo}, ${hi}], got ${x}`;
+  return lo != null ? `must be at least ${lo}, got ${x}` : `must be at most ${hi}, got ${x}`;
+}
+
 // What is wrong with a field's text that the browser can tell: a number field empty, or
-// with text that is not a number (or not a whole one where it must be), a list element of
-// that kind, a seed that is not 0 … 2^64 − 1, or world overrides that are not JSON; '' if
-// nothing. A number field is never left to the server's default: it says so instead.
-export function fieldProblem(f, text) {
+// with text that is not a number (or not a whole one where it must be) or outside the
+// range the server gives for it (`schema`: the field's entry of GET /kinds' fields), a list
+// element of that kind, a seed that is not 0 … 2^64 − 1, or world overrides that are not
+// JSON; '' if nothing. A number field is never left to the server's default: it says so instead.
+export function fieldProblem(f, text, schema = null) {
   const t = text.trim();
   switch (f.type) {
     case 'int': case 'number':
-      return t === '' ? `is empty: give a${f.type === 'int' ? ' whole' : ''} number` : numberProblem(t, f.type === 'int');
+      return t === '' ? `is empty: give a${f.type === 'int' ? ' whole' : ''} number`
+        : numberProblem(t, f.type === 'int') || rangeProblem(t, schema, f.type === 'int');
     case 'ints': case 'numbers': {
       const bad = split(text).map((x) => numberProblem(x, f.type === 'ints')).filter(Boolean);
-      return bad.length ? `${bad.join(', ')}; give ${f.type === 'ints' ? 'whole ' : ''}numbers separated by commas` : '';
+      if (bad.length) return `${bad.join(', ')}; give ${f.type === 'ints' ? 'whole ' : ''}numbers separated by commas`;
+      return split(text).map((x) => rangeProblem(x, schema?.items, f.type === 'ints')).filter(Boolean).join('; ');
     }
     case 'seed':
       return /^\d+$/.test(t) && BigInt(t) <= MAX_SEED ? '' : `${t === '' ? 'is empty' : `"${t}" is not a seed`}: give a whole number from 0 to ${MAX_SEED}`;
+    case 'name':
+      return t === '' ? 'must not be empty or only spaces' : '';
     case 'json':
       if (t === '') return '';
       try { JSON.parse(text); return ''; } catch (e) { return `is not valid JSON (${e.message}); e.g. {"active": {"speed": 1}}`; }

@@ -1,7 +1,7 @@
 // #/new?kind=noise&quick=1, #/new?preset=noise:quick, #/new?clone=3: the new-experiment
 // form (its fields per kind: forms.js), with the cost estimate as it changes.
 import { el, fmtAbout, fmtCorrection, fmtDuration, fmtWorkers, getJson, postJson } from './api.js';
-import { KINDS, SEED, fieldProblem, fieldValue } from './forms.js';
+import { KINDS, NAME, SEED, fieldProblem, fieldValue } from './forms.js';
 import { go, onLeave, params, viewSetter } from './view.js';
 
 // what was typed, per kind and field, kept across the kind and quick switches
@@ -16,10 +16,10 @@ function textOf(f, v) {
   return Array.isArray(v) ? v.join(', ') : String(v);
 }
 
-// GET /kinds, once per page: {kind: params with their defaults}
+// GET /kinds, once per page: {kind: {params: params with their defaults, fields: what each takes (its range)}}
 let kindsOnce;
 function kindDefaults() {
-  kindsOnce ||= getJson('/kinds').then((d) => Object.fromEntries(d.kinds.map((k) => [k.name, k.params]))).catch((e) => { kindsOnce = undefined; throw e; });
+  kindsOnce ||= getJson('/kinds').then((d) => Object.fromEntries(d.kinds.map((k) => [k.name, k]))).catch((e) => { kindsOnce = undefined; throw e; });
   return kindsOnce;
 }
 
@@ -42,7 +42,7 @@ export async function newView() {
   const fields = KINDS[kind];
   // a field's default: the server's for this kind ('' for one it leaves out: world
   // overrides, a name to save under)
-  const fieldDefault = (f) => textOf(f, kinds[kind]?.[f.key]);
+  const fieldDefault = (f) => textOf(f, kinds[kind]?.params?.[f.key]);
   const mine = (typed[kind] ||= {});
   if (source) for (const k of Object.keys(mine)) delete mine[k];
   const start = (f) => {
@@ -122,9 +122,9 @@ export async function newView() {
   // string"); while there is one, neither an estimate nor a submission is asked for
   function localProblems() {
     const details = [];
-    for (const f of [SEED, ...fields]) {
-      const why = fieldProblem(f, inputs[f.key].value);
-      if (why) details.push({ pointer: f.key === 'world' || f === SEED ? `/${f.key}` : `/params/${f.key}`, problem: why });
+    for (const f of [NAME, SEED, ...fields]) {
+      const why = fieldProblem(f, inputs[f.key].value, kinds[kind]?.fields?.[f.key]);
+      if (why) details.push({ pointer: f.key === 'world' || f === SEED || f === NAME ? `/${f.key}` : `/params/${f.key}`, problem: why });
     }
     return details.length ? { body: { error: { details } } } : null;
   }
