@@ -16,7 +16,7 @@
 namespace herdlab::jobs {
 namespace {
 
-std::string freshDb() {
+std::string serviceDb() {
   const auto dir = std::filesystem::temp_directory_path() /
                    ("herdlab-service-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
   std::filesystem::remove_all(dir);
@@ -26,7 +26,7 @@ std::string freshDb() {
 
 // a pool that takes this machine for the reference one rather than measuring it (the
 // estimates are not what these tests are about)
-PoolOptions options() {
+PoolOptions referencePool() {
   PoolOptions o;
   o.calibrator = [] {
     Calibration c;
@@ -40,14 +40,14 @@ PoolOptions options() {
   return o;
 }
 
-const nlohmann::json kLong = {{"kind", "ratio"}, {"params", {{"trials", 200}, {"duration", 200}}}};
-const nlohmann::json kShort = {{"kind", "evaluation"}, {"params", {{"trials", 4}, {"duration", 5}}}};
+const nlohmann::json kLongService = {{"kind", "ratio"}, {"params", {{"trials", 200}, {"duration", 200}}}};
+const nlohmann::json kShortService = {{"kind", "evaluation"}, {"params", {{"trials", 4}, {"duration", 5}}}};
 
 TEST(Experiments, CancelResumeAndDeleteFollowTheStatus) {
-  Storage s(freshDb());
-  Pool pool(s, options());
+  Storage s(serviceDb());
+  Pool pool(s, referencePool());
   Experiments experiments(s, pool);
-  const long id = pool.submit(kLong);
+  const long id = pool.submit(kLongService);
 
   // running here: delete refused, resume refused, cancel stops it
   const auto removed = experiments.remove(id);
@@ -84,26 +84,26 @@ TEST(Experiments, CancelResumeAndDeleteFollowTheStatus) {
 }
 
 TEST(Experiments, ADoneExperimentHasNothingToResumeAndOneNobodyRunsIsCancelledAtOnce) {
-  const std::string db = freshDb();
+  const std::string db = serviceDb();
   long done = 0, queued = 0;
   {
     Storage s(db);
-    Pool pool(s, options());
-    done = pool.submit(kShort);
+    Pool pool(s, referencePool());
+    done = pool.submit(kShortService);
     ASSERT_EQ(pool.wait(done), Status::kDone);
   }
   {
     // an experiment stored as queued that no pool holds (its process went away)
     Storage s(db);
-    PoolOptions o = options();
+    PoolOptions o = referencePool();
     o.max_running = 1;
     Pool pool(s, o);
-    queued = pool.submit(kShort);
+    queued = pool.submit(kShortService);
     pool.wait(queued);
   }
   Storage s(db);
   s.setStatus(queued, Status::kQueued);
-  Pool pool(s, options());
+  Pool pool(s, referencePool());
   Experiments experiments(s, pool);
   const auto resumed = experiments.resume(done);
   ASSERT_FALSE(resumed);
@@ -115,9 +115,9 @@ TEST(Experiments, ADoneExperimentHasNothingToResumeAndOneNobodyRunsIsCancelledAt
 }
 
 TEST(StoredTrial, GivesTheTrialsOwnSetupOrSaysWhatIsMissing) {
-  Storage s(freshDb());
-  Pool pool(s, options());
-  const long id = pool.submit(kShort);
+  Storage s(serviceDb());
+  Pool pool(s, referencePool());
+  const long id = pool.submit(kShortService);
   ASSERT_EQ(pool.wait(id), Status::kDone);
   const ExperimentRow row = *s.experiment(id);
   const auto t = storedTrial(s, row, 0, 2, pool.controllerLookup());
@@ -133,9 +133,9 @@ TEST(StoredTrial, GivesTheTrialsOwnSetupOrSaysWhatIsMissing) {
 }
 
 TEST(CompareExperiments, RefusesWhatItCannotCompareAndStopsWhenAbandoned) {
-  Storage s(freshDb());
-  Pool pool(s, options());
-  const long a = pool.submit(kShort), b = pool.submit(kShort);
+  Storage s(serviceDb());
+  Pool pool(s, referencePool());
+  const long a = pool.submit(kShortService), b = pool.submit(kShortService);
   ASSERT_EQ(pool.wait(a), Status::kDone);
   ASSERT_EQ(pool.wait(b), Status::kDone);
   const auto same = compareExperiments(s, pool.controllerLookup(), {{a, b}, {}}, {});
@@ -156,7 +156,7 @@ TEST(CompareExperiments, RefusesWhatItCannotCompareAndStopsWhenAbandoned) {
   EXPECT_EQ(gone.refusal().kind, Refusal::Kind::kStopped);
 }
 
-ExperimentRow live(long id, Status status, long done, long total, double estimate_s) {
+ExperimentRow liveRow(long id, Status status, long done, long total, double estimate_s) {
   ExperimentRow e;
   e.id = id;
   e.status = status;
@@ -168,8 +168,8 @@ ExperimentRow live(long id, Status status, long done, long total, double estimat
 
 TEST(QueuedEtas, CountTheWorkRunningAndQueuedAheadAtThePoolsPace) {
   // A runs with 100 s of the pool left; B (10 s) and C (30 s) wait
-  const std::vector<ExperimentRow> running = {live(1, Status::kRunning, 0, 100, 100)};
-  const std::vector<ExperimentRow> queued = {live(2, Status::kQueued, 0, 10, 10), live(3, Status::kQueued, 0, 30, 30)};
+  const std::vector<ExperimentRow> running = {liveRow(1, Status::kRunning, 0, 100, 100)};
+  const std::vector<ExperimentRow> queued = {liveRow(2, Status::kQueued, 0, 10, 10), liveRow(3, Status::kQueued, 0, 30, 30)};
   // one at a time: each waits for everything ahead
   auto one = queuedEtas(running, queued, 1, 1.0);
   EXPECT_DOUBLE_EQ(one.at(2), 110);
@@ -183,12 +183,12 @@ TEST(QueuedEtas, CountTheWorkRunningAndQueuedAheadAtThePoolsPace) {
   // a pool twice as slow as calibrated: twice the time
   EXPECT_DOUBLE_EQ(queuedEtas(running, queued, 1, 2.0).at(3), 280);
   // half done: half the work left
-  EXPECT_DOUBLE_EQ(queuedEtas({live(1, Status::kRunning, 50, 100, 100)}, queued, 1, 1.0).at(2), 60);
+  EXPECT_DOUBLE_EQ(queuedEtas({liveRow(1, Status::kRunning, 50, 100, 100)}, queued, 1, 1.0).at(2), 60);
 }
 
 TEST(PoolPace, IsTheWallTimePerSecondOfEstimatedWork) {
   const double now = parseTime("2026-12-24T12:00:20.000Z").value();
-  ExperimentRow a = live(1, Status::kRunning, 50, 100, 10);  // 0.1 s a trial on the whole pool
+  ExperimentRow a = liveRow(1, Status::kRunning, 50, 100, 10);  // 0.1 s a trial on the whole pool
   a.started_at = "2026-12-24T12:00:10.000Z";                 // 50 trials in 10 s: 5 s of estimated work
   PoolPace pace = poolPace({a}, now);
   ASSERT_TRUE(pace.factor);
