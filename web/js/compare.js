@@ -216,7 +216,7 @@ export async function compareView() {
       ...s.notes.map((n) => el('p', { class: 'note' }, n)),
       ...(cells.length ? [el('p', { id: 'c-tests' }, `${tests} ${tests === 1 ? 'test' : 'tests'} on this page (a Mann–Whitney U test per cell); ` +
         `"p (Holm)" is each p-value ${s.p_adjustment === 'holm' ? 'Holm-adjusted' : 'adjusted'} over these ${tests}, so that reading every cell at 0.05 keeps the chance of any false finding at 0.05; "p (two-sided)" is the raw one.`),
-      el('div', { class: 'plots forests' }), el('div', { class: 'table-wrap' }, statsTable(s, cells)),
+      el('div', { class: 'plots forests' }), el('div', { class: 'table-wrap', tabindex: 0, role: 'region', 'aria-label': 'statistics per cell (scrolls sideways)' }, statsTable(s, cells)),
       el('p', {}, el('a', { id: 'c-stats-csv', href: `/compare?ids=${ids.join(',')}&format=csv`, download: '' }, 'these statistics as CSV'))] : []),
       el('p', { class: 'help' }, 'Success: the mean over trials with a Wilson score interval (n = trials); its difference b − a with Newcombe\'s interval from the two Wilson intervals; median completion: never-completed trials count as infinitely late, percentile bootstrap of 2,000 resamples; Mann–Whitney U of completion times, two-sided (exact without ties up to 25 trials a side, otherwise normal with tie correction), and Holm\'s step-down adjustment over the page\'s tests.'));
     if (cells.length) drawForest(s, cells, stats.querySelector('.forests'));
