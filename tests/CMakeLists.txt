@@ -92,7 +92,10 @@ if(NODE AND EXISTS /usr/bin/chromium AND EXISTS ${PROJECT_SOURCE_DIR}/web/node_m
     add_test(NAME web_${name} COMMAND ${NODE} --test ${file})
     set_tests_properties(web_${name} PROPERTIES
       ENVIRONMENT "HERDLAB_BIN=$<TARGET_FILE:herdlab>;HERDLAB_WEB=${PROJECT_SOURCE_DIR}/web;HERDLAB_SCREENSHOTS=${CMAKE_BINARY_DIR}/screenshots;${herdlab_reference_env}"
-      TIMEOUT 600)
+      TIMEOUT 600
+      # the longest entries: started first, so that the C++ tests run beside them rather
+      # than after (ctest starts higher costs first when it has no timings of its own)
+      COST 1000)
   endforeach()
 else()
   message(WARNING "the browser tests need node, /usr/bin/chromium and web/node_modules: run bash .ci/setup.sh test")
