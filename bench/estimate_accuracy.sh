@@ -4,6 +4,9 @@
 # then run with 2 threads (the calibration is measured first, by herdlab calibrate, and
 # every estimate uses it). Prints a Markdown table:
 #   bash bench/estimate_accuracy.sh [OUT_DIR] [REPS]   (about 20 min on 2 idle cores)
+#   HERDLAB_LOAD=1 bash bench/estimate_accuracy.sh ...  the same on a loaded machine: once
+#   calibrated, another process (`herdlab simulate` on 2 threads) runs beside every run
+#   and probe, as other work on a shared machine would
 # Each spec is run REPS times (default 3): the first into the database that keeps every
 # spec's first run (below: "corrected"), the others each into a fresh copy of the
 # calibrated database. "actual" is the median wall time with the fastest and slowest run: here a
@@ -36,6 +39,14 @@ kept="$out/kept.db"  # the researcher's database: every spec's first run
 rm -f "$db"* "$kept"*
 "$herdlab" calibrate --db "$db" >"$out/calibration.json" 2>/dev/null
 cp "$db" "$kept"
+if [ "${HERDLAB_LOAD:-0}" = 1 ]; then
+  "$herdlab" simulate --trials 100000 --threads 2 --duration 1500 >/dev/null 2>&1 &  # about an hour of CPU
+  load=$!
+  trap 'kill "$load" 2>/dev/null || true' EXIT
+  sleep 1
+  kill -0 "$load" 2>/dev/null || { echo "estimate_accuracy.sh: the load (herdlab simulate) did not start" >&2; exit 1; }
+  echo "(loaded: herdlab simulate on 2 threads, pid $load, beside every run)"
+fi
 # the mean of a calibration's factors (its JSON on stdin)
 factors_mean() { python3 -c 'import json, sys; f = json.load(sys.stdin)["factors"]; print(sum(f) / len(f))'; }
 calibrated=$(factors_mean <"$out/calibration.json")
