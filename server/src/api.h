@@ -173,8 +173,6 @@ class Api {
     std::map<long, double> queued_etas;
   };
   Plan plan();
-  // plan() if any of `rows` is queued or running, else none (nothing to plan for)
-  Plan planFor(const std::vector<jobs::ExperimentRow>& rows);
   nlohmann::json withPlan(nlohmann::json experiment, const Plan& plan) const;
   static nlohmann::json paceJson(const jobs::PoolPace& pace);
 

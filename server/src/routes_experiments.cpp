@@ -90,11 +90,6 @@ Api::Plan Api::plan() {
   return plan_;
 }
 
-Api::Plan Api::planFor(const std::vector<jobs::ExperimentRow>& rows) {
-  const bool live = std::any_of(rows.begin(), rows.end(), [](const jobs::ExperimentRow& e) { return !jobs::isFinal(e.status); });
-  return live ? plan() : Plan{};
-}
-
 json Api::paceJson(const jobs::PoolPace& pace) {
   return {{"pace", jobs::orNull(pace.factor)},
           {"pace_from", pace.experiments},
@@ -115,7 +110,8 @@ Response Api::listExperiments(const Call& c) {
   listFilter(c, f);
   json items = json::array();
   const std::vector<jobs::ExperimentRow> rows = storage_.experiments(f);
-  const Plan p = planFor(rows);
+  const bool live = std::any_of(rows.begin(), rows.end(), [](const jobs::ExperimentRow& e) { return !jobs::isFinal(e.status); });
+  const Plan p = live ? plan() : Plan{};
   for (const jobs::ExperimentRow& e : rows) items.push_back(withPlan(jobs::experimentToJson(e), p));
   return jsonResponse(200, {{"experiments", items}, {"total", storage_.countExperiments(f)}, {"limit", f.limit}, {"offset", f.offset},
                             {"pool", paceJson(p.pace)}});
@@ -127,7 +123,8 @@ Response Api::listExperimentsCsv(const Call& c) {
   listFilter(c, f);
   std::ostringstream out;
   const std::vector<jobs::ExperimentRow> rows = storage_.experiments(f);
-  const Plan p = planFor(rows);
+  const bool live = std::any_of(rows.begin(), rows.end(), [](const jobs::ExperimentRow& e) { return !jobs::isFinal(e.status); });
+  const Plan p = live ? plan() : Plan{};
   jobs::writeExperimentsCsv(rows, out, &p.queued_etas);
   Response r;
   r.content_type = "text/csv; charset=utf-8";
