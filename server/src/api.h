@@ -171,8 +171,11 @@ class Api {
   struct Plan {
     jobs::PoolPace pace;
     std::map<long, double> queued_etas;
+    std::map<long, long> ahead;  // per queued experiment: how many run or wait before it on the pool
   };
   Plan plan();
+  // the plan when any of `rows` is live (queued or running), else none
+  Plan planFor(const std::vector<jobs::ExperimentRow>& rows);
   nlohmann::json withPlan(nlohmann::json experiment, const Plan& plan) const;
   static nlohmann::json paceJson(const jobs::PoolPace& pace);
 

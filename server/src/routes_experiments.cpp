@@ -86,8 +86,15 @@ Api::Plan Api::plan() {
   const double epoch = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
   plan_.pace = jobs::poolPace(run, epoch);
   plan_.queued_etas = jobs::queuedEtas(run, waiting, pool_.maxRunning(), plan_.pace.factor.value_or(1.0));
+  plan_.ahead.clear();
+  for (const jobs::ExperimentRow& e : waiting) plan_.ahead.emplace(e.id, static_cast<long>(run.size() + plan_.ahead.size()));
   planned_at_ = now;
   return plan_;
+}
+
+Api::Plan Api::planFor(const std::vector<jobs::ExperimentRow>& rows) {
+  const bool live = std::any_of(rows.begin(), rows.end(), [](const jobs::ExperimentRow& e) { return !jobs::isFinal(e.status); });
+  return live ? plan() : Plan{};
 }
 
 json Api::paceJson(const jobs::PoolPace& pace) {
@@ -102,6 +109,8 @@ json Api::withPlan(json experiment, const Plan& plan) const {
   // counted with what runs and waits ahead of it on the pool, at its pace
   experiment["progress"]["eta_seconds"] = it == plan.queued_etas.end() ? json(nullptr) : json(it->second);
   experiment["progress"]["eta_counts_work_ahead"] = true;
+  const auto ahead = plan.ahead.find(experiment["id"].get<long>());
+  experiment["progress"]["ahead"] = ahead == plan.ahead.end() ? json(nullptr) : json(ahead->second);
   return experiment;
 }
 
@@ -110,8 +119,7 @@ Response Api::listExperiments(const Call& c) {
   listFilter(c, f);
   json items = json::array();
   const std::vector<jobs::ExperimentRow> rows = storage_.experiments(f);
-  const bool live = std::any_of(rows.begin(), rows.end(), [](const jobs::ExperimentRow& e) { return !jobs::isFinal(e.status); });
-  const Plan p = live ? plan() : Plan{};
+  const Plan p = planFor(rows);
   for (const jobs::ExperimentRow& e : rows) items.push_back(withPlan(jobs::experimentToJson(e), p));
   return jsonResponse(200, {{"experiments", items}, {"total", storage_.countExperiments(f)}, {"limit", f.limit}, {"offset", f.offset},
                             {"pool", paceJson(p.pace)}});
@@ -123,8 +131,7 @@ Response Api::listExperimentsCsv(const Call& c) {
   listFilter(c, f);
   std::ostringstream out;
   const std::vector<jobs::ExperimentRow> rows = storage_.experiments(f);
-  const bool live = std::any_of(rows.begin(), rows.end(), [](const jobs::ExperimentRow& e) { return !jobs::isFinal(e.status); });
-  const Plan p = live ? plan() : Plan{};
+  const Plan p = planFor(rows);
   jobs::writeExperimentsCsv(rows, out, &p.queued_etas);
   Response r;
   r.content_type = "text/csv; charset=utf-8";

@@ -90,6 +90,7 @@ std::optional<Response> Api::runOnWorkers(const Call& c, const WorldConfig& worl
   std::optional<std::vector<TrialResult>> results =
       pool_.runTrials(world, setups, [&] { return c.request.abandoned && c.request.abandoned(); });
   if (!results) {
+    slot.reset();  // no longer running before it is counted as abandoned (a reader sees one, then the other)
     ++trial_requests_abandoned_;  // the trials have stopped; a client that left reads nothing
     return unavailable("the trials were stopped: the server is stopping", 1);
   }

@@ -572,6 +572,7 @@ TEST(Workbench, AQueuedExperimentsEtaCountsTheWorkAheadOfIt) {
     ASSERT_TRUE(e["progress"]["eta_seconds"].is_number()) << e.dump();
     // behind four long ones, sharing the workers with them once it starts
     EXPECT_GT(e["progress"]["eta_seconds"].get<double>(), 4 * e["estimate"]["wall_seconds"].get<double>()) << e["progress"];
+    EXPECT_EQ(e["progress"]["ahead"], 4) << e["progress"];  // the four long ones, running or queued before it
   } else {
     ADD_FAILURE() << "the fifth experiment was not queued behind four long ones: " << e["status"];
   }

@@ -143,21 +143,11 @@ export function fmtDuration(s) {
 
 // A live experiment's time left: "3 min 5 s left"; a queued one's ETA counts the work that
 // runs and waits ahead of it on the pool (eta_counts_work_ahead): "≈ 4 min 10 s, after the
-// 4 ahead" (`ahead`: how many, when known)
-export function fmtEta(progress, ahead = null) {
+// 4 ahead" (the server's `ahead`: how many run or wait before it in the pool's order)
+export function fmtEta(progress) {
   if (!progress?.eta_seconds) return '';
   if (!progress.eta_counts_work_ahead) return `${fmtDuration(progress.eta_seconds)} left`;
-  return `≈ ${fmtDuration(progress.eta_seconds)}, after ${ahead ? `the ${ahead} ahead` : 'the work ahead'}`;
-}
-
-// How many experiments run or wait ahead of each queued one on the pool: every running one
-// and the queued ones that came before it (the pool starts them in that order); a function
-// of the id, null for one it does not know
-export async function workAhead() {
-  const [running, queued] = await Promise.all([getJson('/experiments?status=running&limit=1'),
-    getJson('/experiments?status=queued&sort=created&order=asc&limit=1000')]);
-  const order = queued.experiments.map((e) => e.id);
-  return (id) => (order.includes(id) ? running.total + order.indexOf(id) : null);
+  return `≈ ${fmtDuration(progress.eta_seconds)}, after ${progress.ahead ? `the ${progress.ahead} ahead` : 'the work ahead'}`;
 }
 
 // What the pool's pace says when this machine is slower than its calibration (GET

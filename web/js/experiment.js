@@ -6,7 +6,7 @@
 // the chosen one marked), the trials of a cell, each with a link to its exact replay
 // (#/replay?experiment=N&cell=C&trial=I), and the resolved spec, collapsed, with the
 // world's overrides as a diff from the defaults.
-import { del, el, fmt, fmtCorrection, fmtDuration, fmtEta, fmtPace, fmtWorkers, getJson, getTrials, isFinal, isLive, patchJson, plotly, postJson, problemText, workAhead } from './api.js';
+import { del, el, fmt, fmtCorrection, fmtDuration, fmtEta, fmtPace, fmtWorkers, getJson, getTrials, isFinal, isLive, patchJson, plotly, postJson, problemText } from './api.js';
 import { allCells, cellTable, controllerTable, draw, drawCellSurvival, figure, inOrder } from './plots.js';
 import { medianInterval, wilson } from './stats.js';
 import { go, hashOf, onLeave, params, viewSetter } from './view.js';
@@ -242,20 +242,11 @@ export async function experimentView(route) {
       actions.append(act('Delete', async () => { if (confirm(`Delete experiment ${id}?`)) { await del(`/experiments/${id}`); go('experiments'); } }, { id: 'x-delete' }));
     actions.append(el('a', { href: hashOf('new', { clone: id }), id: 'x-clone', class: 'button' }, 'Clone into the form'));
   }
-  await plotly();
-  // an evolution's cells, for its trials: its runs' post-evaluations
-  const cellsOf = (results) => (e.kind === 'evolution' ? (results.runs || []).map((r) => ({ cell: r.run, vars: { run: r.run } })) : inOrder(allCells(results)));
-  let scrolled = false;
-  const refresh = async () => {
-    // the status first: the results read after it are at least as new (a "done" page has its final controller)
-    const now = await getJson(`/experiments/${id}`);
-    const results = await getJson(`/experiments/${id}/results`);
-    const { trials, more } = await readTrials(id, now.progress.done, cellsOf(results));
-    boxNote.textContent = more ? `The figures are drawn from ${trials.length.toLocaleString('en')} of the trials (up to ${Math.floor(TRIALS_DRAWN / Math.max(1, cellsOf(results).length)).toLocaleString('en')} of each cell, in trial order); the tables and the success count every trial.` : '';
-    summary.replaceChildren(...summaryParts(e, now, results, trials, more).flatMap((x, i) => (i ? [' · ', x] : [x])));
+  // the status, times, estimate and actions: from the experiment's own answer alone, so they
+  // are there at once (before Plotly, the results and the trials are read)
+  function drawStatus(now) {
     // a queued one's ETA counts the work ahead of it on the pool
-    const ahead = now.status === 'queued' && now.progress.eta_counts_work_ahead ? (await workAhead().catch(() => () => null))(now.id) : null;
-    const eta = isFinal(now.status) ? '' : fmtEta(now.progress, ahead);
+    const eta = isFinal(now.status) ? '' : fmtEta(now.progress);
     head.textContent = `${now.status}: ${now.progress.done} of ${now.progress.total} trials` +
       (eta ? `, ${eta.endsWith(' left') ? `about ${eta}` : eta}` : '') + (now.error ? ` (${now.error})` : '');
     pace.textContent = isFinal(now.status) ? '' : fmtPace(now.pool);
@@ -271,6 +262,20 @@ export async function experimentView(route) {
       now.estimate_error != null && now.wall_seconds >= 1 ? `(estimate ${now.estimate_error >= 0 ? '+' : '−'}${Math.abs(Math.round(100 * now.estimate_error))} %)` : null]
       .filter(Boolean).join(' · ');
     drawActions(now);
+  }
+  drawStatus(e);
+  await plotly();
+  // an evolution's cells, for its trials: its runs' post-evaluations
+  const cellsOf = (results) => (e.kind === 'evolution' ? (results.runs || []).map((r) => ({ cell: r.run, vars: { run: r.run } })) : inOrder(allCells(results)));
+  let scrolled = false;
+  const refresh = async () => {
+    // the status first: the results read after it are at least as new (a "done" page has its final controller)
+    const now = await getJson(`/experiments/${id}`);
+    drawStatus(now);
+    const results = await getJson(`/experiments/${id}/results`);
+    const { trials, more } = await readTrials(id, now.progress.done, cellsOf(results));
+    boxNote.textContent = more ? `The figures are drawn from ${trials.length.toLocaleString('en')} of the trials (up to ${Math.floor(TRIALS_DRAWN / Math.max(1, cellsOf(results).length)).toLocaleString('en')} of each cell, in trial order); the tables and the success count every trial.` : '';
+    summary.replaceChildren(...summaryParts(e, now, results, trials, more).flatMap((x, i) => (i ? [' · ', x] : [x])));
     draw(e.kind, results, plots, trials);
     const duration = e.spec.params?.duration;
     const chosen = results.final_controller?.run;
@@ -310,7 +315,8 @@ export async function experimentView(route) {
     return now;
   };
   const first = await refresh();
-  if (isLive(first.status)) {
+  // (the user may have moved on while it was read: then no stream is opened)
+  if (isLive(first.status) && setView.current()) {
     // redraw at most once a second while it runs
     let pending = null;
     const source = new EventSource(`/experiments/${id}/events`);

@@ -4,7 +4,7 @@
 // is a permalink), its live rows following one event stream (GET /events?ids=). The columns
 // shown are the user's (kept in local storage), the ticked experiments stay ticked across
 // pages and filters (kept in this tab's session storage).
-import { STATUSES, del, el, fmt, fmtDuration, fmtEta, fmtPace, getJson, isFinal, isLive, postJson, problemText, reportProblem, runSeconds, workAhead } from './api.js';
+import { STATUSES, del, el, fmt, fmtDuration, fmtEta, fmtPace, getJson, isFinal, isLive, postJson, problemText, reportProblem, runSeconds } from './api.js';
 import { KINDS } from './forms.js';
 import { go, hashOf, onLeave, params, viewRoot, viewSetter } from './view.js';
 
@@ -72,8 +72,6 @@ export async function experimentsView(route) {
     if (err.status !== 400) throw err;
     refused = err;
   }
-  // a queued one's ETA counts the work ahead of it: how many that is
-  const ahead = data.experiments.some((e) => e.status === 'queued') ? await workAhead().catch(() => () => null) : () => null;
   const problemOf = (name) => (refused?.body?.error?.details || []).filter((d) => d.pointer === name).map((d) => d.problem).join('; ');
   const filterProblem = el('div', { class: 'problem', role: 'alert', id: 'filter-problem' }, refused ? problemText(refused) : '');
   const invalid = (name) => (problemOf(name) ? { 'aria-invalid': 'true', 'aria-describedby': 'filter-problem' } : {});
@@ -120,7 +118,7 @@ export async function experimentsView(route) {
     if (ticked.has(id)) ticked.set(id, { name: e.name, status: e.status });
     const bar = el('progress', { max: e.progress.total, value: e.progress.done, 'aria-label': `progress of ${e.name}` });
     const count = el('span', { class: 'count' }, ` ${e.progress.done}/${e.progress.total}`);
-    const eta = el('span', { class: 'eta help' }, isFinal(e.status) ? '' : ` ${fmtEta(e.progress, ahead(e.id))}`);
+    const eta = el('span', { class: 'eta help' }, isFinal(e.status) ? '' : ` ${fmtEta(e.progress)}`);
     const status = el('td', { class: `status-${e.status}`, 'data-label': 'Status' }, e.status);
     const duration = el('td', { 'data-label': 'Duration', class: 'duration' }, fmtDuration(runSeconds(e)));
     const actions = el('td', { class: 'actions', 'data-label': 'Actions' },
@@ -136,7 +134,7 @@ export async function experimentsView(route) {
       live.set(e.id, {
         progress(d) {
           bar.max = d.total; bar.value = d.done; count.textContent = ` ${d.done}/${d.total}`;
-          eta.textContent = ` ${fmtEta(d, row.dataset.status === 'queued' ? ahead(e.id) : null)}`;
+          eta.textContent = ` ${fmtEta(d)}`;
         },
         status(d) {
           status.textContent = d.status;

@@ -18,9 +18,12 @@ export function go(route, p = {}) { location.hash = hashOf(route, p); }
 // (its token is no longer current) must not replace the newer view.
 let currentToken = {};
 export function newNavigation() { currentToken = {}; }
+// The setter's current() says whether its view is still the one shown: a view that opens
+// an event source after awaiting must ask, or the source outlives it (its onLeave would
+// never run).
 export function viewSetter(title) {
   const token = currentToken;
-  return (...children) => {
+  const set = (...children) => {
     if (token !== currentToken) return false;
     cleanup.forEach((f) => f());
     cleanup = [];
@@ -28,4 +31,6 @@ export function viewSetter(title) {
     document.title = `${title} · herdlab`;
     return true;
   };
+  set.current = () => token === currentToken;
+  return set;
 }
