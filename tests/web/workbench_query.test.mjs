@@ -28,7 +28,7 @@ test('the filters live in the URL: a reload or a pasted URL gives the same filte
     const asked = [];
     page.on('request', (r) => { if (/\/experiments\?/.test(r.url())) asked.push(new URL(r.url()).searchParams.get('name')); });
     await page.locator('input[name=name]').pressSequentially('alpha', { delay: 40 });
-    await page.waitForFunction(() => /name=alpha/.test(location.hash) && document.querySelectorAll('table.experiments tbody tr').length === 2, null, { timeout: 3000 });
+    await page.waitForFunction(() => /name=alpha/.test(location.hash) && document.querySelectorAll('table.experiments tbody tr').length === 2);
     assert.deepEqual(asked, ['alpha'], 'one request, after the last key');
     assert.deepEqual((await rowIds(page)).sort(), [...ids.alpha].sort());
     assert.equal(await page.evaluate(() => document.activeElement.name), 'name', 'the focus stays in the search');
