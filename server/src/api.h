@@ -172,6 +172,8 @@ class Api {
     jobs::PoolPace pace;
     std::map<long, double> queued_etas;
     std::map<long, long> ahead;  // per queued experiment: how many run or wait before it on the pool
+    std::vector<jobs::PoolWork> work;  // what runs and waits, in order (for a dry run's ETA)
+    long live = 0;                     // how many run or wait
   };
   Plan plan();
   // the plan when any of `rows` is live (queued or running), else none

@@ -84,8 +84,10 @@ Api::Plan Api::plan() {
     return (pa == position.end() ? position.size() : pa->second) < (pb == position.end() ? position.size() : pb->second);
   });
   const double epoch = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-  plan_.pace = jobs::poolPace(run, epoch);
-  plan_.queued_etas = jobs::queuedEtas(run, waiting, pool_.maxRunning(), plan_.pace.factor.value_or(1.0));
+  plan_.pace = jobs::poolPace(run, epoch, options_.workers);
+  plan_.work = jobs::poolWork(run, waiting, plan_.pace.factor.value_or(1.0));
+  plan_.queued_etas = jobs::playOut(plan_.work, pool_.maxRunning());
+  plan_.live = static_cast<long>(run.size() + waiting.size());
   plan_.ahead.clear();
   for (const jobs::ExperimentRow& e : waiting) plan_.ahead.emplace(e.id, static_cast<long>(run.size() + plan_.ahead.size()));
   planned_at_ = now;
@@ -149,8 +151,15 @@ Response Api::createExperiment(const Call& c) {
   if (jobs::Problems too_big = jobs::sizeProblems(parsed, options_.spec_limits); !too_big.empty())
     return errorResponse(400, "the experiment is too large for this server", too_big);
   if (dry) {
-    return jsonResponse(200, {{"valid", true}, {"estimate", jobs::estimateToJson(jobs::estimate(parsed, options_.workers, pool_.costModel()))},
-                              {"resolved", parsed.resolved}});
+    const jobs::Estimate est = jobs::estimate(parsed, options_.workers, pool_.costModel());
+    // if it were submitted now: behind what runs and waits, at the pool's pace
+    const Plan p = plan();
+    std::vector<jobs::PoolWork> work = p.work;
+    work.push_back({-1, est.wall_s * p.pace.factor.value_or(1.0), true});
+    const double eta = jobs::playOut(work, pool_.maxRunning()).at(-1);
+    return jsonResponse(200, {{"valid", true}, {"estimate", jobs::estimateToJson(est)},
+                              {"if_submitted_now", {{"eta_seconds", eta}, {"ahead", p.live}}},
+                              {"pool", paceJson(p.pace)}, {"resolved", parsed.resolved}});
   }
   const long id = pool_.submit(spec);
   const jobs::ExperimentRow row = *storage_.experiment(id);

@@ -190,20 +190,24 @@ TEST(PoolPace, IsTheWallTimePerSecondOfEstimatedWork) {
   const double now = parseTime("2026-12-24T12:00:20.000Z").value();
   ExperimentRow a = liveRow(1, Status::kRunning, 50, 100, 10);  // 0.1 s a trial on the whole pool
   a.started_at = "2026-12-24T12:00:10.000Z";                 // 50 trials in 10 s: 5 s of estimated work
-  PoolPace pace = poolPace({a}, now);
+  PoolPace pace = poolPace({a}, now, 0);
   ASSERT_TRUE(pace.factor);
   EXPECT_DOUBLE_EQ(*pace.factor, 2.0);
   EXPECT_EQ(pace.experiments, 1);
   // two sharing the pool add up: the pool as calibrated
   ExperimentRow b = a;
   b.id = 2;
-  pace = poolPace({a, b}, now);
+  pace = poolPace({a, b}, now, 0);
   EXPECT_DOUBLE_EQ(*pace.factor, 1.0);
+  // the trials under way: two workers half way through one each, shared by the two
+  // running: 50.5 trials each (10.1 s of estimated work in 10 s)
+  EXPECT_DOUBLE_EQ(*poolPace({a, b}, now, 2).factor, 10 / 10.1);
+  EXPECT_DOUBLE_EQ(*poolPace({a}, now, 2).factor, 10 / 5.1);
   // since its last start (a resume), and only what has run long enough to tell
   a.resumed_at = "2026-12-24T12:00:18.000Z";
   a.resumed_done = 40;
-  EXPECT_FALSE(poolPace({a}, now).factor);
-  EXPECT_FALSE(poolPace({}, now).factor);
+  EXPECT_FALSE(poolPace({a}, now, 2).factor);
+  EXPECT_FALSE(poolPace({}, now, 2).factor);
 }
 
 }  // namespace

@@ -576,6 +576,12 @@ TEST(Workbench, AQueuedExperimentsEtaCountsTheWorkAheadOfIt) {
   } else {
     ADD_FAILURE() << "the fifth experiment was not queued behind four long ones: " << e["status"];
   }
+  // a dry run says when it would be done if submitted now: behind all five
+  const json dry = body(httpPostJson(port, "/experiments?dry_run=true", R"({"kind":"evaluation","params":{"trials":4,"duration":5}})"));
+  ASSERT_TRUE(dry.contains("if_submitted_now")) << dry.dump();
+  EXPECT_EQ(dry["if_submitted_now"]["ahead"], 5);
+  EXPECT_GT(dry["if_submitted_now"]["eta_seconds"].get<double>(), 4 * dry["estimate"]["wall_seconds"].get<double>()) << dry.dump();
+  EXPECT_TRUE(dry["pool"]["slower_than_calibrated"].is_boolean());
   const json list = body(httpGet(port, "/experiments"));
   ASSERT_TRUE(list.contains("pool"));
   EXPECT_TRUE(list["pool"].contains("pace"));

@@ -1,7 +1,7 @@
 // The dashboard's duration format (web/js/api.js) and the form's own checks (forms.js), without a browser.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { fmtAbout, fmtCorrection, fmtDuration, fmtWorkers } from '../../web/js/api.js';
+import { fmtAbout, fmtCorrection, fmtDuration, fmtEta, fmtF, fmtIfNow, fmtWorkers } from '../../web/js/api.js';
 import { KINDS, SEED, fieldProblem } from '../../web/js/forms.js';
 
 test('durations read as seconds, minutes or hours, and a few milliseconds as under 0.1 s', () => {
@@ -51,4 +51,24 @@ test('an estimate corrected by finished runs says by how much and from how many'
   assert.equal(fmtCorrection({ correction: 1, correction_from: 0 }), '');
   assert.equal(fmtCorrection({ wall_seconds: 3 }), '');
   assert.equal(fmtCorrection(null), '');
+});
+
+test('a queued ETA names the work ahead, and a dry run says when it would be done if submitted now', () => {
+  assert.equal(fmtEta({ eta_seconds: 125 }), '2 min 5 s left');
+  assert.equal(fmtEta({ eta_seconds: 125, eta_counts_work_ahead: true, ahead: 4 }), '≈ 2 min 5 s, after the 4 ahead');
+  assert.equal(fmtEta({ eta_seconds: 125, eta_counts_work_ahead: true, ahead: null }), '≈ 2 min 5 s, after the work ahead');
+  assert.equal(fmtEta({ eta_seconds: null }), '');
+  const pool = (pace) => ({ pace, pace_from: 1, slower_than_calibrated: pace > 1.25 });
+  assert.equal(fmtIfNow({ if_submitted_now: { eta_seconds: 300, ahead: 3 }, pool: pool(1) }), '; submitted now, done in ≈ 5 min 0 s, after the 3 ahead');
+  // nothing ahead: said only when the machine is slower than calibrated
+  assert.equal(fmtIfNow({ if_submitted_now: { eta_seconds: 20, ahead: 0 }, pool: pool(1.1) }), '');
+  assert.equal(fmtIfNow({ if_submitted_now: { eta_seconds: 20, ahead: 0 }, pool: pool(2) }), "; ≈ 20 s at this machine's pace now (2.0× slower than calibrated)");
+  assert.equal(fmtIfNow({}), '');
+});
+
+test('a fitness reads in four digits, a large one as 1.38e6', () => {
+  assert.equal(fmtF(0.012345), '0.01235');
+  assert.equal(fmtF(1234.5), '1235');  // (toPrecision rounds half to even in binary: 1234.5 is exact, so up)
+  assert.equal(fmtF(1382345), '1.38e6');
+  assert.equal(fmtF(2.5e-7), '2.50e-7');
 });

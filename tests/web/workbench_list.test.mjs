@@ -5,6 +5,7 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { join } from 'node:path';
 import { shots, DESKTOP, PHONE, BIG_SEED, server, base, pages, open, api, post, submit, toEnd, noSidewaysScroll, until } from './workbench_common.mjs';
+import { fmtF } from '../../web/js/api.js';
 
 test('an empty list says what to do, and Plotly is not loaded for it', async () => {
   for (const viewport of [DESKTOP, PHONE]) {
@@ -330,7 +331,7 @@ test('a sort or a page change leaves the focus on the control pressed; a skip li
   }
 });
 
-test('at 1400 px no column of the list is under its Actions column; a cancel from another client takes the Cancel button away', async () => {
+test('from 1280 to 1400 px no column of the list is under its Actions column; a cancel from another client takes the Cancel button away', async () => {
   const evolution = await submit({ kind: 'evolution', name: 'evolved for the list', params: { generations: 2, population: 4, trials: 1, duration: 5, runs: 1, post_evaluations: 1 } });
   await toEnd(evolution);
   const id = await submit({ kind: 'ratio', name: 'cancelled elsewhere', params: { controllers: ['A', 'P', 'A+P'], active_counts: [0, 5, 10], trials: 20000, duration: 1500 } });
@@ -339,18 +340,23 @@ test('at 1400 px no column of the list is under its Actions column; a cancel fro
   const cancel = `tr[data-id="${id}"] td.actions button:text-is("Cancel")`;
   await page.waitForSelector(cancel);
   await page.waitForFunction((i) => document.querySelector(`tr[data-id="${i}"] .eta`)?.textContent !== '', id, { timeout: 30000 });
-  await page.screenshot({ path: join(shots, 'experiments-1400.png') });
-  const boxes = await page.evaluate(() => {
-    const box = (e) => e.getBoundingClientRect().toJSON();
-    const heads = [...document.querySelectorAll('table.experiments thead th')];
-    return { best: box(heads.find((h) => h.dataset.sort === 'best_fitness')), actions: box(heads.at(-1)),
-      rows: [...document.querySelectorAll('table.experiments tbody tr')].map((tr) => [box(tr.querySelector('td.best-f')), box(tr.querySelector('td.actions'))]) };
-  });
-  const overlap = (a, b) => a.left < b.right - 0.5 && b.left < a.right - 0.5 && a.top < b.bottom && b.top < a.bottom;
-  assert.ok(boxes.actions.right <= DESKTOP.width, `the Actions header ends at ${boxes.actions.right}`);
-  assert.ok(!overlap(boxes.best, boxes.actions), `the Best F header ${JSON.stringify(boxes.best)} under the Actions header ${JSON.stringify(boxes.actions)}`);
-  for (const [best, actions] of boxes.rows) assert.ok(!overlap(best, actions), `a Best F cell ${JSON.stringify(best)} under its actions ${JSON.stringify(actions)}`);
-  assert.equal(await page.textContent(`tr[data-id="${evolution}"] td.best-f`), (await api(`/experiments/${evolution}`)).json.best_fitness.toPrecision(4));
+  for (const width of [1280, 1340, DESKTOP.width]) {
+    await page.setViewportSize({ width, height: DESKTOP.height });
+    const boxes = await page.evaluate(() => {
+      const box = (e) => e.getBoundingClientRect().toJSON();
+      const heads = [...document.querySelectorAll('table.experiments thead th')];
+      const wrap = document.querySelector('.table-wrap');
+      return { best: box(heads.find((h) => h.dataset.sort === 'best_fitness')), actions: box(heads.at(-1)), scrolls: wrap.scrollWidth > wrap.clientWidth,
+        rows: [...document.querySelectorAll('table.experiments tbody tr')].map((tr) => [box(tr.querySelector('td.best-f')), box(tr.querySelector('td.actions'))]) };
+    });
+    const overlap = (a, b) => a.left < b.right - 0.5 && b.left < a.right - 0.5 && a.top < b.bottom && b.top < a.bottom;
+    assert.equal(boxes.scrolls, false, `at ${width} px the list scrolls sideways`);
+    assert.ok(boxes.actions.right <= width, `the Actions header ends at ${boxes.actions.right} of ${width}`);
+    assert.ok(!overlap(boxes.best, boxes.actions), `at ${width} px the Best F header ${JSON.stringify(boxes.best)} under the Actions header ${JSON.stringify(boxes.actions)}`);
+    for (const [best, actions] of boxes.rows) assert.ok(!overlap(best, actions), `at ${width} px a Best F cell ${JSON.stringify(best)} under its actions ${JSON.stringify(actions)}`);
+    await page.screenshot({ path: join(shots, `experiments-${width}.png`) });
+  }
+  assert.equal(await page.textContent(`tr[data-id="${evolution}"] td.best-f`), fmtF((await api(`/experiments/${evolution}`)).json.best_fitness));
   // cancelled elsewhere: the row hears it on the list's event stream (the view is not drawn anew)
   await page.$eval(`tr[data-id="${id}"]`, (tr) => { tr.dataset.before = 'the cancel'; });
   const r = await post(`/experiments/${id}/cancel`, {});

@@ -35,6 +35,14 @@ test('the filters live in the URL: a reload or a pasted URL gives the same filte
     // a parameter's condition and the other filters, each in the URL
     await page.fill('input[name=name]', '');
     await page.waitForFunction(() => !/name=/.test(location.hash) && document.querySelectorAll('table.experiments tbody tr').length === 20);
+    if (viewport === PHONE) {
+      // on a phone the text filters wait under "More filters": the first experiments are on the first screen
+      assert.equal(await page.$eval('#more-filters', (d) => d.open), false);
+      const top = await page.$eval('table.experiments tbody tr:nth-child(3)', (r) => r.getBoundingClientRect().bottom);
+      assert.ok(top < PHONE.height, `the third card ends at ${top} px of ${PHONE.height}`);
+      await page.click('#more-filters summary');
+    }
+    assert.equal(await page.$eval('#more-filters', (d) => d.open), true);
     await page.fill('input[name=param]', 'shepherds:4');
     await page.press('input[name=param]', 'Enter');
     await page.waitForFunction(() => /param=shepherds%3A4/.test(location.hash) && document.querySelectorAll('table.experiments tbody tr').length === 2);

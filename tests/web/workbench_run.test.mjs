@@ -5,6 +5,7 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { join } from 'node:path';
 import { shots, DESKTOP, PHONE, base, open, api, post, submit, toEnd, until, noSidewaysScroll } from './workbench_common.mjs';
+import { fmtF } from '../../web/js/api.js';
 
 test('the replay fits every frame, has a scale bar and draws sensor cones', async () => {
   for (const viewport of [DESKTOP, PHONE]) {
@@ -157,7 +158,7 @@ test('the list shows an evolution\'s best F and key parameters, at both sizes', 
   for (const viewport of [DESKTOP, PHONE]) {
     const page = await open('/#/experiments?kind=evolution', viewport);
     await page.waitForSelector(`tr[data-id="${evo.id}"]`);
-    assert.equal(await page.textContent(`tr[data-id="${evo.id}"] td.best-f`), evo.best_fitness.toPrecision(4));
+    assert.equal(await page.textContent(`tr[data-id="${evo.id}"] td.best-f`), fmtF(evo.best_fitness));
     assert.match(await page.textContent(`tr[data-id="${evo.id}"] td.key-params`), /^1 × 5 s · active · m 3 · generations 1 · λ 4 · runs 2$/);
     assert.match(await page.textContent(`tr[data-id="${evo.id}"] td.median`), evo.median_completion_time == null ? /^never$/ : /\d s$/);
     if (viewport === PHONE) await noSidewaysScroll(page, 'list of evolutions');
@@ -279,6 +280,33 @@ test('every figure shows its uncertainty and n; a partial cell is drawn as parti
     assert.doesNotMatch(await part.textContent('main'), /no cell is complete yet/i);
     if (viewport === DESKTOP) await part.screenshot({ path: join(shots, 'run-partial.png'), fullPage: true });
     await part.done();
+  }
+});
+
+test('more cells than colours: a survival panel per cell, each labelled, on shared axes, and no sideways scroll', async () => {
+  const counts = [0, 1, 2, 3, 4, 5, 6, 7, 8];
+  const id = await submit({ kind: 'ratio', name: 'eighteen cells', params: { controllers: ['A', 'A+P'], active_counts: counts, trials: 2, duration: 5 } });
+  await toEnd(id);
+  const { cells } = (await api(`/experiments/${id}/results`)).json;
+  assert.equal(cells.length, 18);
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open(`/#/experiment?id=${id}`, viewport);
+    await page.waitForSelector('#x-survival [data-figure=survival] .main-svg');
+    const fig = await page.$eval('[data-figure=survival]', (d) => ({ axes: d.data.map((t) => t.xaxis), names: d.data.map((t) => t.name),
+      labels: d.layout.annotations.map((a) => a.text), legend: d.layout.showlegend, grid: d.layout.grid, width: d.getBoundingClientRect().width }));
+    assert.equal(new Set(fig.axes).size, 18, 'a panel (its own axes) per cell');
+    assert.equal(fig.legend, false, 'the panels are labelled: no legend');
+    for (const c of cells) {
+      const mine = fig.labels.filter((l) => l.startsWith(`controller=${c.vars.controller} n_a=${c.vars.n_a} `) && l.endsWith(' (n 2)'));
+      assert.equal(mine.length, 1, `${JSON.stringify(c.vars)} in ${fig.labels}`);
+    }
+    assert.equal(fig.grid.rows * fig.grid.columns >= 18, true);
+    assert.ok(fig.width / fig.grid.columns >= 150, `${fig.grid.columns} panels a row in ${fig.width} px`);
+    if (viewport === PHONE) assert.equal(fig.grid.columns, 2);
+    await page.$eval('#x-survival', (s) => s.scrollIntoView());
+    await page.screenshot({ path: join(shots, `run-survival-panels-${viewport.width}.png`), fullPage: viewport === PHONE });
+    await noSidewaysScroll(page, 'survival panels');
+    await page.done();
   }
 });
 

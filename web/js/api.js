@@ -141,6 +141,13 @@ export function fmtDuration(s) {
   return `${Math.floor(s / 3600).toLocaleString('en')} h ${Math.round((s % 3600) / 60)} min`;
 }
 
+// A fitness F in a narrow column: four significant digits, a large or small one as
+// 1.38e6 (not 1.382e+6)
+export function fmtF(f) {
+  const p = f.toPrecision(4);
+  return p.includes('e') ? f.toExponential(2).replace('e+', 'e') : p;
+}
+
 // A live experiment's time left: "3 min 5 s left"; a queued one's ETA counts the work that
 // runs and waits ahead of it on the pool (eta_counts_work_ahead): "≈ 4 min 10 s, after the
 // 4 ahead" (the server's `ahead`: how many run or wait before it in the pool's order)
@@ -148,6 +155,16 @@ export function fmtEta(progress) {
   if (!progress?.eta_seconds) return '';
   if (!progress.eta_counts_work_ahead) return `${fmtDuration(progress.eta_seconds)} left`;
   return `≈ ${fmtDuration(progress.eta_seconds)}, after ${progress.ahead ? `the ${progress.ahead} ahead` : 'the work ahead'}`;
+}
+
+// a dry run's "if submitted now": behind the work on the pool, or at its pace when that is
+// slower than calibrated; '' when it would start at once on a pool as calibrated
+export function fmtIfNow(r) {
+  const now = r.if_submitted_now;
+  if (!now) return '';
+  if (now.ahead > 0) return `; submitted now, done in ≈ ${fmtDuration(now.eta_seconds)}, after the ${now.ahead} ahead`;
+  if (r.pool?.slower_than_calibrated) return `; ≈ ${fmtDuration(now.eta_seconds)} at this machine's pace now (${r.pool.pace.toFixed(1)}× slower than calibrated)`;
+  return '';
 }
 
 // What the pool's pace says when this machine is slower than its calibration (GET

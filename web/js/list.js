@@ -4,7 +4,7 @@
 // is a permalink), its live rows following one event stream (GET /events?ids=). The columns
 // shown are the user's (kept in local storage), the ticked experiments stay ticked across
 // pages and filters (kept in this tab's session storage).
-import { STATUSES, del, el, fmt, fmtDuration, fmtEta, fmtPace, getJson, isFinal, isLive, postJson, problemText, reportProblem, runSeconds } from './api.js';
+import { STATUSES, del, el, fmt, fmtDuration, fmtEta, fmtF, fmtPace, getJson, isFinal, isLive, postJson, problemText, reportProblem, runSeconds } from './api.js';
 import { KINDS } from './forms.js';
 import { go, hashOf, onLeave, params, viewRoot, viewSetter } from './view.js';
 
@@ -42,6 +42,8 @@ const keepTicked = () => sessionStorage.setItem(TICKED_KEY, JSON.stringify([...t
 // it, for the next drawing.
 let refocus = null;
 let chooserOpen = false;  // the column chooser stays open while its boxes are ticked
+let moreFiltersOpen = null;  // "More filters" as the user left it (null: as the screen's width says)
+const PHONE_WIDTH = '(max-width: 640px)';  // (as web/css/app.css)
 let nameTimer = null;
 function redraw(selector, p) {
   if (hashOf('experiments', p) === location.hash) return;
@@ -51,7 +53,16 @@ function redraw(selector, p) {
 
 // a key parameter's value as a cell's text
 const keyText = (v) => (v == null ? '—' : Array.isArray(v) ? v.map(keyText).join(', ') : typeof v === 'object' ? JSON.stringify(v) : fmt(v));
-const when = (at) => (at ? new Date(at).toLocaleString() : '—');
+// a time in the list: the time alone today, the day and time this year, else the date; the
+// full time on hover (a narrow column: the list fits without scrolling from about 1280 px)
+function when(at) {
+  if (!at) return '—';
+  const d = new Date(at), now = new Date();
+  const time = d.toLocaleTimeString(undefined, { hour: '2-digit', minute: '2-digit' });
+  const text = d.toDateString() === now.toDateString() ? time
+    : d.getFullYear() === now.getFullYear() ? `${d.toLocaleDateString(undefined, { month: 'short', day: 'numeric' })}, ${time}` : d.toLocaleDateString();
+  return el('time', { datetime: at, title: d.toLocaleString() }, text);
+}
 
 export async function experimentsView(route) {
   const setView = viewSetter('Experiments');
@@ -87,8 +98,14 @@ export async function experimentsView(route) {
   const textFilter = ([name, label, attrs]) => el('label', {}, label, el('input', { name, value: p[name] || '', autocomplete: 'off', ...attrs, ...invalid(name),
     onchange: (e) => redraw(`input[name=${name}]`, to(name, e.target.value.trim())) }));
   const filtered = FILTERS.some((k) => p[k]);
+  // kind, status and name always; the text filters under "More filters", open on a wide
+  // screen, and on a phone once one is set or it was opened (so they take no half screen)
+  const more = TEXT_FILTERS.filter(([name]) => p[name]).length;
+  const moreOpen = moreFiltersOpen ?? (more > 0 || !matchMedia(PHONE_WIDTH).matches);
+  const moreFilters = el('details', { class: 'more-filters', id: 'more-filters', open: moreOpen, ontoggle: (e) => { moreFiltersOpen = e.target.open; } },
+    el('summary', {}, more ? `More filters (${more} set)` : 'More filters'), el('div', { class: 'toolbar' }, TEXT_FILTERS.map(textFilter)));
   const toolbar = el('div', { class: 'toolbar filters', role: 'search', 'aria-label': 'filters' },
-    select('kind', Object.keys(KINDS)), select('status', STATUSES), el('label', {}, 'name', nameInput), TEXT_FILTERS.map(textFilter),
+    select('kind', Object.keys(KINDS)), select('status', STATUSES), el('label', {}, 'name', nameInput), moreFilters,
     filtered ? el('a', { href: hashOf('experiments', { sort: p.sort, order: p.order }), id: 'filters-clear' }, 'clear filters') : '');
 
   // the columns: the fixed ones, then one per key parameter of the experiments on this page
@@ -167,7 +184,7 @@ export async function experimentsView(route) {
       // the median over every stored trial is computed when the experiment ends
       median_completion_time: el('td', { 'data-label': 'Median completion', class: 'median' }, e.median_completion_time != null ? fmtDuration(e.median_completion_time)
         : e.trials_stored && isFinal(e.status) ? 'never' : '—'),
-      best_fitness: el('td', { 'data-label': 'Best F', class: 'best-f' }, e.best_fitness == null ? '—' : e.best_fitness.toPrecision(4)),
+      best_fitness: el('td', { 'data-label': 'Best F', class: 'best-f', title: e.best_fitness ?? undefined }, e.best_fitness == null ? '—' : fmtF(e.best_fitness)),
       notes: el('td', { 'data-label': 'Notes', class: 'notes' }, e.notes || ''),
     };
     for (const td of Object.values(cells)) if (/^(—|)$/.test(td.textContent)) td.classList.add('none');

@@ -1,6 +1,6 @@
 // #/new?kind=noise&quick=1, #/new?preset=noise:quick, #/new?clone=3: the new-experiment
 // form (its fields per kind: forms.js), with the cost estimate as it changes.
-import { el, fmtAbout, fmtCorrection, fmtDuration, fmtWorkers, getJson, postJson } from './api.js';
+import { el, fmtAbout, fmtCorrection, fmtDuration, fmtIfNow, fmtWorkers, getJson, postJson } from './api.js';
 import { KINDS, NAME, SEED, fieldProblem, fieldValue } from './forms.js';
 import { go, onLeave, params, viewSetter } from './view.js';
 
@@ -140,7 +140,7 @@ export async function newView() {
       const r = await postJson('/experiments?dry_run=true', spec());
       showProblems(null);
       last = r.estimate;
-      estimate.textContent = `${last.trials.toLocaleString('en')} trials, ${fmtDuration(last.simulated_seconds)} simulated, ${fmtAbout(last.wall_seconds)} on ${fmtWorkers(last.workers)}${fmtCorrection(last)}`;
+      estimate.textContent = `${last.trials.toLocaleString('en')} trials, ${fmtDuration(last.simulated_seconds)} simulated, ${fmtAbout(last.wall_seconds)} on ${fmtWorkers(last.workers)}${fmtCorrection(last)}${fmtIfNow(r)}`;
       return true;
     } catch (err) {
       last = null;

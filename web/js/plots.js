@@ -394,15 +394,19 @@ export function cellTable(results, trialsHref) {
 // time null for a trial that never completed) the share of trials not yet complete
 // against time, from 1 down in steps, the never-completed censored at the duration (the
 // cross at a curve's end). The legend is always shown.
+// a curve's trace: the share not yet complete against time (steps), the cross at its end
+// at the share that never completed
+function survivalTrace(c) {
+  const s = survival(c.times, c.duration);
+  const last = s.x.length - 1;
+  return { x: s.x, y: s.y, name: `${c.name} (n ${s.n})`, mode: 'lines+markers', line: { shape: 'hv', color: c.colour, dash: c.dash || 'solid' },
+    marker: { color: c.colour, symbol: 'x-thin-open', size: s.x.map((_, i) => (i === last ? 10 : 0)), line: { width: 2, color: c.colour } },
+    text: s.x.map((_, i) => (i === last ? `never: ${s.never} of ${s.n}, censored at ${fmt(s.end, 0)} s` : `${Math.round(s.y[i] * s.n)} of ${s.n} not yet complete`)),
+    hovertemplate: '%{x:.1f} s: %{y:.2f}<br>%{text}<extra>%{fullData.name}</extra>' };
+}
+
 export function drawSurvival(div, curves, title = 'trials not yet complete (censored at the duration)') {
-  const traces = curves.map((c) => {
-    const s = survival(c.times, c.duration);
-    const last = s.x.length - 1;
-    return { x: s.x, y: s.y, name: `${c.name} (n ${s.n})`, mode: 'lines+markers', line: { shape: 'hv', color: c.colour, dash: c.dash || 'solid' },
-      marker: { color: c.colour, symbol: 'x-thin-open', size: s.x.map((_, i) => (i === last ? 10 : 0)), line: { width: 2, color: c.colour } },
-      text: s.x.map((_, i) => (i === last ? `never: ${s.never} of ${s.n}, censored at ${fmt(s.end, 0)} s` : `${Math.round(s.y[i] * s.n)} of ${s.n} not yet complete`)),
-      hovertemplate: '%{x:.1f} s: %{y:.2f}<br>%{text}<extra>%{fullData.name}</extra>' };
-  });
+  const traces = curves.map(survivalTrace);
   // a legend line for each curve at most, below the plot, and the figure as tall as it needs
   // as tall as its legend needs (react makes room below the plot for it)
   const longest = Math.max(...traces.map((t) => t.name.length));
@@ -412,18 +416,62 @@ export function drawSurvival(div, curves, title = 'trials not yet complete (cens
     xaxis: { title: 'time (s)', rangemode: 'tozero' }, yaxis: { title: 'share not yet complete', range: [0, 1.02] } }));
 }
 
+// More cells than colours: a small panel per cell (its label above it), on one time axis
+// and one share axis, as many panels a row as fit (at least 170 px each, at most 4). Each
+// panel's curves are an experiment each (a colour and a dash per experiment, in the legend
+// once); one experiment's panels need no legend.
+export const SURVIVAL_PANEL_WIDTH = 170;
+export function drawSurvivalPanels(div, panels, title) {
+  const width = div.clientWidth || 600;
+  const columns = Math.max(1, Math.min(4, Math.floor(width / SURVIVAL_PANEL_WIDTH)));
+  const rows = Math.ceil(panels.length / columns);
+  const traces = [], annotations = [], axes = {};
+  const inLegend = new Set();
+  panels.forEach((panel, i) => {
+    const n = i ? String(i + 1) : '';
+    for (const c of panel.curves) {
+      const t = survivalTrace(c);
+      const key = c.legend ?? null;
+      traces.push({ ...t, name: key == null ? t.name : `${key} (n ${t.name.match(/\(n (\d+)\)$/)[1]})`, legendgroup: key ?? undefined,
+        showlegend: key != null && !inLegend.has(key), xaxis: `x${n}`, yaxis: `y${n}` });
+      if (key != null) inLegend.add(key);
+    }
+    const last = Math.floor(i / columns) === rows - 1 || i + columns >= panels.length;
+    axes[`xaxis${n}`] = { rangemode: 'tozero', matches: i ? 'x' : undefined, showticklabels: last, title: last ? { text: 'time (s)', font: { size: 11 } } : undefined };
+    axes[`yaxis${n}`] = { range: [0, 1.02], matches: i ? 'y' : undefined, showticklabels: i % columns === 0, dtick: 0.5 };
+    annotations.push({ text: panel.name, xref: `x${n} domain`, yref: `y${n} domain`, x: 0, y: 1, xanchor: 'left', yanchor: 'bottom', showarrow: false, font: { size: 11 } });
+  });
+  // the experiments' legend (when there are several) at the figure's foot, below the last time axis
+  const legend = inLegend.size > 1 ? 30 : 0;
+  const height = 62 + rows * 140 + 45 + legend;
+  div.style.height = `${height}px`;
+  return react(div, traces, layout(title, { height, showlegend: legend > 0, annotations, ...axes,
+    grid: { rows, columns, pattern: 'independent', xgap: 0.12, ygap: 0.32 },
+    margin: { l: 45, r: 10, t: 62, b: 45 + legend }, legend: { orientation: 'h', x: 0, xanchor: 'left', yref: 'container', y: 0, yanchor: 'bottom' } }));
+}
+
 // The survival curves of an experiment's cells (or an evolution's runs) from its trials;
 // `duration` of each cell. Cells of compared experiments (`origin`) share a colour per
-// label and get a dash per experiment.
+// label and get a dash per experiment; with more labels than colours, a panel per label.
 export function drawCellSurvival(cells, trials, div, durationOf, title) {
   const byCell = groupBy(trials, (t) => t.cell);
   const shown = cells.filter((c) => byCell.has(c.cell));
   if (!shown.length) return false;
   const labels = shortLabels(shown.map((c) => (c.base ? { ...c, vars: { ...c.vars, controller: c.base } } : c)));
   const keys = [...new Set(labels)];
+  const times = (c) => byCell.get(c.cell).map((t) => t.completion_time);
+  if (keys.length > COLOURS.length) {
+    const one = shown.every((c) => c.origin == null);
+    drawSurvivalPanels(div, keys.map((k) => {
+      const mine = shown.filter((_, i) => labels[i] === k);
+      return { name: one ? `${k} (n ${times(mine[0]).length})` : k, curves: mine.map((c) => ({ name: k, legend: one ? null : (c.source ?? `experiment ${c.origin + 1}`),
+        colour: COLOURS[(c.origin ?? 0) % COLOURS.length], dash: DASHES[(c.origin ?? 0) % DASHES.length], times: times(c), duration: durationOf(c) })) };
+    }), `${title}, a panel per ${one ? 'cell' : 'cell label'}`);
+    return true;
+  }
   drawSurvival(div, shown.map((c, i) => ({ name: c.origin != null ? `${labels[i]} ${c.source ?? ''}`.trim() : labels[i],
     colour: COLOURS[keys.indexOf(labels[i]) % COLOURS.length], dash: DASHES[(c.origin ?? 0) % DASHES.length],
-    times: byCell.get(c.cell).map((t) => t.completion_time), duration: durationOf(c) })), title);
+    times: times(c), duration: durationOf(c) })), title);
   return true;
 }
 

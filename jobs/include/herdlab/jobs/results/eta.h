@@ -23,9 +23,12 @@ struct PoolPace {
   int experiments = 0;           // how many running experiments it is read from
 };
 // From the running experiments that have run at least kPaceMinSeconds and finished a trial
-// since they were last started; `now` in seconds since the epoch.
+// since they were last started; `now` in seconds since the epoch. The pool's `workers`
+// each have a trial under way that the finished count leaves out: half a trial each, on
+// average, is counted as done (shared among what runs). Without it an early pace reads
+// too slow (two workers and four trials finished: by a quarter).
 inline constexpr double kPaceMinSeconds = 5;
-PoolPace poolPace(const std::vector<ExperimentRow>& running, double now);
+PoolPace poolPace(const std::vector<ExperimentRow>& running, double now, int workers);
 
 // When each queued experiment will be done, in seconds from now: the pool runs up to
 // `max_running` experiments at once, sharing its workers among them, and starts queued
@@ -34,5 +37,17 @@ PoolPace poolPace(const std::vector<ExperimentRow>& running, double now);
 // estimate are left out (and hold nothing up).
 std::map<long, double> queuedEtas(const std::vector<ExperimentRow>& running, const std::vector<ExperimentRow>& queued,
                                   int max_running, double pace);
+
+// The same in two steps, so that one more experiment can be played out behind the queue
+// (a dry run: when would it be done if submitted now): the work left of each, in the order
+// it runs and starts, in wall seconds of the whole pool at `pace`; and when each queued one
+// of that work is done.
+struct PoolWork {
+  long id = 0;
+  double left = 0;
+  bool queued = false;
+};
+std::vector<PoolWork> poolWork(const std::vector<ExperimentRow>& running, const std::vector<ExperimentRow>& queued, double pace);
+std::map<long, double> playOut(const std::vector<PoolWork>& order, int max_running);
 
 }  // namespace herdlab::jobs
