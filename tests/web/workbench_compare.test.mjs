@@ -258,3 +258,24 @@ test('compare: a forest plot per cell in numeric order, Holm-adjusted p beside t
     await page.done();
   }
 });
+
+test('compare: more cells than colours, a survival panel per cell with each experiment a colour and dash, in one legend', async () => {
+  const spec = (name, seed) => ({ kind: 'ratio', name, seed, params: { controllers: ['A'], active_counts: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9], trials: 2, duration: 5 } });
+  const a = await submit(spec('ten counts one', 1)), b = await submit(spec('ten counts two', 2));
+  await toEnd(a); await toEnd(b);
+  for (const viewport of [DESKTOP, PHONE]) {
+    const page = await open(`/#/compare?ids=${a},${b}`, viewport);
+    await page.waitForSelector('#c-survival [data-figure=survival] .main-svg');
+    const fig = await page.$eval('[data-figure=survival]', (d) => ({ curves: d.data.map((t) => ({ axis: t.xaxis, name: t.name, dash: t.line.dash, colour: t.line.color, legend: t.showlegend })),
+      labels: d.layout.annotations.map((x) => x.text), legend: d.layout.showlegend }));
+    assert.equal(fig.curves.length, 20);
+    assert.equal(new Set(fig.curves.map((c) => c.axis)).size, 10, 'a panel per cell, both experiments in it');
+    for (let n = 0; n < 10; n++) assert.ok(fig.labels.includes(`n_a=${n} n_p=${10 - n}`), `n_a=${n} in ${fig.labels}`);
+    assert.equal(fig.legend, true);
+    assert.deepEqual(fig.curves.filter((c) => c.legend).map((c) => [c.name, c.dash]), [[`#${a} (n 2)`, 'solid'], [`#${b} (n 2)`, 'dash']]);
+    assert.equal(new Set(fig.curves.map((c) => c.colour)).size, 2, 'a colour per experiment');
+    await page.locator('#c-survival').screenshot({ path: join(shots, `compare-survival-panels-${viewport.width}.png`) });
+    await noSidewaysScroll(page, 'compare survival panels');
+    await page.done();
+  }
+});

@@ -296,15 +296,16 @@ test('more cells than colours: a survival panel per cell, each labelled, on shar
       labels: d.layout.annotations.map((a) => a.text), legend: d.layout.showlegend, grid: d.layout.grid, width: d.getBoundingClientRect().width }));
     assert.equal(new Set(fig.axes).size, 18, 'a panel (its own axes) per cell');
     assert.equal(fig.legend, false, 'the panels are labelled: no legend');
+    assert.match(await page.textContent('#x-survival-note'), /A panel per cell: more than 8 curves would share colours/);
     for (const c of cells) {
-      const mine = fig.labels.filter((l) => l.startsWith(`controller=${c.vars.controller} n_a=${c.vars.n_a} `) && l.endsWith(' (n 2)'));
+      const mine = fig.labels.filter((l) => l.startsWith(`${c.vars.controller} n_a=${c.vars.n_a} `) && l.endsWith(' (n 2)'));
       assert.equal(mine.length, 1, `${JSON.stringify(c.vars)} in ${fig.labels}`);
     }
     assert.equal(fig.grid.rows * fig.grid.columns >= 18, true);
     assert.ok(fig.width / fig.grid.columns >= 150, `${fig.grid.columns} panels a row in ${fig.width} px`);
-    if (viewport === PHONE) assert.equal(fig.grid.columns, 2);
+    assert.equal(fig.grid.columns, viewport === PHONE ? 2 : 4, 'two panels a row on a phone, four on a desktop');
     await page.$eval('#x-survival', (s) => s.scrollIntoView());
-    await page.screenshot({ path: join(shots, `run-survival-panels-${viewport.width}.png`), fullPage: viewport === PHONE });
+    await page.locator('#x-survival').screenshot({ path: join(shots, `run-survival-panels-${viewport.width}.png`) });
     await noSidewaysScroll(page, 'survival panels');
     await page.done();
   }

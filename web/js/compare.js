@@ -186,9 +186,11 @@ export async function compareView() {
     draw(o.kind, o.results, overlays, o.trials);
     const durations = all.map(({ e }) => e.spec.params?.duration);
     survival.hidden = false;  // drawn in view: hidden, a figure would take Plotly's default width
-    survival.hidden = !drawCellSurvival(inOrder([...o.results.cells, ...o.results.partial_cells]), o.trials, figure(survivalFigure, 'survival'),
+    const drawn = drawCellSurvival(inOrder([...o.results.cells, ...o.results.partial_cells]), o.trials, figure(survivalFigure, 'survival'),
       (c) => durations[c.origin], 'trials not yet complete (censored at the duration)');
-    survival.querySelector('#c-survival-note').textContent = `Per cell of each experiment, the share of its trials not yet complete by each time; one colour per cell, ${
+    survival.hidden = !drawn;
+    survival.querySelector('#c-survival-note').textContent = `Per cell of each experiment, the share of its trials not yet complete by each time; ${
+      drawn === 'panels' ? `a panel per cell (more than ${COLOURS.length} would share colours), a colour and a dash per experiment: ` : 'one colour per cell, '}${
       all.map(({ e }, i) => `${['solid', 'dashed', 'dotted', 'dash-dotted'][i % 4]} #${e.id}`).join(', ')}; a never-completed trial is censored at its experiment's duration (the cross).${
       read.some((d) => d.more) ? ` From the first ${TRIALS_DRAWN.toLocaleString('en')} trials of each experiment (in cell order).` : ''}`;
   } else if (!mixed) {

@@ -7,7 +7,7 @@
 // (#/replay?experiment=N&cell=C&trial=I), and the resolved spec, collapsed, with the
 // world's overrides as a diff from the defaults.
 import { del, el, fmt, fmtCorrection, fmtDuration, fmtEta, fmtPace, fmtWorkers, getJson, getTrials, isFinal, isLive, patchJson, plotly, postJson, problemText } from './api.js';
-import { allCells, cellTable, controllerTable, draw, drawCellSurvival, figure, inOrder } from './plots.js';
+import { COLOURS, allCells, cellTable, controllerTable, draw, drawCellSurvival, figure, inOrder } from './plots.js';
 import { medianInterval, wilson } from './stats.js';
 import { go, hashOf, onLeave, params, viewSetter } from './view.js';
 
@@ -281,9 +281,10 @@ export async function experimentView(route) {
     const chosen = results.final_controller?.run;
     const curveCells = cellsOf(results).map((c) => (e.kind === 'evolution' && c.cell === chosen ? { ...c, vars: { run: `${c.cell} (chosen)` } } : c));
     survivalBox.hidden = false;  // drawn in view: hidden, a figure would take Plotly's default width
-    survivalBox.hidden = !drawCellSurvival(curveCells, trials, figure(survivalFigure, 'survival'), () => duration,
+    const drawn = drawCellSurvival(curveCells, trials, figure(survivalFigure, 'survival'), () => duration,
       `${e.kind === 'evolution' ? 'post-evaluations' : 'trials'} not yet complete (censored at ${fmt(duration, 0)} s)`);
-    survivalNote.textContent = `Per ${e.kind === 'evolution' ? 'run' : 'cell'}, the share of its trials that have not completed by each time: a step down at each completion; a trial that never completed is censored at the duration (the cross at each curve's end, at the share that never completed).${more ? ' From the trials read (see above).' : ''}`;
+    survivalBox.hidden = !drawn;
+    survivalNote.textContent = `Per ${e.kind === 'evolution' ? 'run' : 'cell'}, the share of its trials that have not completed by each time: a step down at each completion; a trial that never completed is censored at the duration (the cross at each curve's end, at the share that never completed).${drawn === 'panels' ? ` A panel per ${e.kind === 'evolution' ? 'run' : 'cell'}: more than ${COLOURS.length} curves would share colours.` : ''}${more ? ' From the trials read (see above).' : ''}`;
     extra.replaceChildren();
     const cellHref = (c) => hashOf('experiment', { id, cell: c });
     if (e.kind === 'evolution') {

@@ -422,6 +422,7 @@ export function drawSurvival(div, curves, title = 'trials not yet complete (cens
 // once); one experiment's panels need no legend.
 export const SURVIVAL_PANEL_WIDTH = 170;
 export function drawSurvivalPanels(div, panels, title) {
+  div.classList.add('wide');  // the whole row of a figure grid: room for the panels
   const width = div.clientWidth || 600;
   const columns = Math.max(1, Math.min(4, Math.floor(width / SURVIVAL_PANEL_WIDTH)));
   const rows = Math.ceil(panels.length / columns);
@@ -443,16 +444,17 @@ export function drawSurvivalPanels(div, panels, title) {
   });
   // the experiments' legend (when there are several) at the figure's foot, below the last time axis
   const legend = inLegend.size > 1 ? 30 : 0;
-  const height = 62 + rows * 140 + 45 + legend;
+  const height = 74 + rows * 140 + 45 + legend;
   div.style.height = `${height}px`;
   return react(div, traces, layout(title, { height, showlegend: legend > 0, annotations, ...axes,
     grid: { rows, columns, pattern: 'independent', xgap: 0.12, ygap: 0.32 },
-    margin: { l: 45, r: 10, t: 62, b: 45 + legend }, legend: { orientation: 'h', x: 0, xanchor: 'left', yref: 'container', y: 0, yanchor: 'bottom' } }));
+    margin: { l: 45, r: 10, t: 74, b: 45 + legend }, legend: { orientation: 'h', x: 0, xanchor: 'left', yref: 'container', y: 0, yanchor: 'bottom' } }));
 }
 
 // The survival curves of an experiment's cells (or an evolution's runs) from its trials;
 // `duration` of each cell. Cells of compared experiments (`origin`) share a colour per
 // label and get a dash per experiment; with more labels than colours, a panel per label.
+// What it drew: 'curves', 'panels', or false (no trials).
 export function drawCellSurvival(cells, trials, div, durationOf, title) {
   const byCell = groupBy(trials, (t) => t.cell);
   const shown = cells.filter((c) => byCell.has(c.cell));
@@ -464,15 +466,17 @@ export function drawCellSurvival(cells, trials, div, durationOf, title) {
     const one = shown.every((c) => c.origin == null);
     drawSurvivalPanels(div, keys.map((k) => {
       const mine = shown.filter((_, i) => labels[i] === k);
-      return { name: one ? `${k} (n ${times(mine[0]).length})` : k, curves: mine.map((c) => ({ name: k, legend: one ? null : (c.source ?? `experiment ${c.origin + 1}`),
+      // the controller's name alone ("A+P n_a=3"): a panel is narrow
+      const name = k.replace(/(^| )controller=/, '$1');
+      return { name: one ? `${name} (n ${times(mine[0]).length})` : name, curves: mine.map((c) => ({ name: k, legend: one ? null : (c.source ?? `experiment ${c.origin + 1}`),
         colour: COLOURS[(c.origin ?? 0) % COLOURS.length], dash: DASHES[(c.origin ?? 0) % DASHES.length], times: times(c), duration: durationOf(c) })) };
-    }), `${title}, a panel per ${one ? 'cell' : 'cell label'}`);
-    return true;
+    }), title);
+    return 'panels';
   }
   drawSurvival(div, shown.map((c, i) => ({ name: c.origin != null ? `${labels[i]} ${c.source ?? ''}`.trim() : labels[i],
     colour: COLOURS[keys.indexOf(labels[i]) % COLOURS.length], dash: DASHES[(c.origin ?? 0) % DASHES.length],
     times: times(c), duration: durationOf(c) })), title);
-  return true;
+  return 'curves';
 }
 
 export function draw(kind, results, container, trials) {
