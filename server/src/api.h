@@ -12,7 +12,9 @@
 #include <functional>
 #include <map>
 #include <mutex>
+#include <memory>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "herdlab/jobs/results/eta.h"
@@ -167,17 +169,21 @@ class Api {
   Response compare(const Call& c);
   nlohmann::json partialCells(const jobs::ExperimentRow& row);
   // The pool's pace and the ETAs of queued experiments counting the work ahead of each
-  // (jobs/results/eta.h), made at most once a second; and an experiment's JSON with them.
+  // (jobs/results/eta.h), made at most once a second (and anew after a change of the
+  // queue here); and an experiment's JSON with them. Only this pool's experiments count:
+  // what another process runs on the same database is not ahead of anything here.
   struct Plan {
     jobs::PoolPace pace;
-    std::map<long, double> queued_etas;
-    std::map<long, long> ahead;  // per queued experiment: how many run or wait before it on the pool
-    std::vector<jobs::PoolWork> work;  // what runs and waits, in order (for a dry run's ETA)
-    long live = 0;                     // how many run or wait
+    std::map<long, double> queued_etas;         // the first kPlannedQueueMax queued
+    std::unordered_map<long, long> ahead;       // every queued one: how many run or wait before it
+    std::vector<jobs::PoolWork> work;           // what runs and waits, in order (for a dry run's ETA)
+    long live = 0;                              // how many run or wait
+    bool whole_queue = true;                    // false when the queue is longer than kPlannedQueueMax
   };
-  Plan plan();
-  // the plan when any of `rows` is live (queued or running), else none
-  Plan planFor(const std::vector<jobs::ExperimentRow>& rows);
+  std::shared_ptr<const Plan> plan();
+  // the plan when any of `rows` is live (queued or running), else an empty one
+  std::shared_ptr<const Plan> planFor(const std::vector<jobs::ExperimentRow>& rows);
+  void replan();  // the queue changed here: the next answer plans anew
   nlohmann::json withPlan(nlohmann::json experiment, const Plan& plan) const;
   static nlohmann::json paceJson(const jobs::PoolPace& pace);
 
@@ -194,7 +200,7 @@ class Api {
   jobs::Experiments experiments_;
   std::mutex plan_mutex_;
   std::chrono::steady_clock::time_point planned_at_{};
-  Plan plan_;
+  std::shared_ptr<const Plan> plan_;
   std::atomic<long> trial_requests_done_{0}, trial_requests_refused_{0}, trial_requests_abandoned_{0};
 };
 

@@ -62,41 +62,42 @@ void Api::listFilter(const Call& c, jobs::ExperimentFilter& f) {
     }
 }
 
-Api::Plan Api::plan() {
+std::shared_ptr<const Api::Plan> Api::plan() {
   std::lock_guard<std::mutex> lock(plan_mutex_);
   const auto now = std::chrono::steady_clock::now();
-  if (now - planned_at_ < std::chrono::seconds(1)) return plan_;
-  jobs::ExperimentFilter running;
-  running.status = "running";
-  running.limit = kPlannedQueueMax;
-  const std::vector<jobs::ExperimentRow> run = storage_.experiments(running);
-  // the queue in the order this pool will start it; queued ones it does not hold (another
-  // process's) after, oldest first
-  jobs::ExperimentFilter queued = running;
-  queued.status = "queued";
-  queued.sort = "created";
-  queued.ascending = true;
-  std::vector<jobs::ExperimentRow> waiting = storage_.experiments(queued);
-  std::map<long, std::size_t> position;
-  for (const long id : pool_.queueOrder()) position.emplace(id, position.size());
-  std::stable_sort(waiting.begin(), waiting.end(), [&](const jobs::ExperimentRow& a, const jobs::ExperimentRow& b) {
-    const auto pa = position.find(a.id), pb = position.find(b.id);
-    return (pa == position.end() ? position.size() : pa->second) < (pb == position.end() ? position.size() : pb->second);
-  });
+  if (plan_ && now - planned_at_ < std::chrono::seconds(1)) return plan_;
+  auto next = std::make_shared<Plan>();
+  // this pool's experiments, read by id: what it runs, and its queue in the order it
+  // starts it (the first kPlannedQueueMax of it played out)
+  jobs::Pool::Order order = pool_.order();
+  std::vector<jobs::ExperimentRow> run, waiting;
+  for (const long id : order.running)
+    if (auto row = storage_.experiment(id); row && !jobs::isFinal(row->status)) run.push_back(std::move(*row));
+  const std::size_t planned = std::min<std::size_t>(order.queued.size(), kPlannedQueueMax);
+  for (std::size_t i = 0; i < planned; ++i)
+    if (auto row = storage_.experiment(order.queued[i]); row && !jobs::isFinal(row->status)) waiting.push_back(std::move(*row));
   const double epoch = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-  plan_.pace = jobs::poolPace(run, epoch, options_.workers);
-  plan_.work = jobs::poolWork(run, waiting, plan_.pace.factor.value_or(1.0));
-  plan_.queued_etas = jobs::playOut(plan_.work, pool_.maxRunning());
-  plan_.live = static_cast<long>(run.size() + waiting.size());
-  plan_.ahead.clear();
-  for (const jobs::ExperimentRow& e : waiting) plan_.ahead.emplace(e.id, static_cast<long>(run.size() + plan_.ahead.size()));
+  next->pace = jobs::poolPace(run, epoch, options_.workers);
+  next->work = jobs::poolWork(run, waiting, next->pace.factor.value_or(1.0));
+  next->queued_etas = jobs::playOut(next->work, pool_.maxRunning());
+  const long running = static_cast<long>(order.running.size());
+  next->live = running + static_cast<long>(order.queued.size());
+  next->whole_queue = planned == order.queued.size();
+  next->ahead.reserve(order.queued.size());
+  for (std::size_t i = 0; i < order.queued.size(); ++i) next->ahead.emplace(order.queued[i], running + static_cast<long>(i));
+  plan_ = std::move(next);
   planned_at_ = now;
   return plan_;
 }
 
-Api::Plan Api::planFor(const std::vector<jobs::ExperimentRow>& rows) {
+std::shared_ptr<const Api::Plan> Api::planFor(const std::vector<jobs::ExperimentRow>& rows) {
   const bool live = std::any_of(rows.begin(), rows.end(), [](const jobs::ExperimentRow& e) { return !jobs::isFinal(e.status); });
-  return live ? plan() : Plan{};
+  return live ? plan() : std::make_shared<const Plan>();
+}
+
+void Api::replan() {
+  std::lock_guard<std::mutex> lock(plan_mutex_);
+  plan_.reset();
 }
 
 json Api::paceJson(const jobs::PoolPace& pace) {
@@ -121,10 +122,10 @@ Response Api::listExperiments(const Call& c) {
   listFilter(c, f);
   json items = json::array();
   const std::vector<jobs::ExperimentRow> rows = storage_.experiments(f);
-  const Plan p = planFor(rows);
-  for (const jobs::ExperimentRow& e : rows) items.push_back(withPlan(jobs::experimentToJson(e), p));
+  const auto p = planFor(rows);
+  for (const jobs::ExperimentRow& e : rows) items.push_back(withPlan(jobs::experimentToJson(e), *p));
   return jsonResponse(200, {{"experiments", items}, {"total", storage_.countExperiments(f)}, {"limit", f.limit}, {"offset", f.offset},
-                            {"pool", paceJson(p.pace)}});
+                            {"pool", paceJson(p->pace)}});
 }
 
 Response Api::listExperimentsCsv(const Call& c) {
@@ -133,8 +134,8 @@ Response Api::listExperimentsCsv(const Call& c) {
   listFilter(c, f);
   std::ostringstream out;
   const std::vector<jobs::ExperimentRow> rows = storage_.experiments(f);
-  const Plan p = planFor(rows);
-  jobs::writeExperimentsCsv(rows, out, &p.queued_etas);
+  const auto p = planFor(rows);
+  jobs::writeExperimentsCsv(rows, out, &p->queued_etas);
   Response r;
   r.content_type = "text/csv; charset=utf-8";
   r.headers.emplace_back("Content-Disposition", "attachment; filename=\"experiments.csv\"");
@@ -152,16 +153,18 @@ Response Api::createExperiment(const Call& c) {
     return errorResponse(400, "the experiment is too large for this server", too_big);
   if (dry) {
     const jobs::Estimate est = jobs::estimate(parsed, options_.workers, pool_.costModel());
-    // if it were submitted now: behind what runs and waits, at the pool's pace
-    const Plan p = plan();
-    std::vector<jobs::PoolWork> work = p.work;
-    work.push_back({-1, est.wall_s * p.pace.factor.value_or(1.0), true});
-    const double eta = jobs::playOut(work, pool_.maxRunning()).at(-1);
+    // if it were submitted now: behind what runs and waits, at the pool's pace (none when
+    // the queue is longer than what is played out)
+    const auto p = plan();
+    std::vector<jobs::PoolWork> work = p->work;
+    work.push_back({-1, est.wall_s * p->pace.factor.value_or(1.0), true});
+    const json eta = p->whole_queue ? json(jobs::playOut(work, pool_.maxRunning())[-1]) : json(nullptr);
     return jsonResponse(200, {{"valid", true}, {"estimate", jobs::estimateToJson(est)},
-                              {"if_submitted_now", {{"eta_seconds", eta}, {"ahead", p.live}}},
-                              {"pool", paceJson(p.pace)}, {"resolved", parsed.resolved}});
+                              {"if_submitted_now", {{"eta_seconds", eta}, {"ahead", p->live}}},
+                              {"pool", paceJson(p->pace)}, {"resolved", parsed.resolved}});
   }
   const long id = pool_.submit(spec);
+  replan();  // its ETA counts the work ahead of it from its first answer on
   const jobs::ExperimentRow row = *storage_.experiment(id);
   Response r = jsonResponse(201, {{"id", id}, {"status", jobs::statusName(row.status)}, {"estimate", row.estimate},
                                   {"links", linksOf(id, row.kind)}});
@@ -172,9 +175,9 @@ Response Api::createExperiment(const Call& c) {
 Response Api::getExperiment(const Call& c) {
   const auto row = storage_.experiment(c.id);
   if (!row) return errorResponse(404, "no " + name(c.id));
-  const Plan p = jobs::isFinal(row->status) ? Plan{} : plan();
-  json j = withPlan(jobs::experimentToJson(*row), p);
-  j["pool"] = paceJson(p.pace);
+  const auto p = jobs::isFinal(row->status) ? std::make_shared<const Plan>() : plan();
+  json j = withPlan(jobs::experimentToJson(*row), *p);
+  j["pool"] = paceJson(p->pace);
   j["spec"] = row->resolved;
   j["submitted"] = row->spec;
   return jsonResponse(200, j);
@@ -183,6 +186,7 @@ Response Api::getExperiment(const Call& c) {
 Response Api::deleteExperiment(const Call& c) {
   if (auto bad = refuseBody(c)) return *bad;
   if (const auto removed = experiments_.remove(c.id); !removed) return refusalResponse(removed.refusal());
+  replan();
   Response r;
   r.status = 204;
   r.content_type.clear();
@@ -192,6 +196,7 @@ Response Api::deleteExperiment(const Call& c) {
 Response Api::cancelExperiment(const Call& c) {
   if (auto bad = refuseBody(c)) return *bad;
   const auto cancelled = experiments_.cancel(c.id);
+  replan();
   if (!cancelled) return refusalResponse(cancelled.refusal());
   if (cancelled->stopping) return jsonResponse(202, {{"id", c.id}, {"status", "cancelling"}});
   return jsonResponse(200, {{"id", c.id}, {"status", "cancelled"}});
@@ -200,6 +205,7 @@ Response Api::cancelExperiment(const Call& c) {
 Response Api::resumeExperiment(const Call& c) {
   if (auto bad = refuseBody(c)) return *bad;
   const auto resumed = experiments_.resume(c.id);
+  replan();
   if (!resumed) return refusalResponse(resumed.refusal());
   const jobs::ExperimentRow& row = resumed->before;
   return jsonResponse(202, {{"id", c.id}, {"status", jobs::statusName(resumed->status)},

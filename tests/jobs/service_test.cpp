@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
+#include <limits>
 
 #include "herdlab/jobs/estimate/calibration.h"
 
@@ -184,6 +186,14 @@ TEST(QueuedEtas, CountTheWorkRunningAndQueuedAheadAtThePoolsPace) {
   EXPECT_DOUBLE_EQ(queuedEtas(running, queued, 1, 2.0).at(3), 280);
   // half done: half the work left
   EXPECT_DOUBLE_EQ(queuedEtas({liveRow(1, Status::kRunning, 50, 100, 100)}, queued, 1, 1.0).at(2), 60);
+}
+
+TEST(QueuedEtas, WorkThatIsNoFiniteAmountIsLeftOutAndThePlayEnds) {
+  const double inf = std::numeric_limits<double>::infinity();
+  const auto ends = playOut({{1, 10, false}, {2, inf, true}, {3, std::nan(""), true}, {4, 5, true}}, 1);
+  EXPECT_FALSE(ends.count(2));
+  EXPECT_FALSE(ends.count(3));
+  EXPECT_DOUBLE_EQ(ends.at(4), 15);
 }
 
 TEST(PoolPace, IsTheWallTimePerSecondOfEstimatedWork) {

@@ -57,12 +57,17 @@ test('a queued ETA names the work ahead, and a dry run says when it would be don
   assert.equal(fmtEta({ eta_seconds: 125 }), '2 min 5 s left');
   assert.equal(fmtEta({ eta_seconds: 125, eta_counts_work_ahead: true, ahead: 4 }), '≈ 2 min 5 s, after the 4 ahead');
   assert.equal(fmtEta({ eta_seconds: 125, eta_counts_work_ahead: true, ahead: null }), '≈ 2 min 5 s, after the work ahead');
+  assert.equal(fmtEta({ eta_seconds: 125, eta_counts_work_ahead: true, ahead: 1 }), '≈ 2 min 5 s, after the one ahead');
+  assert.equal(fmtEta({ eta_seconds: 125, eta_counts_work_ahead: true, ahead: 0 }), '≈ 2 min 5 s');
+  assert.equal(fmtEta({ eta_seconds: 125, eta_counts_work_ahead: true, ahead: 12000 }), '≈ 2 min 5 s, after the 12,000 ahead');
   assert.equal(fmtEta({ eta_seconds: null }), '');
   const pool = (pace) => ({ pace, pace_from: 1, slower_than_calibrated: pace > 1.25 });
   assert.equal(fmtIfNow({ if_submitted_now: { eta_seconds: 300, ahead: 3 }, pool: pool(1) }), '; submitted now, done in ≈ 5 min 0 s, after the 3 ahead');
   // nothing ahead: said only when the machine is slower than calibrated
   assert.equal(fmtIfNow({ if_submitted_now: { eta_seconds: 20, ahead: 0 }, pool: pool(1.1) }), '');
   assert.equal(fmtIfNow({ if_submitted_now: { eta_seconds: 20, ahead: 0 }, pool: pool(2) }), "; ≈ 20 s at this machine's pace now (2.0× slower than calibrated)");
+  // a queue longer than the server plays out: how many, without a time
+  assert.equal(fmtIfNow({ if_submitted_now: { eta_seconds: null, ahead: 100009 }, pool: pool(1) }), '; submitted now, after the 100,009 ahead');
   assert.equal(fmtIfNow({}), '');
 });
 

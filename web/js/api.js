@@ -141,12 +141,16 @@ export function fmtDuration(s) {
   return `${Math.floor(s / 3600).toLocaleString('en')} h ${Math.round((s % 3600) / 60)} min`;
 }
 
-// A fitness F in a narrow column: four significant digits, a large or small one as
-// 1.38e6 (not 1.382e+6)
+// A fitness F in a narrow column: four significant digits, a large or small one in three
+// as 1.38e6 (not 1.382e+6)
 export function fmtF(f) {
   const p = f.toPrecision(4);
   return p.includes('e') ? f.toExponential(2).replace('e+', 'e') : p;
 }
+
+// ", after the 4 ahead", ", after the one ahead", nothing when none is ahead, and ", after
+// the work ahead" when how many is not known
+const aheadText = (n) => (n > 1 ? `, after the ${n.toLocaleString('en')} ahead` : n === 1 ? ', after the one ahead' : n === 0 ? '' : ', after the work ahead');
 
 // A live experiment's time left: "3 min 5 s left"; a queued one's ETA counts the work that
 // runs and waits ahead of it on the pool (eta_counts_work_ahead): "≈ 4 min 10 s, after the
@@ -154,7 +158,7 @@ export function fmtF(f) {
 export function fmtEta(progress) {
   if (!progress?.eta_seconds) return '';
   if (!progress.eta_counts_work_ahead) return `${fmtDuration(progress.eta_seconds)} left`;
-  return `≈ ${fmtDuration(progress.eta_seconds)}, after ${progress.ahead ? `the ${progress.ahead} ahead` : 'the work ahead'}`;
+  return `≈ ${fmtDuration(progress.eta_seconds)}${aheadText(progress.ahead)}`;
 }
 
 // a dry run's "if submitted now": behind the work on the pool, or at its pace when that is
@@ -162,7 +166,7 @@ export function fmtEta(progress) {
 export function fmtIfNow(r) {
   const now = r.if_submitted_now;
   if (!now) return '';
-  if (now.ahead > 0) return `; submitted now, done in ≈ ${fmtDuration(now.eta_seconds)}, after the ${now.ahead} ahead`;
+  if (now.ahead > 0) return `; submitted now${now.eta_seconds == null ? '' : `, done in ≈ ${fmtDuration(now.eta_seconds)}`}${aheadText(now.ahead)}`;
   if (r.pool?.slower_than_calibrated) return `; ≈ ${fmtDuration(now.eta_seconds)} at this machine's pace now (${r.pool.pace.toFixed(1)}× slower than calibrated)`;
   return '';
 }

@@ -271,6 +271,7 @@ export async function experimentView(route) {
   const refresh = async () => {
     // the status first: the results read after it are at least as new (a "done" page has its final controller)
     const now = await getJson(`/experiments/${id}`);
+    if (!setView.current()) return now;  // (the user moved on: nothing more is read)
     drawStatus(now);
     const results = await getJson(`/experiments/${id}/results`);
     const { trials, more } = await readTrials(id, now.progress.done, cellsOf(results));

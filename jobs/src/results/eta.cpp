@@ -1,6 +1,8 @@
 #include "herdlab/jobs/results/eta.h"
 
 #include <algorithm>
+#include <cmath>
+#include <iterator>
 #include <limits>
 
 #include "herdlab/jobs/results/results.h"
@@ -52,7 +54,10 @@ std::map<long, double> queuedEtas(const std::vector<ExperimentRow>& running, con
   return playOut(poolWork(running, queued, pace), max_running);
 }
 
-std::map<long, double> playOut(const std::vector<PoolWork>& order, int max_running) {
+std::map<long, double> playOut(const std::vector<PoolWork>& all, int max_running) {
+  // work that is not a finite amount is left out (it would never end)
+  std::vector<PoolWork> order;
+  std::copy_if(all.begin(), all.end(), std::back_inserter(order), [](const PoolWork& w) { return std::isfinite(w.left) && w.left >= 0; });
   std::map<long, double> done_at;
   // processor sharing among the first max_running: the one with least left ends first
   const std::size_t slots = static_cast<std::size_t>(std::max(1, max_running));

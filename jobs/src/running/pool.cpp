@@ -437,11 +437,14 @@ Pool::Stats Pool::stats() {
   return s;
 }
 
-std::vector<long> Pool::queueOrder() {
+Pool::Order Pool::order() {
   std::lock_guard<std::mutex> lock(mutex_);
-  std::vector<long> ids;
-  for (const auto& job : waiting_) ids.push_back(job->id());
-  return ids;
+  Order o;
+  for (const auto* jobs : {&running_, &starting_, &finishing_})
+    for (const auto& job : *jobs)
+      if (jobs != &finishing_ || !job->ended) o.running.push_back(job->id());
+  for (const auto& job : waiting_) o.queued.push_back(job->id());
+  return o;
 }
 
 TrialResult Pool::runOne(int worker, const WorldConfig& world, const TrialSetup& setup, const StopPredicate& stop) {

@@ -41,7 +41,7 @@ std::map<long, double> queuedEtas(const std::vector<ExperimentRow>& running, con
 // The same in two steps, so that one more experiment can be played out behind the queue
 // (a dry run: when would it be done if submitted now): the work left of each, in the order
 // it runs and starts, in wall seconds of the whole pool at `pace`; and when each queued one
-// of that work is done.
+// of that work is done (work that is not a finite, non-negative amount is left out).
 struct PoolWork {
   long id = 0;
   double left = 0;

@@ -125,9 +125,13 @@ class Pool {
     int workers = 0;
   };
   Stats stats();
-  // The ids of the experiments waiting for a slot, in the order they will start; and how
-  // many run at once.
-  std::vector<long> queueOrder();
+  // The ids of the experiments this pool runs (or is starting, or finishing and not yet
+  // ended), and of those waiting for a slot in the order they will start, read at once;
+  // and how many run at once.
+  struct Order {
+    std::vector<long> running, queued;
+  };
+  Order order();
   int maxRunning() const { return options_.max_running; }
   // Whether this pool runs it or has it queued (or is starting or finishing it). One that
   // is finishing is waited for (up to 2 s) first: its final status is stored before it
