@@ -95,7 +95,9 @@ if(NODE AND EXISTS /usr/bin/chromium AND EXISTS ${PROJECT_SOURCE_DIR}/web/node_m
       TIMEOUT 600
       # the longest entries: started first, so that the C++ tests run beside them rather
       # than after (ctest starts higher costs first when it has no timings of its own)
-      COST 1000)
+      COST 1000
+      # `ctest -LE browser`: the C++ tests alone (about a minute), the loop between changes
+      LABELS browser)
   endforeach()
 else()
   message(WARNING "the browser tests need node, /usr/bin/chromium and web/node_modules: run bash .ci/setup.sh test")

@@ -19,7 +19,9 @@ let server, base, browser;
 
 before(async () => {
   const dir = mkdtempSync(join(tmpdir(), 'herdlab-web-'));
-  ({ server, base } = await startServer(bin, join(dir, 'h.db'), web));
+  // its experiments at the lowest priority: the long ones a test cancels take only the CPU
+  // that the browser and the rest of the suite leave
+  ({ server, base } = await startServer(bin, join(dir, 'h.db'), web, ['--worker-nice', '19']));
   browser = await launchChromium();
 });
 
