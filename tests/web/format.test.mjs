@@ -62,12 +62,13 @@ test('a queued ETA names the work ahead, and a dry run says when it would be don
   assert.equal(fmtEta({ eta_seconds: 125, eta_counts_work_ahead: true, ahead: 12000 }), '≈ 2 min 5 s, after the 12,000 ahead');
   assert.equal(fmtEta({ eta_seconds: null }), '');
   const pool = (pace) => ({ pace, pace_from: 1, slower_than_calibrated: pace > 1.25 });
-  assert.equal(fmtIfNow({ if_submitted_now: { eta_seconds: 300, ahead: 3 }, pool: pool(1) }), '; submitted now, done in ≈ 5 min 0 s, after the 3 ahead');
+  assert.equal(fmtIfNow({ if_submitted_now: { eta_seconds: 300, ahead: 3 }, pool: pool(1) }), '; submitted now, done in ≈ 5 min 0 s, with the 3 on the pool before it');
+  assert.equal(fmtIfNow({ if_submitted_now: { eta_seconds: 300, ahead: 1 }, pool: pool(1) }), '; submitted now, done in ≈ 5 min 0 s, with the one on the pool before it');
   // nothing ahead: said only when the machine is slower than calibrated
   assert.equal(fmtIfNow({ if_submitted_now: { eta_seconds: 20, ahead: 0 }, pool: pool(1.1) }), '');
   assert.equal(fmtIfNow({ if_submitted_now: { eta_seconds: 20, ahead: 0 }, pool: pool(2) }), "; ≈ 20 s at this machine's pace now (2.0× slower than calibrated)");
   // a queue longer than the server plays out: how many, without a time
-  assert.equal(fmtIfNow({ if_submitted_now: { eta_seconds: null, ahead: 100009 }, pool: pool(1) }), '; submitted now, after the 100,009 ahead');
+  assert.equal(fmtIfNow({ if_submitted_now: { eta_seconds: null, ahead: 100009 }, pool: pool(1) }), '; submitted now, with the 100,009 on the pool before it');
   assert.equal(fmtIfNow({}), '');
 });
 

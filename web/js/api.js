@@ -166,7 +166,9 @@ export function fmtEta(progress) {
 export function fmtIfNow(r) {
   const now = r.if_submitted_now;
   if (!now) return '';
-  if (now.ahead > 0) return `; submitted now${now.eta_seconds == null ? '' : `, done in ≈ ${fmtDuration(now.eta_seconds)}`}${aheadText(now.ahead)}`;
+  // (it may start at once beside what runs, or wait: "on the pool before it" is both)
+  const before = now.ahead === 1 ? 'the one' : `the ${now.ahead.toLocaleString('en')}`;
+  if (now.ahead > 0) return `; submitted now${now.eta_seconds == null ? '' : `, done in ≈ ${fmtDuration(now.eta_seconds)}`}, with ${before} on the pool before it`;
   if (r.pool?.slower_than_calibrated) return `; ≈ ${fmtDuration(now.eta_seconds)} at this machine's pace now (${r.pool.pace.toFixed(1)}× slower than calibrated)`;
   return '';
 }
