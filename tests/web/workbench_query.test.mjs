@@ -46,8 +46,12 @@ test('the filters live in the URL: a reload or a pasted URL gives the same filte
     await page.fill('input[name=param]', 'shepherds:4');
     await page.press('input[name=param]', 'Enter');
     await page.waitForFunction(() => /param=shepherds%3A4/.test(location.hash) && document.querySelectorAll('table.experiments tbody tr').length === 2);
+    // (the list drawn anew: the old one's select shows the choice at once, and a filter typed
+    // into the old one would drop it)
+    await page.$eval('table.experiments', (t) => { t.dataset.before = 'kind'; });
     await page.selectOption('select[name=kind]', 'evaluation');
-    await page.waitForFunction(() => /kind=evaluation/.test(location.hash) && document.querySelector('select[name=kind]').value === 'evaluation');
+    await page.waitForFunction(() => /kind=evaluation/.test(location.hash) && document.querySelector('select[name=kind]').value === 'evaluation'
+      && !document.querySelector('table.experiments').dataset.before);
     await page.fill('input[name=tag]', 'pilot');
     await page.press('input[name=tag]', 'Enter');
     await page.waitForFunction((id) => /tag=pilot/.test(location.hash) && document.querySelectorAll('table.experiments tbody tr').length === 1
