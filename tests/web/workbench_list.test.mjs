@@ -155,7 +155,9 @@ test('the form: errors next to their fields with aria-invalid, focus on the firs
   await post(`/experiments/${id}/cancel`, {});
   // a kind switch keeps what was typed
   await page.goto(`${base}/#/new?kind=speed`);
-  await page.waitForSelector('#f-trials');
+  // (the speed form itself: the generalization's form may still be drawn while the run
+  // page it went to loads, and what is typed into it is the generalization's)
+  await page.waitForFunction(() => document.querySelector('#f-kind')?.value === 'speed' && document.querySelector('#f-trials'));
   await page.fill('#f-trials', '7');
   await page.click('#f-quick');
   await page.waitForFunction(() => document.querySelector('#f-quick')?.checked);
