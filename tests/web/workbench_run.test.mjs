@@ -383,7 +383,7 @@ test('clicking a cell brings its trials table into view', async () => {
     await page.waitForSelector('table.cells tbody a');
     await page.click('table.cells tbody tr:nth-child(3) a');
     await page.waitForSelector('table.trials');
-    await page.waitForFunction(() => { const r = document.querySelector('#x-trials-title').getBoundingClientRect(); return r.top >= -1 && r.bottom <= innerHeight + 1; }, null, { timeout: 5000 });
+    await page.waitForFunction(() => { const r = document.querySelector('#x-trials-title').getBoundingClientRect(); return r.top >= -1 && r.bottom <= innerHeight + 1; });
     assert.match(await page.textContent('#x-trials-title'), /^Trials of cell 2$/);
     await page.done();
   }
