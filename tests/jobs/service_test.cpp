@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <map>
 
 #include "herdlab/jobs/estimate/calibration.h"
 
@@ -166,6 +167,12 @@ ExperimentRow liveRow(long id, Status status, long done, long total, double esti
   e.trials_total = total;
   e.estimate = {{"wall_seconds", estimate_s}};
   return e;
+}
+
+// the queued ones' ends, from the rows (as the server plans them)
+std::map<long, double> queuedEtas(const std::vector<ExperimentRow>& running, const std::vector<ExperimentRow>& queued,
+                                  int max_running, double pace) {
+  return playOut(poolWork(running, queued, pace), max_running);
 }
 
 TEST(QueuedEtas, CountTheWorkRunningAndQueuedAheadAtThePoolsPace) {

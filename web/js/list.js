@@ -242,7 +242,8 @@ export async function experimentsView(route) {
     pageButton('page-previous', '← previous', offset > 0, Math.max(0, offset - PAGE)),
     el('span', { id: 'page-range' }, `${data.total ? offset + 1 : 0}–${Math.min(offset + PAGE, data.total)} of ${data.total}`),
     pageButton('page-next', 'next →', offset + PAGE < data.total, offset + PAGE));
-  const pace = fmtPace(data.pool) ? el('p', { class: 'note', id: 'list-pace' }, fmtPace(data.pool)) : '';
+  const paceText = fmtPace(data.pool);
+  const pace = paceText ? el('p', { class: 'note', id: 'list-pace' }, paceText) : '';
   if (setView(el('h1', {}, 'Experiments'), toolbar, filterProblem, pace, chooser, empty || el('div', { class: 'table-wrap' }, table), pager)) {
     if (focusBack) {
       const back = viewRoot.querySelector(focusBack);

@@ -431,9 +431,9 @@ export function drawSurvivalPanels(div, panels, title) {
   panels.forEach((panel, i) => {
     const n = i ? String(i + 1) : '';
     for (const c of panel.curves) {
-      const t = survivalTrace(c);
+      // a compared experiment's curve is named after it (its legend entry), one alone after its panel
       const key = c.legend ?? null;
-      traces.push({ ...t, name: key == null ? t.name : `${key} (n ${t.name.match(/\(n (\d+)\)$/)[1]})`, legendgroup: key ?? undefined,
+      traces.push({ ...survivalTrace(key == null ? c : { ...c, name: key }), legendgroup: key ?? undefined,
         showlegend: key != null && !inLegend.has(key), xaxis: `x${n}`, yaxis: `y${n}` });
       if (key != null) inLegend.add(key);
     }

@@ -49,11 +49,6 @@ std::vector<PoolWork> poolWork(const std::vector<ExperimentRow>& running, const 
   return order;
 }
 
-std::map<long, double> queuedEtas(const std::vector<ExperimentRow>& running, const std::vector<ExperimentRow>& queued,
-                                  int max_running, double pace) {
-  return playOut(poolWork(running, queued, pace), max_running);
-}
-
 std::map<long, double> playOut(const std::vector<PoolWork>& all, int max_running) {
   // work that is not a finite amount is left out (it would never end)
   std::vector<PoolWork> order;

@@ -332,6 +332,14 @@ void writeExperimentsCsv(const std::vector<ExperimentRow>& rows, std::ostream& o
          "trials_done,trials_total,trials_stored,mean_success,completed_share,median_completion_time,best_fitness,"
          "trials,trial_duration_simulated_s,key_params,tags,notes\n";
   const double now = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  // a queued one's ETA is the plan's (counting the work ahead) when given
+  auto eta = [&](const ExperimentRow& x) -> std::optional<double> {
+    if (x.status == Status::kQueued && queued_etas) {
+      const auto it = queued_etas->find(x.id);
+      return it == queued_etas->end() ? std::nullopt : std::optional<double>(it->second);
+    }
+    return etaSeconds(x, now);
+  };
   for (const ExperimentRow& e : rows) {
     const json j = experimentToJson(e);
     std::string ran;  // seconds it has run: to its end, or to now
@@ -340,13 +348,6 @@ void writeExperimentsCsv(const std::vector<ExperimentRow>& rows, std::ostream& o
     // a number field of an object, or an empty cell
     auto number = [](const json& o, const char* key) {
       return o.is_object() && o.contains(key) && o[key].is_number() ? csvNumber(o[key].get<double>()) : std::string();
-    };
-    auto eta = [&](const ExperimentRow& x) -> std::optional<double> {
-      if (x.status == Status::kQueued && queued_etas) {
-        const auto it = queued_etas->find(x.id);
-        return it == queued_etas->end() ? std::nullopt : std::optional<double>(it->second);
-      }
-      return etaSeconds(x, now);
     };
     const json& k = j["key_params"];
     std::string tagsText;  // tags;separated;so

@@ -30,18 +30,14 @@ struct PoolPace {
 inline constexpr double kPaceMinSeconds = 5;
 PoolPace poolPace(const std::vector<ExperimentRow>& running, double now, int workers);
 
-// When each queued experiment will be done, in seconds from now: the pool runs up to
-// `max_running` experiments at once, sharing its workers among them, and starts queued
-// ones in their order as others end. The work left of each (its trials left at its
-// estimate's seconds per trial) is taken at the pool's `pace`. Experiments without an
-// estimate are left out (and hold nothing up).
-std::map<long, double> queuedEtas(const std::vector<ExperimentRow>& running, const std::vector<ExperimentRow>& queued,
-                                  int max_running, double pace);
-
-// The same in two steps, so that one more experiment can be played out behind the queue
-// (a dry run: when would it be done if submitted now): the work left of each, in the order
-// it runs and starts, in wall seconds of the whole pool at `pace`; and when each queued one
-// of that work is done (work that is not a finite, non-negative amount is left out).
+// When each queued experiment will be done, in seconds from now, in two steps, so that one
+// more experiment can be played out behind the queue (a dry run: when would it be done if
+// submitted now). poolWork: the work left of each (its trials left at its estimate's
+// seconds per trial, in wall seconds of the whole pool at the pool's `pace`), what runs
+// first, then what waits in the order it starts; experiments without an estimate are left
+// out (and hold nothing up). playOut: the pool runs up to `max_running` at once, sharing
+// its workers among them, and starts the waiting ones in order as others end; when each
+// queued one is done (work that is not a finite, non-negative amount is left out).
 struct PoolWork {
   long id = 0;
   double left = 0;
