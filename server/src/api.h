@@ -185,6 +185,8 @@ class Api {
   std::shared_ptr<const Plan> planFor(const std::vector<jobs::ExperimentRow>& rows);
   void replan();  // the queue changed here: the next answer plans anew
   nlohmann::json withPlan(nlohmann::json experiment, const Plan& plan) const;
+  // withPlan with the plan as it is when called (for the event streams' status events)
+  std::function<nlohmann::json(nlohmann::json)> plannedJson();
   static nlohmann::json paceJson(const jobs::PoolPace& pace);
 
   jobs::Storage& storage_;

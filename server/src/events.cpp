@@ -3,6 +3,7 @@
 // mid-stream).
 #include <algorithm>
 #include <deque>
+#include <functional>
 #include <map>
 #include <vector>
 #include <mutex>
@@ -34,8 +35,11 @@ json progressJson(long id, long done, long total, const jobs::ExperimentRow* row
 // between reading the state and the first event.
 class ExperimentsFeed : public Feed {
  public:
-  ExperimentsFeed(jobs::Storage& storage, jobs::Pool& pool, std::vector<long> ids, bool single)
-      : storage_(storage), pool_(pool), single_(single), all_(ids.empty()) {
+  // `planned`: an experiment's JSON with the pool's plan (a queued one's ETA counting the
+  // work ahead of it, and its `ahead`), as GET /experiments/{id} answers it
+  ExperimentsFeed(jobs::Storage& storage, jobs::Pool& pool, std::vector<long> ids, bool single,
+                  std::function<json(json)> planned)
+      : storage_(storage), pool_(pool), planned_(std::move(planned)), single_(single), all_(ids.empty()) {
     for (long id : ids) tracked_[id];
     token_ = pool_.subscribe([this](const jobs::Event& e) {
       if (!all_ && !tracked_.count(e.experiment)) return;  // (tracked_'s keys never change)
@@ -75,7 +79,7 @@ class ExperimentsFeed : public Feed {
   };
 
   std::string statusEvent(const jobs::ExperimentRow& e) const {
-    json j = jobs::experimentToJson(e);
+    json j = planned_(jobs::experimentToJson(e));
     return sseEvent("status", {{"id", e.id}, {"status", j["status"]}, {"progress", j["progress"]}, {"error", j["error"]}});
   }
 
@@ -158,6 +162,7 @@ class ExperimentsFeed : public Feed {
 
   jobs::Storage& storage_;
   jobs::Pool& pool_;
+  const std::function<json(json)> planned_;
   const bool single_;  // GET /experiments/{id}/events: ends with its experiment
   const bool all_;     // GET /events without ids: every experiment's, until the server stops
   int token_ = 0;
@@ -176,7 +181,7 @@ Response Api::events(const Call& c) {
   Response r;
   r.content_type = "text/event-stream";
   r.headers.emplace_back("Cache-Control", "no-cache");
-  r.feed = std::make_shared<ExperimentsFeed>(storage_, pool_, std::vector<long>{c.id}, true);
+  r.feed = std::make_shared<ExperimentsFeed>(storage_, pool_, std::vector<long>{c.id}, true, plannedJson());
   return r;
 }
 
@@ -194,7 +199,7 @@ Response Api::allEvents(const Call& c) {
   Response r;
   r.content_type = "text/event-stream";
   r.headers.emplace_back("Cache-Control", "no-cache");
-  r.feed = std::make_shared<ExperimentsFeed>(storage_, pool_, std::move(ids), false);
+  r.feed = std::make_shared<ExperimentsFeed>(storage_, pool_, std::move(ids), false, plannedJson());
   return r;
 }
 

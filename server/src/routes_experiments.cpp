@@ -117,6 +117,10 @@ json Api::withPlan(json experiment, const Plan& plan) const {
   return experiment;
 }
 
+std::function<json(json)> Api::plannedJson() {
+  return [this](json experiment) { return experiment["status"] == "queued" ? withPlan(std::move(experiment), *plan()) : experiment; };
+}
+
 Response Api::listExperiments(const Call& c) {
   jobs::ExperimentFilter f;
   listFilter(c, f);
@@ -238,7 +242,8 @@ Response Api::labelExperiment(const Call& c) {
           continue;
         }
         std::string p = jobs::textProblem(t.get<std::string>(), kMaxTagChars);
-        if (p.empty() && t.get<std::string>().find(',') != std::string::npos) p = "must not hold a comma (a list of tags is separated by commas)";
+        if (p.empty() && t.get<std::string>().find_first_of(",;") != std::string::npos)
+          p = "must not hold a comma or a semicolon (a list of tags is separated by commas, and experiments.csv separates them by semicolons)";
         if (!p.empty()) problems.push_back({at, p});
         else if (std::find(list.begin(), list.end(), t.get<std::string>()) == list.end()) list.push_back(t.get<std::string>());
       }

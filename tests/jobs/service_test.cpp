@@ -220,6 +220,13 @@ TEST(PoolPace, IsTheWallTimePerSecondOfEstimatedWork) {
   // running: 50.5 trials each (10.1 s of estimated work in 10 s)
   EXPECT_DOUBLE_EQ(*poolPace({a, b}, now, 2).factor, 10 / 10.1);
   EXPECT_DOUBLE_EQ(*poolPace({a}, now, 2).factor, 10 / 5.1);
+  // one that has just started shares the pool too, at the same rate: the pool as calibrated,
+  // not twice as slow (before, the first one read as if it had the pool to itself)
+  ExperimentRow fresh = b;
+  fresh.started_at = "2026-12-24T12:00:18.000Z";
+  fresh.trials_done = 2;
+  EXPECT_DOUBLE_EQ(*poolPace({a, fresh}, now, 0).factor, 1.0);
+  EXPECT_EQ(poolPace({a, fresh}, now, 0).experiments, 1);
   // since its last start (a resume), and only what has run long enough to tell
   a.resumed_at = "2026-12-24T12:00:18.000Z";
   a.resumed_done = 40;

@@ -504,12 +504,12 @@ TEST(Workbench, ExperimentsAreLabelledAndTheListFiltersOnLabelsParametersAndOutc
   EXPECT_EQ(body(httpGet(port, one))["tags"], json({"pilot"}));
 
   // bad labels: a 400 naming each field, and nothing changed
-  const HttpReply bad = httpChange(port, "PATCH", one, R"({"name": "", "tags": ["a,b", 3], "notes": 5, "colour": "red"})");
+  const HttpReply bad = httpChange(port, "PATCH", one, R"({"name": "", "tags": ["a,b", 3, "a;b"], "notes": 5, "colour": "red"})");
   ASSERT_EQ(bad.status, 400) << bad.body;
   std::set<std::string> pointers;
   const json refused = body(bad);
   for (const json& d : refused["error"]["details"]) pointers.insert(d["pointer"].get<std::string>());
-  EXPECT_EQ(pointers, (std::set<std::string>{"/name", "/tags/0", "/tags/1", "/notes", "/colour"})) << bad.body;
+  EXPECT_EQ(pointers, (std::set<std::string>{"/name", "/tags/0", "/tags/1", "/tags/2", "/notes", "/colour"})) << bad.body;
   EXPECT_EQ(body(httpGet(port, one))["tags"], json({"pilot"}));
   EXPECT_EQ(httpChange(port, "PATCH", one, "{}").status, 400);
   EXPECT_EQ(httpChange(port, "PATCH", one, "not json").status, 400);
@@ -573,6 +573,16 @@ TEST(Workbench, AQueuedExperimentsEtaCountsTheWorkAheadOfIt) {
     // behind four long ones, sharing the workers with them once it starts
     EXPECT_GT(e["progress"]["eta_seconds"].get<double>(), 4 * e["estimate"]["wall_seconds"].get<double>()) << e["progress"];
     EXPECT_EQ(e["progress"]["ahead"], 4) << e["progress"];  // the four long ones, running or queued before it
+    // its event stream's first status says the same (not its own estimate alone)
+    RawConnection stream(port);
+    stream.send("GET /experiments/" + std::to_string(last) + "/events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+    const std::string& got = stream.readUntil([](const std::string& r) { return r.find("event: status") != std::string::npos && r.find("\n\n", r.find("event: status")) != std::string::npos; });
+    const std::size_t at = got.find("data: ", got.find("event: status"));
+    ASSERT_NE(at, std::string::npos) << got;
+    const json status = json::parse(got.substr(at + 6, got.find('\n', at) - at - 6));
+    EXPECT_EQ(status["progress"]["ahead"], 4) << status;
+    EXPECT_TRUE(status["progress"]["eta_counts_work_ahead"].get<bool>()) << status;
+    EXPECT_GT(status["progress"]["eta_seconds"].get<double>(), 4 * e["estimate"]["wall_seconds"].get<double>()) << status;
   } else {
     ADD_FAILURE() << "the fifth experiment was not queued behind four long ones: " << e["status"];
   }

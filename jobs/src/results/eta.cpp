@@ -35,6 +35,10 @@ PoolPace poolPace(const std::vector<ExperimentRow>& running, double now, int wor
     rate += (static_cast<double>(done) + under_way) * *per_trial / (now - *since);
     ++pace.experiments;
   }
+  // the ones that have not run long enough to tell share the workers too, each (the pool
+  // shares them alike) at the rate of those that have: without them, experiments started
+  // together read as if the first few had the pool to themselves
+  if (pace.experiments > 0) rate *= static_cast<double>(sharing) / pace.experiments;
   if (pace.experiments > 0 && rate > 0) pace.factor = 1 / rate;
   return pace;
 }

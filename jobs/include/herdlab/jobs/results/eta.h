@@ -26,7 +26,9 @@ struct PoolPace {
 // since they were last started; `now` in seconds since the epoch. The pool's `workers`
 // each have a trial under way that the finished count leaves out: half a trial each, on
 // average, is counted as done (shared among what runs). Without it an early pace reads
-// too slow (two workers and four trials finished: by a quarter).
+// too slow (two workers and four trials finished: by a quarter). Running experiments that
+// have not run long enough are taken to go at the rate of those that have (the pool shares
+// its workers alike).
 inline constexpr double kPaceMinSeconds = 5;
 PoolPace poolPace(const std::vector<ExperimentRow>& running, double now, int workers);
 
