@@ -275,9 +275,10 @@ long procStatus(pid_t pid, const std::string& field) {
 
 // Each connection had a thread of its own, so 5,000 idle connections or 1,000 event
 // streams were as many threads (and the limit was 256). One thread now waits on all of
-// them: 2,300 open connections add no thread beyond the --max-handlers that answer
-// requests, and little memory; every stream hears its experiment end, and a request among
-// them is answered.
+// them: 2,300 open connections add no thread beyond the server's bounded pools (the
+// --max-handlers that answer requests, and the 4 that take event streams' turns), and
+// little memory; every stream hears its experiment end, and a request among them is
+// answered.
 TEST(Http, ThousandsOfIdleConnectionsAndEventStreamsHoldNoThreadEach) {
   rlimit files{};
   ::getrlimit(RLIMIT_NOFILE, &files);
@@ -318,7 +319,8 @@ TEST(Http, ThousandsOfIdleConnectionsAndEventStreamsHoldNoThreadEach) {
   const long rss_after = procStatus(server.pid(), "VmRSS");
   std::cout << "2,300 connections: threads " << threads_before << " -> " << threads_after << ", resident memory " << rss_before
             << " -> " << rss_after << " kB\n";
-  EXPECT_LE(threads_after - threads_before, 8);
+  // 8 handlers and 4 stream turns at most, however many connections (a thread each would be 2,300)
+  EXPECT_LE(threads_after - threads_before, 8 + 4);
 #if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)  // (a sanitizer's shadow memory grows with what is allocated)
   EXPECT_LT(rss_after - rss_before, 30 * 1024) << "more than 13 kB per connection";
 #endif
