@@ -31,7 +31,10 @@ Progress::~Progress() {
 }
 
 // trials are counted by polling, commits by events: never show fewer done than committed
-long Progress::shownDone() const { return std::max(done_.load(), committed_.load()); }
+Progress::Counts Progress::shown() const {
+  const long committed = committed_.load();
+  return {std::max(done_.load(), committed), committed};
+}
 
 void Progress::note(const std::string& text) {
   std::lock_guard<std::mutex> lock(mutex_);
@@ -48,14 +51,15 @@ std::string Progress::formatDuration(double s) {
   return o.str();
 }
 
-std::string Progress::status() const { return statusAt(shownDone()); }
+std::string Progress::status() const { return statusAt(shown()); }
 
 long Progress::percentOf(long done) const {
   const long total = total_.load();
   return total > 0 ? done * 100 / total : 100;
 }
 
-std::string Progress::statusAt(long done) const {
+std::string Progress::statusAt(Counts counts) const {
+  const auto [done, committed] = counts;
   const long total = total_.load();
   const double frac = total > 0 ? static_cast<double>(done) / static_cast<double>(total) : 1.0;
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
@@ -70,7 +74,7 @@ std::string Progress::statusAt(long done) const {
     o << label_ << ": ";
   }
   o << percentOf(done) << "% " << done << "/" << total << " trials";
-  if (const long c = committed_.load(); c >= 0) o << ", " << c << " committed";
+  if (committed >= 0) o << ", " << committed << " committed";
   o << ", " << std::setprecision(3) << rate << " trials/s, elapsed " << formatDuration(elapsed) << ", ETA "
     << (done >= total ? "0s" : formatDuration(eta));
   std::lock_guard<std::mutex> lock(mutex_);
@@ -80,14 +84,14 @@ std::string Progress::statusAt(long done) const {
 
 void Progress::line() {
   if (tty_) return;
-  const long done = shownDone(), committed = committed_.load();
+  const Counts counts = shown();
   {
     // not the same counts again (the 100 % line may be written already, with another rate)
     std::lock_guard<std::mutex> lock(mutex_);
-    if (printed_ == std::pair{done, committed}) return;
-    printed_ = {done, committed};
+    if (printed_ == counts) return;
+    printed_ = counts;
   }
-  std::fprintf(stderr, "%s\n", statusAt(done).c_str());
+  std::fprintf(stderr, "%s\n", statusAt(counts).c_str());
 }
 
 void Progress::drawLoop() {
@@ -107,19 +111,19 @@ void Progress::lineLoop() {
   // of 14 % but 288 in the same 14 % step a line later)
   const long every = std::lround(kLineStep * 100);
   auto step = [this, every](long done) { return percentOf(done) / every; };
-  long last_step = step(shownDone());
+  long last_step = step(shown().first);
   auto last_line = std::chrono::steady_clock::now();
   std::unique_lock<std::mutex> lock(mutex_);
   while (!cv_.wait_for(lock, std::chrono::milliseconds(100), [this] { return stop_; })) {
     const auto now = std::chrono::steady_clock::now();
-    const long done = shownDone();  // the line shows the count it was decided on
-    const long s = step(done);
+    const Counts counts = shown();  // the line shows the counts it was decided on
+    const long s = step(counts.first);
     if (s == last_step && now - last_line < kLineEvery) continue;
     last_step = s;
     last_line = now;
-    printed_ = {done, committed_.load()};
+    printed_ = counts;
     lock.unlock();
-    std::fprintf(stderr, "%s\n", statusAt(done).c_str());
+    std::fprintf(stderr, "%s\n", statusAt(counts).c_str());
     lock.lock();
   }
 }

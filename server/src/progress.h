@@ -43,9 +43,12 @@ class Progress {
  private:
   void drawLoop();
   void lineLoop();
+  // done and committed, each read once: a line shows the counts it was decided on (read
+  // again, the commits could run ahead of the done it had shown: "32/400, 64 committed")
+  using Counts = std::pair<long, long>;
   std::string status() const;
-  std::string statusAt(long done) const;
-  long shownDone() const;
+  std::string statusAt(Counts counts) const;
+  Counts shown() const;
   long percentOf(long done) const;  // whole percent of the total, rounded down
 
   const std::string label_;

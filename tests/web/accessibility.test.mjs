@@ -5,16 +5,16 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { join } from 'node:path';
-import { root, base, browser, DESKTOP, PHONE, submit, toEnd, speedSpec } from './workbench_common.mjs';
+import { root, base, pool, DESKTOP, PHONE, submit, toEnd, speedSpec } from './workbench_common.mjs';
 
 const AXE = join(root, 'web/node_modules/axe-core/axe.min.js');
 
 // a page that lets the test add axe's script (the dashboard's policy refuses inline scripts)
 async function open(path, viewport) {
-  const page = await browser.newPage({ viewport, bypassCSP: true });
+  const page = await pool.take(viewport, { bypassCSP: true });
   const errors = [];
   page.on('pageerror', (e) => errors.push(String(e)));
-  page.done = async () => { assert.deepEqual(errors, [], errors.join('; ')); await page.close(); };
+  page.done = async () => { assert.deepEqual(errors, [], errors.join('; ')); await pool.give(page, { bypassCSP: true }); };
   await page.goto(base + path);
   return page;
 }

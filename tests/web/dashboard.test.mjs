@@ -8,6 +8,7 @@ import { tmpdir } from 'node:os';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { startServer, launchChromium } from '../../web/scripts/browser.mjs';
+import { pagePool } from './pages.mjs';
 
 const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
 const bin = process.env.HERDLAB_BIN || join(root, 'build/herdlab');
@@ -15,7 +16,7 @@ const web = process.env.HERDLAB_WEB || join(root, 'web');
 const shots = process.env.HERDLAB_SCREENSHOTS || join(root, 'build/screenshots');
 mkdirSync(shots, { recursive: true });
 
-let server, base, browser;
+let server, base, browser, pool;
 
 before(async () => {
   const dir = mkdtempSync(join(tmpdir(), 'herdlab-web-'));
@@ -23,6 +24,7 @@ before(async () => {
   // that the browser and the rest of the suite leave
   ({ server, base } = await startServer(bin, join(dir, 'h.db'), web, ['--worker-nice', '19']));
   browser = await launchChromium();
+  pool = pagePool(browser);
 });
 
 after(async () => {
@@ -30,9 +32,11 @@ after(async () => {
   server?.kill('SIGTERM');
 });
 
-// a page that records console errors
+// a page that records console errors; shut() gives it back for the next test (pages.mjs)
+const take = (viewport) => pool.take(viewport, { acceptDownloads: true });
+const shut = (page) => pool.give(page, { acceptDownloads: true });
 async function open(path) {
-  const page = await browser.newPage({ viewport: { width: 1280, height: 900 }, acceptDownloads: true });
+  const page = await take({ width: 1280, height: 900 });
   const errors = [];
   page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
   page.on('pageerror', (e) => errors.push(String(e)));
@@ -55,7 +59,7 @@ test('every view loads without console errors', async () => {
     await page.waitForSelector('h1');
     await page.screenshot({ path: join(shots, `${path.replace(/[^a-z]/g, '') || 'home'}.png`) });
     assert.deepEqual(errors, [], `${path}: ${errors.join('; ')}`);
-    await page.close();
+    await shut(page);
   }
 });
 
@@ -67,7 +71,7 @@ test('an invalid value shows the server message next to its field', async () => 
   await page.fill('#f-trials', '2');
   await page.waitForFunction(() => document.querySelector('#p-trials')?.textContent === '');
   assert.match(await page.textContent('.estimate'), /trials/);
-  await page.close();
+  await shut(page);
 });
 
 test('tiny experiments of each kind end with their plots drawn', async () => {
@@ -114,7 +118,7 @@ test('tiny experiments of each kind end with their plots drawn', async () => {
     await page.screenshot({ path: join(shots, `results-${kind}.png`), fullPage: true });
   }
   assert.deepEqual(errors, []);
-  await page.close();
+  await shut(page);
 });
 
 test('the progress bar moves while an experiment runs', async () => {
@@ -128,7 +132,7 @@ test('the progress bar moves while an experiment runs', async () => {
   await page.waitForFunction(([sel, v]) => Number(document.querySelector(sel)?.value) > v, [bar, first], { timeout: 30000 });
   await page.screenshot({ path: join(shots, 'experiments.png') });
   await fetch(`${base}/experiments/${id}/cancel`, { method: 'POST' });
-  await page.close();
+  await shut(page);
 });
 
 test('the replay plays, pauses and scrubs', async () => {
@@ -162,7 +166,7 @@ test('the replay plays, pauses and scrubs', async () => {
   await page.click('#r-play');  // pause
   await page.screenshot({ path: join(shots, 'replay.png') });
   assert.deepEqual(errors, [], errors.join('; '));
-  await page.close();
+  await shut(page);
 });
 
 test('compare overlays the experiments chosen in the list', async () => {
@@ -195,11 +199,11 @@ test('compare overlays the experiments chosen in the list', async () => {
   assert.equal(bars, 2 * 2);  // success and completion for each controller
   assert.match(page.url(), /#\/compare\?controllers=A%2C\+P|#\/compare\?controllers=A,\+?P/);
   assert.deepEqual(errors, []);
-  await page.close();
+  await shut(page);
 });
 
 test('a phone-sized screen: no sideways scrolling, and every control reachable by keyboard', async () => {
-  const page = await browser.newPage({ viewport: { width: 390, height: 844 } });
+  const page = await take({ width: 390, height: 844 });
   for (const path of ['/#/experiments', '/#/new?kind=noise', '/#/replay']) {
     await page.goto(base + path);
     await page.waitForSelector('h1');
@@ -216,7 +220,7 @@ test('a phone-sized screen: no sideways scrolling, and every control reachable b
   }
   for (const id of ['f-kind', 'f-name', 'f-trials', 'f-duration']) assert.ok(focused.has(id), `${id} is not reachable by Tab`);
   await page.screenshot({ path: join(shots, 'phone-new.png') });
-  await page.close();
+  await shut(page);
 });
 
 test('CSV links download files with the right header', async () => {
@@ -229,5 +233,5 @@ test('CSV links download files with the right header', async () => {
   assert.equal(text.split('\n')[0], 'experiment_id,kind,cell,controller,scenario,m,n_a,n_p,active_speed,trial,seed,success,completion_time,fitness');
   assert.equal(text.trim().split('\n').length, 3);
   assert.match(download.suggestedFilename(), /^experiment-\d+-speed__quick_-trials\.csv$/);
-  await page.close();
+  await shut(page);
 });

@@ -9,6 +9,7 @@ import { tmpdir } from 'node:os';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { startServer, launchChromium } from '../../web/scripts/browser.mjs';
+import { pagePool } from './pages.mjs';
 export { startServer };
 
 export const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
@@ -21,8 +22,7 @@ export const DESKTOP = { width: 1400, height: 900 };
 export const PHONE = { width: 390, height: 844 };
 export const BIG_SEED = '11420645306540834887';  // above 2^53: a JS number would make it ...835000
 
-export let server, base, browser;
-export const pages = [];
+export let server, base, browser, pool;  // pool: the pages the tests take in turn (pages.mjs)
 
 before(async () => {
   const dir = mkdtempSync(join(tmpdir(), 'herdlab-web13-'));
@@ -30,6 +30,7 @@ before(async () => {
   // that the browser and the rest of the suite leave
   ({ server, base } = await startServer(bin, join(dir, 'h.db'), web, ['--worker-nice', '19']));
   browser = await launchChromium();
+  pool = pagePool(browser);
 });
 
 after(async () => {
@@ -39,14 +40,15 @@ after(async () => {
 
 // a page that fails on any console error (checked by done()); `allow` only for the
 // browser's own log line of an answer the test asks for (a 400 from an invalid form)
-export async function open(path, viewport = DESKTOP, allow = null) {
-  const page = await browser.newPage({ viewport, acceptDownloads: true });
+// (pages.mjs: done() gives the page back for the next open(), emptied). `fresh`: a new
+// page, for a test of what the browser's empty HTTP cache asks and gets
+export async function open(path, viewport = DESKTOP, allow = null, { fresh = false } = {}) {
+  const page = fresh ? await browser.newPage({ viewport, acceptDownloads: true }) : await pool.take(viewport, { acceptDownloads: true });
   const errors = [];
   page.on('console', (m) => { if (m.type() === 'error' && !(allow && allow.test(m.text()))) errors.push(m.text()); });
   page.on('pageerror', (e) => errors.push(String(e)));
   page.on('dialog', (d) => d.accept());
-  page.done = async () => { assert.deepEqual(errors, [], errors.join('; ')); await page.close(); };
-  pages.push(page);
+  page.done = async () => { assert.deepEqual(errors, [], errors.join('; ')); await (fresh ? page.close() : pool.give(page, { acceptDownloads: true })); };
   await page.goto(base + path);
   return page;
 }

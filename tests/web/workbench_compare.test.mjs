@@ -72,7 +72,7 @@ test('compare: noise experiments share each panel\'s axes, one dash per experime
 test('Plotly is sent gzipped and revalidated; text has 4.5:1 contrast', async () => {
   const id = await submit(speedSpec('gzip', 3));
   await toEnd(id);
-  const page = await open(`/#/experiment?id=${id}`);
+  const page = await open(`/#/experiment?id=${id}`, DESKTOP, null, { fresh: true });  // nothing in its cache yet
   await page.waitForSelector('.plot .main-svg');
   const plotly = await page.evaluate(() => performance.getEntriesByType('resource').find((r) => r.name.endsWith('/vendor/plotly.min.js')));
   assert.ok(plotly.encodedBodySize > 0 && plotly.encodedBodySize < plotly.decodedBodySize / 2, `${plotly.encodedBodySize} of ${plotly.decodedBodySize} bytes`);

@@ -98,6 +98,8 @@ test('a queued experiment\'s ETA counts the work ahead of it, on the list and it
     assert.match(await page.textContent('#x-status'), /^queued: 0 of 3,?300 trials, ≈ .+, after the \d+ ahead$/);
     assert.equal(await page.textContent('#x-pace'), 'This machine runs 1.6× slower than calibrated: times follow what it gets now.');
     await page.screenshot({ path: join(shots, `queued-eta-${viewport.width}.png`) });
+    // the page keeps refreshing: an answer on its way when the page closes is let go
+    await page.unrouteAll({ behavior: 'ignoreErrors' });
     await page.done();
   }
   for (const id of live) await post(`/experiments/${id}/cancel`, {});

@@ -1,6 +1,7 @@
 // What the browser tests and the reproduction page share: a real `herdlab serve` on a free
 // loopback port, and Debian's chromium through playwright-core (never a downloaded browser).
 import { spawn } from 'node:child_process';
+import { readFileSync } from 'node:fs';
 import { join, dirname } from 'node:path';
 import { fileURLToPath, pathToFileURL } from 'node:url';
 
@@ -21,11 +22,35 @@ export function startServer(bin, db, webDir, extra = []) {
   });
 }
 
+// What Chromium does beside each page that a test never shows, and costs it CPU: a second
+// renderer per window for the address bar's popup (a WebUI page, made ready in advance), and
+// a spare renderer kept warm for the next site. Without them a run page costs about 40 %
+// less CPU (12 loads: 38.5 core-s against 22.2), and the browser tests, CPU-bound on two
+// cores, take that much less time.
+const UNSEEN = ['WebUIOmniboxPopup', 'WebUIOmniboxAimPopup', 'WebUIOmniboxFullPopup', 'SpareRendererForSitePerProcess'];
+
+// The features playwright-core disables (its --disable-features switch). Chromium takes
+// the last --disable-features it is given, so ours must carry these too; they are read
+// from playwright-core itself (pinned by the lockfile), and an empty list if its layout
+// changed (then its own switch comes first and ours, last, still carries UNSEEN).
+export function playwrightDisabledFeatures() {
+  try {
+    const bundle = readFileSync(join(web, 'node_modules/playwright-core/lib/coreBundle.js'), 'utf8');
+    const list = bundle.match(/\bdisabledFeatures = \[([^\]]*)\]/);
+    return list ? [...list[1].replace(/\/\/[^\n]*/g, '').matchAll(/"([A-Za-z0-9]+)"/g)].map((m) => m[1]) : [];
+  } catch {
+    return [];
+  }
+}
+
 // Headless /usr/bin/chromium, without the background connections this closed network refuses.
 export async function launchChromium() {
   const { chromium } = await import(pathToFileURL(join(web, 'node_modules/playwright-core/index.mjs')).href);
+  const theirs = playwrightDisabledFeatures();
   return chromium.launch({
     executablePath: '/usr/bin/chromium', headless: true,
-    args: ['--no-sandbox', '--disable-gpu', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--disable-quic'],
+    ignoreDefaultArgs: theirs.length ? [`--disable-features=${theirs.join(',')}`] : [],
+    args: ['--no-sandbox', '--disable-gpu', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--disable-quic',
+      `--disable-features=${[...theirs, ...UNSEEN].join(',')}`],
   });
 }

@@ -1,0 +1,42 @@
+// Pages that a test file's tests take in turn, instead of a new page each.
+//
+// A new page costs Chromium a new renderer process and its first navigation. Loading a run
+// page in a new page took 1.22 s and about 1.6 core-seconds; loading it again in a page that
+// has been used took 0.46 s and 0.7 (12 loads each, one run). The browser tests, CPU-bound on
+// two cores, load a few hundred pages.
+//
+// A page given back is emptied first, so that the next test gets what a new page would give it
+// (the browser's HTTP cache aside): its listeners and routes removed, the storage of the origin
+// it shows cleared, the mouse moved off the page's content, and the page left on about:blank
+// (which also closes its event streams and stops its timers).
+// the events a test may listen to (not close or crash: playwright-core's own listen to those)
+const TEST_EVENTS = ['console', 'pageerror', 'dialog', 'request', 'requestfinished', 'requestfailed', 'response', 'download', 'popup',
+  'framenavigated', 'frameattached', 'framedetached', 'load', 'domcontentloaded', 'websocket', 'worker', 'filechooser'];
+
+export function pagePool(browser) {
+  const idle = new Map();  // the context options (as JSON) → pages ready for them
+  return {
+    // a page of that viewport, made with those context options if a new one is needed
+    async take(viewport, options = {}) {
+      const key = JSON.stringify(options);
+      const ready = idle.get(key) || [];
+      for (let page = ready.pop(); page; page = ready.pop()) {
+        if (page.isClosed()) continue;
+        await page.setViewportSize(viewport);
+        return page;
+      }
+      return browser.newPage({ ...options, viewport });
+    },
+    async give(page, options = {}) {
+      if (page.isClosed()) return;
+      await page.unrouteAll({ behavior: 'ignoreErrors' });
+      for (const type of TEST_EVENTS) page.removeAllListeners(type);
+      if (/^https?:/.test(page.url())) await page.evaluate(() => { localStorage.clear(); sessionStorage.clear(); }).catch(() => {});
+      await page.mouse.move(0, 0);
+      await page.goto('about:blank');
+      const key = JSON.stringify(options);
+      if (!idle.has(key)) idle.set(key, []);
+      idle.get(key).push(page);
+    },
+  };
+}
