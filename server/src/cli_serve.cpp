@@ -42,6 +42,7 @@ struct ServeFlags {
   double request_timeout_s = 10;
   int http_nice = 0;
   int worker_nice = 0;
+  int checkpoint_idle_s = 10;  // seconds without a commit after which the log goes into the database file
 };
 
 // The numeric flags, each in its range (a message for the first that is not).
@@ -123,9 +124,8 @@ bool allowHostsValid(const ServeFlags& f) {
 // A token shorter than this is refused: it could be guessed.
 constexpr std::size_t kMinTokenLength = 16;
 
-// Seconds without a commit after which the server checkpoints the database (emptying the
-// log), and between checkpoints while it is busy.
-constexpr int kIdleCheckpointSeconds = 10;
+// Seconds between checkpoints while the server is busy (an idle one checkpoints after
+// --checkpoint-idle seconds without a commit, emptying the log).
 constexpr int kBusyCheckpointSeconds = 60;
 
 // Serves until SIGINT or SIGTERM.
@@ -244,7 +244,7 @@ int serve(const ServeFlags& f, const std::string& token, const boost::asio::ip::
     if (storage.heldStatuses() > 0 && storage.storeHeldStatuses() == 0)
       std::cerr << "herdlab: the database takes writes again: every experiment's status is stored\n";
     if (!storage.uncheckpointed()) continue;
-    const bool idle = storage.sinceLastWrite() > std::chrono::seconds(kIdleCheckpointSeconds);
+    const bool idle = storage.sinceLastWrite() > std::chrono::seconds(f.checkpoint_idle_s);
     const bool due = std::chrono::steady_clock::now() - last_checkpoint >= std::chrono::seconds(kBusyCheckpointSeconds);
     if (!(idle && !checkpoint_failed) && !due) continue;  // after a failure: once a minute
     try {
@@ -302,6 +302,10 @@ std::function<int()> addServeCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--http-nice", f->http_nice, "Niceness of the threads that answer requests (0-19; higher: simulation first)")
       ->check(CLI::Range(0, 19))
+      ->capture_default_str();
+  cmd->add_option("--checkpoint-idle", f->checkpoint_idle_s,
+                  "Seconds without a commit after which the log is copied into the database file (1-3600)")
+      ->check(CLI::Range(1, 3600))
       ->capture_default_str();
   return [f] { return runServe(*f); };
 }

@@ -41,13 +41,13 @@ json small(const std::string& name) { return {{"kind", "evaluation"}, {"name", n
 
 TEST(Durability, AnEndedExperimentIsInTheDatabaseFileAlone) {
   Fixture f;
-  ServerProcess server(f.db, f.web);
+  ServerProcess server(f.db, f.web, {"--checkpoint-idle", "1"});
   const long id = submit(server.port(), small("kept"));
   ASSERT_NE(waitForEnd(server.port(), id).find("\"status\":\"done\""), std::string::npos);
   const std::string sql = "SELECT status || ' ' || name FROM experiments WHERE id = " + std::to_string(id);
   EXPECT_TRUE(waitFor([&] { return inFileAlone(f.db, sql) == "done kept"; }, std::chrono::seconds(20))) << inFileAlone(f.db, sql);
   // a change that ends no experiment (a new controller) is copied in once the server is
-  // idle (10 s without a commit)
+  // idle (--checkpoint-idle: here 1 s without a commit; 10 by default)
   ASSERT_EQ(httpPostJson(server.port(), "/controllers", R"({"name":"mine","values":[0,0.1,0.2,0.3,0.4,0.5,0.6,0.7]})").status, 201);
   EXPECT_TRUE(waitFor([&] { return inFileAlone(f.db, "SELECT name FROM controllers WHERE name = 'mine'") == "mine"; },
                       std::chrono::seconds(30)));

@@ -104,6 +104,12 @@ TEST(Serve, HostsByNameOrIpv6AndAWebFolderThatIsThere) {
   EXPECT_FALSE(std::filesystem::exists(f.db));
   EXPECT_EQ(runProcess({HERDLAB_BIN, "serve", "--port", "0", "--db", f.db, "--host", "no-such-host.invalid"}).exit_code, 2);
   EXPECT_EQ(runProcess({HERDLAB_BIN, "serve", "--port", "0", "--db", f.db, "--allow-host", "a.example:80"}).exit_code, 2);
+  for (const char* idle : {"0", "3601", "ten"}) {
+    const ProcessResult bad = runProcess({HERDLAB_BIN, "serve", "--port", "0", "--db", f.db, "--checkpoint-idle", idle});
+    EXPECT_EQ(bad.exit_code, 2) << idle;
+    EXPECT_NE(bad.err.find("--checkpoint-idle"), std::string::npos) << bad.err;
+  }
+  EXPECT_FALSE(std::filesystem::exists(f.db));
 }
 
 }  // namespace

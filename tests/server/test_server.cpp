@@ -190,6 +190,9 @@ ServerProcess::ServerProcess(const std::string& db, const std::string& web, cons
     std::vector<std::string> vars = env;  // putenv keeps the pointer: these live until execv
     for (auto& v : vars) putenv(v.data());
     std::vector<std::string> args = {HERDLAB_BIN, "serve", "--host", host, "--port", "0", "--db", db, "--web", web};
+    // its experiments at the lowest priority unless the test says otherwise: many a test keeps
+    // one running for as long as it takes, and it takes only what the rest of the suite leaves
+    if (std::find(extra.begin(), extra.end(), "--worker-nice") == extra.end()) args.insert(args.end(), {"--worker-nice", "19"});
     args.insert(args.end(), extra.begin(), extra.end());
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());

@@ -75,8 +75,9 @@ bool waitFor(const std::function<bool()>& condition, std::chrono::milliseconds t
 
 class ServerProcess {
  public:
-  // Starts `herdlab serve --host HOST --port 0 --db DB --web WEB` plus `extra` and waits
-  // for the line that says where it listens; `env` ("NAME=value") is added to its environment.
+  // Starts `herdlab serve --host HOST --port 0 --db DB --web WEB --worker-nice 19` plus
+  // `extra` (which may give its own --worker-nice) and waits for the line that says where
+  // it listens; `env` ("NAME=value") is added to its environment.
   ServerProcess(const std::string& db, const std::string& web, const std::vector<std::string>& extra = {},
                 const std::string& host = "127.0.0.1", const std::vector<std::string>& env = {});
   ~ServerProcess();  // SIGKILL if still running
