@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cctype>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,12 @@ struct BadFlag {
   std::vector<std::string> args;
   std::string named;
 };
+
+// how gtest and ctest show one: its arguments (otherwise its bytes, in hex)
+inline void PrintTo(const BadFlag& flag, std::ostream* out) {
+  for (const std::string& a : flag.args) *out << a << ' ';
+  *out << "(names " << flag.named << ")";
+}
 
 // gtest parameter names: the index and the flag's letters ("3shepherds")
 inline std::string badFlagName(const ::testing::TestParamInfo<BadFlag>& info) {
