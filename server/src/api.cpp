@@ -40,7 +40,12 @@ std::string notEmpty(const std::string& v) { return v.empty() ? "must not be emp
 std::string isoTime(const std::string& v) {
   static const std::regex shape(
       R"(\d{4}-(0[1-9]|1[0-2])-(0[1-9]|[12]\d|3[01])(T([01]\d|2[0-3]):[0-5]\d(:[0-5]\d(\.\d{1,3})?)?Z?)?)");
-  return v.size() <= 30 && std::regex_match(v, shape) ? "" : "must be a date or a UTC time, as 2026-12-24 or 2026-12-24T18:00:00Z";
+  if (v.size() > 30 || !std::regex_match(v, shape)) return "must be a date or a UTC time, as 2026-12-24 or 2026-12-24T18:00:00Z";
+  // a day the month has (2026-02-30 has the shape of a date)
+  const int year = std::stoi(v.substr(0, 4)), month = std::stoi(v.substr(5, 2)), day = std::stoi(v.substr(8, 2));
+  const bool leap = (year % 4 == 0 && year % 100 != 0) || year % 400 == 0;
+  const int days[] = {31, leap ? 29 : 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
+  return day <= days[month - 1] ? "" : "is not a day: " + v.substr(0, 7) + " has " + std::to_string(days[month - 1]) + " days";
 }
 }  // namespace
 
@@ -74,6 +79,7 @@ std::vector<QueryParam> listQuery(long max_limit) {
           textParam("controller", notEmpty),
           textParam("param",
                     [](const std::string& v) {
+                      if (v.empty()) return notEmpty(v);
                       std::string problem;
                       paramConditions(v, &problem);
                       return problem;
@@ -198,6 +204,7 @@ std::vector<std::string> splitList(const std::string& s) {
     item.erase(item.find_last_not_of(' ') + 1);
     out.push_back(item);
   }
+  if (!s.empty() && s.back() == ',') out.emplace_back();  // "1,2," ends in an empty item, as "1,,2" has one
   return out;
 }
 
@@ -260,8 +267,7 @@ std::string queryProblem(const QueryParam& q, const std::string& value) {
       return "must be a number in [" + nlohmann::json(q.low).dump() + ", " + nlohmann::json(q.high).dump() + "]" + what;
     case QueryParam::Type::kInteger:
       if (parseQueryInt(value, q.min, q.max)) return "";
-      return q.max >= 1000000000 ? "must be an integer >= " + std::to_string(q.min) + what
-                                 : "must be an integer in [" + std::to_string(q.min) + ", " + std::to_string(q.max) + "]" + what;
+      return "must be an integer in [" + std::to_string(q.min) + ", " + std::to_string(q.max) + "]" + what;
     case QueryParam::Type::kFlag:
       return parseFlag(value) ? "" : "must be true or false (or 1/0, yes/no, on/off; bare ?" + q.name + " is true)";
     case QueryParam::Type::kChoice:

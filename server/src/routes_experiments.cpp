@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cctype>
 #include <optional>
+#include <set>
 #include <sstream>
 
 #include "api.h"
@@ -230,10 +231,13 @@ Response Api::labelExperiment(const Call& c) {
     labels.name = text;
   }
   if (const json* tags = r.field("tags")) {
-    if (!tags->is_array() || tags->size() > kMaxTags) {
+    // at most kMaxTags once repeats are dropped (21 copies of one tag are one tag); an array
+    // far longer than that is refused before it is read
+    if (!tags->is_array() || tags->size() > 50 * kMaxTags) {
       problems.push_back({"/tags", "must be an array of at most " + std::to_string(kMaxTags) + " tags"});
     } else {
       std::vector<std::string> list;
+      std::set<std::string> seen;
       for (std::size_t i = 0; i < tags->size(); ++i) {
         const json& t = (*tags)[i];
         const std::string at = "/tags/" + std::to_string(i);
@@ -245,8 +249,10 @@ Response Api::labelExperiment(const Call& c) {
         if (p.empty() && t.get<std::string>().find_first_of(",;") != std::string::npos)
           p = "must not hold a comma or a semicolon (a list of tags is separated by commas, and experiments.csv separates them by semicolons)";
         if (!p.empty()) problems.push_back({at, p});
-        else if (std::find(list.begin(), list.end(), t.get<std::string>()) == list.end()) list.push_back(t.get<std::string>());
+        else if (seen.insert(t.get<std::string>()).second) list.push_back(t.get<std::string>());
       }
+      if (list.size() > kMaxTags)
+        problems.push_back({"/tags", "must be an array of at most " + std::to_string(kMaxTags) + " tags, got " + std::to_string(list.size()) + " different ones"});
       labels.tags = std::move(list);
     }
   }

@@ -44,6 +44,7 @@ bool splitAuthority(const std::string& authority, std::string& host, std::string
     if (a[host_end] != ':') return false;
     port = a.substr(host_end + 1);
     if (port.empty() || port.size() > 5 || !std::all_of(port.begin(), port.end(), ::isdigit)) return false;
+    if (std::stoi(port) > 65535) return false;  // five digits, but no port (127.0.0.1:99999)
   }
   if (!host.empty() && host.back() == '.') host.pop_back();
   // a registered name or an address: letters, digits, '-', '.', ':' (IPv6), '_'

@@ -2,11 +2,21 @@
 
 #include <cmath>
 #include <limits>
+#include <sstream>
 #include <stdexcept>
 
 #include "herdlab/simcore/world.h"
 
 namespace herdlab {
+
+namespace {
+// a number as a person writes it (0.1, not 0.100000)
+std::string shortNumber(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
+}  // namespace
 
 FieldErrors TrialSetup::validate(const WorldConfig& world) const {
   FieldErrors e;
@@ -19,9 +29,10 @@ FieldErrors TrialSetup::validate(const WorldConfig& world) const {
     e.push_back({"duration", "must be a number of seconds in (0, 1e6]"});
   } else if (world.control_dt_s > 0) {
     const double k = std::round(duration_s / world.control_dt_s);
-    if (std::abs(k * world.control_dt_s - duration_s) > 1e-9 * std::max(1.0, duration_s))
-      e.push_back({"duration", "must be a whole number of control steps (control_dt = " +
-                                   std::to_string(world.control_dt_s) + " s)"});
+    if (k < 1)  // 1e-300 is a whole number of steps too: none
+      e.push_back({"duration", "must be at least one control step (control_dt = " + shortNumber(world.control_dt_s) + " s)"});
+    else if (std::abs(k * world.control_dt_s - duration_s) > 1e-9 * std::max(1.0, duration_s))
+      e.push_back({"duration", "must be a whole number of control steps (control_dt = " + shortNumber(world.control_dt_s) + " s)"});
   }
   if (!controllerInRange(controller)) e.push_back({"controller", "every value must lie in [-1, 1]"});
   if (trajectory_every < 0) e.push_back({"trajectory_every", "must be >= 0"});

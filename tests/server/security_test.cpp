@@ -112,6 +112,9 @@ TEST(Security, ChangesComeOnlyAsJsonFromThisServersOwnPages) {
             "HTTP/1.1 421");
   for (const std::string& host : std::vector<std::string>{"localhost:" + std::to_string(port), "127.0.0.1", "[::1]:" + std::to_string(port)})
     EXPECT_EQ(get(port, "/health", host).substr(0, 12), "HTTP/1.1 200") << host;
+  // five digits but no port
+  EXPECT_EQ(get(port, "/health", "127.0.0.1:99999").substr(0, 12), "HTTP/1.1 400");
+  EXPECT_EQ(get(port, "/health", "127.0.0.1:65535").substr(0, 12), "HTTP/1.1 200");
 
   // its own page: JSON from its own origin goes through
   const HttpReply ok = httpChange(port, "POST", cancel, "", {{"Origin", "http://" + self}});

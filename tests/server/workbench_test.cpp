@@ -381,7 +381,7 @@ TEST(Workbench, CompareGivesStatisticsPerCellAsJsonAndCsv) {
   EXPECT_TRUE(body(mixed)["cells"].empty());
   EXPECT_NE(body(mixed)["notes"][0].get<std::string>().find("evolution"), std::string::npos);
   // bad input: 4xx naming the parameter
-  for (const char* bad : {"/compare", "/compare?ids=1", "/compare?ids=1,x", "/compare?ids=1,2,3"}) {
+  for (const char* bad : {"/compare", "/compare?ids=1", "/compare?ids=1,x", "/compare?ids=1,2,3", "/compare?ids=1,2,"}) {
     const HttpReply e = httpGet(port, bad);
     EXPECT_EQ(e.status, 400) << bad;
     EXPECT_EQ(body(e)["error"]["details"][0]["pointer"], "ids") << bad;
@@ -511,6 +511,18 @@ TEST(Workbench, ExperimentsAreLabelledAndTheListFiltersOnLabelsParametersAndOutc
   for (const json& d : refused["error"]["details"]) pointers.insert(d["pointer"].get<std::string>());
   EXPECT_EQ(pointers, (std::set<std::string>{"/name", "/tags/0", "/tags/1", "/tags/2", "/notes", "/colour"})) << bad.body;
   EXPECT_EQ(body(httpGet(port, one))["tags"], json({"pilot"}));
+  // at most 20 tags once repeats are dropped: 21 copies of one are one, 21 different ones are refused
+  json copies = {{"tags", json::array()}}, different = {{"tags", json::array()}};
+  for (int i = 0; i < 21; ++i) {
+    copies["tags"].push_back("pilot");
+    different["tags"].push_back(std::string(1, static_cast<char>('a' + i)));  // (not "t" + to_string: GCC 12's -Wrestrict false alarm)
+  }
+  const HttpReply same = httpChange(port, "PATCH", one, copies.dump());
+  ASSERT_EQ(same.status, 200) << same.body;
+  EXPECT_EQ(body(same)["tags"], json({"pilot"}));
+  const HttpReply many = httpChange(port, "PATCH", one, different.dump());
+  EXPECT_EQ(many.status, 400);
+  EXPECT_NE(many.body.find("got 21 different ones"), std::string::npos) << many.body;
   EXPECT_EQ(httpChange(port, "PATCH", one, "{}").status, 400);
   EXPECT_EQ(httpChange(port, "PATCH", one, "not json").status, 400);
   EXPECT_EQ(httpChange(port, "PATCH", "/experiments/999", R"({"notes": "x"})").status, 404);
@@ -541,8 +553,13 @@ TEST(Workbench, ExperimentsAreLabelledAndTheListFiltersOnLabelsParametersAndOutc
   EXPECT_EQ(ids("min_success=1&kind=sweep").size() <= 1, true);
   EXPECT_EQ(ids("created_after=2000-01-01&kind=evaluation"), (std::vector<long>{b, a}));
   EXPECT_EQ(ids("created_after=2999-01-01"), std::vector<long>{});
+  EXPECT_EQ(ids("created_after=2024-02-29"), (std::vector<long>{c, b, a}));  // a leap day
+  // a bound named as it is (not "an integer >= 0" for 2^63 - 1)
+  EXPECT_NE(httpGet(port, "/experiments?offset=9223372036854775807").body.find("in [0, 1000000000]"), std::string::npos);
   for (const char* wrong : {"min_success=1.5", "min_success=lots", "created_after=yesterday", "param=shepherds", "param=a%20b:1", "param=..:1", "param=world.:1", "param=.a:1",
-                            "created_after=2026-13-45", "tag="}) {
+                            "created_after=2026-13-45", "tag=",
+                            // the shape of a date but no day; an empty condition; a trailing comma
+                            "created_after=2026-02-30", "created_after=2026-02-29T10:00Z", "created_after=2026-04-31", "param=", "param=shepherds:3,"}) {
     const HttpReply r = httpGet(port, std::string("/experiments?") + wrong);
     EXPECT_EQ(r.status, 400) << wrong;
     const std::string name = std::string(wrong).substr(0, std::string(wrong).find('='));

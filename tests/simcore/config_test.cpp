@@ -83,6 +83,10 @@ TEST(Config, TrialSetupChecksCountsDurationAndPacking) {
   s = TrialSetup{};
   s.duration_s = 10.05;
   EXPECT_TRUE(names(s.validate(w), "duration"));
+  s.duration_s = 1e-300;  // a whole number of control steps, but none
+  EXPECT_TRUE(names(s.validate(w), "duration"));
+  s.duration_s = w.control_dt_s;  // one is enough
+  EXPECT_FALSE(names(s.validate(w), "duration"));
   s = TrialSetup{};
   s.shepherds = 1000;
   s.active = 1000;  // 2005 discs of 43 cm^2 in 9 m^2
