@@ -3,6 +3,8 @@ add_executable(bench_trial bench_trial.cpp)
 target_link_libraries(bench_trial PRIVATE jobs benchmark::benchmark herdlab_warnings)
 add_executable(bench_evolution bench_evolution.cpp)
 target_link_libraries(bench_evolution PRIVATE jobs benchmark::benchmark herdlab_warnings)
+add_executable(bench_stats bench_stats.cpp)
+target_link_libraries(bench_stats PRIVATE jobs benchmark::benchmark herdlab_warnings)
 add_executable(cost_table cost_table.cpp)
 target_link_libraries(cost_table PRIVATE jobs herdlab_warnings)
 

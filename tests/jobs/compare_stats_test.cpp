@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 namespace herdlab::jobs {
 namespace {
@@ -108,6 +109,46 @@ TEST(CompareStats, BootstrapMedianOfConstantAndOfNever) {
   EXPECT_FALSE(n.median || n.low || n.high);
   const MedianInterval e = bootstrapMedian({});
   EXPECT_FALSE(e.median.has_value());
+}
+
+// Conover's table: for n = 100 the median's 95 % interval is the 40th to the 61st order
+// statistic; shuffled input, and "never" at the top
+TEST(CompareStats, OrderStatisticMedianTakesTheRanksOfTheBinomial) {
+  Times t;
+  for (int i = 100; i >= 1; --i) t.push_back(static_cast<double>((i * 37) % 100 + 1));  // 1..100, shuffled
+  const MedianInterval m = orderStatisticMedian(t);
+  ASSERT_TRUE(m.median && m.low && m.high);
+  EXPECT_DOUBLE_EQ(*m.median, 50.5);
+  EXPECT_DOUBLE_EQ(*m.low, 40.0);
+  EXPECT_DOUBLE_EQ(*m.high, 61.0);
+  for (int i = 0; i < 45; ++i) t[static_cast<std::size_t>(i)] = never;  // 45 of 100 never: the 61st is among them
+  const MedianInterval n = orderStatisticMedian(t);
+  EXPECT_TRUE(n.low.has_value());
+  EXPECT_FALSE(n.high.has_value());
+  EXPECT_FALSE(orderStatisticMedian({}).median.has_value());
+  const MedianInterval one = orderStatisticMedian({7.0});
+  EXPECT_DOUBLE_EQ(*one.low, 7.0);
+  EXPECT_DOUBLE_EQ(*one.high, 7.0);
+}
+
+// Beyond kBootstrapMaxTrials the results take the order statistics, and there the two
+// agree: 6,000 completion times (a fifth never) give ends within 0.5 % of each other
+TEST(CompareStats, MedianIntervalBootstrapsSmallSamplesAndAgreesWithTheOrderStatisticsOnLargeOnes) {
+  Times small = {100.0, 120.0, 130.0, 150.0};
+  const MedianInterval s = medianInterval(small), b = bootstrapMedian(small);
+  EXPECT_EQ(s.low, b.low);
+  EXPECT_EQ(s.high, b.high);
+  Times large;
+  std::mt19937_64 rng(3);
+  std::lognormal_distribution<double> time(6.0, 0.5);
+  for (std::size_t i = 0; i < kBootstrapMaxTrials + 1000; ++i) large.push_back(i % 5 == 0 ? never : std::optional<double>(time(rng)));
+  const MedianInterval o = medianInterval(large), boot = bootstrapMedian(large);
+  EXPECT_EQ(o.low, orderStatisticMedian(large).low);
+  ASSERT_TRUE(o.low && o.high && boot.low && boot.high);
+  EXPECT_NEAR(*o.low, *boot.low, 0.005 * *boot.low);
+  EXPECT_NEAR(*o.high, *boot.high, 0.005 * *boot.high);
+  EXPECT_LT(*o.low, *o.median);
+  EXPECT_GT(*o.high, *o.median);
 }
 
 TEST(HolmAdjust, MultipliesInOrderKeepsTheOrderAndCapsAtOne) {

@@ -79,7 +79,7 @@ json sampleJson(const std::vector<TrialRow>& trials) {
   const Interval completed = wilsonInterval(s.trials ? double(s.completed) / s.trials : 0, s.trials);
   std::vector<std::optional<double>> times;
   for (const auto& t : trials) times.push_back(t.completion_time);
-  const MedianInterval m = bootstrapMedian(times);
+  const MedianInterval m = medianInterval(times);
   return {{"trials", s.trials},
           {"mean_success", s.mean_success},
           {"success_ci95", {success.low, success.high}},

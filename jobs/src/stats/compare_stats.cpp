@@ -74,6 +74,31 @@ MedianInterval bootstrapMedian(const std::vector<std::optional<double>>& complet
   return out;
 }
 
+MedianInterval orderStatisticMedian(const std::vector<std::optional<double>>& completion, double z) {
+  MedianInterval out;
+  if (completion.empty()) return out;
+  out.median = quantileWithNever(completion, 0.5);
+  const double n = static_cast<double>(completion.size());
+  // 1-based ranks, clamped to the sample
+  const auto j = static_cast<std::size_t>(std::clamp(std::floor((n - z * std::sqrt(n)) / 2), 1.0, n));
+  const auto k = static_cast<std::size_t>(std::clamp(std::ceil(1 + (n + z * std::sqrt(n)) / 2), 1.0, n));
+  std::vector<double> sorted;
+  sorted.reserve(completion.size());
+  for (const auto& t : completion) sorted.push_back(t.value_or(kInf));
+  auto rank = [&](std::size_t r) -> std::optional<double> {
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(r - 1), sorted.end());
+    const double v = sorted[r - 1];
+    return std::isfinite(v) ? std::optional<double>(v) : std::nullopt;
+  };
+  out.low = rank(j);
+  out.high = rank(k);
+  return out;
+}
+
+MedianInterval medianInterval(const std::vector<std::optional<double>>& completion) {
+  return completion.size() <= kBootstrapMaxTrials ? bootstrapMedian(completion) : orderStatisticMedian(completion);
+}
+
 Interval bootstrapMean(const std::vector<double>& values, int resamples, std::uint64_t seed) {
   if (values.empty()) return {};
   std::mt19937_64 rng(seed);

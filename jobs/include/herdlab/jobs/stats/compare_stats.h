@@ -31,6 +31,20 @@ struct MedianInterval {
 MedianInterval bootstrapMedian(const std::vector<std::optional<double>>& completion, int resamples = 2000,
                                std::uint64_t seed = 20240607);
 
+// The median's distribution-free 95 % interval from order statistics: with the trials
+// sorted ("never" last), the j-th and k-th, j = floor((n - z sqrt(n)) / 2) and
+// k = ceil(1 + (n + z sqrt(n)) / 2) (1-based; the ranks between which the median lies with
+// probability 95 % whatever the distribution, to the normal approximation of the binomial).
+// O(n): no resampling. An end among "never" is nullopt.
+MedianInterval orderStatisticMedian(const std::vector<std::optional<double>>& completion, double z = 1.959963984540054);
+
+// The interval the results give: the bootstrap up to kBootstrapMaxTrials trials, the order
+// statistics beyond, where the two agree to within a few ranks. (2,000 resamples of n are
+// 2,000 n draws: 5,000 trials took 0.53 s a side, 10^5 13.8 s, 10^6 175 s; the order
+// statistics of 10^6, 83 ms: build/bench/bench_stats.)
+inline constexpr std::size_t kBootstrapMaxTrials = 2000;
+MedianInterval medianInterval(const std::vector<std::optional<double>>& completion);
+
 // The percentile-bootstrap 95 % interval of the mean of `values` (as bootstrapMedian:
 // `resamples` resamples from a generator seeded with `seed`). Empty values give [0, 0].
 Interval bootstrapMean(const std::vector<double>& values, int resamples = 2000, std::uint64_t seed = 20240607);
