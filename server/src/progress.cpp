@@ -121,6 +121,7 @@ void Progress::lineLoop() {
     if (s == last_step && now - last_line < kLineEvery) continue;
     last_step = s;
     last_line = now;
+    if (printed_ == counts) continue;  // line() wrote these counts already (the last line, written at the end)
     printed_ = counts;
     lock.unlock();
     std::fprintf(stderr, "%s\n", statusAt(counts).c_str());

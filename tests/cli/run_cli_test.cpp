@@ -375,6 +375,8 @@ TEST(RunCli, ALogGetsAPlainProgressLineEveryFivePercent) {
   // written at the end, may share the step of the one before)
   EXPECT_GE(percents.size(), 4u) << r.err;
   for (std::size_t i = 1; i + 1 < percents.size(); ++i) EXPECT_NE(percents[i] / 5, percents[i - 1] / 5) << r.err;
+  // the last counts once: the line written at the end is not written again by the loop
+  EXPECT_EQ(std::count(percents.begin(), percents.end(), 100), 1) << r.err;
 }
 
 // an experiment done before the progress line starts is counted once: trials done never
