@@ -1,6 +1,6 @@
 // The median's interval of one side of a comparison (GET /compare), by trials a side: the
 // percentile bootstrap (2,000 resamples) and the order statistics the results take beyond
-// 5,000 trials (jobs/stats/compare_stats.h medianInterval).
+// 2,000 trials (jobs/stats/compare_stats.h medianInterval).
 //   build/bench/bench_stats
 #include <benchmark/benchmark.h>
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <limits>
 #include <optional>
 #include <regex>
 #include <sstream>
@@ -34,6 +35,12 @@ const std::vector<std::string>& statusNames() {
 }
 
 std::string notEmpty(const std::string& v) { return v.empty() ? "must not be empty" : ""; }
+
+// tag: one tag as PATCH takes them (nothing would match "a," or a blank)
+std::string oneTag(const std::string& v) {
+  if (v.find_first_not_of(" \t") == std::string::npos) return "must not be empty";
+  return v.find_first_of(",;") == std::string::npos ? "" : "is one tag, and a tag holds no comma or semicolon";
+}
 
 // created_after: a date or a time as the server writes them (2026-12-24, 2026-12-24T18:00Z,
 // 2026-12-24T18:00:00.000Z)
@@ -75,7 +82,7 @@ std::vector<QueryParam> listQuery(long max_limit) {
   return {choiceParam("kind", jobs::kindNames()),
           choiceParam("status", statusNames()),
           textParam("name"),
-          textParam("tag", notEmpty),
+          textParam("tag", oneTag),
           textParam("controller", notEmpty),
           textParam("param",
                     [](const std::string& v) {
@@ -133,7 +140,8 @@ std::optional<std::string> Call::text(const std::string& name) const {
 }
 std::optional<long> Call::integer(const std::string& name) const {
   const auto it = query.find(name);
-  return it == query.end() ? std::nullopt : parseQueryInt(it->second, 0, 999999999);
+  // its range was checked by dispatch (the route table's): here only read
+  return it == query.end() ? std::nullopt : parseQueryInt(it->second, 0, std::numeric_limits<long>::max());
 }
 std::optional<Response> Call::badQuery() const {
   if (query_problems.empty()) return std::nullopt;
@@ -211,7 +219,7 @@ std::vector<std::string> splitList(const std::string& s) {
 std::vector<long> experimentIds(const std::string& list, jobs::Problems& problems) {
   std::vector<long> ids;
   for (const std::string& s : splitList(list)) {
-    const std::optional<long> v = parseQueryInt(s, 1, 999999999);
+    const std::optional<long> v = parseQueryInt(s, 1, 999999999999999999);  // as a path's id: beyond the ids given, a 404
     if (!v) {
       problems.push_back({"ids", "'" + s + "' is not an experiment id (a positive integer)"});
       break;
@@ -237,7 +245,8 @@ std::optional<double> parseQueryNumber(const std::string& s, double lo, double h
 }
 
 std::optional<long> parseQueryInt(const std::string& s, long lo, long hi) {
-  if (s.empty() || s.size() > 9 || !std::all_of(s.begin(), s.end(), ::isdigit)) return std::nullopt;
+  // up to 18 digits fit a long; the range decides (a bound of 10^9 is itself 10 digits)
+  if (s.empty() || s.size() > 18 || !std::all_of(s.begin(), s.end(), ::isdigit)) return std::nullopt;
   const long v = std::stol(s);
   if (v < lo || v > hi) return std::nullopt;
   return v;

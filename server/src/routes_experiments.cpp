@@ -232,9 +232,11 @@ Response Api::labelExperiment(const Call& c) {
   }
   if (const json* tags = r.field("tags")) {
     // at most kMaxTags once repeats are dropped (21 copies of one tag are one tag); an array
-    // far longer than that is refused before it is read
-    if (!tags->is_array() || tags->size() > 50 * kMaxTags) {
-      problems.push_back({"/tags", "must be an array of at most " + std::to_string(kMaxTags) + " tags"});
+    // far longer than that is refused before it is read (and its problems, one per entry,
+    // stay few)
+    if (!tags->is_array() || tags->size() > 5 * kMaxTags) {
+      problems.push_back({"/tags", "must be an array of at most " + std::to_string(kMaxTags) + " tags (and of " +
+                                       std::to_string(5 * kMaxTags) + " entries with repeats)"});
     } else {
       std::vector<std::string> list;
       std::set<std::string> seen;

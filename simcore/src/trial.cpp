@@ -1,8 +1,8 @@
 #include "herdlab/simcore/trial.h"
 
+#include <charconv>
 #include <cmath>
 #include <limits>
-#include <sstream>
 #include <stdexcept>
 
 #include "herdlab/simcore/world.h"
@@ -10,11 +10,11 @@
 namespace herdlab {
 
 namespace {
-// a number as a person writes it (0.1, not 0.100000)
+// a number as it was given: the shortest text that reads back as it (0.1, not 0.100000)
 std::string shortNumber(double v) {
-  std::ostringstream o;
-  o << v;
-  return o.str();
+  char text[32];
+  const auto end = std::to_chars(text, text + sizeof text, v).ptr;
+  return std::string(text, end);
 }
 }  // namespace
 

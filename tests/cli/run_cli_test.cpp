@@ -361,11 +361,13 @@ TEST(RunCli, ALogGetsAPlainProgressLineEveryFivePercent) {
   std::istringstream in(r.err);
   std::string text;
   std::vector<int> percents;
+  std::vector<std::pair<long, long>> counts;  // done, committed
   while (std::getline(in, text)) {
     std::smatch m;
     if (!std::regex_search(text, m, std::regex("trials/s"))) continue;
     ASSERT_TRUE(std::regex_match(text, m, line_re)) << text;
     percents.push_back(std::stoi(m[1]));
+    counts.emplace_back(std::stol(m[2]), std::stol(m[3]));
     EXPECT_LE(std::stol(m[3]), std::stol(m[2])) << text;  // committed never ahead of done
   }
   ASSERT_FALSE(percents.empty()) << r.err;
@@ -375,8 +377,10 @@ TEST(RunCli, ALogGetsAPlainProgressLineEveryFivePercent) {
   // written at the end, may share the step of the one before)
   EXPECT_GE(percents.size(), 4u) << r.err;
   for (std::size_t i = 1; i + 1 < percents.size(); ++i) EXPECT_NE(percents[i] / 5, percents[i - 1] / 5) << r.err;
-  // the last counts once: the line written at the end is not written again by the loop
-  EXPECT_EQ(std::count(percents.begin(), percents.end(), 100), 1) << r.err;
+  // no counts twice: the line written at the end is not written again by the loop (two
+  // 100 % lines may differ in what was committed: the commits come by event)
+  const std::set<std::pair<long, long>> distinct(counts.begin(), counts.end());
+  EXPECT_EQ(distinct.size(), counts.size()) << r.err;
 }
 
 // an experiment done before the progress line starts is counted once: trials done never

@@ -554,12 +554,20 @@ TEST(Workbench, ExperimentsAreLabelledAndTheListFiltersOnLabelsParametersAndOutc
   EXPECT_EQ(ids("created_after=2000-01-01&kind=evaluation"), (std::vector<long>{b, a}));
   EXPECT_EQ(ids("created_after=2999-01-01"), std::vector<long>{});
   EXPECT_EQ(ids("created_after=2024-02-29"), (std::vector<long>{c, b, a}));  // a leap day
-  // a bound named as it is (not "an integer >= 0" for 2^63 - 1)
+  // a bound named as it is (not "an integer >= 0" for 2^63 - 1), and taken as named: its
+  // top, ten digits, is a page (empty), one more is refused
   EXPECT_NE(httpGet(port, "/experiments?offset=9223372036854775807").body.find("in [0, 1000000000]"), std::string::npos);
+  const HttpReply top = httpGet(port, "/experiments?offset=1000000000");
+  ASSERT_EQ(top.status, 200) << top.body;
+  EXPECT_EQ(body(top)["offset"], 1000000000);
+  EXPECT_EQ(body(top)["experiments"].size(), 0u);
+  EXPECT_EQ(httpGet(port, "/experiments?offset=1000000001").status, 400);
   for (const char* wrong : {"min_success=1.5", "min_success=lots", "created_after=yesterday", "param=shepherds", "param=a%20b:1", "param=..:1", "param=world.:1", "param=.a:1",
                             "created_after=2026-13-45", "tag=",
                             // the shape of a date but no day; an empty condition; a trailing comma
-                            "created_after=2026-02-30", "created_after=2026-02-29T10:00Z", "created_after=2026-04-31", "param=", "param=shepherds:3,"}) {
+                            "created_after=2026-02-30", "created_after=2026-02-29T10:00Z", "created_after=2026-04-31", "param=", "param=shepherds:3,",
+                            // one tag, as PATCH takes them
+                            "tag=a,", "tag=%20", "tag=a;b"}) {
     const HttpReply r = httpGet(port, std::string("/experiments?") + wrong);
     EXPECT_EQ(r.status, 400) << wrong;
     const std::string name = std::string(wrong).substr(0, std::string(wrong).find('='));

@@ -7,8 +7,9 @@
 //
 // A page given back is emptied first, so that the next test gets what a new page would give it
 // (the browser's HTTP cache aside): its listeners and routes removed, the storage of the origin
-// it shows cleared, the mouse moved off the page's content, and the page left on about:blank
-// (which also closes its event streams and stops its timers).
+// it shows cleared, the mouse moved to the corner, and the page left on about:blank (which
+// also closes its event streams and stops its timers). A test of another origin, or of the
+// page's history, takes a new page of its own.
 // the events a test may listen to (not close or crash: playwright-core's own listen to those)
 const TEST_EVENTS = ['console', 'pageerror', 'dialog', 'request', 'requestfinished', 'requestfailed', 'response', 'download', 'popup',
   'framenavigated', 'frameattached', 'framedetached', 'load', 'domcontentloaded', 'websocket', 'worker', 'filechooser'];
@@ -31,7 +32,14 @@ export function pagePool(browser) {
       if (page.isClosed()) return;
       await page.unrouteAll({ behavior: 'ignoreErrors' });
       for (const type of TEST_EVENTS) page.removeAllListeners(type);
-      if (/^https?:/.test(page.url())) await page.evaluate(() => { localStorage.clear(); sessionStorage.clear(); }).catch(() => {});
+      if (/^https?:/.test(page.url())) {
+        // the tab's sessionStorage, and everything the origin stores (localStorage, IndexedDB,
+        // Cache Storage, service workers, cookies); the HTTP cache stays
+        await page.evaluate(() => sessionStorage.clear()).catch(() => {});
+        const cdp = await page.context().newCDPSession(page);
+        await cdp.send('Storage.clearDataForOrigin', { origin: new URL(page.url()).origin, storageTypes: 'all' });
+        await cdp.detach();
+      }
       await page.mouse.move(0, 0);
       await page.goto('about:blank');
       const key = JSON.stringify(options);

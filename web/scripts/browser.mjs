@@ -27,12 +27,13 @@ export function startServer(bin, db, webDir, extra = []) {
 // a spare renderer kept warm for the next site. Without them a run page costs about 40 %
 // less CPU (12 loads: 38.5 core-s against 22.2), and the browser tests, CPU-bound on two
 // cores, take that much less time.
-const UNSEEN = ['WebUIOmniboxPopup', 'WebUIOmniboxAimPopup', 'WebUIOmniboxFullPopup', 'SpareRendererForSitePerProcess'];
+export const UNSEEN = ['WebUIOmniboxPopup', 'WebUIOmniboxAimPopup', 'WebUIOmniboxFullPopup', 'SpareRendererForSitePerProcess'];
 
 // The features playwright-core disables (its --disable-features switch). Chromium takes
 // the last --disable-features it is given, so ours must carry these too; they are read
-// from playwright-core itself (pinned by the lockfile), and an empty list if its layout
-// changed (then its own switch comes first and ours, last, still carries UNSEEN).
+// from playwright-core itself (pinned by the lockfile; tests/web/browser_launch.test.mjs
+// checks the switch Chromium gets), and an empty list, with a warning, if its layout
+// changed (then its own switch comes first and ours, last, carries UNSEEN alone).
 export function playwrightDisabledFeatures() {
   try {
     const bundle = readFileSync(join(web, 'node_modules/playwright-core/lib/coreBundle.js'), 'utf8');
@@ -44,11 +45,13 @@ export function playwrightDisabledFeatures() {
 }
 
 // Headless /usr/bin/chromium, without the background connections this closed network refuses.
-export async function launchChromium() {
+// (`executablePath`: another program in its place, for a test of the command line)
+export async function launchChromium({ executablePath = '/usr/bin/chromium' } = {}) {
   const { chromium } = await import(pathToFileURL(join(web, 'node_modules/playwright-core/index.mjs')).href);
   const theirs = playwrightDisabledFeatures();
+  if (!theirs.length) process.emitWarning('playwright-core\'s disabled features were not found in its bundle: Chromium runs with them enabled');
   return chromium.launch({
-    executablePath: '/usr/bin/chromium', headless: true,
+    executablePath, headless: true,
     ignoreDefaultArgs: theirs.length ? [`--disable-features=${theirs.join(',')}`] : [],
     args: ['--no-sandbox', '--disable-gpu', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--disable-quic',
       `--disable-features=${[...theirs, ...UNSEEN].join(',')}`],
