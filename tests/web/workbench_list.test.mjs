@@ -221,7 +221,9 @@ test('with eight experiments running the list holds one event stream, and openin
 });
 
 test('a number field with text or nothing in it is an error beside it, and no estimate or submission is asked for with it', async () => {
-  for (const viewport of [DESKTOP, PHONE]) {
+  // both sizes at once, a page each: each step waits on the form's 300 ms pause
+  const { total } = (await api('/experiments?limit=1')).json;
+  await Promise.all([DESKTOP, PHONE].map(async (viewport) => {
     const page = await open('/#/new?kind=ratio&quick=1', viewport);
     await page.waitForSelector('#f-trials');
     await page.fill('#f-controllers', 'A');
@@ -229,7 +231,6 @@ test('a number field with text or nothing in it is an error beside it, and no es
     await page.waitForFunction(() => document.querySelector('#estimate')?.textContent.startsWith('20 trials'));
     const asked = [];  // every request that carries the form from here on
     page.on('request', (r) => { if (r.method() === 'POST') asked.push([r.url().slice(base.length), r.postData()]); });
-    const { total } = (await api('/experiments?limit=1')).json;
     const valid = { trials: '12', duration: '30', seed: '7' };
     for (const [key, text, why] of [['trials', 'ten', '"ten" is not a number'], ['trials', '', 'is empty: give a whole number'],
                                     ['trials', '1.5', '"1.5" is not a whole number'], ['duration', 'ten', '"ten" is not a number'],
@@ -266,7 +267,7 @@ test('a number field with text or nothing in it is an error beside it, and no es
     }
     assert.equal((await api('/experiments?limit=1')).json.total, total);
     await page.done();
-  }
+  }));
 });
 
 // the contrast of two CSS colours "rgb(r, g, b)" (WCAG 2)
