@@ -216,10 +216,15 @@ std::vector<std::string> splitList(const std::string& s) {
   return out;
 }
 
+namespace {
+// an experiment id, in a path or a list (beyond the ids given: a 404, not a 400)
+std::optional<long> parseId(const std::string& s) { return parseQueryInt(s, 1, std::numeric_limits<long>::max()); }
+}  // namespace
+
 std::vector<long> experimentIds(const std::string& list, jobs::Problems& problems) {
   std::vector<long> ids;
   for (const std::string& s : splitList(list)) {
-    const std::optional<long> v = parseQueryInt(s, 1, 999999999999999999);  // as a path's id: beyond the ids given, a 404
+    const std::optional<long> v = parseId(s);
     if (!v) {
       problems.push_back({"ids", "'" + s + "' is not an experiment id (a positive integer)"});
       break;
@@ -253,13 +258,6 @@ std::optional<long> parseQueryInt(const std::string& s, long lo, long hi) {
 }
 
 namespace {
-std::optional<long> parseId(const std::string& s) {
-  if (s.empty() || s.size() > 18 || !std::all_of(s.begin(), s.end(), ::isdigit)) return std::nullopt;
-  const long v = std::stol(s);
-  if (v <= 0) return std::nullopt;
-  return v;
-}
-
 std::string joined(const std::vector<std::string>& items) {
   std::string out;
   for (const auto& s : items) out += (out.empty() ? "" : ", ") + s;

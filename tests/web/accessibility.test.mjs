@@ -14,7 +14,7 @@ async function open(path, viewport) {
   const page = await pool.take(viewport, { bypassCSP: true });
   const errors = [];
   page.on('pageerror', (e) => errors.push(String(e)));
-  page.done = async () => { assert.deepEqual(errors, [], errors.join('; ')); await pool.give(page, { bypassCSP: true }); };
+  page.done = async () => { assert.deepEqual(errors, [], errors.join('; ')); await pool.give(page); };
   await page.goto(base + path);
   return page;
 }

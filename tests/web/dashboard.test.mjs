@@ -34,7 +34,7 @@ after(async () => {
 
 // a page that records console errors; shut() gives it back for the next test (pages.mjs)
 const take = (viewport) => pool.take(viewport, { acceptDownloads: true });
-const shut = (page) => pool.give(page, { acceptDownloads: true });
+const shut = (page) => pool.give(page);
 async function open(path) {
   const page = await take({ width: 1280, height: 900 });
   const errors = [];

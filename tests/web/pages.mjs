@@ -10,12 +10,14 @@
 // it shows cleared, the mouse moved to the corner, and the page left on about:blank (which
 // also closes its event streams and stops its timers). A test of another origin, or of the
 // page's history, takes a new page of its own.
+
 // the events a test may listen to (not close or crash: playwright-core's own listen to those)
 const TEST_EVENTS = ['console', 'pageerror', 'dialog', 'request', 'requestfinished', 'requestfailed', 'response', 'download', 'popup',
   'framenavigated', 'frameattached', 'framedetached', 'load', 'domcontentloaded', 'websocket', 'worker', 'filechooser'];
 
 export function pagePool(browser) {
   const idle = new Map();  // the context options (as JSON) → pages ready for them
+  const keyOf = new WeakMap();  // a page → the options it was made with (as JSON)
   return {
     // a page of that viewport, made with those context options if a new one is needed
     async take(viewport, options = {}) {
@@ -26,9 +28,11 @@ export function pagePool(browser) {
         await page.setViewportSize(viewport);
         return page;
       }
-      return browser.newPage({ ...options, viewport });
+      const page = await browser.newPage({ ...options, viewport });
+      keyOf.set(page, key);
+      return page;
     },
-    async give(page, options = {}) {
+    async give(page) {
       if (page.isClosed()) return;
       await page.unrouteAll({ behavior: 'ignoreErrors' });
       for (const type of TEST_EVENTS) page.removeAllListeners(type);
@@ -42,7 +46,7 @@ export function pagePool(browser) {
       }
       await page.mouse.move(0, 0);
       await page.goto('about:blank');
-      const key = JSON.stringify(options);
+      const key = keyOf.get(page);
       if (!idle.has(key)) idle.set(key, []);
       idle.get(key).push(page);
     },

@@ -48,7 +48,7 @@ export async function open(path, viewport = DESKTOP, allow = null, { fresh = fal
   page.on('console', (m) => { if (m.type() === 'error' && !(allow && allow.test(m.text()))) errors.push(m.text()); });
   page.on('pageerror', (e) => errors.push(String(e)));
   page.on('dialog', (d) => d.accept());
-  page.done = async () => { assert.deepEqual(errors, [], errors.join('; ')); await (fresh ? page.close() : pool.give(page, { acceptDownloads: true })); };
+  page.done = async () => { assert.deepEqual(errors, [], errors.join('; ')); await (fresh ? page.close() : pool.give(page)); };
   await page.goto(base + path);
   return page;
 }
