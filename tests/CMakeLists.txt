@@ -16,10 +16,11 @@ elseif(HERDLAB_SANITIZE STREQUAL "address")
   set(herdlab_test_env "ASAN_OPTIONS=detect_leaks=1 abort_on_error=0;UBSAN_OPTIONS=print_stacktrace=1 halt_on_error=1")
 endif()
 
-# The server and command-line tests, and every `herdlab` they start, take this machine for
-# the reference machine instead of calibrating it (jobs/estimate/cost_model.h,
-# CalibrationMode): they need estimates, not this machine's speed. The cost model's own
-# tests (jobs_tests) calibrate.
+# Every test but the cost model's own (cost_model_tests), and every `herdlab` the tests
+# start, takes this machine for the reference machine instead of calibrating it
+# (jobs/estimate/calibration.h, CalibrationMode): they need estimates, not this machine's
+# speed. (A pool calibrates once per process, and ctest runs each test in a process of its
+# own: half a core-second for each of the thirty pool tests.)
 set(herdlab_reference_env "HERDLAB_CALIBRATION=reference")
 # herdlab_test(NAME SOURCES ... LIBS ... [ENV VAR=VALUE...])
 function(herdlab_test name)
@@ -38,14 +39,18 @@ herdlab_test(simcore_tests
 
 if(HERDLAB_SANITIZE)
   # a sanitizer build runs only the storage, pool, cost model and server tests (.ci/sanitize.sh)
-  herdlab_test(jobs_tests SOURCES jobs/storage_test.cpp jobs/pool_test.cpp jobs/cost_model_test.cpp jobs/service_test.cpp LIBS jobs)
+  herdlab_test(jobs_tests SOURCES jobs/storage_test.cpp jobs/pool_test.cpp jobs/service_test.cpp LIBS jobs ENV ${herdlab_reference_env})
 else()
   herdlab_test(jobs_tests
     SOURCES jobs/stats_test.cpp jobs/compare_stats_test.cpp jobs/simulate_test.cpp jobs/world_json_test.cpp jobs/evolution_test.cpp
-            jobs/spec_test.cpp jobs/storage_test.cpp jobs/pool_test.cpp jobs/cost_model_test.cpp jobs/csv_test.cpp
+            jobs/spec_test.cpp jobs/storage_test.cpp jobs/pool_test.cpp jobs/csv_test.cpp
             jobs/specs_doc_test.cpp jobs/service_test.cpp
-    LIBS jobs)
+    LIBS jobs
+    ENV ${herdlab_reference_env})
 endif()
+# the cost model's tests measure this machine as HERDLAB_CALIBRATION says (unset: fully;
+# the sanitizer builds: quickly)
+herdlab_test(cost_model_tests SOURCES jobs/cost_model_test.cpp LIBS jobs)
 target_compile_definitions(jobs_tests PRIVATE HERDLAB_PRESETS_DIR="${PROJECT_SOURCE_DIR}/presets" HERDLAB_DOCS_DIR="${PROJECT_SOURCE_DIR}/docs")
 
 herdlab_test(cli_tests

@@ -103,13 +103,6 @@ ProcessResult runWithKill(const std::vector<std::string>& argv, const std::funct
 }
 }  // namespace
 
-std::string makeTempDir() {
-  const char* base = std::getenv("TMPDIR");
-  std::string tmpl = std::string(base ? base : "/tmp") + "/herdlab-test-XXXXXX";
-  if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp");
-  return tmpl;
-}
-
 std::string readFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::stringstream ss;

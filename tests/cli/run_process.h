@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "../temp_dir.h"  // makeTempDir
+
 namespace herdlab::testing {
 
 struct ProcessResult {
@@ -18,9 +20,6 @@ ProcessResult runProcess(const std::vector<std::string>& argv);
 // process it started, e.g. mpirun's ranks) with SIGKILL as soon as `should_kill()` (asked
 // every 10 ms) returns true, unless it exits first. exit_code is 128 + 9 if it was killed.
 ProcessResult runProcessKilledWhen(const std::vector<std::string>& argv, const std::function<bool()>& should_kill);
-
-// A fresh empty directory under the system's temporary directory.
-std::string makeTempDir();
 
 std::string readFile(const std::string& path);
 

@@ -17,19 +17,14 @@
 #include "herdlab/jobs/results/results.h"
 #include "herdlab/jobs/spec/spec.h"
 #include "herdlab/jobs/storage/storage.h"
+#include "../temp_dir.h"
 
 namespace herdlab::jobs {
 namespace {
 
 using nlohmann::json;
 
-std::string costDb() {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("herdlab-cost-" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "-" +
-                    ::testing::UnitTest::GetInstance()->current_test_info()->name());
-  std::filesystem::remove_all(dir);
-  return (dir / "h.db").string();
-}
+std::string costDb() { return herdlab::testing::makeTempDir("herdlab-cost-") + "/h.db"; }
 
 Calibration flat(double factor) {
   Calibration c;

@@ -12,19 +12,14 @@
 #include "herdlab/jobs/results/results.h"
 #include "herdlab/jobs/running/simulate.h"
 #include "herdlab/jobs/storage/sqlite.h"
+#include "../temp_dir.h"
 
 namespace herdlab::jobs {
 namespace {
 
 using nlohmann::json;
 
-std::string freshDb(const std::string& tag = "") {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("herdlab-pool-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + tag);
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return (dir / "h.db").string();
-}
+std::string freshDb() { return herdlab::testing::makeTempDir("herdlab-pool-") + "/h.db"; }
 
 struct Csv {
   std::string trials, cells, generations;
@@ -154,7 +149,7 @@ TEST(Pool, OneTwoAndFourWorkersGiveIdenticalResults) {
                       {"params", {{"controllers", {"A", "P"}}, {"parameters", {{"sensor_half_angle", {0, 2.5}}}}, {"trials", 4}, {"duration", 15}}}};
   const json evo = {{"kind", "evolution"}, {"seed", 12},
                     {"params", {{"generations", 3}, {"population", 5}, {"trials", 2}, {"duration", 10}, {"runs", 2}, {"post_evaluations", 3}}}};
-  Storage one(freshDb("1")), two(freshDb("2")), four(freshDb("4"));
+  Storage one(freshDb()), two(freshDb()), four(freshDb());
   for (const json& spec : {sweep, evo}) {
     const Csv a = csvOf(one, runToEnd(one, spec, 1)), b = csvOf(two, runToEnd(two, spec, 2));
     // more workers than cores: the scheduler, the commits and the evolution's barriers
@@ -278,10 +273,10 @@ TEST(Pool, ABusyDatabaseDelaysAnExperimentButNeverFailsIt) {
                       {"params", {{"controllers", {"A", "P"}}, {"parameters", {{"sensor_half_angle", {0, 2.5}}}}, {"trials", 60}, {"duration", 10}}}};
   const json evo = {{"kind", "evolution"}, {"seed", 5},
                     {"params", {{"generations", 4}, {"population", 4}, {"trials", 1}, {"duration", 10}, {"runs", 2}, {"post_evaluations", 3}}}};
-  Storage ref(freshDb("ref"));
+  Storage ref(freshDb());
   const Csv expected_sweep = csvOf(ref, runToEnd(ref, sweep)), expected_evo = csvOf(ref, runToEnd(ref, evo));
 
-  const std::string path = freshDb("busy");
+  const std::string path = freshDb();
   Storage s(path, StorageOptions{std::chrono::milliseconds(200)});  // gives up quickly: the pool must retry
   Pool pool(s, PoolOptions{});
   Database other(path);

@@ -15,17 +15,12 @@
 #include "herdlab/jobs/results/eta.h"
 #include "herdlab/jobs/results/results.h"
 #include "herdlab/jobs/results/stored.h"
+#include "../temp_dir.h"
 
 namespace herdlab::jobs {
 namespace {
 
-std::string serviceDb() {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("herdlab-service-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return (dir / "h.db").string();
-}
+std::string serviceDb() { return herdlab::testing::makeTempDir("herdlab-service-") + "/h.db"; }
 
 // a pool that takes this machine for the reference one rather than measuring it (the
 // estimates are not what these tests are about)

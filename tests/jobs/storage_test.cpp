@@ -11,16 +11,13 @@
 #include "herdlab/jobs/storage/migrations.h"
 #include "herdlab/jobs/results/results.h"
 #include "herdlab/jobs/storage/sqlite.h"
+#include "../temp_dir.h"
 
 namespace herdlab::jobs {
 namespace {
 
 std::string tempDb() {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("herdlab-storage-" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "-" +
-                    ::testing::UnitTest::GetInstance()->current_test_info()->name());
-  std::filesystem::remove_all(dir);
-  return (dir / "sub" / "h.db").string();  // parent directories are created
+  return herdlab::testing::makeTempDir("herdlab-storage-") + "/sub/h.db";  // parent directories are created
 }
 
 // The path of a new database as the schema of `version` left it (migrations 1 to

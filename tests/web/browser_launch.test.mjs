@@ -3,15 +3,15 @@
 // and ours. A program in Chromium's place writes down its arguments and exits.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { chmodSync, mkdtempSync, readFileSync, writeFileSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import { chmodSync, readFileSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { launchChromium, playwrightDisabledFeatures, UNSEEN } from '../../web/scripts/browser.mjs';
+import { tempDir } from './temp.mjs';
 
 test('one --disable-features switch, with playwright-core\'s features and ours', async () => {
   const theirs = playwrightDisabledFeatures();
   assert.ok(theirs.includes('PaintHolding') && theirs.includes('HttpsUpgrades'), `read from playwright-core: ${theirs}`);
-  const dir = mkdtempSync(join(tmpdir(), 'herdlab-launch-'));
+  const dir = tempDir('herdlab-launch-');
   const fake = join(dir, 'chromium');
   writeFileSync(fake, `#!/bin/sh\nprintf '%s\\n' "$@" > '${join(dir, 'args')}'\nexit 1\n`);
   chmodSync(fake, 0o755);

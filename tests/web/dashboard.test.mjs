@@ -3,12 +3,12 @@
 //   node --test tests/web/   (HERDLAB_BIN and HERDLAB_WEB may point elsewhere)
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { mkdtempSync, mkdirSync, writeFileSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import { mkdirSync, writeFileSync } from 'node:fs';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { startServer, launchChromium } from '../../web/scripts/browser.mjs';
 import { pagePool } from './pages.mjs';
+import { tempDir } from './temp.mjs';
 
 const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
 const bin = process.env.HERDLAB_BIN || join(root, 'build/herdlab');
@@ -16,20 +16,19 @@ const web = process.env.HERDLAB_WEB || join(root, 'web');
 const shots = process.env.HERDLAB_SCREENSHOTS || join(root, 'build/screenshots');
 mkdirSync(shots, { recursive: true });
 
-let server, base, browser, pool;
+let base, browser, pool, stopServer;
 
 before(async () => {
-  const dir = mkdtempSync(join(tmpdir(), 'herdlab-web-'));
   // its experiments at the lowest priority: the long ones a test cancels take only the CPU
   // that the browser and the rest of the suite leave
-  ({ server, base } = await startServer(bin, join(dir, 'h.db'), web, ['--worker-nice', '19']));
+  ({ base, stop: stopServer } = await startServer(bin, join(tempDir(), 'h.db'), web, ['--worker-nice', '19']));
   browser = await launchChromium();
   pool = pagePool(browser);
 });
 
 after(async () => {
   await browser?.close();
-  server?.kill('SIGTERM');
+  await stopServer?.();
 });
 
 // a page that records console errors; shut() gives it back for the next test (pages.mjs)

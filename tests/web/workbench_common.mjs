@@ -4,12 +4,12 @@
 // Within a file the tests run in order; the first sees an empty database.
 import { before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { mkdirSync, mkdtempSync, writeFileSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import { mkdirSync, writeFileSync } from 'node:fs';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { startServer, launchChromium } from '../../web/scripts/browser.mjs';
 import { pagePool } from './pages.mjs';
+import { tempDir } from './temp.mjs';
 export { startServer };
 
 export const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
@@ -22,20 +22,20 @@ export const DESKTOP = { width: 1400, height: 900 };
 export const PHONE = { width: 390, height: 844 };
 export const BIG_SEED = '11420645306540834887';  // above 2^53: a JS number would make it ...835000
 
-export let server, base, browser, pool;  // pool: the pages the tests take in turn (pages.mjs)
+export let base, browser, pool;  // pool: the pages the tests take in turn (pages.mjs)
+let stopServer;
 
 before(async () => {
-  const dir = mkdtempSync(join(tmpdir(), 'herdlab-web13-'));
   // its experiments at the lowest priority: the long ones a test cancels take only the CPU
   // that the browser and the rest of the suite leave
-  ({ server, base } = await startServer(bin, join(dir, 'h.db'), web, ['--worker-nice', '19']));
+  ({ base, stop: stopServer } = await startServer(bin, join(tempDir(), 'h.db'), web, ['--worker-nice', '19']));
   browser = await launchChromium();
   pool = pagePool(browser);
 });
 
 after(async () => {
   await browser?.close();
-  server?.kill('SIGTERM');
+  await stopServer?.();
 });
 
 // a page that fails on any console error (checked by done()); `allow` only for the

@@ -3,10 +3,10 @@
 // (workbench_common.mjs: the server, the browser and the helpers these tests share).
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { mkdtempSync, writeFileSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import { writeFileSync } from 'node:fs';
 import { join } from 'node:path';
-import { bin, web, shots, DESKTOP, PHONE, server, base, browser, open, api, submit, toEnd, until, speedSpec, noSidewaysScroll, startServer } from './workbench_common.mjs';
+import { bin, web, shots, DESKTOP, PHONE, base, browser, open, api, submit, toEnd, until, speedSpec, noSidewaysScroll, startServer } from './workbench_common.mjs';
+import { tempDir } from './temp.mjs';
 
 test('compare: real links that wrap on a phone, statistics per cell, and kinds that cannot be mixed', async () => {
   const a = await submit(speedSpec('speed one', 1)), b = await submit(speedSpec('speed two', 2));
@@ -156,7 +156,7 @@ test('the dashboard cannot be framed by another page, and runs under its own pol
 });
 
 test('with a token the dashboard asks for it once, keeps it in the tab, and says when a change is refused', async () => {
-  const dir = mkdtempSync(join(tmpdir(), 'herdlab-token-'));
+  const dir = tempDir('herdlab-token-');
   const token = 'a-token-of-24-characters';
   writeFileSync(join(dir, 'token'), `${token}\n`);
   const guarded = await startServer(bin, join(dir, 'h.db'), web, ['--token-file', join(dir, 'token')]);
@@ -205,7 +205,7 @@ test('with a token the dashboard asks for it once, keeps it in the tab, and says
       await page.close();
     }
   } finally {
-    guarded.server.kill('SIGTERM');
+    await guarded.stop();
   }
 });
 

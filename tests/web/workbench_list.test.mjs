@@ -4,7 +4,7 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { join } from 'node:path';
-import { shots, DESKTOP, PHONE, BIG_SEED, server, base, open, api, post, submit, toEnd, noSidewaysScroll, until } from './workbench_common.mjs';
+import { shots, DESKTOP, PHONE, BIG_SEED, base, open, api, post, submit, toEnd, noSidewaysScroll, until } from './workbench_common.mjs';
 import { fmtF } from '../../web/js/api.js';
 
 test('an empty list says what to do, and Plotly is not loaded for it', async () => {

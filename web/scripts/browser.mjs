@@ -7,17 +7,20 @@ import { fileURLToPath, pathToFileURL } from 'node:url';
 
 const web = join(dirname(fileURLToPath(import.meta.url)), '..');
 
-// Starts `bin serve --port 0 --db DB --web WEBDIR` and resolves to { server, base } once it
-// says where it listens (rejects after 30 s).
+// Starts `bin serve --port 0 --db DB --web WEBDIR` and resolves to { server, base, stop }
+// once it says where it listens (rejects after 30 s); stop() sends SIGTERM and resolves when
+// the server has exited.
 export function startServer(bin, db, webDir, extra = []) {
   const server = spawn(bin, ['serve', '--port', '0', '--db', db, '--web', webDir, ...extra], { stdio: ['ignore', 'ignore', 'pipe'] });
+  const exited = new Promise((resolve) => server.once('exit', resolve));
+  const stop = () => { server.kill('SIGTERM'); return exited; };
   return new Promise((resolve, reject) => {
     let log = '';
     const timer = setTimeout(() => reject(new Error(`herdlab serve did not start: ${log}`)), 30000);
     server.stderr.on('data', (d) => {
       log += d;
       const m = log.match(/serving on (http:\/\/127\.0\.0\.1:\d+)/);
-      if (m) { clearTimeout(timer); resolve({ server, base: m[1] }); }
+      if (m) { clearTimeout(timer); resolve({ server, base: m[1], stop }); }
     });
   });
 }
