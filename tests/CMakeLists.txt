@@ -89,20 +89,36 @@ target_compile_definitions(api_tests PRIVATE HERDLAB_OPENAPI="${PROJECT_SOURCE_D
 # the dashboard in Debian's chromium through playwright-core (web/node_modules, from npm ci)
 find_program(NODE node)
 if(NODE AND EXISTS /usr/bin/chromium AND EXISTS ${PROJECT_SOURCE_DIR}/web/node_modules/playwright-core)
-  # one test per file (each starts its own server and browser), so that they run beside
-  # each other and the C++ tests
+  # One test per file (each starts its own server and browser). How they share two cores
+  # with the C++ tests (ctest -j2): a browser file keeps about 1.5 cores busy, and a C++
+  # test, which mostly waits on the servers and processes it starts, about 0.7. So the
+  # longest browser files run one at a time (a lock of their own), started first and
+  # longest first, while the other slot runs the C++ tests; the rest start, longest first,
+  # once every C++ test has (a negative COST: ctest starts higher costs first, and keeps a
+  # test's own COST rather than the timings of its last runs). Two browser files at once
+  # from the start had left the C++ tests to the end, on a core and a half.
+  set(herdlab_web_beside workbench_run workbench_list workbench_compare workbench_query)
+  set(herdlab_web_after dashboard workbench_live accessibility)
   file(GLOB herdlab_web_tests CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/web/*.test.mjs)
   foreach(file ${herdlab_web_tests})
     get_filename_component(name ${file} NAME_WE)
     add_test(NAME web_${name} COMMAND ${NODE} --test ${file})
     set_tests_properties(web_${name} PROPERTIES
-      ENVIRONMENT "HERDLAB_BIN=$<TARGET_FILE:herdlab>;HERDLAB_WEB=${PROJECT_SOURCE_DIR}/web;HERDLAB_SCREENSHOTS=${CMAKE_BINARY_DIR}/screenshots;${herdlab_reference_env}"
+      ENVIRONMENT "HERDLAB_BIN=$<TARGET_FILE:herdlab>;HERDLAB_WEB=${PROJECT_SOURCE_DIR}/web;${herdlab_reference_env}"
       TIMEOUT 600
-      # the longest entries: started first, so that the C++ tests run beside them rather
-      # than after (ctest starts higher costs first when it has no timings of its own)
-      COST 1000
-      # `ctest -LE browser`: the C++ tests alone (about a minute), the loop between changes
+      # `ctest -LE browser`: the C++ tests alone (about half a minute), the loop between changes
       LABELS browser)
+    list(FIND herdlab_web_beside ${name} beside)
+    list(FIND herdlab_web_after ${name} after)
+    if(beside GREATER -1)
+      math(EXPR cost "1000 - ${beside}")
+      set_tests_properties(web_${name} PROPERTIES COST ${cost} RESOURCE_LOCK herdlab_browser_beside)
+    elseif(after GREATER -1)
+      math(EXPR cost "-1 - ${after}")
+      set_tests_properties(web_${name} PROPERTIES COST ${cost})
+    else()
+      set_tests_properties(web_${name} PROPERTIES COST -100)
+    endif()
   endforeach()
 else()
   message(WARNING "the browser tests need node, /usr/bin/chromium and web/node_modules: run bash .ci/setup.sh test")

@@ -3,18 +3,16 @@
 //   node --test tests/web/   (HERDLAB_BIN and HERDLAB_WEB may point elsewhere)
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { mkdirSync, writeFileSync } from 'node:fs';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { startServer, launchChromium } from '../../web/scripts/browser.mjs';
 import { pagePool } from './pages.mjs';
 import { tempDir } from './temp.mjs';
+import { shot } from './shots.mjs';
 
 const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
 const bin = process.env.HERDLAB_BIN || join(root, 'build/herdlab');
 const web = process.env.HERDLAB_WEB || join(root, 'web');
-const shots = process.env.HERDLAB_SCREENSHOTS || join(root, 'build/screenshots');
-mkdirSync(shots, { recursive: true });
 
 let base, browser, pool, stopServer;
 
@@ -56,7 +54,7 @@ test('every view loads without console errors', async () => {
   for (const path of ['/#/experiments', '/#/new', '/#/new?kind=evolution', '/#/replay', '/#/compare']) {
     const { page, errors } = await open(path);
     await page.waitForSelector('h1');
-    await page.screenshot({ path: join(shots, `${path.replace(/[^a-z]/g, '') || 'home'}.png`) });
+    await shot(page, `${path.replace(/[^a-z]/g, '') || 'home'}.png`);
     assert.deepEqual(errors, [], `${path}: ${errors.join('; ')}`);
     await shut(page);
   }
@@ -114,7 +112,7 @@ test('tiny experiments of each kind end with their plots drawn', async () => {
     if (kind === 'sweep' && panels === 2) assert.equal(await page.$$eval('.plot .heatmaplayer', (x) => x.length), 2);
     if (kind === 'sweep' && panels === 1) assert.equal(await page.$$eval('.plot .scatterlayer .trace', (x) => x.length), 1);
     if (kind === 'noise') assert.equal(await page.$$eval('[data-plot] .scatterlayer .trace', (x) => x.length), 2 * 4);
-    await page.screenshot({ path: join(shots, `results-${kind}.png`), fullPage: true });
+    await shot(page, `results-${kind}.png`, { fullPage: true });
   }
   assert.deepEqual(errors, []);
   await shut(page);
@@ -129,7 +127,7 @@ test('the progress bar moves while an experiment runs', async () => {
   await page.waitForSelector(bar);
   const first = Number(await page.getAttribute(bar, 'value'));
   await page.waitForFunction(([sel, v]) => Number(document.querySelector(sel)?.value) > v, [bar, first], { timeout: 30000 });
-  await page.screenshot({ path: join(shots, 'experiments.png') });
+  await shot(page, 'experiments.png');
   await fetch(`${base}/experiments/${id}/cancel`, { method: 'POST' });
   await shut(page);
 });
@@ -163,7 +161,7 @@ test('the replay plays, pauses and scrubs', async () => {
   await page.click('#r-play');
   await page.waitForFunction((end) => { const f = Number(document.querySelector('#r-info')?.dataset.frame); return f > 0 && f < end; }, last, { timeout: 30000 });
   await page.click('#r-play');  // pause
-  await page.screenshot({ path: join(shots, 'replay.png') });
+  await shot(page, 'replay.png');
   assert.deepEqual(errors, [], errors.join('; '));
   await shut(page);
 });
@@ -186,7 +184,7 @@ test('compare overlays the experiments chosen in the list', async () => {
   // (5 s trials rarely complete: the boxes are counted in the figure's data, not in its drawing)
   assert.deepEqual(await page.$eval('#c-overlay [data-plot=completion]', (d) => d.data.map((t) => t.type)), ['box', 'box']);
   assert.equal(await page.$$eval('#c-overlay [data-plot=success] .barlayer .trace', (t) => t.length), 2);
-  await page.screenshot({ path: join(shots, 'compare.png') });
+  await shot(page, 'compare.png');
   // and controllers, on the same trials
   await page.goto(`${base}/#/compare`);
   await page.fill('#c-controllers', 'A, P');
@@ -218,7 +216,7 @@ test('a phone-sized screen: no sideways scrolling, and every control reachable b
     focused.add(await page.evaluate(() => document.activeElement?.id || document.activeElement?.tagName));
   }
   for (const id of ['f-kind', 'f-name', 'f-trials', 'f-duration']) assert.ok(focused.has(id), `${id} is not reachable by Tab`);
-  await page.screenshot({ path: join(shots, 'phone-new.png') });
+  await shot(page, 'phone-new.png');
   await shut(page);
 });
 

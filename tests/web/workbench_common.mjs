@@ -4,7 +4,6 @@
 // Within a file the tests run in order; the first sees an empty database.
 import { before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { mkdirSync, writeFileSync } from 'node:fs';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { startServer, launchChromium } from '../../web/scripts/browser.mjs';
@@ -16,8 +15,6 @@ export const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
 export const bin = process.env.HERDLAB_BIN || join(root, 'build/herdlab');
 export const web = process.env.HERDLAB_WEB || join(root, 'web');
 
-export const shots = process.env.HERDLAB_SCREENSHOTS || join(root, 'build/screenshots');
-mkdirSync(shots, { recursive: true });
 export const DESKTOP = { width: 1400, height: 900 };
 export const PHONE = { width: 390, height: 844 };
 export const BIG_SEED = '11420645306540834887';  // above 2^53: a JS number would make it ...835000

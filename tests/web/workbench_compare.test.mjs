@@ -5,7 +5,8 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { writeFileSync } from 'node:fs';
 import { join } from 'node:path';
-import { bin, web, shots, DESKTOP, PHONE, base, browser, open, api, submit, toEnd, until, speedSpec, noSidewaysScroll, startServer } from './workbench_common.mjs';
+import { bin, web, DESKTOP, PHONE, base, browser, open, api, submit, toEnd, until, speedSpec, noSidewaysScroll, startServer } from './workbench_common.mjs';
+import { shot } from './shots.mjs';
 import { tempDir } from './temp.mjs';
 
 test('compare: real links that wrap on a phone, statistics per cell, and kinds that cannot be mixed', async () => {
@@ -28,7 +29,7 @@ test('compare: real links that wrap on a phone, statistics per cell, and kinds t
     assert.deepEqual(boxes, [{ name: `A #${a}`, n: await done(a) }, { name: `A #${b}`, n: await done(b) }]);
     assert.equal(await page.$eval('#c-overlay [data-plot=completion]', (d) => d.layout.boxmode), 'group');
     await page.waitForSelector('[data-plot=stats-success] .main-svg');
-    await page.screenshot({ path: join(shots, `compare-stats${viewport === PHONE ? '-phone' : ''}.png`), fullPage: true });
+    await shot(page, `compare-stats${viewport === PHONE ? '-phone' : ''}.png`, { fullPage: true });
     await page.done();
   }
   const evo = await submit({ kind: 'evolution', name: 'evo to mix', params: { generations: 1, population: 4, trials: 1, duration: 5, runs: 1, post_evaluations: 1 } });
@@ -63,7 +64,7 @@ test('compare: noise experiments share each panel\'s axes, one dash per experime
     assert.deepEqual(traces.map((t) => t.dash), ['solid', 'dash']);
     assert.deepEqual(traces[0].x, [0, 0.5, 1]);
     assert.equal(await page.$$eval('#c-overlay .plot', (p) => p.length), 1);  // one panel: the same axes
-    if (viewport === DESKTOP) await page.screenshot({ path: join(shots, 'compare-overlay.png'), fullPage: true });
+    if (viewport === DESKTOP) await shot(page, 'compare-overlay.png', { fullPage: true });
     await noSidewaysScroll(page, 'compare noise');
     await page.done();
   }
@@ -253,7 +254,7 @@ test('compare: a forest plot per cell in numeric order, Holm-adjusted p beside t
     assert.equal(curves.length, 12);
     assert.deepEqual(curves.slice(0, 2).map((c) => [c.name, c.dash]), [[`active_speed=0 #${a} (n 6)`, 'solid'], [`active_speed=0 #${b} (n 6)`, 'dash']]);
     assert.ok(curves.every((c) => c.end === 300));
-    await page.screenshot({ path: join(shots, `compare-forest${viewport === PHONE ? '-phone' : ''}.png`), fullPage: true });
+    await shot(page, `compare-forest${viewport === PHONE ? '-phone' : ''}.png`, { fullPage: true });
     await noSidewaysScroll(page, 'compare forest');
     await page.done();
   }
@@ -274,7 +275,7 @@ test('compare: more cells than colours, a survival panel per cell with each expe
     assert.equal(fig.legend, true);
     assert.deepEqual(fig.curves.filter((c) => c.legend).map((c) => [c.name, c.dash]), [[`#${a} (n 2)`, 'solid'], [`#${b} (n 2)`, 'dash']]);
     assert.equal(new Set(fig.curves.map((c) => c.colour)).size, 2, 'a colour per experiment');
-    await page.locator('#c-survival').screenshot({ path: join(shots, `compare-survival-panels-${viewport.width}.png`) });
+    await shot(page.locator('#c-survival'), `compare-survival-panels-${viewport.width}.png`);
     await noSidewaysScroll(page, 'compare survival panels');
     await page.done();
   }

@@ -3,8 +3,8 @@
 // (workbench_common.mjs: the server, the browser and the helpers these tests share).
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { join } from 'node:path';
-import { shots, DESKTOP, PHONE, BIG_SEED, base, open, api, post, submit, toEnd, noSidewaysScroll, until } from './workbench_common.mjs';
+import { DESKTOP, PHONE, BIG_SEED, base, open, api, post, submit, toEnd, noSidewaysScroll, until } from './workbench_common.mjs';
+import { shot } from './shots.mjs';
 import { fmtF } from '../../web/js/api.js';
 
 test('an empty list says what to do, and Plotly is not loaded for it', async () => {
@@ -78,7 +78,7 @@ test('on a phone the list is one card per experiment with its actions in view', 
   const page = await open('/#/experiments', PHONE);
   await page.waitForSelector('table.experiments');
   await noSidewaysScroll(page, 'list');
-  await page.screenshot({ path: join(shots, 'phone-experiments.png') });
+  await shot(page, 'phone-experiments.png');
   const rects = await page.$$eval('table.experiments tbody tr', (trs) => trs.slice(0, 3).map((tr) => {
     const buttons = [...tr.querySelectorAll('td.actions a, td.actions button')].map((b) => b.getBoundingClientRect());
     return { row: tr.getBoundingClientRect().width, actions: buttons.map((r) => [r.left, r.right, r.width]) };
@@ -357,7 +357,7 @@ test('from 1280 to 1400 px no column of the list is under its Actions column; a 
     assert.ok(boxes.actions.right <= width, `the Actions header ends at ${boxes.actions.right} of ${width}`);
     assert.ok(!overlap(boxes.best, boxes.actions), `at ${width} px the Best F header ${JSON.stringify(boxes.best)} under the Actions header ${JSON.stringify(boxes.actions)}`);
     for (const [best, actions] of boxes.rows) assert.ok(!overlap(best, actions), `at ${width} px a Best F cell ${JSON.stringify(best)} under its actions ${JSON.stringify(actions)}`);
-    await page.screenshot({ path: join(shots, `experiments-${width}.png`) });
+    await shot(page, `experiments-${width}.png`);
   }
   assert.equal(await page.textContent(`tr[data-id="${evolution}"] td.best-f`), fmtF((await api(`/experiments/${evolution}`)).json.best_fitness));
   // cancelled elsewhere: the row hears it on the list's event stream (the view is not drawn anew)

@@ -4,8 +4,8 @@
 // (workbench_common.mjs: the server, the browser and the helpers these tests share).
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { join } from 'node:path';
-import { shots, DESKTOP, PHONE, base, open, api, post, submit, toEnd } from './workbench_common.mjs';
+import { DESKTOP, PHONE, base, open, api, post, submit, toEnd } from './workbench_common.mjs';
+import { shot } from './shots.mjs';
 
 // Each view change is waited for (never slept for) and timed. The target is 2 s; what is
 // asserted is the bound that tells a hang (a view waiting for a connection the browser
@@ -63,7 +63,7 @@ test('with ten live experiments, opening one, sorting and paging never wait on a
       await page.waitForSelector('h1:has-text("live 9")', STEP);
       await page.waitForSelector('#x-status:has-text("of 3300 trials")', STEP);
     });
-    await page.screenshot({ path: join(shots, `live-run-${viewport.width}.png`) });
+    await shot(page, `live-run-${viewport.width}.png`);
     await page.goBack();
     await page.waitForSelector(`tr[data-id="${live[0]}"]`, STEP);
     assert.ok(seen.most >= 1 && seen.most <= 2, `${seen.most} event streams open at once`);
@@ -97,7 +97,7 @@ test('a queued experiment\'s ETA counts the work ahead of it, on the list and it
     await page.waitForSelector('#x-status:has-text("ahead")');
     assert.match(await page.textContent('#x-status'), /^queued: 0 of 3,?300 trials, ≈ .+, after the \d+ ahead$/);
     assert.equal(await page.textContent('#x-pace'), 'This machine runs 1.6× slower than calibrated: times follow what it gets now.');
-    await page.screenshot({ path: join(shots, `queued-eta-${viewport.width}.png`) });
+    await shot(page, `queued-eta-${viewport.width}.png`);
     // the page keeps refreshing: an answer on its way when the page closes is let go
     await page.unrouteAll({ behavior: 'ignoreErrors' });
     await page.done();

@@ -4,8 +4,8 @@
 // (workbench_common.mjs: the server, the browser and the helpers these tests share).
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { join } from 'node:path';
-import { shots, DESKTOP, PHONE, base, open, api, submit, toEnd, noSidewaysScroll } from './workbench_common.mjs';
+import { DESKTOP, PHONE, base, open, api, submit, toEnd, noSidewaysScroll } from './workbench_common.mjs';
+import { shot } from './shots.mjs';
 
 const patch = (id, body) => api(`/experiments/${id}`, { method: 'PATCH', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(body) });
 const hashQuery = (page) => new URLSearchParams(page.url().split('#')[1].split('?')[1] || '');
@@ -87,7 +87,7 @@ test('the filters live in the URL: a reload or a pasted URL gives the same filte
     assert.equal(await other.getAttribute('th[data-sort=name]', 'aria-sort'), 'ascending');
     await other.done();
     if (viewport === PHONE) await noSidewaysScroll(page, 'the list with its filters');
-    await page.screenshot({ path: join(shots, `list-filters-${viewport.width}.png`), fullPage: viewport === DESKTOP });
+    await shot(page, `list-filters-${viewport.width}.png`, { fullPage: viewport === DESKTOP });
     await page.done();
   }
 });
@@ -182,7 +182,7 @@ test('the run page edits the name, tags and notes (PATCH), with errors beside th
     const e = (await api(`/experiments/${id}`)).json;
     assert.ok(e.tags.includes(`field${viewport.width}`) && !e.tags.includes('review'), e.tags.join(';'));
     assert.equal(e.notes, 'two lines:\nthe second');
-    await page.screenshot({ path: join(shots, `run-labels-${viewport.width}.png`) });
+    await shot(page, `run-labels-${viewport.width}.png`);
     // on the list: the tags as chips; a click lists that tag's experiments
     await page.goto(`${base}/#/experiments`);
     const chip = `tr[data-id="${id}"] a.tag:text-is("field${viewport.width}")`;
@@ -202,7 +202,7 @@ test('on a phone twenty experiments are compact cards, their actions in reach, t
   await page.waitForSelector('table.experiments');
   assert.equal((await rowIds(page)).length, 20);
   await noSidewaysScroll(page, 'the list of 20');
-  await page.screenshot({ path: join(shots, 'phone-list-20.png'), fullPage: true });
+  await shot(page, 'phone-list-20.png', { fullPage: true });
   const box = await page.evaluate(() => {
     const rect = (e) => e.getBoundingClientRect().toJSON();
     return { table: rect(document.querySelector('table.experiments')),

@@ -3,8 +3,8 @@
 // (workbench_common.mjs: the server, the browser and the helpers these tests share).
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { join } from 'node:path';
-import { shots, DESKTOP, PHONE, base, open, api, post, submit, toEnd, until, noSidewaysScroll } from './workbench_common.mjs';
+import { DESKTOP, PHONE, base, open, api, post, submit, toEnd, until, noSidewaysScroll } from './workbench_common.mjs';
+import { shot } from './shots.mjs';
 import { fmtF } from '../../web/js/api.js';
 
 test('the replay fits every frame, has a scale bar and draws sensor cones', async () => {
@@ -23,7 +23,7 @@ test('the replay fits every frame, has a scale bar and draws sensor cones', asyn
       return n;
     });
     assert.ok(translucent > 100, `${translucent} translucent pixels`);
-    if (viewport === DESKTOP) await page.screenshot({ path: join(shots, 'replay-fitted.png'), fullPage: true });
+    if (viewport === DESKTOP) await shot(page, 'replay-fitted.png', { fullPage: true });
     await noSidewaysScroll(page, 'replay');
     await page.done();
   }
@@ -40,7 +40,7 @@ test('a run page: every trial links to its exact replay, the world diff, clone i
   assert.deepEqual(hrefs, [0, 1, 2].map((i) => `#/replay?experiment=${id}&cell=1&trial=${i}`));
   assert.deepEqual(await page.$$eval('tr[data-path=sensor_half_angle] td', (tds) => tds.map((t) => t.textContent)), ['2.5', '5']);
   assert.equal(await page.$$eval('table.world-diff tbody tr', (t) => t.length), 1);
-  await page.screenshot({ path: join(shots, 'run-page.png'), fullPage: true });
+  await shot(page, 'run-page.png', { fullPage: true });
   // every cell row links to its trials
   assert.deepEqual(await page.$$eval('table.cells tbody a', (as) => as.map((a) => a.getAttribute('href'))),
     [0, 1].map((c) => `#/experiment?id=${id}&cell=${c}`));
@@ -217,7 +217,7 @@ test('the run page puts its results first: a summary line at the top, the spec c
     assert.ok(await top('.plots') < await top('details#x-spec'));
     assert.ok(await top('table.cells') < await top('details#x-spec'));
     assert.equal(await page.$eval('details#x-spec', (d) => d.open), false);
-    await page.screenshot({ path: join(shots, `run-summary${viewport === PHONE ? '-phone' : ''}.png`) });
+    await shot(page, `run-summary${viewport === PHONE ? '-phone' : ''}.png`);
     await noSidewaysScroll(page, 'run page');
     await page.done();
   }
@@ -278,7 +278,7 @@ test('every figure shows its uncertainty and n; a partial cell is drawn as parti
     const drawn = await part.$eval('[data-plot=success]', (d) => d.data.flatMap((t) => t.text.map((text, i) => ({ text, opacity: t.marker.opacity[i] }))));
     for (const c of partial) assert.ok(drawn.some((b) => b.text === `partial, ${c.trials} of ${c.of} trials` && b.opacity < 1), JSON.stringify(drawn));
     assert.doesNotMatch(await part.textContent('main'), /no cell is complete yet/i);
-    if (viewport === DESKTOP) await part.screenshot({ path: join(shots, 'run-partial.png'), fullPage: true });
+    if (viewport === DESKTOP) await shot(part, 'run-partial.png', { fullPage: true });
     await part.done();
   }
 });
@@ -305,7 +305,7 @@ test('more cells than colours: a survival panel per cell, each labelled, on shar
     assert.ok(fig.width / fig.grid.columns >= 150, `${fig.grid.columns} panels a row in ${fig.width} px`);
     assert.equal(fig.grid.columns, viewport === PHONE ? 2 : 4, 'two panels a row on a phone, four on a desktop');
     await page.$eval('#x-survival', (s) => s.scrollIntoView());
-    await page.locator('#x-survival').screenshot({ path: join(shots, `run-survival-panels-${viewport.width}.png`) });
+    await shot(page.locator('#x-survival'), `run-survival-panels-${viewport.width}.png`);
     await noSidewaysScroll(page, 'survival panels');
     await page.done();
   }
@@ -332,7 +332,7 @@ test('completion time as survival curves per cell: never-completed trials censor
     });
     assert.ok(await page.$eval('[data-figure=survival]', (d) => d.layout.showlegend));
     assert.match(await page.textContent('#x-survival-note'), /censored at the duration/);
-    if (viewport === DESKTOP) await page.screenshot({ path: join(shots, 'run-survival.png'), fullPage: true });
+    if (viewport === DESKTOP) await shot(page, 'run-survival.png', { fullPage: true });
     await noSidewaysScroll(page, 'survival');
     await page.done();
   }
@@ -350,7 +350,7 @@ test('an evaluation shows the distribution of its trials, not one bar', async ()
     assert.deepEqual(d[0].x, trials.map((t) => t.success));
     assert.equal(d[1].n, trials.filter((t) => t.completion_time != null).length);
     assert.match(await page.$eval('[data-plot=cells]', (x) => x.layout.xaxis2.title.text), new RegExp(`never: ${trials.filter((t) => t.completion_time == null).length}$`));
-    if (viewport === PHONE) await page.screenshot({ path: join(shots, 'run-evaluation-phone.png'), fullPage: true });
+    if (viewport === PHONE) await shot(page, 'run-evaluation-phone.png', { fullPage: true });
     await page.done();
   }
 });
@@ -372,7 +372,7 @@ test('the evolution plot reads at both sizes: a tick at every decade, a whole ti
       return [...d.querySelectorAll('.gtitle, .gtitle-subtitle')].map((t) => t.getBoundingClientRect()).every((r) => r.width > 0 && r.left >= box.left - 1 && r.right <= box.right + 1);
     });
     assert.ok(fits, 'a title is cut');
-    if (viewport === PHONE) await page.screenshot({ path: join(shots, 'run-evolution-phone.png'), fullPage: true });
+    if (viewport === PHONE) await shot(page, 'run-evolution-phone.png', { fullPage: true });
     await page.done();
   }
 });
