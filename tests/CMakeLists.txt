@@ -7,14 +7,10 @@ find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)  # server_tests gunzips the dashboard's files
 include(GoogleTest)
 
-# Sanitizer builds (HERDLAB_SANITIZE): the first finding ends the process with an error,
-# in the test and in every `herdlab` it starts (they inherit the environment).
-set(herdlab_test_env "")
-if(HERDLAB_SANITIZE STREQUAL "thread")
-  set(herdlab_test_env "TSAN_OPTIONS=halt_on_error=1 second_deadlock_stack=1 suppressions=${CMAKE_CURRENT_SOURCE_DIR}/sanitizers/tsan.supp")
-elseif(HERDLAB_SANITIZE STREQUAL "address")
-  set(herdlab_test_env "ASAN_OPTIONS=detect_leaks=1 abort_on_error=0;UBSAN_OPTIONS=print_stacktrace=1 halt_on_error=1")
-endif()
+# Sanitizer builds (HERDLAB_SANITIZE) take their TSAN_OPTIONS, ASAN_OPTIONS and
+# UBSAN_OPTIONS from their test presets (CMakePresets.json; the test and every `herdlab` it
+# starts inherit them): gtest_discover_tests passes a test's ENVIRONMENT on to ctest cut to
+# its first entry, so each test here is given one variable at most.
 
 # Every test but the cost model's own (cost_model_tests), and every `herdlab` the tests
 # start, takes this machine for the reference machine instead of calibrating it
@@ -27,8 +23,11 @@ function(herdlab_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS;ENV" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main herdlab_warnings)
-  set(env ${herdlab_test_env} ${T_ENV})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${env}")
+  list(LENGTH T_ENV n)
+  if(n GREATER 1)
+    message(FATAL_ERROR "herdlab_test(${name}): one ENV variable at most (gtest_discover_tests keeps the first)")
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${T_ENV}")
 endfunction()
 
 herdlab_test(simcore_tests
@@ -83,7 +82,8 @@ add_dependencies(server_tests herdlab_test_readonly_vfs)
 
 herdlab_test(api_tests
   SOURCES server/openapi_test.cpp server/api_test.cpp
-  LIBS herdlab_server)
+  LIBS herdlab_server
+  ENV ${herdlab_reference_env})
 target_compile_definitions(api_tests PRIVATE HERDLAB_OPENAPI="${PROJECT_SOURCE_DIR}/schema/openapi.json")
 
 # the dashboard in Debian's chromium through playwright-core (web/node_modules, from npm ci)
@@ -129,7 +129,7 @@ endif()
 find_program(CURL curl)
 if(CURL)
   add_test(NAME install_and_serve COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${CMAKE_BINARY_DIR})
-  set_tests_properties(install_and_serve PROPERTIES TIMEOUT 120)
+  set_tests_properties(install_and_serve PROPERTIES TIMEOUT 120 ENVIRONMENT "${herdlab_reference_env}")
 else()
   message(WARNING "the install test needs curl: run bash .ci/setup.sh test")
 endif()

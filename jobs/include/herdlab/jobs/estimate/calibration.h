@@ -34,8 +34,8 @@ const std::vector<CalibrationPoint>& calibrationPoints();
 //  - "reference": nothing is measured, the machine is taken to be the reference machine
 //    (every factor 1), and machineId() ends in " (reference)", so that what it stores is
 //    never taken for this machine's by a process that measures: for tests, which need
-//    estimates but not this machine's speed (tests/CMakeLists.txt sets it for the server
-//    and command-line tests).
+//    estimates but not this machine's speed (tests/CMakeLists.txt sets it for every test
+//    but the cost model's own).
 // Anything else is refused (std::runtime_error naming the variable).
 enum class CalibrationMode { kFull, kQuick, kReference };
 CalibrationMode calibrationMode();
