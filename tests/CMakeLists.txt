@@ -27,7 +27,12 @@ function(herdlab_test name)
   if(n GREATER 1)
     message(FATAL_ERROR "herdlab_test(${name}): one ENV variable at most (gtest_discover_tests keeps the first)")
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${T_ENV}")
+  # TIMEOUT: a test that hangs fails, with its output, rather than holding the suite up
+  set(properties TIMEOUT 300)
+  if(T_ENV)
+    list(APPEND properties ENVIRONMENT "${T_ENV}")
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${properties})
 endfunction()
 
 herdlab_test(simcore_tests

@@ -1,7 +1,9 @@
 #include "run_process.h"
 
+#include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -53,19 +55,25 @@ void killSession(pid_t sid) {
 }
 
 ProcessResult runWithKill(const std::vector<std::string>& argv, const std::function<bool()>& should_kill) {
+  // close-on-exec: a process another thread starts meanwhile does not keep them open
   int out_pipe[2], err_pipe[2];
-  if (pipe(out_pipe) != 0 || pipe(err_pipe) != 0) throw std::runtime_error("pipe");
+  if (pipe2(out_pipe, O_CLOEXEC) != 0 || pipe2(err_pipe, O_CLOEXEC) != 0) throw std::runtime_error("pipe");
+  // made before the fork: the child of a process with other threads may call only what is
+  // async-signal-safe until it execs (a malloc there can wait forever for a lock that a
+  // thread of the parent held at the fork)
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid < 0) throw std::runtime_error("fork");
   if (pid == 0) {
+    // it dies with the test (its thread waits here for as long as it runs)
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (getppid() != parent) _exit(127);
     setsid();  // its own session: a kill reaches every process it starts (mpirun's ranks too)
     dup2(out_pipe[1], 1);
     dup2(err_pipe[1], 2);
-    close(out_pipe[0]);
-    close(err_pipe[0]);
-    std::vector<char*> args;
-    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
     execv(args[0], args.data());
     _exit(127);
   }

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
@@ -100,7 +101,19 @@ TEST(Server, ExperimentsOfOtherProcessesAppear) {
   const json b = {{"kind", "speed"}, {"params", {{"controllers", {"A+P"}}, {"active_speeds", {1}}, {"trials", 300}, {"duration", 150}}}};
   std::ofstream(f.dir + "/b.json") << b.dump();
   ProcessResult run;
-  std::thread cli([&] { run = runProcess({HERDLAB_BIN, "run", f.dir + "/b.json", "--db", f.db}); });
+  // a failed assertion below leaves the test with the run killed and its thread joined
+  std::atomic<bool> abandoned{false};
+  std::thread cli([&] { run = runProcessKilledWhen({HERDLAB_BIN, "run", f.dir + "/b.json", "--db", f.db}, [&] { return abandoned.load(); }); });
+  struct Abandon {
+    std::atomic<bool>& flag;
+    std::thread& thread;
+    const ProcessResult& run;
+    ~Abandon() {
+      flag = true;
+      if (thread.joinable()) thread.join();
+      if (::testing::Test::HasFailure()) std::cerr << "herdlab run's stderr:\n" << run.err << "\n";
+    }
+  } abandon{abandoned, cli, run};
   // until it has committed something, and is far from done
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
   long done = 0;
@@ -115,7 +128,13 @@ TEST(Server, ExperimentsOfOtherProcessesAppear) {
   const HttpReply cancel = httpPostJson(port, "/experiments/2/cancel", "");
   EXPECT_EQ(cancel.status, 409);
   EXPECT_NE(cancel.body.find("being run by another process"), std::string::npos) << cancel.body;
-  const std::string events = waitForEnd(port, 2);
+  std::string events;
+  try {
+    events = waitForEnd(port, 2);
+  } catch (const std::exception& e) {  // no end within the minute: what did the run say?
+    ADD_FAILURE() << e.what();
+    abandoned = true;
+  }
   cli.join();
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_NE(events.find("event: progress"), std::string::npos) << events;

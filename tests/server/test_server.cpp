@@ -3,12 +3,16 @@
 #include <poll.h>
 #include <utility>
 #include <cerrno>
+#include <fcntl.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <gtest/gtest.h>
+#include <iostream>
 #include <boost/asio.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
@@ -182,22 +186,39 @@ std::string rawExchange(unsigned short port, const std::string& bytes) {
 ServerProcess::ServerProcess(const std::string& db, const std::string& web, const std::vector<std::string>& extra,
                              const std::string& host, const std::vector<std::string>& env) {
   int err[2];
-  if (pipe(err) != 0) throw std::runtime_error("pipe");
+  if (pipe2(err, O_CLOEXEC) != 0) throw std::runtime_error("pipe");
+  // its command line and environment are made before the fork: the child of a process with
+  // other threads may call only what is async-signal-safe until it execs (a malloc there can
+  // wait forever for a lock that a thread of the parent held at the fork)
+  std::vector<std::string> args = {HERDLAB_BIN, "serve", "--host", host, "--port", "0", "--db", db, "--web", web};
+  // its experiments at the lowest priority unless the test says otherwise: many a test keeps
+  // one running for as long as it takes, and it takes only what the rest of the suite leaves
+  if (std::find(extra.begin(), extra.end(), "--worker-nice") == extra.end()) args.insert(args.end(), {"--worker-nice", "19"});
+  args.insert(args.end(), extra.begin(), extra.end());
+  std::vector<std::string> vars = env;  // this environment, with `env` in place of what it names
+  for (char** e = environ; *e; ++e) {
+    const std::string var = *e;
+    const std::string name = var.substr(0, var.find('='));
+    if (std::none_of(env.begin(), env.end(), [&](const std::string& v) { return v.substr(0, v.find('=')) == name; }))
+      vars.push_back(var);
+  }
+  std::vector<char*> argv, envp;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  for (auto& v : vars) envp.push_back(v.data());
+  envp.push_back(nullptr);
+  const pid_t test = getpid();
   pid_ = fork();
+  if (pid_ < 0) throw std::runtime_error("fork");
   if (pid_ == 0) {
+    // it dies with the test, however the test ends (an abort skips ~ServerProcess): a server
+    // left behind would keep ctest waiting on the output it shares, and the suite with it
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (getppid() != test) _exit(127);
+    // its stdout too goes to the log, not to the test's output (which ctest reads to its end)
+    dup2(err[1], 1);
     dup2(err[1], 2);
-    close(err[0]);
-    std::vector<std::string> vars = env;  // putenv keeps the pointer: these live until execv
-    for (auto& v : vars) putenv(v.data());
-    std::vector<std::string> args = {HERDLAB_BIN, "serve", "--host", host, "--port", "0", "--db", db, "--web", web};
-    // its experiments at the lowest priority unless the test says otherwise: many a test keeps
-    // one running for as long as it takes, and it takes only what the rest of the suite leaves
-    if (std::find(extra.begin(), extra.end(), "--worker-nice") == extra.end()) args.insert(args.end(), {"--worker-nice", "19"});
-    args.insert(args.end(), extra.begin(), extra.end());
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
+    execve(argv[0], argv.data(), envp.data());
     _exit(127);
   }
   close(err[1]);
@@ -254,6 +275,10 @@ int ServerProcess::stop(int sig, int seconds) {
 
 ServerProcess::~ServerProcess() {
   if (pid_ > 0) stop(SIGKILL, 5);
+  // a failed test shows what the server said (its last lines)
+  if (::testing::Test::HasFailure() && !log_.empty())
+    std::cerr << "herdlab serve's log" << (log_.size() > 8000 ? " (its end)" : "") << ":\n"
+              << log_.substr(log_.size() > 8000 ? log_.size() - 8000 : 0) << "\n";
   if (err_fd_ >= 0) close(err_fd_);
 }
 

@@ -12,7 +12,10 @@ const web = join(dirname(fileURLToPath(import.meta.url)), '..');
 // the server has exited.
 export function startServer(bin, db, webDir, extra = []) {
   const server = spawn(bin, ['serve', '--port', '0', '--db', db, '--web', webDir, ...extra], { stdio: ['ignore', 'ignore', 'pipe'] });
-  const exited = new Promise((resolve) => server.once('exit', resolve));
+  // however this process ends (a failed test too), the server does not outlive it
+  const orphan = () => server.kill('SIGKILL');
+  process.once('exit', orphan);
+  const exited = new Promise((resolve) => server.once('exit', (code) => { process.off('exit', orphan); resolve(code); }));
   const stop = () => { server.kill('SIGTERM'); return exited; };
   return new Promise((resolve, reject) => {
     let log = '';
