@@ -144,6 +144,32 @@ TEST(Server, ExperimentsOfOtherProcessesAppear) {
   EXPECT_EQ(countLines(httpGet(port, "/experiments/2/trials.csv").body), 301u);
 }
 
+// A test that dies takes its server with it (were it left, ctest would wait for ever on
+// the output the two share): the death test's child starts one and aborts. (Without it,
+// this test too waits, in EXPECT_DEATH, until ctest's timeout fails it.)
+TEST(Server, AServerDiesWithTheTestThatStartedIt) {
+  Fixture f;
+  const std::string pid_file = f.dir + "/server.pid";
+  EXPECT_DEATH(
+      {
+        ServerProcess server(f.db, f.web);
+        std::ofstream(pid_file) << server.pid() << "\n";
+        std::abort();
+      },
+      "");
+  const pid_t pid = static_cast<pid_t>(std::stol(readFile(pid_file)));
+  ASSERT_GT(pid, 0);
+  // gone, or a zombie nobody has reaped yet
+  const auto gone = [&] {
+    std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+    std::string text((std::istreambuf_iterator<char>(stat)), {});
+    const std::size_t close = text.rfind(')');
+    return !stat || close == std::string::npos || text.compare(close, 4, ") Z ") == 0 || text.compare(close, 4, ") X ") == 0;
+  };
+  EXPECT_TRUE(waitFor(gone, std::chrono::seconds(10))) << "herdlab serve " << pid << " outlived its test";
+  if (!gone()) kill(pid, SIGKILL);
+}
+
 // A herdlab run killed half-way leaves its experiment "running" with nobody on it; the
 // server (started before, so it did not resume it) can cancel that one.
 TEST(Server, CancelsAnExperimentNobodyRuns) {
