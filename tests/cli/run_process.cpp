@@ -86,6 +86,7 @@ ProcessResult runWithKill(const std::vector<std::string>& argv, const std::funct
   bool killed = false;
   while (open_fds > 0) {
     if (should_kill && !killed && should_kill()) {
+      kill(pid, SIGKILL);  // itself too, should it not have reached setsid()
       killSession(pid);
       killed = true;
     }

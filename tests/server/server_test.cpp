@@ -148,6 +148,9 @@ TEST(Server, ExperimentsOfOtherProcessesAppear) {
 // the output the two share): the death test's child starts one and aborts. (Without it,
 // this test too waits, in EXPECT_DEATH, until ctest's timeout fails it.)
 TEST(Server, AServerDiesWithTheTestThatStartedIt) {
+  // forked here, not run again from the start (the threadsafe style): it writes into this
+  // test's folder
+  GTEST_FLAG_SET(death_test_style, "fast");
   Fixture f;
   const std::string pid_file = f.dir + "/server.pid";
   EXPECT_DEATH(
@@ -157,7 +160,9 @@ TEST(Server, AServerDiesWithTheTestThatStartedIt) {
         std::abort();
       },
       "");
-  const pid_t pid = static_cast<pid_t>(std::stol(readFile(pid_file)));
+  const std::string pid_text = readFile(pid_file);
+  ASSERT_FALSE(pid_text.empty()) << "the death test's child wrote no pid";
+  const pid_t pid = static_cast<pid_t>(std::stol(pid_text));
   ASSERT_GT(pid, 0);
   // gone, or a zombie nobody has reaped yet
   const auto gone = [&] {

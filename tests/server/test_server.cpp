@@ -223,18 +223,27 @@ ServerProcess::ServerProcess(const std::string& db, const std::string& web, cons
   }
   close(err[1]);
   err_fd_ = err[0];
+  // a constructor that throws has no destructor: the server goes first
+  const auto failed = [&](const std::string& what) {
+    kill(pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
+    pid_ = -1;
+    close(err_fd_);
+    err_fd_ = -1;
+    return std::runtime_error(what + log_);
+  };
   // read stderr until the "serving on" line (at most 30 s)
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
   const std::regex re("serving on http://(\\[[^\\]]*\\]|[^:/ ]+):(\\d+)[^\n]*\n");  // the whole line
   std::smatch m;
   while (!std::regex_search(log_, m, re)) {
     const int left = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count());
-    if (left <= 0) throw std::runtime_error("herdlab serve did not start: " + log_);
+    if (left <= 0) throw failed("herdlab serve did not start: ");
     pollfd p{err_fd_, POLLIN, 0};
     if (poll(&p, 1, left) <= 0) continue;
     char buf[1024];
     const ssize_t n = read(err_fd_, buf, sizeof buf);
-    if (n <= 0) throw std::runtime_error("herdlab serve exited: " + log_);
+    if (n <= 0) throw failed("herdlab serve exited: ");
     log_.append(buf, static_cast<std::size_t>(n));
   }
   port_ = static_cast<unsigned short>(std::stoi(m[2]));

@@ -12,14 +12,15 @@ const web = join(dirname(fileURLToPath(import.meta.url)), '..');
 // the server has exited.
 export function startServer(bin, db, webDir, extra = []) {
   const server = spawn(bin, ['serve', '--port', '0', '--db', db, '--web', webDir, ...extra], { stdio: ['ignore', 'ignore', 'pipe'] });
-  // however this process ends (a failed test too), the server does not outlive it
+  // a test that fails (an uncaught error, process.exit) leaves no server behind
   const orphan = () => server.kill('SIGKILL');
   process.once('exit', orphan);
   const exited = new Promise((resolve) => server.once('exit', (code) => { process.off('exit', orphan); resolve(code); }));
   const stop = () => { server.kill('SIGTERM'); return exited; };
   return new Promise((resolve, reject) => {
     let log = '';
-    const timer = setTimeout(() => reject(new Error(`herdlab serve did not start: ${log}`)), 30000);
+    const timer = setTimeout(() => { server.kill('SIGKILL'); reject(new Error(`herdlab serve did not start: ${log}`)); }, 30000);
+    server.once('exit', () => { clearTimeout(timer); reject(new Error(`herdlab serve exited: ${log}`)); });  // no-op once resolved
     server.stderr.on('data', (d) => {
       log += d;
       const m = log.match(/serving on (http:\/\/127\.0\.0\.1:\d+)/);
