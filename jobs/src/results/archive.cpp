@@ -21,8 +21,6 @@ using nlohmann::json;
 
 namespace {
 
-json textOrNull(const std::string& s) { return s.empty() ? json(nullptr) : json(s); }
-
 // Rows are arrays, in these column orders.
 constexpr const char* kTrialColumns = "[cell, trial, seed, success, completion_time|null, fitness, warning|null]";
 constexpr const char* kCellColumns =
@@ -69,7 +67,7 @@ json archiveToJson(Storage& storage, const ExperimentRow& e) {
   json trials = json::array();
   storage.forEachTrial(e.id, [&](const TrialRow& t) {
     trials.push_back({t.cell, t.trial, std::to_string(t.seed), t.success, orNull(t.completion_time), t.fitness,
-                      textOrNull(t.warning)});
+                      orNull(t.warning)});
   });
   json cells = json::array();
   for (const CellRow& c : storage.cells(e.id)) {
@@ -93,8 +91,8 @@ json archiveToJson(Storage& storage, const ExperimentRow& e) {
           {"version", kArchiveVersion},
           {"experiment",
            {{"name", e.name}, {"kind", e.kind}, {"spec", e.spec}, {"resolved", e.resolved}, {"spec_hash", e.spec_hash},
-            {"status", statusName(e.status)}, {"created_at", e.created_at}, {"started_at", textOrNull(e.started_at)},
-            {"finished_at", textOrNull(e.finished_at)}, {"trials_total", e.trials_total},
+            {"status", statusName(e.status)}, {"created_at", e.created_at}, {"started_at", orNull(e.started_at)},
+            {"finished_at", orNull(e.finished_at)}, {"trials_total", e.trials_total},
             {"trials_done", e.trials_done}, {"estimate", e.estimate}, {"summary", e.summary},
             {"provenance", provenanceToJson(e.provenance)}}},
           {"trials", std::move(trials)},
@@ -384,7 +382,7 @@ void checkEvolutionValues(const ExperimentArchive& a, const ExperimentSpec& spec
     for (std::size_t r = 0; r < runs.size(); ++r) {
       const CellStats want = statsInTrialOrder(by_run[static_cast<int>(r)]);
       const json& post = runs[r].at("post_evaluation");
-      const json median = want.completion_median ? json(*want.completion_median) : json(nullptr);
+      const json median = orNull(want.completion_median);
       if (post.at("trials").get<int>() != want.trials || post.at("mean_fitness").get<double>() != want.mean_fitness ||
           post.at("mean_success").get<double>() != want.mean_success || post.at("std_success").get<double>() != want.std_success ||
           post.at("completed").get<int>() != want.completed || post.at("median_completion_time") != median)

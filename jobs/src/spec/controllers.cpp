@@ -5,6 +5,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "herdlab/jobs/json_values.h"
 #include "herdlab/jobs/spec/json_reader.h"
 
 namespace herdlab::jobs {
@@ -112,7 +113,7 @@ std::string controllerNameProblem(const std::string& name) {
 
 json controllerToJson(const ControllerRef& c) {
   json j = {{"values", c.values}};
-  j["name"] = c.name.empty() ? json(nullptr) : json(c.name);
+  j["name"] = orNull(c.name);
   return j;
 }
 

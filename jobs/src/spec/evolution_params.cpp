@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "herdlab/jobs/json_values.h"
 #include "herdlab/jobs/spec/controllers.h"
 #include "herdlab/jobs/spec/json_reader.h"
 #include "herdlab/jobs/spec/scenario.h"
@@ -129,8 +130,8 @@ json evolutionSetupToJson(const EvolutionSpec& spec) {
       {"seed", c.seed},
       {"world", worldToJson(c.world)},
   };
-  j["scenario"] = spec.scenario.empty() ? json(nullptr) : json(spec.scenario);
-  j["controller_name"] = spec.controller_name.empty() ? json(nullptr) : json(spec.controller_name);
+  j["scenario"] = orNull(spec.scenario);
+  j["controller_name"] = orNull(spec.controller_name);
   return j;
 }
 

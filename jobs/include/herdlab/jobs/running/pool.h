@@ -166,10 +166,10 @@ class Pool {
   PoolOptions options_;
 
   // Lock order: mutex_, then a job's Job::mutex_ (the scheduler calls next() and
-  // complete() under both); listeners_mutex_ alone; cost_model_mutex_ alone. No SQLite
+  // allDone() under both); listeners_mutex_ alone; cost_model_mutex_ alone. No SQLite
   // write and no listener call happens under mutex_ or a Job::mutex_: what is to be
   // written is copied out under the lock, the lock released, then written (one thread at
-  // a time per job, in order; see Job in pool.cpp). Storage's own locks are taken after
+  // a time per job, in order; see Job in running/job.h). Storage's own locks are taken after
   // these, never before.
   // The calibrated model (no correction), or null until there is one: workers read it for
   // each trial and never make one (a calibration timed beside running trials would be
