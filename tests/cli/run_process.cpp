@@ -37,16 +37,10 @@ void killSession(pid_t sid) {
     for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
       const std::string name = entry.path().filename();
       if (name.find_first_not_of("0123456789") != std::string::npos) continue;
-      std::ifstream in(entry.path() / "stat");
-      std::string stat((std::istreambuf_iterator<char>(in)), {});
-      // pid (comm) state ppid pgrp session ...; comm may hold spaces and parentheses
-      const std::size_t close = stat.rfind(')');
-      if (close == std::string::npos) continue;
-      std::istringstream rest(stat.substr(close + 1));
-      char state = 0;
-      long ppid = 0, pgrp = 0, session = 0;
-      if (!(rest >> state >> ppid >> pgrp >> session) || session != sid || state == 'Z') continue;
-      kill(static_cast<pid_t>(std::stol(name)), SIGKILL);
+      const pid_t pid = static_cast<pid_t>(std::stol(name));
+      const std::optional<ProcessStat> stat = processStat(pid);
+      if (!stat || stat->session != sid || stat->state == 'Z') continue;
+      kill(pid, SIGKILL);
       found = true;
     }
     if (!found || std::chrono::steady_clock::now() > deadline) return;
@@ -111,6 +105,19 @@ ProcessResult runWithKill(const std::vector<std::string>& argv, const std::funct
   return r;
 }
 }  // namespace
+
+std::optional<ProcessStat> processStat(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  const std::string stat((std::istreambuf_iterator<char>(in)), {});
+  // pid (comm) state ppid pgrp session ...; comm may hold spaces and parentheses
+  const std::size_t close = stat.rfind(')');
+  if (!in || close == std::string::npos) return std::nullopt;
+  std::istringstream rest(stat.substr(close + 1));
+  ProcessStat out;
+  long ppid = 0, pgrp = 0;
+  if (!(rest >> out.state >> ppid >> pgrp >> out.session)) return std::nullopt;
+  return out;
+}
 
 std::string readFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

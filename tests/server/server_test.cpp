@@ -166,10 +166,8 @@ TEST(Server, AServerDiesWithTheTestThatStartedIt) {
   ASSERT_GT(pid, 0);
   // gone, or a zombie nobody has reaped yet
   const auto gone = [&] {
-    std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
-    std::string text((std::istreambuf_iterator<char>(stat)), {});
-    const std::size_t close = text.rfind(')');
-    return !stat || close == std::string::npos || text.compare(close, 4, ") Z ") == 0 || text.compare(close, 4, ") X ") == 0;
+    const std::optional<ProcessStat> stat = processStat(pid);
+    return !stat || stat->state == 'Z' || stat->state == 'X';
   };
   EXPECT_TRUE(waitFor(gone, std::chrono::seconds(10))) << "herdlab serve " << pid << " outlived its test";
   if (!gone()) kill(pid, SIGKILL);
